@@ -3,7 +3,7 @@
 Four panels: the input frame (with the person's box), its silhouette, the
 estimated pose skeleton of that frame, and the path (Algorithm 2) in 3-D
 with the estimated pose skeletons standing along it and foot-strike
-markers at P1 (right foot) and P5 (left foot).
+markers at P1 (left heel strike, blue) and P5 (right, red), as the paper draws them.
 
 Skeletons come from :func:`hmmgait.synth.walker.canonical_pose_skeletons`;
 without it the authors' ``skel3D.mat`` is read from the reference folder
@@ -139,12 +139,14 @@ def plot_decode(path, decoding, trajectory, frame=None, silhouette=None, bbox=No
     strikes = trajectory.foot_strikes(decoding.state_space.n_poses)
     sp = np.asarray(trajectory.step_poses)
     sxy = np.asarray(trajectory.step_xy).reshape(-1, 2)
-    right = strikes[sp[strikes] == 1]
-    left = strikes[sp[strikes] != 1]
+    # DESIGN.md: P1 = left heel strike, P(n/2+1) = right; the paper draws
+    # red where the right foot is in front, blue where the left
+    left = strikes[sp[strikes] == 1]
+    right = strikes[sp[strikes] != 1]
     ax3.scatter(sxy[right, 0], sxy[right, 1], 0, color="tab:red", marker="o", s=30,
-                label="right foot strike (P1)")
+                label=f"right foot strike (P{decoding.state_space.n_poses // 2 + 1})")
     ax3.scatter(sxy[left, 0], sxy[left, 1], 0, color="tab:blue", marker="s", s=30,
-                label="left foot strike (P5)")
+                label="left foot strike (P1)")
     span = max(float(np.ptp(xy[:, 0])), float(np.ptp(xy[:, 1])), 1.0)
     if sks is not None and len(sxy):
         from hmmgait.trajectory import place_skeleton

@@ -93,7 +93,7 @@ class Trajectory:
         return int(self.step_frames.shape[0])
 
     def foot_strikes(self, n_poses: int = 8) -> np.ndarray:
-        """Indices into the steps where a foot strikes (P1 right, P(n/2+1) left)."""
+        """Indices into the steps where a foot strikes (P1 left, P(n/2+1) right; DESIGN.md)."""
         return np.flatnonzero(np.isin(self.step_poses, (1, n_poses // 2 + 1))
                               & (self.step_direction > 0))
 

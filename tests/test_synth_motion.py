@@ -7,7 +7,7 @@ from hmmgait.cli import main
 from hmmgait.errors import HmmgaitError
 from hmmgait.synth import paths
 from hmmgait.synth.io import read_synth
-from hmmgait.synth.motion import foot_strikes, heading_from_hips, load_motion, phase_from_feet
+from hmmgait.synth.motion import extremes, gait_events, heading_from_hips, load_motion, phase_from_feet
 from hmmgait.synth.walker import draw_subject, walk_path
 
 
@@ -26,21 +26,38 @@ def test_phase_from_feet_recovers_the_walkers_phase(seed):
     assert np.mean(pose_from_phase(est) == pose_from_phase(m.phase)) > 0.7
 
 
-def test_foot_strikes_hand_made_signal():
-    # a foot at 0 except for 3 swings of a smooth bump, strikes at their ends
-    z = np.zeros(120)
-    for start in (10, 50, 90):
-        z[start:start + 15] = 0.1 * np.sin(np.linspace(0, np.pi, 15))
-    s = foot_strikes(z, 30.0)
-    assert len(s) == 3
-    np.testing.assert_allclose(s, [24, 64, 104], atol=1.5)
+def test_extremes_hand_made_signal():
+    # a sawtooth-like stride signal: maxima at known sub-frame instants
+    t = np.arange(200, dtype=float)
+    peaks = np.array([20.3, 51.0, 80.6, 111.2, 141.9, 171.5])
+    x = np.zeros_like(t)
+    for p in peaks:
+        x += 0.4 * np.exp(-0.5 * ((t - p) / 5.0) ** 2)
+    x += 0.001 * np.sin(2.0 * t)                 # wobble: local maxima far below a stride
+    np.testing.assert_allclose(extremes(x, 30.0, kind="max"), peaks, atol=0.3)
+    assert len(extremes(x, 30.0, kind="min")) == len(peaks) - 1
+
+
+def test_walker_heel_strikes_are_where_the_foot_is_furthest_ahead():
+    """DESIGN.md: φ = 0 is the left heel strike, taken where the left foot is
+    furthest ahead of the pelvis along the walking direction; φ = 0.5 the right."""
+    from hmmgait.synth.walker import Subject
+    subj = Subject()
+    m = walk_path(paths.circle(3.0), subj, 600, 120.0)
+    fwd = np.stack([np.cos(m.heading), np.sin(m.heading)], -1)
+    pel = (m.joints[:, 4, :2] + m.joints[:, 5, :2]) / 2
+    for foot, phi0 in ((0, 0.0), (1, 0.5)):
+        ahead = np.sum((m.joints[:, foot, :2] - pel) * fwd, -1)
+        k = np.flatnonzero((ahead[1:-1] > ahead[:-2]) & (ahead[1:-1] >= ahead[2:])) + 1
+        d = np.mod(m.phase[k] - phi0 + 0.5, 1.0) - 0.5
+        assert len(k) >= 4 and np.abs(d).max() < 0.01
 
 
 def test_heading_from_hips_on_a_circle():
     subj = draw_subject(np.random.default_rng(9))
     m = walk_path(paths.circle(5.0, clockwise=True), subj, 300, 30.0)
     h = heading_from_hips(m.joints, 30.0, window_s=1 / subj.cycle_rate)
-    err = np.rad2deg(np.abs(h - m.heading))
+    err = np.abs(np.rad2deg(np.angle(np.exp(1j * (h - m.heading)))))   # modulo a full turn
     assert np.median(err) < 2.0 and err[30:-30].max() < 5.0
 
 
@@ -50,10 +67,24 @@ def test_real_mocap_has_about_nine_cycles(reference):
     cycles = phase[-1] - phase[0]
     assert 8.0 <= cycles <= 10.0              # README: the feet show about nine gait cycles
     assert np.all(np.diff(phase) > 0)
-    rs, ls = foot_strikes(joints[:, 1, 2], fps), foot_strikes(joints[:, 0, 2], fps)
-    ev = sorted([(t, "R") for t in rs] + [(t, "L") for t in ls])
-    alternations = sum(a[1] != b[1] for a, b in zip(ev, ev[1:]))
-    assert alternations >= len(ev) - 2       # right and left strikes alternate
+    ev = gait_events(joints, fps)
+    seq = sorted([(t, "R") for t in ev["right_strike"]] + [(t, "L") for t in ev["left_strike"]])
+    assert all(a[1] != b[1] for a, b in zip(seq, seq[1:]))   # right and left strikes alternate
+    # independent reading (issue 9): the right foot is furthest ahead of the
+    # pelvis at frames 42, 189 and 247 (0-based)
+    for f in (42, 189, 247):
+        assert np.min(np.abs(ev["right_strike"] - f)) <= 1.5
+    for foot, key in ((0, "left_strike"), (1, "right_strike")):
+        t = ev[key]
+        # plausible strides: 0.7–1.4 s per cycle; 1.2–2.8 m (this body is 1.2× life size)
+        assert np.all((np.diff(t) / fps > 0.7) & (np.diff(t) / fps < 1.4))
+        p = joints[np.round(t).astype(int), foot, :2]
+        stride = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        assert np.all((stride > 1.2) & (stride < 2.8)), stride
+        # each strike is followed by the same foot's toe-off before its next strike
+        off = ev[key.replace("strike", "toe_off")]
+        for a, b in zip(t, t[1:]):
+            assert np.any((off > a) & (off < b))
 
 
 @pytest.mark.slow

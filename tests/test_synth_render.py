@@ -148,10 +148,37 @@ def test_legs_separate_at_double_support_and_pass_in_mid_swing(height):
     subj = Subject()
     c = cam.hovering((0.0, 0.0), height, 30.0, 1)
     r = Renderer(c, _shape(subj))
-    for phase, n_legs in ((0.0, 2), (0.5, 2), (0.27, 1), (0.77, 1)):
+    # legs pass ≈ 0.32 of a cycle after a (furthest-ahead) heel strike
+    for phase, n_legs in ((0.0, 2), (0.5, 2), (0.32, 1), (0.82, 1)):
         m = walk_path(paths.straight(6.0, start=(-3.0, 0.0)), subj, 1, 30.0, phase0=phase, start=3.0)
         mask = r.silhouette(m.joints[0], m.heading[0], 0)
         rows = np.flatnonzero(mask.any(1))
         row = mask[rows[-1] - int(0.15 * (rows[-1] - rows[0]))]   # ≈ shin height
         runs = np.count_nonzero(np.diff(row.astype(np.int8)) == 1)
         assert runs == n_legs, (height, phase, runs)
+
+
+def test_front_foot_is_nearer_the_camera_at_p5_than_at_p1_walking_right():
+    """DESIGN.md's left/right cue, the one the authors' classifiers read: walking
+    right (V5) seen from the UAV, the walker shows the camera his right side;
+    at P5 (right heel strike) the front foot is the right one, nearer the
+    camera, so it ends lower in the image than the front (left) foot at P1."""
+    from hmmgait.synth.groundtruth import labels_table
+    subj = Subject()
+    c = cam.hovering((0.0, 0.0), 10.0, 30.0, 1)
+    r = Renderer(c, _shape(subj))
+    bottoms = {}
+    for phase, pose in ((0.0, 1), (0.5, 5)):
+        m = walk_path(paths.straight(6.0, start=(-3.0, 0.0)), subj, 1, 30.0, phase0=phase, start=3.0)
+        lab = labels_table(m.phase, m.heading, m.position, c.positions[:1, :2])
+        assert (lab["pose"][0], lab["view"][0]) == (pose, 5)
+        mask = r.silhouette(m.joints[0], m.heading[0], 0)
+        rows, cols = np.nonzero(mask)
+        top, bottom = rows.min(), rows.max()
+        feet = rows > bottom - 0.12 * (bottom - top)
+        front = feet & (cols > np.percentile(cols[feet], 85))   # the leading foot: rightmost
+        bottoms[pose] = rows[front].max()
+        height_px = bottom - top
+    # the feet are 2 × 0.8 × hip half-width ≈ 0.14 m apart across the walk:
+    # several pixels at this range, well above a one-pixel rasterisation wobble
+    assert bottoms[5] - bottoms[1] >= 0.02 * height_px, bottoms

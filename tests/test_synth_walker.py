@@ -12,17 +12,19 @@ LF, RF, LK, RK, LH, RH, LHAND, RHAND = 0, 1, 2, 3, 4, 5, 6, 7
 def test_canonical_skeletons_follow_the_pose_convention():
     S = canonical_pose_skeletons()
     assert S.shape == (8, 13, 3)
-    # walking along +x: P1 double support right foot in front, P5 left in front
-    assert S[0, RF, 0] - S[0, LF, 0] > 0.4
-    assert S[4, LF, 0] - S[4, RF, 0] > 0.4
+    # walking along +x (DESIGN.md): P1 double support left foot in front
+    # (left heel strike), P5 right in front
+    assert S[0, LF, 0] - S[0, RF, 0] > 0.4
+    assert S[4, RF, 0] - S[4, LF, 0] > 0.4
     # both feet low at double support
     assert S[0, [LF, RF], 2].max() < 0.16 and S[4, [LF, RF], 2].max() < 0.16
-    # P2-P4: the left leg swings (its foot moves forward past the right one)
-    assert np.all(np.diff(S[1:4, LF, 0]) > 0)
-    assert S[3, LF, 0] > S[3, RF, 0]
-    # arms opposite to the legs: left hand forward when the right foot is
-    assert S[0, LHAND, 0] > S[0, RHAND, 0]
-    assert S[4, RHAND, 0] > S[4, LHAND, 0]
+    # P2-P4: the right leg swings (its foot moves forward past the left one;
+    # at P2 it is just leaving the ground, ~10 % of a cycle after the strike)
+    assert S[3, RF, 0] > S[2, RF, 0] > S[1, RF, 0] - 0.1
+    assert S[3, RF, 0] > S[3, LF, 0]
+    # arms opposite to the legs: right hand forward when the left foot is
+    assert S[0, RHAND, 0] > S[0, LHAND, 0]
+    assert S[4, LHAND, 0] > S[4, RHAND, 0]
     # left joints on the walker's left (+y when walking +x)
     assert np.all(S[:, [LF, LK, LH, 10], 1] > S[:, [RF, RK, RH, 11], 1])
     # mirror symmetry: pose P+4 is pose P with the sides swapped
@@ -46,15 +48,17 @@ def test_stance_foot_stays_planted_and_speed_is_step_times_cadence():
     fps = 120.0
     m = walk_path(paths.straight(20.0), subj, 480, fps)
     phi = np.mod(m.phase, 1.0)
-    stance = (phi > 0.02) & (phi < 0.3)             # right foot flat on the ground
-    rf = m.joints[:, RF, 0]
+    # the left foot lands just after φ = 0 (φ = 0 is where it is furthest
+    # ahead of the pelvis) and is flat on the ground a while later
+    stance = (phi > 0.1) & (phi < 0.35)
+    rf = m.joints[:, LF, 0]
     cycle = np.floor(m.phase)
     for c in np.unique(cycle[stance]):
         sel = stance & (cycle == c)
         assert np.ptp(rf[sel]) < 1e-3               # no sliding
     v = np.diff(m.position[:, 0]) * fps
     np.testing.assert_allclose(v, subj.step_length * subj.cadence / 60.0, rtol=1e-9)
-    # successive right strikes are one stride (two steps) apart
+    # successive left strikes are one stride (two steps) apart
     strikes = np.flatnonzero(np.diff(np.floor(m.phase)) > 0) + 1
     np.testing.assert_allclose(np.diff(rf[strikes]), 2 * subj.step_length, atol=0.02)
 
@@ -65,13 +69,13 @@ def test_pelvis_bobs_a_few_centimetres_and_knee_flexes_most_in_swing():
     J = local_walk(phase, subj)
     pz = (J[:, LH, 2] + J[:, RH, 2]) / 2
     assert 0.02 < np.ptp(pz) < 0.07
-    # right knee flexion angle (180° − hip-knee-ankle angle)
-    u = J[:, RH] - J[:, RK]
-    w = J[:, RF] - J[:, RK]
+    # left knee flexion angle (180° − hip-knee-ankle angle); the left heel strikes at φ = 0
+    u = J[:, LH] - J[:, LK]
+    w = J[:, LF] - J[:, LK]
     ang = np.degrees(np.arccos(np.sum(u * w, -1) / np.linalg.norm(u, axis=-1) / np.linalg.norm(w, axis=-1)))
     flex = 180 - ang
     peak = phase[np.argmax(flex)]
-    assert subj.stance_fraction <= peak <= 0.9       # swing peak of the right knee
+    assert subj.stance_fraction - 0.07 <= peak <= 0.9   # swing peak of the left knee
     assert 40 < flex.max() < 80
 
 
@@ -90,7 +94,7 @@ def test_feet_match_the_ground_truth_pose_on_a_curved_path():
     m = walk_path(paths.circle(5.0, clockwise=True), subj, 400, 30.0)
     pose = pose_from_phase(m.phase)
     fwd = np.stack([np.cos(m.heading), np.sin(m.heading)], -1)
-    lead = np.sum((m.joints[:, RF, :2] - m.joints[:, LF, :2]) * fwd, -1)
+    lead = np.sum((m.joints[:, LF, :2] - m.joints[:, RF, :2]) * fwd, -1)   # left ahead at P1
     assert np.all(lead[pose == 1] > 0.3)
     assert np.all(lead[pose == 5] < -0.3)
 
@@ -115,15 +119,27 @@ def test_walker_resembles_real_motion_capture_pose_by_pose(reference):
     body /= np.median(j[:, 12, 2] - j[:, :2, 2].min(1))
     pose = pose_from_phase(m.phase)
     M = np.stack([body[pose == p].mean(0) for p in range(1, 9)])
-    C = canonical_pose_skeletons()
+    # our walker at the capture's own stature, cadence and step length (a
+    # brisk walk: long steps), so that the comparison is of the pose shapes
+    from hmmgait.synth.motion import gait_events
+    ev = gait_events(j, fps)
+    t = ev["left_strike"]
+    stride = np.median(np.linalg.norm(np.diff(j[np.round(t).astype(int), 0, :2], axis=0), axis=1))
+    stature = float(np.median(j[:, 12, 2] - j[:, :2, 2].min(1))) / 0.935
+    subj = Subject(height=stature, cadence=120.0 * fps / np.median(np.diff(t)),
+                   step_length=stride / 2)
+    # binned exactly like the capture (each pose's mean over its 1/8 cycle)
+    phi = np.linspace(0, 1, 800, endpoint=False)
+    W = local_walk(phi, subj)
+    C = np.stack([W[pose_from_phase(phi) == p].mean(0) for p in range(1, 9)])
     C = C / np.mean(C[:, 12, 2] - C[:, :2, 2].min(1))
-    # the same pose structure in real data: right foot leads at P1, left at P5,
+    # the same pose structure in real data: left foot leads at P1, right at P5,
     # the arm opposite the leading leg swings forward
-    assert M[0, RF, 0] > M[0, LF, 0] + 0.2 and M[4, LF, 0] > M[4, RF, 0] + 0.2
-    assert M[0, LHAND, 0] > M[0, RHAND, 0] and M[4, RHAND, 0] > M[4, LHAND, 0]
+    assert M[0, LF, 0] > M[0, RF, 0] + 0.2 and M[4, RF, 0] > M[4, LF, 0] + 0.2
+    assert M[0, RHAND, 0] > M[0, LHAND, 0] and M[4, LHAND, 0] > M[4, RHAND, 0]
     # step length (feet apart at double support) within 15 % of the real one
-    ours = C[0, RF, 0] - C[0, LF, 0]
-    real = M[0, RF, 0] - M[0, LF, 0]
+    ours = C[0, LF, 0] - C[0, RF, 0]
+    real = M[0, LF, 0] - M[0, RF, 0]
     assert abs(ours - real) / real < 0.15
     # whole skeletons: mean joint distance ≤ 10 % of the stature in every pose
     err = np.linalg.norm(M - C, axis=-1).mean(1)

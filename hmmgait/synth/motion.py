@@ -7,18 +7,25 @@ Method (documented because a recorded motion carries no gait phase):
    few degrees within each stride, so the unit vectors are averaged over
    one gait cycle (a centred window of ``fps / cadence`` frames; about one
    second before the cadence is known) before taking the angle.
-2. **Foot strikes** — each foot's height above its own lowest level is
-   lightly smoothed (≈ 33 ms); the foot is *in swing* while it is above
-   30 % of its typical swing height (the median of its per-swing peaks).
-   A strike is where the foot, after such a swing, first comes down to
-   10 % of that height (contact), located to sub-frame precision by linear
-   interpolation.  Swings shorter than 0.15 s are ignored (jitter).
-3. **Phase** — right strikes are φ = 0 (integer cycles), left strikes
-   φ = 0.5; between consecutive strikes (of either foot, in time order)
-   the phase grows linearly.  Before the first and after the last strike
-   it is extrapolated at the rate of the nearest interval.  Consecutive
-   strikes of the same foot (a missed strike of the other) span half a
-   cycle each way through an interpolated midpoint.
+2. **Gait events** by the coordinate-based method of Zeni et al. (2008):
+   each foot's position relative to the pelvis (the hip midpoint) is
+   projected on the walking direction (the hip-line heading *at that
+   frame*, so the method holds on curves and turns).  A **heel strike**
+   is where the foot is furthest ahead of the pelvis, a **toe-off** where
+   it is furthest behind; both are located to sub-frame precision by a
+   parabola through the extreme sample and its neighbours.  Extremes are
+   kept only if they stand out of the signal by a share of its typical
+   stride excursion (``prominence``) and are at least a third of a typical
+   cycle apart, so that wobble in a turn is not taken for a step.  The
+   older height threshold (contact at 10 % of the swing height) took
+   foot-flat on some strides and heel contact on others, up to a third of
+   a cycle late.
+3. **Phase** — DESIGN.md: **left** heel strikes are φ = 0 (integer
+   cycles), right strikes φ = 0.5; between consecutive strikes (of either
+   foot, in time order) the phase grows linearly.  Before the first and
+   after the last strike it is extrapolated at the rate of the nearest
+   interval.  Consecutive strikes of the same foot (a missed strike of the
+   other) span a whole cycle.
 
 On the built-in walker this recovers the true phase within a few
 hundredths of a cycle (``tests/test_synth_motion.py``).
@@ -78,56 +85,90 @@ def heading_from_hips(joints: np.ndarray, fps: float, window_s: float = 1.0) -> 
     return np.unwrap(np.arctan2(fwd[:, 1], fwd[:, 0]))
 
 
-def foot_strikes(foot_z: np.ndarray, fps: float, threshold: float = 0.3,
-                 contact: float = 0.1) -> np.ndarray:
-    """Sub-frame strike times (frame units) of one foot from its height (T,).
+def _parabolic_peak(x: np.ndarray, i: int) -> float:
+    """Sub-sample position of the extreme at sample ``i`` (parabola through i−1, i, i+1)."""
+    if i <= 0 or i >= len(x) - 1:
+        return float(i)
+    a, b, c = x[i - 1], x[i], x[i + 1]
+    den = a - 2 * b + c
+    return float(i) if den == 0 else float(i + np.clip(0.5 * (a - c) / den, -0.5, 0.5))
 
-    Swing = above ``threshold`` × the typical swing peak; the strike is where
-    the foot, after a swing, first comes down to ``contact`` × that peak.
+
+def foot_forward_offset(joints: np.ndarray, fps: float, foot: int,
+                        heading: np.ndarray | None = None) -> np.ndarray:
+    """(T,) the foot's position ahead of the pelvis along the walking direction (m).
+
+    ``foot`` is the joint index (0 left, 1 right); the pelvis is the hip
+    midpoint; the direction is ``heading`` (T,) radians, default the
+    hip-line heading of :func:`heading_from_hips`.
     """
-    z = _smooth(np.asarray(foot_z, float), max(int(round(fps / 30.0)), 1))   # ≈ 33 ms
-    z = z - np.percentile(z, 2)
-    peak = max(float(np.percentile(z, 95)), 1e-6)
-    for _ in range(2):  # refine the level with the median per-swing peak
-        above = z > threshold * peak
-        d = np.diff(above.astype(np.int8))
-        starts, ends = np.flatnonzero(d == 1) + 1, np.flatnonzero(d == -1)
-        peaks = [z[a:b + 1].max() for a in starts for b in ends[ends >= a][:1]]
-        if peaks:
-            peak = float(np.median(peaks))
-    level = contact * peak
-    out = []
-    for e in ends:
-        s_prev = starts[starts <= e]
-        begin = s_prev[-1] if s_prev.size else 0
-        if e - begin + 1 < 0.15 * fps:
-            continue                                   # jitter, not a swing
-        k = e
-        while k + 1 < len(z) and z[k + 1] > level and k - e < 0.3 * fps:
-            k += 1
-        if k + 1 >= len(z):
-            continue
-        z0, z1 = z[k], z[k + 1]
-        frac = (z0 - level) / (z0 - z1) if z0 > z1 else 0.0
-        out.append(k + float(np.clip(frac, 0, 1)))
-    return np.asarray(out)
+    joints = np.asarray(joints, float)
+    if heading is None:
+        heading = heading_from_hips(joints, fps)
+    pelvis = (joints[:, 4, :2] + joints[:, 5, :2]) / 2
+    rel = joints[:, foot, :2] - pelvis
+    return rel[:, 0] * np.cos(heading) + rel[:, 1] * np.sin(heading)
 
 
-def phase_from_feet(joints: np.ndarray, fps: float) -> np.ndarray:
-    """(T,) gait phase in cycles (right strike = integer, left = +0.5), NaN if < 2 strikes."""
-    T = joints.shape[0]
-    right = foot_strikes(joints[:, 1, 2], fps)
-    left = foot_strikes(joints[:, 0, 2], fps)
-    ev = sorted([(t, 0) for t in right] + [(t, 1) for t in left])
+def extremes(signal: np.ndarray, fps: float, *, prominence: float = 0.3,
+             kind: str = "max") -> np.ndarray:
+    """Sub-frame times (frame units) of the stride maxima (or minima) of ``signal`` (T,).
+
+    A candidate must stand out by ``prominence`` × the signal's robust range
+    (5th to 95th percentile: one stride's excursion) and be at least a third
+    of the typical cycle (median spacing of the candidates) from the next.
+    """
+    from scipy.signal import find_peaks
+    x = _smooth(np.asarray(signal, float), max(int(round(fps / 30.0)) | 1, 1))
+    if kind == "min":
+        x = -x
+    elif kind != "max":
+        raise ValueError(f"kind must be 'max' or 'min', got {kind!r}")
+    if len(x) < 3 or not np.ptp(x) > 0:
+        return np.zeros(0)
+    # a stride's excursion: the signal's robust range (the foot swings from
+    # behind the pelvis to ahead of it once per cycle)
+    typical = float(np.percentile(x, 95) - np.percentile(x, 5))
+    cand, _ = find_peaks(x, prominence=prominence * typical)
+    if len(cand) >= 3:
+        cycle = float(np.median(np.diff(cand)))
+        cand, _ = find_peaks(x, prominence=prominence * typical, distance=max(int(cycle / 3), 1))
+    return np.asarray([_parabolic_peak(x, int(i)) for i in cand])
+
+
+def gait_events(joints: np.ndarray, fps: float, heading: np.ndarray | None = None) -> dict:
+    """Heel strikes and toe-offs of both feet, in frame units (Zeni et al. 2008).
+
+    Returns a dict of 1-D arrays: ``left_strike``, ``right_strike`` (foot
+    furthest ahead of the pelvis) and ``left_toe_off``, ``right_toe_off``
+    (furthest behind).
+    """
+    joints = np.asarray(joints, float)
+    if heading is None:
+        heading = heading_from_hips(joints, fps)
+    out = {}
+    for name, j in (("left", 0), ("right", 1)):
+        f = foot_forward_offset(joints, fps, j, heading)
+        out[f"{name}_strike"] = extremes(f, fps, kind="max")
+        out[f"{name}_toe_off"] = extremes(f, fps, kind="min")
+    return out
+
+
+def phase_from_events(left: np.ndarray, right: np.ndarray, n_frames: int) -> np.ndarray:
+    """(T,) phase in cycles from strike times: left = integer, right = +0.5 (DESIGN.md)."""
+    ev = sorted([(float(t), 0) for t in left] + [(float(t), 1) for t in right])
     if len(ev) < 2:
-        return np.full(T, np.nan)
+        return np.full(n_frames, np.nan)
     times, phases = [ev[0][0]], [0.0 if ev[0][1] == 0 else 0.5]
-    for (t, foot), (tp, fp) in zip(ev[1:], ev[:-1]):
-        step = 0.5 if foot != fp else 1.0
+    for (t, foot), (_, prev) in zip(ev[1:], ev[:-1]):
+        if t <= times[-1]:
+            continue                               # two events at one instant: keep the first
         times.append(t)
-        phases.append(phases[-1] + step)
+        phases.append(phases[-1] + (0.5 if foot != prev else 1.0))
+    if len(times) < 2:
+        return np.full(n_frames, np.nan)
     times, phases = np.asarray(times), np.asarray(phases)
-    f = np.arange(T, dtype=float)
+    f = np.arange(n_frames, dtype=float)
     phase = np.interp(f, times, phases)
     r0 = (phases[1] - phases[0]) / (times[1] - times[0])
     r1 = (phases[-1] - phases[-2]) / (times[-1] - times[-2])
@@ -136,10 +177,17 @@ def phase_from_feet(joints: np.ndarray, fps: float) -> np.ndarray:
     return phase
 
 
+def phase_from_feet(joints: np.ndarray, fps: float, heading: np.ndarray | None = None) -> np.ndarray:
+    """(T,) gait phase in cycles (left strike = integer, right = +0.5), NaN if < 2 strikes."""
+    ev = gait_events(joints, fps, heading)
+    return phase_from_events(ev["left_strike"], ev["right_strike"], np.asarray(joints).shape[0])
+
+
 def motion_from_joints(joints: np.ndarray, fps: float) -> Motion:
     """A :class:`Motion` from recorded joints: phase from the feet, heading from the hips."""
     joints = np.asarray(joints, float)
-    phase = phase_from_feet(joints, fps)
+    heading0 = heading_from_hips(joints, fps)
+    phase = phase_from_feet(joints, fps, heading0)
     cadence_frames = np.nan
     if np.all(np.isfinite(phase)) and phase[-1] > phase[0]:
         cadence_frames = (len(phase) - 1) / (phase[-1] - phase[0])   # frames per cycle

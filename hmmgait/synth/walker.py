@@ -7,8 +7,10 @@ a ground path (:mod:`hmmgait.synth.paths`) by the curvilinear map
 planted on the ground (its u does not change while the pelvis moves on at
 speed v = step length × cadence), on straight lines and on curves alike.
 
-Kinematics (phase φ ∈ [0, 1): right-foot strike at 0, left strike at 0.5,
-DESIGN.md):
+Kinematics (phase φ ∈ [0, 1): **left**-foot strike at 0, right strike at
+0.5, DESIGN.md — P1 = left heel strike).  The body is built on the
+internal right-strike cycle c = φ + ½, so the couplings below are stated
+for the right strike:
 
 * feet: stance (fraction β ≈ 0.6 of the cycle) planted, then the heel
   rises and the ankle rolls forward over the forefoot; swing moves the
@@ -153,6 +155,17 @@ def _foot_local(c, subj: Subject):
     return du, dz
 
 
+def strike_offset(subj: Subject) -> float:
+    """Cycle position (in (−0.5, 0.5]) of the foot's furthest-ahead instant, from its landing.
+
+    :func:`_foot_local` lands the foot at ``c = 0``; the coordinate-based
+    heel strike (furthest ahead of the pelvis) comes slightly earlier.
+    """
+    c = np.linspace(-0.25, 0.25, 2001)
+    du, _ = _foot_local(c, subj)
+    return float(c[int(np.argmax(du))])
+
+
 def _rot_z(angle):
     """(…, 3, 3) rotations about z by ``angle`` (radians)."""
     c, s = np.cos(angle), np.sin(angle)
@@ -191,7 +204,14 @@ def local_walk(phase, subj: Subject, curvature=None):
     (T, 13, 3) float64 joints as (du, w, z): forward offset from the pelvis,
     left offset from the path, height.
     """
-    phase = np.asarray(phase, dtype=np.float64)
+    # DESIGN.md: φ = 0 is the LEFT heel strike, taken (as on recorded
+    # motion) where the foot is furthest ahead of the pelvis.  The
+    # kinematics below are written for a right foot landing at 0, so run
+    # them half a cycle on, and shift by the instant the landing foot is
+    # furthest ahead (a little before it lands: the pelvis moves on while
+    # the foot decelerates), so that walker and motion capture share one
+    # definition of the event.
+    phase = np.asarray(phase, dtype=np.float64) + 0.5 + strike_offset(subj)
     T = phase.shape[0]
     kappa = np.zeros(T) if curvature is None else np.asarray(curvature, float)
     H, sc = subj.height, subj.scale
@@ -199,7 +219,7 @@ def local_walk(phase, subj: Subject, curvature=None):
     thigh = (subj.hip_frac - subj.knee_frac) * H
     shank = (subj.knee_frac - subj.ankle_frac) * H
 
-    # feet: right strikes at φ = 0, left at φ = 0.5
+    # feet (internal cycle): right strikes at 0, left at 0.5
     du_r, z_r = _foot_local(phase, subj)
     du_l, z_l = _foot_local(phase + 0.5, subj)
     foot_w = 0.8 * subj.hip_half_width
@@ -363,8 +383,8 @@ def canonical_pose_skeletons(n_poses: int = 8, subject: Subject | None = None) -
     Returns
     -------
     (n_poses, 13, 3) float64 joint positions in metres (DESIGN.md joint
-    order, z up, ground z = 0).  Pose 1 is double support with the right
-    foot in front, pose 5 with the left foot in front.
+    order, z up, ground z = 0).  Pose 1 is double support with the left
+    foot in front (left heel strike), pose 5 with the right foot in front.
     """
     if int(n_poses) < 1:
         raise ValueError(f"n_poses must be ≥ 1, got {n_poses}")
