@@ -8,7 +8,7 @@ follows DESIGN.md's report format.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import time
 
 import numpy as np
@@ -82,6 +82,39 @@ def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None =
                             camera=result.camera, info=dict(getattr(result, "info", {}) or {}))
 
 
+def prepare_motion(path, height: float = 10.0, distance: float = 30.0, seed: int = 0,
+                   control: bool = False, perspective: str = "off", features: str = "hog",
+                   segment_params=None, progress: bool = True) -> PreparedScenario:
+    """Render a recorded motion (``.npz``, DESIGN.md ``--motion``) and extract its features.
+
+    ``control`` renders the same-path control instead: the parametric
+    walker on the recording's own path and timing
+    (:func:`hmmgait.synth.scenarios.motion_control`).  The record's
+    scenario is ``motion:<file stem>`` or ``motion-control:<file stem>``.
+    """
+    from pathlib import Path as _P
+
+    from hmmgait.pipeline import extract_features
+    from hmmgait.synth.motion import load_motion
+    from hmmgait.synth.scenarios import generate_motion
+    from hmmgait.vision.frames import ArraySource
+    from hmmgait.vision.segment import SegmentParams
+
+    if perspective not in ("on", "off"):
+        raise ValueError(f"perspective must be 'on' or 'off', got {perspective!r}")
+    joints, fps = load_motion(path)
+    result = generate_motion(joints, fps, height=height, distance=distance, seed=seed,
+                             progress=progress, rgb=True, source=str(path), control=control)
+    H = scenario_homography(result.camera) if perspective == "on" else None
+    fs = extract_features(ArraySource(result.frames), segment_params or SegmentParams(),
+                          homography=H, features=features, progress=progress)
+    fs = replace(fs, fps=float(fps))
+    name = ("motion-control:" if control else "motion:") + _P(path).stem
+    return PreparedScenario(scenario=name, height=height, seed=seed, perspective=perspective,
+                            features_name=features, labels=result.labels, feature_set=fs,
+                            camera=result.camera, info=dict(result.info))
+
+
 def recovery_frames(true_states, pred_states, run: int = 15,
                     state_space: StateSpace = DEFAULT_STATE_SPACE) -> int | None:
     """Frames until a decoder is back on track: the first frame from which
@@ -131,6 +164,7 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
                "features": prepared.features_name, "perspective": prepared.perspective,
                "decoder": name}
         rec.update(err)
+        rec["by_view"] = metrics.errors_by_true_view(true, dec.states, dec.missing, state_space)
         rec.update({"trajectory_error": terr["trajectory_error"],
                     "heading_error_deg": heading_err,
                     "pose_changes": dec.pose_changes,

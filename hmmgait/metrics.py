@@ -137,6 +137,29 @@ def per_view_error(true_states, pred_states, state_space=DEFAULT_STATE_SPACE, mi
     return per_class_error(view_confusion(true_states, pred_states, state_space, missing))
 
 
+def errors_by_true_view(true_states, pred_states, missing=None,
+                        state_space: StateSpace = DEFAULT_STATE_SPACE) -> dict:
+    """The four error figures over the observed frames of each true view.
+
+    Returns ``{"V1": {"frames": n, "e_pose_te": …, "e_pose_no_te": …,
+    "e_view_te": …, "e_view_no_te": …}, …}`` for the views that occur
+    (figures are None for a view whose frames are all missing).
+    """
+    t, p = _pair(true_states, pred_states, state_space=state_space)
+    m = _missing(missing, t.shape[0])
+    tv = state_space.view(t)
+    out = {}
+    for v in range(1, state_space.n_views + 1):
+        sel = (tv == v) & ~m
+        if not np.any(tv == v):
+            continue
+        ts, ps = t[sel], p[sel]
+        out[f"V{v}"] = {"frames": int(sel.sum()),
+                        **_four(state_space.pose(ts), state_space.pose(ps),
+                                state_space.view(ts), state_space.view(ps), state_space)}
+    return out
+
+
 def path_length(xy) -> float:
     """Total polyline length of an (N, 2) path."""
     xy = np.asarray(xy, dtype=float)

@@ -167,7 +167,7 @@ def test_front_foot_is_nearer_the_camera_at_p5_than_at_p1_walking_right():
     subj = Subject()
     c = cam.hovering((0.0, 0.0), 10.0, 30.0, 1)
     r = Renderer(c, _shape(subj))
-    bottoms = {}
+    bottoms, ankles = {}, {}
     for phase, pose in ((0.0, 1), (0.5, 5)):
         m = walk_path(paths.straight(6.0, start=(-3.0, 0.0)), subj, 1, 30.0, phase0=phase, start=3.0)
         lab = labels_table(m.phase, m.heading, m.position, c.positions[:1, :2])
@@ -178,7 +178,9 @@ def test_front_foot_is_nearer_the_camera_at_p5_than_at_p1_walking_right():
         feet = rows > bottom - 0.12 * (bottom - top)
         front = feet & (cols > np.percentile(cols[feet], 85))   # the leading foot: rightmost
         bottoms[pose] = rows[front].max()
-        height_px = bottom - top
-    # the feet are 2 × 0.8 × hip half-width ≈ 0.14 m apart across the walk:
-    # several pixels at this range, well above a one-pixel rasterisation wobble
-    assert bottoms[5] - bottoms[1] >= 0.02 * height_px, bottoms
+        ankles[pose] = c.project(m.joints[0, [0, 1]], 0)[0][:, 1]   # image rows of (left, right) ankle
+    # the projected leading ankle: left at P1, right at P5, lower at P5
+    assert ankles[5][1] - ankles[1][0] > 1.0, ankles
+    # and the rendered silhouette shows it (the feet are ≈ 0.14 m apart across
+    # the walk: 2 px at this range)
+    assert bottoms[5] > bottoms[1], bottoms

@@ -39,8 +39,15 @@ def parse_list(text: str | None, name: str, cast=str):
 
 
 def add_arguments(p):
-    p.add_argument("--scenario", required=True, help="scenario name(s), comma-separated "
-                   "(mobo, humaneva, s1, s2, s3)")
+    p.add_argument("--scenario", help="scenario name(s), comma-separated "
+                   "(mobo, humaneva, s1, s2, s3); optional with --motion")
+    p.add_argument("--motion", help="recorded walk(s) to score like a scenario: .npz motion "
+                   "file(s) with 'joints' (T, 13, 3) and 'fps', comma-separated")
+    p.add_argument("--distance", type=float, default=30.0, help="with --motion: ground distance "
+                   "(m) of the hovering camera south of the path's centre (default 30)")
+    p.add_argument("--control", action="store_true", help="with --motion: also score the "
+                   "same-path control (the parametric walker on the recording's own path and "
+                   "timing), to separate the cost of real motion from the cost of the path")
     p.add_argument("--height", help="camera height(s) in m, comma-separated (s2: 10,20,30,40)")
     p.add_argument("--seed", type=int, default=0, help="scenario seed (default 0)")
     p.add_argument("--frames", type=int, help="render only the first N frames (quick runs)")
@@ -60,10 +67,19 @@ def add_arguments(p):
 
 def run(args) -> int:
     from hmmgait.decode import registry
-    from hmmgait.evaluation import decode_and_score, format_table, prepare_scenario
+    from hmmgait.evaluation import decode_and_score, format_table, prepare_motion, prepare_scenario
     from hmmgait.states import DEFAULT_STATE_SPACE as SS
 
-    scenarios = parse_list(args.scenario, "--scenario")
+    scenarios = parse_list(args.scenario, "--scenario") or []
+    motions = parse_list(getattr(args, "motion", None), "--motion") or []
+    if not scenarios and not motions:
+        raise HmmgaitError("give --scenario NAME[,NAME…] and/or --motion FILE.npz[,FILE…]")
+    if getattr(args, "control", False) and not motions:
+        raise HmmgaitError("--control needs --motion (it is the same-path control of a recording)")
+    if motions and not (math.isfinite(args.distance) and args.distance > 0):
+        raise HmmgaitError(f"--distance must be a positive number of metres, got {args.distance:g}")
+    for m in motions:
+        _check_motion(m)
     heights = parse_list(args.height, "--height", float) or [None]
     decoders = parse_list(args.decoders, "--decoders") or registry.available()
     for d in decoders:
@@ -99,6 +115,18 @@ def run(args) -> int:
             records += recs
             if args.out:
                 _write_outputs(Path(args.out), prepared, decs, trajs)
+    for m in motions:
+        for h in heights:
+            for control in ((False, True) if args.control else (False,)):
+                prepared = prepare_motion(m, height=10.0 if h is None else h,
+                                          distance=args.distance, seed=args.seed,
+                                          control=control, perspective=args.perspective,
+                                          progress=progress)
+                recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
+                                                     init_state=init_state, seed=args.seed)
+                records += recs
+                if args.out:
+                    _write_outputs(Path(args.out), prepared, decs, trajs)
     print(format_table(records))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -122,6 +150,15 @@ def _check_scenarios(scenarios, heights, frames) -> None:
         raise HmmgaitError(f"--frames must be ≥ 1, got {frames}")
 
 
+def _check_motion(path) -> None:
+    """A motion file is read (and refused with its name) before the bank is trained."""
+    from hmmgait.synth.motion import load_motion
+    if not Path(path).is_file():
+        raise HmmgaitError(f"--motion: no such file {path} (expected an .npz with 'joints' "
+                           f"(T, 13, 3) and 'fps')")
+    load_motion(path)
+
+
 def _load_models(models, progress):
     from hmmgait.workflow import default_bank
     if models is None:
@@ -137,7 +174,8 @@ def _write_outputs(out: Path, prepared, decodings, trajectories):
     from hmmgait.evaluation_plots import plot_comparison, plot_confusions
     from hmmgait.outputs import write_decode_csv
 
-    tag = prepared.scenario + ("" if prepared.height is None else f"-h{prepared.height:g}")
+    tag = prepared.scenario.replace(":", "-") + ("" if prepared.height is None
+                                                 else f"-h{prepared.height:g}")
     out.mkdir(parents=True, exist_ok=True)
     for name, dec in decodings.items():
         write_decode_csv(out / f"{tag}-{name}.csv", dec, trajectories[name])

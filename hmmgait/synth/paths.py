@@ -155,6 +155,33 @@ def random_smooth(length: float, max_curvature: float = 0.25, seed: int = 0,
                           np.deg2rad(heading_deg), "random")
 
 
+def from_points(xy, name: str = "recorded") -> Path:
+    """A path through recorded ground points (N, 2), e.g. a capture's smoothed pelvis track.
+
+    The points are joined by straight segments and resampled every 1 cm;
+    the heading is the segments' direction, smoothed over ±10 cm so that
+    the curvature (and the walker's lean into turns) stays finite.
+    Repeated points (standing still) are dropped.
+    """
+    p = np.asarray(xy, float)
+    if p.ndim != 2 or p.shape[1] != 2 or not np.all(np.isfinite(p)):
+        raise ValueError(f"points must be a finite (N, 2) array, got shape {p.shape}")
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    p = np.vstack([p[:1], p[1:][seg > 1e-6]])
+    s_pts = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    if p.shape[0] < 2 or s_pts[-1] <= _STEP:
+        raise ValueError("points must span more than 1 cm of ground to make a path")
+    s = np.linspace(0.0, s_pts[-1], max(int(np.ceil(s_pts[-1] / _STEP)), 2) + 1)
+    dense = np.stack([np.interp(s, s_pts, p[:, 0]), np.interp(s, s_pts, p[:, 1])], -1)
+    d = np.gradient(dense, axis=0)
+    half = 10
+    k = np.ones(2 * half + 1) / (2 * half + 1)
+    d = np.stack([np.convolve(np.pad(d[:, i], half, mode="edge"), k, mode="valid")
+                  for i in range(2)], -1)
+    theta = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    return Path(s=s, xy=dense, theta=theta, name=name)
+
+
 def self_crossings(xy: np.ndarray) -> int:
     """Number of proper crossings between non-adjacent segments of a polyline (N, 2).
 

@@ -43,7 +43,7 @@ from hmmgait.synth.groundtruth import graph_violation_rate, labels_table, transi
 from hmmgait.synth.render import Renderer
 from hmmgait.synth.io import FrameWriter
 from hmmgait.synth.result import FrameStack, SynthResult
-from hmmgait.synth.walker import Motion, Subject, draw_subject, walk_path
+from hmmgait.synth.walker import Motion, Subject, draw_subject, walk_path, walk_track
 
 FPS = 30.0
 TRAIN_SUBJECTS = 6
@@ -383,14 +383,51 @@ def generate(name: str, height: float | None = None, seed: int = 0, out=None,
     return result
 
 
+def motion_control(motion: Motion, joints: np.ndarray) -> tuple[Motion, Subject]:
+    """The parametric walker on a recorded walk's own path and timing (the *same-path control*).
+
+    The recorded pelvis track, smoothed over one gait cycle (so the sway is
+    not taken for the path), becomes the path; the recorded phase (from the
+    heel strikes) and the pelvis's progress along that path become the
+    walker's timing; stature, cadence and step length are the recording's
+    medians.  Scoring the control beside the recording separates what real
+    motion costs from what its path costs.
+    """
+    fps = motion.fps
+    rate = np.gradient(motion.phase) * fps                      # cycles / s
+    cycle_frames = max(int(round(fps / max(float(np.median(rate)), 1e-3))), 1)
+    track = _smooth_track(motion.position, cycle_frames)
+    p = paths.from_points(track, name="recorded path")
+    s_pelvis = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(track, axis=0), axis=1))])
+    stride = float(np.median(np.gradient(s_pelvis) * fps / np.maximum(rate, 1e-3)))
+    stature = float(np.median(joints[:, 12, 2] - joints[:, :2, 2].min(1))) / 0.935
+    subj = Subject(height=max(stature, 1.0), cadence=120.0 * float(np.median(rate)),
+                   step_length=max(stride / 2, 0.2))
+    ctrl = walk_track(p, subj, motion.phase, s_pelvis, fps)
+    return ctrl, subj
+
+
+def _smooth_track(xy: np.ndarray, n: int) -> np.ndarray:
+    """(T, 2) positions averaged over a centred window of ``n`` frames (edges: shorter windows)."""
+    xy = np.asarray(xy, float)
+    c = np.vstack([np.zeros((1, 2)), np.cumsum(xy, axis=0)])
+    T, h = len(xy), n // 2
+    lo = np.clip(np.arange(T) - h, 0, T)
+    hi = np.clip(np.arange(T) + (n - h), 0, T)
+    return (c[hi] - c[lo]) / (hi - lo)[:, None]
+
+
 def generate_motion(joints, fps: float, *, height: float = 10.0, distance: float = 30.0,
                     seed: int = 0, out=None, progress: bool = True, rgb: bool = True,
-                    source: str = "motion") -> SynthResult:
+                    source: str = "motion", control: bool = False) -> SynthResult:
     """Render a recorded motion (T, 13, 3) through a hovering camera (DESIGN.md ``--motion``).
 
     The camera hovers ``height`` m up, ``distance`` m south of the path's
     centre, looking along +y at the centre; labels come from the motion
-    (:mod:`hmmgait.synth.motion`: phase from the feet, heading from the hips).
+    (:mod:`hmmgait.synth.motion`: phase from the heel strikes, heading from
+    the hips).  With ``control`` the parametric walker is rendered instead,
+    on the recording's own path and timing (:func:`motion_control`), through
+    the same camera.
     """
     from hmmgait.synth.motion import motion_from_joints
     joints = np.asarray(joints, float)
@@ -401,14 +438,20 @@ def generate_motion(joints, fps: float, *, height: float = 10.0, distance: float
     xy = motion.position
     centre = (xy.min(0) + xy.max(0)) / 2
     camera = cam.hovering(centre, height, distance, T)
-    stature = float(np.median(joints[:, 12, 2] - joints[:, :2, 2].min(1))) / 0.935 + 0.0
-    subj = Subject(height=max(stature, 1.0))
+    if control:
+        motion, subj = motion_control(motion, joints)
+        joints = motion.joints
+    else:
+        stature = float(np.median(joints[:, 12, 2] - joints[:, :2, 2].min(1))) / 0.935
+        subj = Subject(height=max(stature, 1.0))
     setup = _Setup(motion, camera, subj, np.zeros((0, 2)), {})
-    masks, fr = _render(setup, seed=int(seed), rgb=rgb, out=out, progress=progress, desc="motion")
+    masks, fr = _render(setup, seed=int(seed), rgb=rgb, out=out, progress=progress,
+                        desc="control" if control else "motion")
     labels = _labels(motion, camera)
-    info = {"scenario": "motion", "source": str(source), "height": float(height),
-            "distance": float(distance), "seed": int(seed), "subjects": [subj.to_dict()],
-            "phase_method": "foot strikes (hmmgait.synth.motion)",
+    info = {"scenario": "motion-control" if control else "motion", "source": str(source),
+            "height": float(height), "distance": float(distance), "seed": int(seed),
+            "subjects": [subj.to_dict()],
+            "phase_method": "heel strikes, coordinate-based (hmmgait.synth.motion)",
             "transitions": transition_summary(labels["state"]),
             "graph_violation_rate": graph_violation_rate(labels["state"])}
     result = SynthResult(masks=masks, frames=fr, labels=labels, camera=camera.to_dict(),

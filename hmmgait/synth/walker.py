@@ -326,7 +326,7 @@ class Motion:
 
 def walk_path(path, subj: Subject, n_frames: int, fps: float = 30.0, *,
               phase0: float = 0.0, start: float = 0.0, in_place: bool = False) -> Motion:
-    """The walker following ``path`` for ``n_frames`` frames.
+    """The walker following ``path`` for ``n_frames`` frames at its own cadence and speed.
 
     Parameters
     ----------
@@ -347,9 +347,28 @@ def walk_path(path, subj: Subject, n_frames: int, fps: float = 30.0, *,
     t = np.arange(n_frames) / float(fps)
     phase = phase0 + subj.cycle_rate * t
     s_pelvis = np.full(n_frames, float(start)) if in_place else start + subj.speed * t
+    return walk_track(path, subj, phase, s_pelvis, fps, in_place=in_place)
+
+
+def walk_track(path, subj: Subject, phase, s_pelvis, fps: float = 30.0, *,
+               in_place: bool = False) -> Motion:
+    """The walker on ``path`` with a given timing: phase (T,) cycles and pelvis arc length (T,) m.
+
+    :func:`walk_path` is the constant-cadence, constant-speed case.  With a
+    recorded timing (phase from a capture's heel strikes, arc length along
+    its pelvis path) the stance foot slides by as much as the recorded
+    stride differs from ``2 × subj.step_length``.
+    """
+    phase = np.asarray(phase, float)
+    s_pelvis = np.asarray(s_pelvis, float)
+    n_frames = phase.shape[0]
+    if n_frames < 1 or s_pelvis.shape != phase.shape:
+        raise ValueError(f"phase and s_pelvis must be (T ≥ 1,) arrays of one length, got "
+                         f"{phase.shape} and {s_pelvis.shape}")
     kappa = np.zeros(n_frames) if in_place else path.curvature(s_pelvis)
     local = local_walk(phase, subj, kappa)
     if in_place:
+        start = float(s_pelvis[0])
         origin = path.point(np.array([start]))[0]
         ang = float(path.heading(np.array([start]))[0])
         fwd = np.array([np.cos(ang), np.sin(ang)])
