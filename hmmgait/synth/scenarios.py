@@ -47,7 +47,8 @@ from hmmgait.synth.walker import Motion, Subject, draw_subject, walk_path, walk_
 
 FPS = 30.0
 TRAIN_SUBJECTS = 6
-TRAIN_PER_CLASS = 16
+TRAIN_VARIED = 60
+TRAIN_PER_CLASS = 32
 TEST_CADENCE = (92.0, 126.0)
 TRAIN_CADENCE = (100.0, 118.0)
 
@@ -174,10 +175,58 @@ def _render(setup: _Setup, *, seed: int, rgb: bool, out, progress: bool, desc: s
     return masks, (frames if out is None else FrameStack(written, (w, h)))
 
 
+@dataclass
+class _TrainGroup:
+    """One training source sequence: a subject walking one path, its camera and labels."""
+
+    subject: Subject
+    clockwise: bool
+    motion: Motion
+    labels: dict
+    camera: cam.CameraTrack        # fixed (one frame); hovering at the preset's height
+    kind: str                      # "circle r=5 m" (the paper's set-up) or the varied path
+    markers: np.ndarray
+    distance: float                # m, ground distance of the camera south of the walk's centre
+
+
+def _varied_path(rng: np.random.Generator, subj: Subject):
+    """A path for a varied training walk: tight or wide circles, figure 8s, straight
+    lines in any direction (end-on walks towards and away from the camera
+    included) and smooth random curves with turns down to ≈ 1.2 m radius."""
+    kind = ("circle", "figure8", "straight", "random")[int(rng.integers(4))]
+    if kind == "circle":
+        r = float(np.exp(rng.uniform(np.log(1.2), np.log(8.0))))
+        cw = bool(rng.integers(2))
+        return paths.circle(r, clockwise=cw, start_angle_deg=rng.uniform(0, 360), turns=3.0), \
+            f"circle r={r:.1f} m", cw, 1.1 * 2 * np.pi * r
+    if kind == "figure8":
+        r = float(rng.uniform(1.5, 4.0))
+        return paths.figure8(r, heading_deg=rng.uniform(0, 360), repeats=2.0), \
+            f"figure 8 r={r:.1f} m", False, 2.2 * 2 * np.pi * r
+    if kind == "straight":
+        ang = float(rng.uniform(0, 360))
+        d = np.array([np.cos(np.deg2rad(ang)), np.sin(np.deg2rad(ang))])
+        return paths.straight(30.0, start=tuple(-7.0 * d), heading_deg=ang), \
+            f"straight heading {ang:.0f}°", False, 14.0
+    k = float(rng.uniform(0.25, 0.8))
+    return paths.random_smooth(60.0, k, seed=int(rng.integers(2 ** 31)), correlation_m=2.0), \
+        f"random curves |κ| ≤ {k:.2f}/m", False, 25.0
+
+
 def _train_groups(seed: int, height: float) -> list:
-    """The training sequences: (subject, clockwise, motion, labels) × 2 per subject."""
-    camera0 = cam.hovering((0.0, 0.0), height, 30.0, 1)
+    """The training sequences.
+
+    * The paper's set-up: ``TRAIN_SUBJECTS`` walkers × (anticlockwise,
+      clockwise) laps of the r=5 m circle seen from d=30 m.
+    * Varied walks (``TRAIN_VARIED`` of them): walkers at 0.7–2.2 m/s with
+      the gait that goes with the speed (:func:`draw_walker`) on tight and
+      wide circles, figure 8s, straight lines in every direction and random
+      curves, each seen from a hovering camera ``height`` m up at a ground
+      distance of 25–40 m south of the walk (elevations 14–22° at h=10).
+    """
+    from hmmgait.synth.walker import draw_walker
     groups = []
+    camera0 = cam.hovering((0.0, 0.0), height, 30.0, 1)
     for i in range(TRAIN_SUBJECTS):
         rng = _rng("train-subject", seed, i)
         subj = draw_subject(rng, cadence_range=TRAIN_CADENCE)
@@ -186,7 +235,20 @@ def _train_groups(seed: int, height: float) -> list:
             n = int(np.ceil(p.length / subj.speed * FPS * 0.7)) + 1   # ≈ 1.05 laps
             m = walk_path(p, subj, n, FPS, phase0=rng.uniform(0, 1))
             lab = labels_table(m.phase, m.heading, m.position, np.tile(camera0.positions[0, :2], (n, 1)))
-            groups.append((subj, clockwise, m, lab))
+            groups.append(_TrainGroup(subj, clockwise, m, lab, camera0, "circle r=5 m",
+                                      _markers(paths.circle(5.0)), 30.0))
+    for i in range(TRAIN_VARIED):
+        rng = _rng("train-varied", seed, i)
+        subj = draw_walker(rng)
+        p, kind, clockwise, length = _varied_path(rng, subj)
+        n = int(np.ceil(length / subj.speed * FPS)) + 1
+        m = walk_path(p, subj, n, FPS, phase0=rng.uniform(0, 1))
+        centre = (m.position.min(0) + m.position.max(0)) / 2
+        distance = float(rng.uniform(25.0, 40.0))
+        camera = cam.hovering(centre, height, distance, 1)
+        lab = labels_table(m.phase, m.heading, m.position, np.tile(camera.positions[0, :2], (n, 1)))
+        groups.append(_TrainGroup(subj, clockwise, m, lab, camera, kind, np.zeros((0, 2)),
+                                  distance))
     return groups
 
 
@@ -194,30 +256,35 @@ def train_sequences(seed: int = 0, height: float = 10.0, out=None, rgb: bool = T
                     progress: bool = True, frames: int | None = None):
     """The ``train`` preset's source videos, one :class:`SynthResult` at a time.
 
-    Six training subjects × (anticlockwise, clockwise) laps of the r=5 m
-    circle seen from d=30 m: 12 continuous sequences, ≈ 8800 frames in all
-    (the issue's "colour set").  With ``out``, sequence k is written to
-    ``out/seq{k:02d}_subject{i}_{ccw|cw}`` as a synth folder.  A generator, so
-    only one sequence's masks (≈ 0.7 GB) are in memory at a time; ``frames``
-    truncates each sequence (tests, demos).
+    First the paper's set-up (six training subjects × anticlockwise and
+    clockwise laps of the r=5 m circle seen from d=30 m: 12 sequences), then
+    the varied walks of :func:`_train_groups`.  With ``out``, sequence k is
+    written to ``out/seq{k:02d}_…`` as a synth folder.  A generator, so
+    only one sequence's masks are in memory at a time; ``frames`` truncates
+    each sequence (tests, demos).
     """
     _check("train", height, frames)
-    for g, (subj, clockwise, m, lab) in enumerate(_train_groups(int(seed), float(height))):
+    for g, grp in enumerate(_train_groups(int(seed), float(height))):
+        m, lab = grp.motion, grp.labels
         if frames is not None:
             m = m.take(slice(0, int(frames)))
             lab = {k: v[:int(frames)] for k, v in lab.items()}
         T = len(m)
-        camera = cam.hovering((0.0, 0.0), height, 30.0, T)
-        setup = _Setup(m, camera, subj, _markers(paths.circle(5.0)), {})
-        name = f"seq{g:02d}_subject{g // 2}_{'cw' if clockwise else 'ccw'}"
+        c0 = grp.camera
+        camera = _repeat_camera(c0, T)
+        setup = _Setup(m, camera, grp.subject, grp.markers, {})
+        if grp.kind == "circle r=5 m":
+            name = f"seq{g:02d}_subject{g // 2}_{'cw' if grp.clockwise else 'ccw'}"
+        else:
+            name = f"seq{g:02d}_varied"
         d = None if out is None else Path(out) / name
         if d is not None:
             d.mkdir(parents=True, exist_ok=True)
         masks, fr = _render(setup, seed=int(seed) * 1000 + g, rgb=rgb, out=d, progress=progress,
                             desc=name, texture_seed=int(seed))
         info = {"scenario": "train-sequence", "sequence": g, "height": float(height),
-                "seed": int(seed), "distance": 30.0, "clockwise": bool(clockwise),
-                "subjects": [subj.to_dict()], "path": "circle r=5 m",
+                "seed": int(seed), "distance": grp.distance, "clockwise": bool(grp.clockwise),
+                "subjects": [grp.subject.to_dict()], "path": grp.kind,
                 "transitions": transition_summary(lab["state"]),
                 "graph_violation_rate": graph_violation_rate(lab["state"])}
         result = SynthResult(masks=masks, frames=fr, labels=lab, camera=camera.to_dict(),
@@ -228,8 +295,13 @@ def train_sequences(seed: int = 0, height: float = 10.0, out=None, rgb: bool = T
         yield result
 
 
+def _repeat_camera(c: cam.CameraTrack, n: int) -> cam.CameraTrack:
+    """A fixed one-frame camera as an ``n``-frame track."""
+    return c.take(np.zeros(n, dtype=np.int64))
+
+
 def _train(seed: int, height: float, n_select, rgb: bool, out, progress: bool) -> SynthResult:
-    """Stratified selection from training subjects on clockwise and anticlockwise circles."""
+    """Stratified selection from the training sequences (:func:`_train_groups`)."""
     sp = DEFAULT_STATE_SPACE
     groups = _train_groups(seed, height)
     # candidates per class, stratified into 4 heading sub-bins of 11.25°
@@ -237,14 +309,14 @@ def _train(seed: int, height: float, n_select, rgb: bool, out, progress: bool) -
     picks = {s: [] for s in range(sp.n_states)}
     for s in range(sp.n_states):
         cands = []
-        for g, (_, _, _, lab) in enumerate(groups):
-            idx = np.flatnonzero(lab["state"] == s)
+        for g, grp in enumerate(groups):
+            idx = np.flatnonzero(grp.labels["state"] == s)
             cands += [(g, int(i)) for i in idx]
         if not cands:
             continue
         v = sp.view(s)
         centre = (v - 5) * 45.0
-        offs = [((groups[g][3]["heading_deg"][i] - centre + 180) % 360) - 180 for g, i in cands]
+        offs = [((groups[g].labels["heading_deg"][i] - centre + 180) % 360) - 180 for g, i in cands]
         sub = np.clip(((np.asarray(offs) + 22.5) // 11.25).astype(int), 0, 3)
         buckets = [[c for c, b in zip(cands, sub) if b == k] for k in range(4)]
         for b in buckets:
@@ -265,9 +337,9 @@ def _train(seed: int, height: float, n_select, rgb: bool, out, progress: bool) -
     if n_select is not None:
         order = order[:int(n_select)]
     T = len(order)
-    joints = np.stack([groups[g][2].joints[i] for g, i in order])
-    heading = np.array([groups[g][2].heading[i] for g, i in order])
-    labels = {c: np.array([groups[g][3][c][i] for g, i in order]) for c in groups[0][3]}
+    joints = np.stack([groups[g].motion.joints[i] for g, i in order])
+    heading = np.array([groups[g].motion.heading[i] for g, i in order])
+    labels = {c: np.array([groups[g].labels[c][i] for g, i in order]) for c in groups[0].labels}
     labels["frame"] = np.arange(1, T + 1)
     camera = cam.hovering((0.0, 0.0), height, 30.0, T)
     w, h = camera.image_size
@@ -280,9 +352,9 @@ def _train(seed: int, height: float, n_select, rgb: bool, out, progress: bool) -
         for t in progress_bar(range(T), T, "train", progress):
             g, i = order[t]
             if g not in renderers:
-                renderers[g] = Renderer(camera, _shape(groups[g][0]), seed=seed * 1000 + g,
-                                        markers_xy=_markers(paths.circle(5.0)),
-                                        texture_seed=seed)
+                renderers[g] = Renderer(_repeat_camera(groups[g].camera, T),
+                                        _shape(groups[g].subject), seed=seed * 1000 + g,
+                                        markers_xy=groups[g].markers, texture_seed=seed)
             r = renderers[g]
             if rgb:
                 img, masks[t] = r.frame(joints[t], heading[t], t, FPS)
@@ -294,21 +366,31 @@ def _train(seed: int, height: float, n_select, rgb: bool, out, progress: bool) -
                 masks[t] = r.silhouette(joints[t], heading[t], t)
     if rgb and out is not None:
         frames = FrameStack(written, (w, h))
-    source_rates = [graph_violation_rate(lab["state"]) for *_, lab in groups]
-    n_source = int(sum(len(lab["state"]) for *_, lab in groups))
+    source_rates = [graph_violation_rate(grp.labels["state"]) for grp in groups]
+    n_source = int(sum(len(grp.labels["state"]) for grp in groups))
     counts = np.bincount(labels["state"], minlength=sp.n_states)
+    subjects, subject_of = [], {}
+    for g, grp in enumerate(groups):
+        key = id(grp.subject) if grp.kind != "circle r=5 m" else ("paper", g // 2)
+        if key not in subject_of:
+            subject_of[key] = len(subjects)
+            subjects.append(grp.subject.to_dict())
+        subject_of[g] = subject_of[key]
     info = {"scenario": "train", "height": float(height), "seed": int(seed),
-            "distance": 30.0, "path": "circle r=5 m, clockwise and anticlockwise",
-            "subjects": [groups[g][0].to_dict() for g in range(0, len(groups), 2)],
+            "distance": 30.0,
+            "path": "circle r=5 m (clockwise and anticlockwise) and varied walks",
+            "subjects": subjects,
             "source_frames": n_source,
             "classes_covered": int(np.count_nonzero(counts)),
             "min_per_class": int(counts.min()),
             # the selection is not a sequence: report its source sequences' rate
             "graph_violation_rate": float(np.mean(source_rates)),
-            "source_transitions": [transition_summary(lab["state"]) for *_, lab in groups],
+            "source_transitions": [transition_summary(grp.labels["state"]) for grp in groups],
+            "source_paths": [grp.kind for grp in groups],
+            "source_distances_m": [grp.distance for grp in groups],
             "selection": {"group": [g for g, _ in order], "source_frame": [i for _, i in order],
-                          "subject": [g // 2 for g, _ in order],
-                          "clockwise": [bool(groups[g][1]) for g, _ in order]}}
+                          "subject": [subject_of[g] for g, _ in order],
+                          "clockwise": [bool(groups[g].clockwise) for g, _ in order]}}
     return SynthResult(masks=masks, frames=frames, labels=labels, camera=camera.to_dict(),
                        fps=FPS, info=info, joints=joints)
 

@@ -74,6 +74,8 @@ class Subject:
     lateral_sway_m: float = 0.02
     trunk_lean_deg: float = 3.0
     clearance_m: float = 0.05
+    step_width_frac: float = 0.8    # feet's lateral offset from the midline / hip half-width
+    elbow_flex_deg: float = 20.0    # resting elbow flexion (more when walking fast)
 
     @property
     def speed(self) -> float:
@@ -123,6 +125,42 @@ def draw_subject(rng: np.random.Generator, *, cadence_range=(100.0, 120.0)) -> S
         lateral_sway_m=float(rng.uniform(0.015, 0.03)),
         trunk_lean_deg=float(rng.uniform(1.0, 5.0)),
         clearance_m=float(rng.uniform(0.04, 0.07)),
+    )
+
+
+def draw_walker(rng: np.random.Generator, *, speed_range=(0.7, 2.2)) -> Subject:
+    """A random adult walking at a random speed, with gait parameters that follow it.
+
+    Real walkers reach higher speeds with both longer steps and a higher
+    cadence (step length ∝ v^0.7 at a given stature, from ≈ 0.26 × height
+    at 0.7 m/s to ≈ 0.55 × height at 2.2 m/s; cadence ≈ 90–135 steps/min,
+    as measured on the figure-8 capture: 0.58 × height at 123), and at higher
+    speed spend less of the cycle in stance, swing the arms wider with the
+    elbows more bent, lean the trunk further and rotate the pelvis more.
+    Body proportions, build and clothing are drawn as in
+    :func:`draw_subject`, over wider ranges (slim to broad, tight to loose),
+    and so are the step width and each person's deviations from the trends.
+    """
+    base = draw_subject(rng)
+    v = float(rng.uniform(*speed_range))
+    x = (v - 0.7) / 1.5                                   # 0 slow … 1 fast
+    # a 1.75 m adult's comfortable 1.35 m/s; taller people reach a speed with longer steps
+    v_rel = v / (1.35 * base.height / 1.75)
+    step = 0.41 * base.height * v_rel ** 0.7 * float(rng.uniform(0.92, 1.08))
+    return replace(
+        base,
+        thickness=float(rng.uniform(0.8, 1.3)),
+        looseness=float(rng.uniform(0.0, 0.4)),
+        cadence=60.0 * v / step,
+        step_length=float(step),
+        stance_fraction=float(np.clip(0.64 - 0.06 * x + rng.normal(0, 0.01), 0.55, 0.67)),
+        arm_swing_deg=float(np.clip(12 + 20 * x + rng.normal(0, 5), 5, 40)),
+        elbow_flex_deg=float(np.clip(15 + 35 * x + rng.normal(0, 8), 5, 70)),
+        pelvis_rotation_deg=float(np.clip(3 + 6 * x + rng.normal(0, 1.5), 1, 12)),
+        trunk_lean_deg=float(np.clip(2 + 5 * x + rng.normal(0, 1.5), 0, 10)),
+        lateral_sway_m=float(rng.uniform(0.01, 0.035)),
+        clearance_m=float(rng.uniform(0.03, 0.08)),
+        step_width_frac=float(rng.uniform(0.5, 1.3)),
     )
 
 
@@ -222,7 +260,7 @@ def local_walk(phase, subj: Subject, curvature=None):
     # feet (internal cycle): right strikes at 0, left at 0.5
     du_r, z_r = _foot_local(phase, subj)
     du_l, z_l = _foot_local(phase + 0.5, subj)
-    foot_w = 0.8 * subj.hip_half_width
+    foot_w = subj.step_width_frac * subj.hip_half_width
     right_foot = np.stack([du_r, np.full(T, -foot_w), z_r], -1)
     left_foot = np.stack([du_l, np.full(T, foot_w), z_l], -1)
 
@@ -275,7 +313,7 @@ def local_walk(phase, subj: Subject, curvature=None):
     arms = []
     for side, sh in ((1.0, left_sh), (-1.0, right_sh)):
         swing = side * amp * np.cos(two_pi_phi)
-        flex = np.deg2rad(20.0) + np.deg2rad(15.0) * np.maximum(0.0, np.sin(swing))
+        flex = np.deg2rad(subj.elbow_flex_deg) + np.deg2rad(15.0) * np.maximum(0.0, np.sin(swing))
         abd = np.deg2rad(9.0)
         upper = np.stack([np.sin(swing), np.full(T, side * np.sin(abd)), -np.cos(swing)], -1)
         fore = np.stack([np.sin(swing + flex), np.full(T, side * np.sin(abd)),
