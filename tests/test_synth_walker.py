@@ -149,15 +149,16 @@ def test_walker_resembles_real_motion_capture_pose_by_pose(reference):
 
 
 def test_walker_leans_into_turns():
-    """On a circle the head leans towards the centre by ≈ atan(v²κ/g)."""
+    """On a circle the head leans towards the centre by half of atan(v²κ/g) (feet do the rest)."""
     subj = Subject(cadence=120.0, step_length=0.8)        # 1.6 m/s
     phase = np.linspace(0, 1, 16, endpoint=False)
     r = 3.0
     straight = local_walk(phase, subj)
     left = local_walk(phase, subj, curvature=np.full(16, 1 / r))
     right = local_walk(phase, subj, curvature=np.full(16, -1 / r))
-    lean = np.arctan(subj.speed ** 2 / r / 9.81)
+    from hmmgait.synth.walker import TURN_LEAN_SHARE
+    lean = TURN_LEAN_SHARE * np.arctan(subj.speed ** 2 / r / 9.81)
     dy = left[:, 12, 1] - straight[:, 12, 1]
     np.testing.assert_allclose(dy, left[:, 12, 2] * np.tan(lean), rtol=1e-9)
-    assert np.all(dy > 0.1) and np.all(right[:, 12, 1] - straight[:, 12, 1] < -0.1)
+    assert np.all(dy > 0.05) and np.all(right[:, 12, 1] - straight[:, 12, 1] < -0.05)
     np.testing.assert_allclose(left[:, :2, 1], straight[:, :2, 1], atol=0.02)   # feet stay

@@ -183,6 +183,47 @@ def phase_from_feet(joints: np.ndarray, fps: float, heading: np.ndarray | None =
     return phase_from_events(ev["left_strike"], ev["right_strike"], np.asarray(joints).shape[0])
 
 
+#: Head-joint height above the shoulder line, as a share of stature, below
+#: which a recording's head joint is taken to be the base of the skull (BVH
+#: "Head") rather than the head's centre (DESIGN.md, the walker: 0.117).
+SKULL_BASE_BELOW = 0.085
+_HEAD_CENTRE_ABOVE_SHOULDERS = 0.935 - 0.818      # the walker's proportions
+
+
+def recorded_stature(joints: np.ndarray) -> float:
+    """Stature (m) of a recorded walker from its hip height (hip joints ≈ 0.53 of stature).
+
+    The hips, not the head joint, because recordings disagree on where
+    the head joint is (BVH skeletons put it at the base of the skull); the
+    factor 0.99 allows for the slightly bent stance leg of walking.
+    """
+    j = np.asarray(joints, float)
+    ground = np.percentile(j[:, :2, 2], 2)
+    hip = np.median((j[:, 4, 2] + j[:, 5, 2]) / 2) - ground
+    return float(hip / (0.53 * 0.99))
+
+
+def head_to_centre(joints: np.ndarray, stature: float | None = None) -> tuple[np.ndarray, bool]:
+    """Joints with the head joint moved to the head's centre if it sits at the skull base.
+
+    A recording whose head joint is less than ``SKULL_BASE_BELOW`` × stature
+    above the shoulders has it at the base of the skull; the renderer draws
+    the head around joint 13 as the head's centre, so the joint is moved up
+    along the shoulders→head direction to the walker's proportion (0.117 ×
+    stature).  Returns ``(joints, moved)``.
+    """
+    j = np.array(joints, float)
+    H = recorded_stature(j) if stature is None else float(stature)
+    sh = (j[:, 10] + j[:, 11]) / 2
+    up = j[:, 12] - sh
+    above = float(np.median(up[:, 2])) / H
+    if above >= SKULL_BASE_BELOW:
+        return j, False
+    norm = np.maximum(np.linalg.norm(up, axis=-1, keepdims=True), 1e-6)
+    j[:, 12] = sh + up / norm * (_HEAD_CENTRE_ABOVE_SHOULDERS * H)
+    return j, True
+
+
 def motion_from_joints(joints: np.ndarray, fps: float) -> Motion:
     """A :class:`Motion` from recorded joints: phase from the feet, heading from the hips."""
     joints = np.asarray(joints, float)

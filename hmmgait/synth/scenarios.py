@@ -482,11 +482,17 @@ def motion_control(motion: Motion, joints: np.ndarray) -> tuple[Motion, Subject]
     p = paths.from_points(track, name="recorded path")
     s_pelvis = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(track, axis=0), axis=1))])
     stride = float(np.median(np.gradient(s_pelvis) * fps / np.maximum(rate, 1e-3)))
-    stature = float(np.median(joints[:, 12, 2] - joints[:, :2, 2].min(1))) / 0.935
+    from hmmgait.synth.motion import recorded_stature
+    stature = recorded_stature(joints)
     subj = Subject(height=max(stature, 1.0), cadence=120.0 * float(np.median(rate)),
                    step_length=max(stride / 2, 0.2))
     ctrl = walk_track(p, subj, motion.phase, s_pelvis, fps)
     return ctrl, subj
+
+
+def _half_width(joints: np.ndarray, left: int, right: int) -> float:
+    """Median half-distance (m) between a left and a right joint of a recording."""
+    return float(np.median(np.linalg.norm(joints[:, left] - joints[:, right], axis=-1)) / 2)
 
 
 def _smooth_track(xy: np.ndarray, n: int) -> np.ndarray:
@@ -520,12 +526,21 @@ def generate_motion(joints, fps: float, *, height: float = 10.0, distance: float
     xy = motion.position
     centre = (xy.min(0) + xy.max(0)) / 2
     camera = cam.hovering(centre, height, distance, T)
+    from hmmgait.synth.motion import head_to_centre, recorded_stature
+    stature = recorded_stature(joints)
     if control:
         motion, subj = motion_control(motion, joints)
         joints = motion.joints
+        head_moved = False
     else:
-        stature = float(np.median(joints[:, 12, 2] - joints[:, :2, 2].min(1))) / 0.935
-        subj = Subject(height=max(stature, 1.0))
+        # draw the recorded body as it is: stature from the hips, the head
+        # around its centre (a BVH head joint is the skull base), the
+        # recording's own hip and shoulder widths
+        joints, head_moved = head_to_centre(joints, stature)
+        motion = replace(motion, joints=joints)
+        subj = Subject(height=max(stature, 1.0),
+                       hip_half_width=_half_width(joints, 4, 5),
+                       shoulder_half_width=_half_width(joints, 10, 11))
     setup = _Setup(motion, camera, subj, np.zeros((0, 2)), {})
     masks, fr = _render(setup, seed=int(seed), rgb=rgb, out=out, progress=progress,
                         desc="control" if control else "motion")
@@ -534,6 +549,8 @@ def generate_motion(joints, fps: float, *, height: float = 10.0, distance: float
             "height": float(height), "distance": float(distance), "seed": int(seed),
             "subjects": [subj.to_dict()],
             "phase_method": "heel strikes, coordinate-based (hmmgait.synth.motion)",
+            "stature_m": stature, "head_joint": "moved from the skull base to the head's centre"
+            if head_moved else "as recorded",
             "transitions": transition_summary(labels["state"]),
             "graph_violation_rate": graph_violation_rate(labels["state"])}
     result = SynthResult(masks=masks, frames=fr, labels=labels, camera=camera.to_dict(),

@@ -42,6 +42,7 @@ JOINT_NAMES = ("left_foot", "right_foot", "left_knee", "right_knee", "left_hip",
                "left_shoulder", "right_shoulder", "head")
 N_JOINTS = 13
 GRAVITY = 9.81
+TURN_LEAN_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -147,9 +148,12 @@ def draw_walker(rng: np.random.Generator, *, speed_range=(0.7, 2.2)) -> Subject:
     # a 1.75 m adult's comfortable 1.35 m/s; taller people reach a speed with longer steps
     v_rel = v / (1.35 * base.height / 1.75)
     step = 0.41 * base.height * v_rel ** 0.7 * float(rng.uniform(0.92, 1.08))
+    sc = base.height / 1.75
     return replace(
         base,
-        thickness=float(rng.uniform(0.8, 1.3)),
+        hip_half_width=float(rng.uniform(0.08, 0.11)) * sc,
+        shoulder_half_width=float(rng.uniform(0.17, 0.23)) * sc,
+        thickness=float(rng.uniform(0.85, 1.35)),
         looseness=float(rng.uniform(0.0, 0.4)),
         cadence=60.0 * v / step,
         step_length=float(step),
@@ -329,8 +333,12 @@ def local_walk(phase, subj: Subject, curvature=None):
 
     joints = np.stack([left_foot, right_foot, left_knee, right_knee, left_hip, right_hip,
                        l_hand, r_hand, l_elbow, r_elbow, left_sh, right_sh, head], 1)
-    # lean into turns about the ground contact: w += z · tan(lean)
-    turn_lean = np.arctan(subj.speed ** 2 * kappa / GRAVITY)
+    # lean into turns about the ground contact: w += z · tan(lean).  Walkers
+    # meet the centripetal demand v²κ mostly by where they put their feet;
+    # the body leans by about half the angle a rigid pendulum would
+    # (tight turns at 2 m/s would otherwise tip it by 20°)
+    turn_lean = np.clip(TURN_LEAN_SHARE * np.arctan(subj.speed ** 2 * kappa / GRAVITY),
+                        -np.deg2rad(10.0), np.deg2rad(10.0))
     joints[..., 1] += joints[..., 2] * np.tan(turn_lean)[:, None]
     return joints
 
