@@ -77,6 +77,10 @@ class Subject:
     clearance_m: float = 0.05
     step_width_frac: float = 0.8    # feet's lateral offset from the midline / hip half-width
     elbow_flex_deg: float = 20.0    # resting elbow flexion (more when walking fast)
+    arm_centre_deg: float = 0.0     # mean forward angle of the upper arm (negative: held back)
+    arm_lead: float = 0.0           # cycles by which the arm swing leads the opposite leg
+    swing_skew: float = 1.0         # < 1: the swing foot moves forward early, lands slowly
+    leg_extension: float = 0.985    # pelvis height / full leg reach in stance (knee flexion)
 
     @property
     def speed(self) -> float:
@@ -159,7 +163,11 @@ def draw_walker(rng: np.random.Generator, *, speed_range=(0.7, 2.2)) -> Subject:
         step_length=float(step),
         stance_fraction=float(np.clip(0.64 - 0.06 * x + rng.normal(0, 0.01), 0.55, 0.67)),
         arm_swing_deg=float(np.clip(12 + 20 * x + rng.normal(0, 5), 5, 40)),
-        elbow_flex_deg=float(np.clip(15 + 35 * x + rng.normal(0, 8), 5, 70)),
+        elbow_flex_deg=float(np.clip(15 + 35 * x + rng.normal(0, 12), 5, 80)),
+        arm_centre_deg=float(rng.uniform(-15.0, 5.0)),
+        arm_lead=float(rng.uniform(0.0, 0.15)),
+        swing_skew=float(rng.uniform(0.6, 1.0)),
+        leg_extension=float(rng.uniform(0.965, 0.985)),
         pelvis_rotation_deg=float(np.clip(3 + 6 * x + rng.normal(0, 1.5), 1, 12)),
         trunk_lean_deg=float(np.clip(2 + 5 * x + rng.normal(0, 1.5), 0, 10)),
         lateral_sway_m=float(rng.uniform(0.01, 0.035)),
@@ -188,8 +196,11 @@ def _foot_local(c, subj: Subject):
     stance = c < beta
     u01 = (c - beta) / (1 - beta)
     rolled = roll * _minimum_jerk((c - 0.3) / (beta - 0.3))
+    # swing: real feet move forward early in swing (knee flexed, heel up)
+    # and decelerate through terminal swing; ``swing_skew`` < 1 does that
+    progress = _minimum_jerk(np.clip(u01, 0.0, 1.0) ** subj.swing_skew)
     du = np.where(stance, a - 2 * s * c + rolled,
-                  a - 2 * s * beta + roll + (2 * s - roll) * _minimum_jerk(u01) - 2 * s * (c - beta))
+                  a - 2 * s * beta + roll + (2 * s - roll) * progress - 2 * s * (c - beta))
     heel = heel_lift * _minimum_jerk((c - 0.35) / (beta - 0.35))
     swing_z = heel_lift * (1 - np.clip(u01, 0, 1)) ** 2 + \
         subj.clearance_m * np.sin(np.pi * np.clip(u01, 0, 1) ** 0.75)
@@ -276,7 +287,7 @@ def local_walk(phase, subj: Subject, curvature=None):
     hip_off_l = Rz @ np.array([0.0, subj.hip_half_width, 0.0])
     hip_off_r = Rz @ np.array([0.0, -subj.hip_half_width, 0.0])
     leg = thigh + shank
-    z_nominal = subj.ankle_frac * H + 0.985 * leg
+    z_nominal = subj.ankle_frac * H + subj.leg_extension * leg
     # the pelvis may rise only as far as the loaded leg(s) reach — from the
     # foot's strike to the other foot's strike: the walking bob.  In
     # pre-swing the foot rolls onto its toe instead (its ankle rises).
@@ -315,8 +326,10 @@ def local_walk(phase, subj: Subject, curvature=None):
     # arms: left forward at the right strike; elbows flex more when forward
     amp = np.deg2rad(subj.arm_swing_deg)
     arms = []
+    centre = np.deg2rad(subj.arm_centre_deg)
+    arm_phase = 2 * np.pi * (phase + subj.arm_lead)
     for side, sh in ((1.0, left_sh), (-1.0, right_sh)):
-        swing = side * amp * np.cos(two_pi_phi)
+        swing = centre + side * amp * np.cos(arm_phase)
         flex = np.deg2rad(subj.elbow_flex_deg) + np.deg2rad(15.0) * np.maximum(0.0, np.sin(swing))
         abd = np.deg2rad(9.0)
         upper = np.stack([np.sin(swing), np.full(T, side * np.sin(abd)), -np.cos(swing)], -1)
