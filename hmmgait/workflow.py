@@ -67,13 +67,23 @@ def code_fingerprint() -> str:
 
 def default_bank(seed: int = 0, progress: bool = True, log=print):
     """The bank trained on the ``train`` preset, from the cache or trained now."""
+    import fcntl
+
     from hmmgait.classify.store import load_bank
     d = default_cache_dir() / f"bank-hog-seed{seed}-{code_fingerprint()}"
-    if (d / "bank.json").exists():
-        log(f"[train] using the cached default bank {d}")
+    d.parent.mkdir(parents=True, exist_ok=True)
+    # one trainer at a time per cache entry: parallel jobs (pytest -n, sweeps)
+    # wait for the first to finish and then load its bank
+    with open(d.parent / f"{d.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
         try:
-            return load_bank(d)
-        except ValueError as exc:   # stale schema: retrain rather than fail
-            log(f"[train] cached model at {d} is unusable ({exc}); retraining")
-    bank, _ = train_bank_on_preset(d, seed=seed, progress=progress, log=log)
-    return bank
+            if (d / "bank.json").exists():
+                log(f"[train] using the cached default bank {d}")
+                try:
+                    return load_bank(d)
+                except ValueError as exc:   # stale schema: retrain rather than fail
+                    log(f"[train] cached model at {d} is unusable ({exc}); retraining")
+            bank, _ = train_bank_on_preset(d, seed=seed, progress=progress, log=log)
+            return bank
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)

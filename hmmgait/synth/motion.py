@@ -198,8 +198,7 @@ def recorded_stature(joints: np.ndarray) -> float:
     factor 0.99 allows for the slightly bent stance leg of walking.
     """
     j = np.asarray(joints, float)
-    ground = np.percentile(j[:, :2, 2], 2)
-    hip = np.median((j[:, 4, 2] + j[:, 5, 2]) / 2) - ground
+    hip = np.median((j[:, 4, 2] + j[:, 5, 2]) / 2)          # ground is z = 0 (DESIGN.md)
     return float(hip / (0.53 * 0.99))
 
 

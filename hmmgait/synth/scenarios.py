@@ -15,6 +15,9 @@ s1         straight line, UAV following on the walker's left at   250
 s2         circle r=5 m, d=30 m, h=10/20/30/40 m (``height``),    800
            hovering with drift
 s3         figure 8 of two r=5 m circles, d=35 m, h=10 m          1652
+toward     end-on walk straight towards the UAV (front view V3),  300
+           d=30 m, h=10 m; a walker of 0.7–2.2 m/s drawn by seed
+away       the same away from the UAV (back view V7)              300
 =========  =====================================================  ======
 
 Frame rate 30 fps throughout.  Test scenarios draw their subject from a
@@ -70,6 +73,10 @@ SCENARIOS = {
     "s1": Scenario("s1", "straight walk, UAV following on the left at 5 m, h=2 m", 250, (2.0,), 2.0),
     "s2": Scenario("s2", "circle r=5 m, d=30 m, hovering UAV", 800, (10.0, 20.0, 30.0, 40.0), 10.0),
     "s3": Scenario("s3", "figure 8 of two r=5 m circles, d=35 m, h=10 m", 1652, (10.0,), 10.0),
+    "toward": Scenario("toward", "end-on: straight towards the hovering UAV (front view, V3), "
+                       "d=30 m, h=10 m, speed 0.7-2.2 m/s by seed", 300, (10.0,), 10.0),
+    "away": Scenario("away", "end-on: straight away from the hovering UAV (back view, V7), "
+                     "d=30 m, h=10 m, speed 0.7-2.2 m/s by seed", 300, (10.0,), 10.0),
 }
 
 
@@ -137,6 +144,20 @@ def _setup(name: str, height: float, seed: int, n_frames: int) -> _Setup:
         camera = cam.hovering((0.0, 0.0), height, 35.0, n_frames, drift_m=0.15, rng=rng, fps=FPS)
         markers = np.concatenate([_markers(paths.circle(5.0, (0, -5.0))),
                                   _markers(paths.circle(5.0, (0, 5.0)))])
+    elif name in ("toward", "away"):
+        # end-on walks, where silhouettes hardly tell front from back: a
+        # walker of any speed on the camera's line of sight, passing the
+        # point it looks at halfway through
+        from hmmgait.synth.walker import draw_walker
+        subj = draw_walker(rng)
+        length = subj.speed * n_frames / FPS
+        sign = -1.0 if name == "toward" else 1.0
+        p = paths.straight(length + 4.0, start=(0.0, -sign * (length / 2 + 2.0)),
+                           heading_deg=90.0 * sign)
+        motion = walk_path(p, subj, n_frames, FPS, phase0=rng.uniform(0, 1), start=2.0)
+        camera = cam.hovering((0.0, 0.0), height, 30.0, n_frames, drift_m=0.15, rng=rng, fps=FPS)
+        markers = np.zeros((0, 2))
+        extra["speed_m_s"] = subj.speed
     else:
         raise HmmgaitError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
     extra["path"] = p.name
