@@ -51,7 +51,7 @@ def _block(x):
 
 def make_problem(T, seed=0):
     from hmmgait.decode.hmm import GraphTransitions
-    from hmmgait.states import StateSpace
+    from hmmgait.graph.states import StateSpace
     ss = StateSpace()
     rng = np.random.default_rng(seed)
     # emissions shaped like calibrated C64 scores: a noisy walk along the graph
@@ -91,8 +91,8 @@ def hmmlearn_model(emit, A, pi, implementation):
 
 def run(frames=1652, videos=256, repeat=20, seed=0, batch_repeat=3):
     import jax
-    from hmmgait.decode import kernels as K
-    from hmmgait.decode import kernels_jax as KJ
+    from hmmgait.graph import kernels as K
+    from hmmgait.graph import kernels_jax as KJ
 
     ss, tr, emit = make_problem(frames, seed)
     succ, lt = ss.successors, tr.log_probs(ss)

@@ -29,7 +29,7 @@ from scipy.special import log_softmax
 from hmmgait.decode.particle_discrete import build_model, backward_sample, particle_filter
 from hmmgait.decode.particle_heading import heading_filter
 from hmmgait.decode.scores import ArrayScores
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
 
 def scripted_scores(T: int, seed: int = 0) -> ArrayScores:
@@ -64,7 +64,7 @@ def main(argv=None) -> int:
     E = scores.emission_log_probs()
     W, log_init, log_A, *_ = build_model(scores, SS)
 
-    from hmmgait.decode import kernels
+    from hmmgait.graph import kernels
     base_s = best_of(lambda: kernels.forward_filter(SS.successors, log_A, E, None,
                                                     np.full(SS.n_states, -np.log(SS.n_states))),
                      args.repeat)

@@ -58,7 +58,7 @@ def _synthetic_frames(folder: Path, n: int, seed: int = 0):
 def _random_bank(seed: int = 0):
     from hmmgait.classify.bank import ClassifierBank
     from hmmgait.classify.ecoc import ECOCClassifier
-    from hmmgait.states import DEFAULT_STATE_SPACE as SS
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
     rng = np.random.default_rng(seed)
     coding = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],

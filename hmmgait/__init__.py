@@ -6,7 +6,7 @@ ECOC SVM bank, hard-gated dynamic classifier selection) and, on the same
 sequence decoders (masked HMM, conditional model over the C4 bank,
 particle filters).  See DESIGN.md for the conventions.
 """
-from hmmgait.states import StateSpace, DEFAULT_STATE_SPACE
+from hmmgait.graph.states import StateSpace, DEFAULT_STATE_SPACE
 
 __version__ = "0.1.0"
 __all__ = ["StateSpace", "DEFAULT_STATE_SPACE", "__version__"]

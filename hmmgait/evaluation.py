@@ -16,7 +16,7 @@ import numpy as np
 from hmmgait import metrics
 from hmmgait.decode import registry
 from hmmgait.decode.scores import precompute_scores
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 from hmmgait.trajectory import integrate_states, wrap_deg
 
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hmmgait.states import DEFAULT_STATE_SPACE
+from hmmgait.graph.states import DEFAULT_STATE_SPACE
 
 
 def _plt():

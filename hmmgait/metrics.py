@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 from hmmgait.trajectory import align_similarity, wrap_deg
 
 

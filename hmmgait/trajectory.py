@@ -23,34 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hmmgait.graph.heading import heading_to_view, view_heading_deg, wrap_deg  # noqa: F401
 from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
-
-
-def view_heading_deg(view, n_views: int = 8):
-    """Bin-centre heading (degrees, counter-clockwise from +x) of a 1-based view.
-
-    Inverse of DESIGN.md's V = (round(ψ/45°) + 4) mod 8 + 1: V5 → 0°,
-    V7 → 90° (away from the camera), V1 → 180°, V3 → −90° (towards it).
-    """
-    v = np.asarray(view)
-    bin_deg = 360.0 / n_views
-    h = ((v - 1 - n_views // 2) * bin_deg + 180.0) % 360.0 - 180.0
-    return float(h) if h.ndim == 0 else h
-
-
-def heading_to_view(heading_deg, n_views: int = 8):
-    """1-based view of a heading in degrees (DESIGN.md convention)."""
-    h = _check_heading(heading_deg, "heading_deg")
-    bin_deg = 360.0 / n_views
-    # floor(x + 0.5) rather than np.round: numpy rounds half to even, and a
-    # heading exactly on a bin edge must always fall the same way
-    v = (np.floor(h / bin_deg + 0.5).astype(np.int64) + n_views // 2) % n_views + 1
-    return int(v) if v.ndim == 0 else v
-
-
-def wrap_deg(angle):
-    """Wrap degrees to [−180, 180)."""
-    return (np.asarray(angle, dtype=float) + 180.0) % 360.0 - 180.0
 
 
 def _check_heading(heading_deg, name):

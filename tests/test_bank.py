@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from hmmgait.classify.bank import DEFAULT_TEMPERATURE, ClassifierBank, stratified_split
-from hmmgait.states import DEFAULT_STATE_SPACE as SPACE
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SPACE
 
 S = SPACE.n_states
 

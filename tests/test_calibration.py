@@ -11,7 +11,7 @@ from hmmgait.classify.calibration import (bank_sequence_loglik, calibrate_classi
                                           graph_log_transition, reliability,
                                           successor_forward_loglik, temperature_nll)
 from hmmgait.classify.ecoc import ECOCClassifier
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 
 def test_fit_temperature_recovers_the_generating_temperature():

@@ -8,7 +8,7 @@ import pytest
 from PIL import Image
 
 from hmmgait.cli import main
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
 
 def run_cli(argv, capsys):

@@ -9,7 +9,7 @@ from hmmgait.decode import registry
 from hmmgait.decode.hmm import GraphTransitions
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import StateSpace
+from hmmgait.graph.states import StateSpace
 
 SS9 = StateSpace(3, 3)
 SS = StateSpace()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hmmgait.decode import registry
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
 pytestmark = pytest.mark.slow
 

@@ -4,7 +4,7 @@ import pytest
 
 from hmmgait.decode.registry import decode
 from hmmgait.decode.scores import ArrayScores
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
 S = SS.n_states
 

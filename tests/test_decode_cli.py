@@ -8,7 +8,7 @@ from hmmgait.classify.bank import ClassifierBank
 from hmmgait.classify.ecoc import ECOCClassifier
 from hmmgait.cli import main
 from hmmgait.outputs import COLUMNS, read_decode_csv, write_decode_csv
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
 OVO4 = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],
                  [0, 0, -1, 0, -1, -1]])

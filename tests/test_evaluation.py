@@ -5,7 +5,7 @@ import pytest
 from hmmgait.commands.evaluate import parse_decoder_options, parse_list
 from hmmgait.evaluation import (TRAIN_ELEVATION_DEG, format_table, recovery_frames,
                                 scenario_homography)
-from hmmgait.states import StateSpace
+from hmmgait.graph.states import StateSpace
 
 SS = StateSpace()
 

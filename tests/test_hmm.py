@@ -10,7 +10,7 @@ from hmmgait.decode.hmm import (GraphTransitions, fit_transitions_em,
                                 fit_transitions_supervised)
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import StateSpace
+from hmmgait.graph.states import StateSpace
 
 SS = StateSpace()
 

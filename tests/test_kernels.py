@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from scipy.special import logsumexp, log_softmax
 
-from hmmgait.decode import kernels as K
-from hmmgait.states import StateSpace
+from hmmgait.graph import kernels as K
+from hmmgait.graph.states import StateSpace
 
 SS = StateSpace(3, 3)          # 9 states, 4 successors each
 

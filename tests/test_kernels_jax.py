@@ -5,9 +5,9 @@ from scipy.special import log_softmax
 
 import jax
 
-from hmmgait.decode import kernels as K
-from hmmgait.decode import kernels_jax as KJ
-from hmmgait.states import StateSpace
+from hmmgait.graph import kernels as K
+from hmmgait.graph import kernels_jax as KJ
+from hmmgait.graph.states import StateSpace
 
 
 def problem(rng, T, ss=StateSpace(), time_varying=True, n_missing=3):

@@ -6,7 +6,7 @@ from scipy.io import savemat
 
 from hmmgait.classify.matlab import load_matlab_bank, load_matlab_ecoc
 from hmmgait.errors import ModelFileError
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
 
 def _learner(beta, bias, kernel="linear", scale=1.0, mu=None, sigma=None):

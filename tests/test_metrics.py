@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from hmmgait import metrics
-from hmmgait.states import StateSpace
+from hmmgait.graph.states import StateSpace
 
 SS = StateSpace()
 I = SS.index

@@ -8,7 +8,7 @@ from hmmgait.decode.particle import graph_transition_log_probs
 from hmmgait.decode.particle_discrete import build_model, graph_map_path, particle_filter
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
 S = SS.n_states
 
@@ -194,7 +194,7 @@ def test_missing_run_is_predicted_and_the_pose_keeps_advancing():
 
 
 def test_graph_map_path_is_brute_force_optimum():
-    from hmmgait.states import StateSpace
+    from hmmgait.graph.states import StateSpace
     tiny = StateSpace(3, 3)
     rng = np.random.default_rng(0)
     sc = rng.normal(size=(4, tiny.n_states))

@@ -7,7 +7,7 @@ from hmmgait.decode import registry
 from hmmgait.decode.particle_heading import c4_vote_log_evidence, heading_filter
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
 FPS = 30.0
 

@@ -8,7 +8,7 @@ from hmmgait.classify.matlab import load_matlab_bank
 from hmmgait.decode.registry import decode
 from hmmgait.decode.scores import BankScores
 from hmmgait.pipeline import extract_features
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 from hmmgait.vision.segment import SegmentParams
 
 pytestmark = [pytest.mark.reference, pytest.mark.slow]

@@ -8,7 +8,7 @@ from hmmgait.classify.ecoc import ECOCClassifier
 from hmmgait.decode import registry
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import ArrayScores, BankScores
-from hmmgait.states import StateSpace
+from hmmgait.graph.states import StateSpace
 
 SS = StateSpace()
 OVO4 = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from hmmgait.states import ADVANCE, STAY, TURN_MINUS, TURN_PLUS, StateSpace
+from hmmgait.graph.states import ADVANCE, STAY, TURN_MINUS, TURN_PLUS, StateSpace
 
 SS = StateSpace()
 

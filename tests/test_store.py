@@ -8,7 +8,7 @@ from sklearn.svm import SVC
 from hmmgait.classify.bank import ClassifierBank
 from hmmgait.classify.store import NPZ_NAME, JSON_NAME, load_bank, save_bank
 from hmmgait.errors import ModelFileError
-from hmmgait.states import DEFAULT_STATE_SPACE as SPACE
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SPACE
 
 S = SPACE.n_states
 FEATURES = {"name": "toy", "params": {"scale": 3.0, "cells": [4, 4]}}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import DEFAULT_STATE_SPACE as SP
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SP
 from hmmgait.synth.io import is_synth_folder, read_labels, read_synth, write_synth
 from hmmgait.synth.result import LABEL_COLUMNS
 from hmmgait.synth.scenarios import SCENARIOS, generate

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from hmmgait.states import StateSpace
+from hmmgait.graph.states import StateSpace
 from hmmgait.trajectory import (align_similarity, heading_to_view, integrate, integrate_states,
                                 place_skeleton, view_heading_deg)
 

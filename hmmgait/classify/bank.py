@@ -45,7 +45,7 @@ from scipy.special import log_softmax
 
 from hmmgait.classify.ecoc import (ECOCClassifier, coding_onevsone, decoding_weights,
                                    ecoc_losses, make_coding)
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 #: Temperature used when nothing was fitted (the loss scale of hinge
 #: loss-weighted decoding).  It is far too flat for real banks: fit it —

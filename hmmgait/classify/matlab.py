@@ -31,7 +31,7 @@ import numpy as np
 
 from hmmgait.classify.ecoc import BINARY_LOSSES, ECOCClassifier
 from hmmgait.errors import ModelFileError
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 #: file names of the 64 C4s (NN = label of the previous state) and of a C64
 C4_PATTERN = re.compile(r"classifier(\d+)\.mat$", re.IGNORECASE)

@@ -40,7 +40,7 @@ import scipy.sparse
 from hmmgait.classify.bank import ClassifierBank
 from hmmgait.classify.ecoc import ECOCClassifier, dual_to_coef
 from hmmgait.errors import ModelFileError
-from hmmgait.states import StateSpace
+from hmmgait.graph.states import StateSpace
 
 SCHEMA = "hmmgait-bank"
 SCHEMA_VERSION = 1

@@ -61,7 +61,7 @@ def add_arguments(p):
 def run(args) -> int:
     from hmmgait.decode import registry
     from hmmgait.evaluation import decode_and_score, format_table, prepare_scenario
-    from hmmgait.states import DEFAULT_STATE_SPACE as SS
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
     scenarios = parse_list(args.scenario, "--scenario")
     heights = parse_list(args.height, "--height", float) or [None]

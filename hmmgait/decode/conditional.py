@@ -74,7 +74,7 @@ from hmmgait.decode.hmm import (_check_common, _reject_unknown, _transitions_fro
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["conditional_transitions", "conditional_inputs", "cond_viterbi", "cond_smooth",
            "beam_search", "beam"]

@@ -25,7 +25,7 @@ import numpy as np
 
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 _NO_C64 = ("the scores have no C64 classifier (e.g. the authors' release): give an initial "
            "state (init_state=…, or --init-label L with the MATLAB label 1…64 of the state "

@@ -32,11 +32,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hmmgait.decode import kernels as K
+from hmmgait.graph import kernels as K
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import (ADVANCE, DEFAULT_STATE_SPACE, STAY, TURN_MINUS, TURN_PLUS,
+from hmmgait.graph.states import (ADVANCE, DEFAULT_STATE_SPACE, STAY, TURN_MINUS, TURN_PLUS,
                             StateSpace)
 
 __all__ = ["GraphTransitions", "fit_transitions_supervised", "fit_transitions_em",
@@ -180,7 +180,7 @@ def kernel_module(backend: str):
     if backend == "numpy":
         return K
     if backend == "jax":
-        from hmmgait.decode import kernels_jax
+        from hmmgait.graph import kernels_jax
         return kernels_jax
     raise HmmgaitError(f"backend must be 'numpy' or 'jax', got {backend!r}")
 

@@ -21,7 +21,7 @@ import numpy as np
 from filterpy.monte_carlo import multinomial_resample, stratified_resample, systematic_resample
 
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import ADVANCE, STAY, TURN_MINUS, TURN_PLUS, StateSpace
+from hmmgait.graph.states import ADVANCE, STAY, TURN_MINUS, TURN_PLUS, StateSpace
 
 
 def residual_resample(weights):

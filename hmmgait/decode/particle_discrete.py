@@ -46,7 +46,7 @@ from hmmgait.decode.particle import (check_fraction, check_init_state, check_pos
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["ParticleFilterResult", "particle_filter", "backward_sample", "graph_map_path",
            "graph_distance", "online_graph_path", "pf"]

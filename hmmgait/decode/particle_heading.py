@@ -61,7 +61,7 @@ from hmmgait.decode.particle import (check_fraction, check_init_state, check_pos
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["HeadingFilterResult", "heading_filter", "c4_vote_log_evidence", "pf_heading"]
 

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 
 @dataclass(frozen=True)

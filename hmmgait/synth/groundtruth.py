@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hmmgait.graph.heading import heading_to_view as view_from_heading  # noqa: F401 (one conversion)
 from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
 
 
@@ -28,13 +29,6 @@ def relative_heading_deg(heading_world, walker_xy, camera_xy) -> np.ndarray:
     psi = np.rad2deg(np.asarray(heading_world, float) - los) + 90.0
     psi = np.mod(psi + 180.0, 360.0) - 180.0
     return np.where(psi == -180.0, 180.0, psi)
-
-
-def view_from_heading(psi_deg, n_views: int = 8) -> np.ndarray:
-    """1-based view of camera-aligned heading(s) ψ (degrees)."""
-    width = 360.0 / n_views
-    k = np.floor(np.asarray(psi_deg, float) / width + 0.5).astype(np.int64)
-    return (k + n_views // 2) % n_views + 1
 
 
 def labels_table(phase, heading_world, walker_xy, camera_xy,
