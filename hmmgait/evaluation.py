@@ -2,7 +2,7 @@
 
 One scenario is rendered (RGB), segmented and featurised once; the bank
 scores every frame once (:func:`hmmgait.decode.scores.precompute_scores`);
-then each decoder runs on its own counted copy of those scores, so all
+then each decoder runs on those scores (counting its own cost), so all
 decoders see the same frames and the same calibrated scores.  Every record
 follows DESIGN.md's report format.
 """
@@ -13,11 +13,10 @@ import time
 
 import numpy as np
 
-from hmmgait import metrics
-from hmmgait.decode import registry
 from hmmgait.decode.scores import precompute_scores
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
-from hmmgait.trajectory import integrate_states, wrap_deg
+from hmmgait.metrics import recovery_frames  # noqa: F401 (re-export)
+from hmmgait.run import GroundTruth, run_decoder
 
 
 @dataclass(frozen=True)
@@ -82,26 +81,11 @@ def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None =
                             camera=result.camera, info=dict(getattr(result, "info", {}) or {}))
 
 
-def recovery_frames(true_states, pred_states, run: int = 15,
-                    state_space: StateSpace = DEFAULT_STATE_SPACE) -> int | None:
-    """Frames until a decoder is back on track: the first frame from which
-    ``run`` consecutive predictions are right up to a transitional error
-    (pose and view each within one of the truth).  None if it never is."""
-    t = np.asarray(true_states)
-    p = np.asarray(pred_states)
-    ok = ((state_space.pose_distance(state_space.pose(t), state_space.pose(p)) <= 1)
-          & (state_space.view_distance(state_space.view(t), state_space.view(p)) <= 1))
-    if ok.size < run:
-        return None
-    window = np.convolve(ok.astype(int), np.ones(run, int), mode="valid")
-    hits = np.flatnonzero(window == run)
-    return int(hits[0]) if hits.size else None
-
-
 def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options=None,
                      init_state=None, seed: int = 0, step: float = 1.0,
                      state_space: StateSpace = DEFAULT_STATE_SPACE):
-    """Run every decoder on the prepared scenario.
+    """Run every decoder on the prepared scenario (through
+    :func:`hmmgait.run.run_decoder`, on one scoring pass).
 
     Returns ``(records, decodings, trajectories)``; records are DESIGN.md
     report records, decodings/trajectories are keyed by decoder name.
@@ -109,41 +93,30 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
     decoder_options = decoder_options or {}
     fs = prepared.feature_set
     t0 = time.perf_counter()
-    base = precompute_scores(bank, fs.features, fs.missing)
+    scores = precompute_scores(bank, fs.features, fs.missing)
     scoring_seconds = time.perf_counter() - t0
-    true = prepared.true_states
-    true_xy = np.stack([np.asarray(prepared.labels["x"], float),
-                        np.asarray(prepared.labels["y"], float)], 1)
-    true_heading = np.asarray(prepared.labels["heading_deg"], float)
+    if scores.state_space != state_space:
+        raise ValueError(f"the bank uses {scores.state_space}, evaluation was given "
+                         f"{state_space}")
+    truth = GroundTruth(states=prepared.true_states,
+                        xy=np.stack([np.asarray(prepared.labels["x"], float),
+                                     np.asarray(prepared.labels["y"], float)], 1),
+                        heading_deg=np.asarray(prepared.labels["heading_deg"], float))
     records, decodings, trajectories = [], {}, {}
     for name in decoders:
-        scores = base.fresh_copy()
-        opts = dict(decoder_options.get(name, {}))
-        dec = registry.decode(name, scores, state_space=state_space, init_state=init_state,
-                              seed=seed, **opts)
-        traj = integrate_states(dec.states, step=step, state_space=state_space,
-                                heading_deg=dec.heading_deg)
-        err = metrics.error_rates(true, dec.states, dec.missing, state_space)
-        terr = metrics.trajectory_error(traj.xy, true_xy)
-        # both headings are relative to the line of sight: compare directly
-        heading_err = float(np.abs(wrap_deg(traj.heading_deg - true_heading)).mean())
+        run = run_decoder(scores, name, options=decoder_options.get(name, {}),
+                          init_state=init_state, seed=seed, fps=fs.fps, step=step, truth=truth)
         rec = {"scenario": prepared.scenario, "height": prepared.height, "seed": prepared.seed,
                "features": prepared.features_name, "perspective": prepared.perspective,
                "decoder": name}
-        rec.update(err)
-        rec.update({"trajectory_error": terr["trajectory_error"],
-                    "heading_error_deg": heading_err,
-                    "pose_changes": dec.pose_changes,
-                    "true_pose_changes": int(np.count_nonzero(np.diff(state_space.pose(true)))),
-                    "binary_evaluations_per_frame": float(np.mean(dec.binary_evaluations)),
-                    "kernel_seconds": float(dec.kernel_seconds),
-                    "scoring_seconds": scoring_seconds,
-                    "recovery_frames": recovery_frames(true, dec.states,
-                                                       state_space=state_space),
+        figures = dict(run.metrics)
+        recovery = figures.pop("recovery_frames")
+        rec.update(figures)
+        rec.update({"scoring_seconds": scoring_seconds, "recovery_frames": recovery,
                     "init_state": None if init_state is None else int(init_state)})
         records.append(rec)
-        decodings[name] = dec
-        trajectories[name] = traj
+        decodings[name] = run.decoding
+        trajectories[name] = run.trajectory
     return records, decodings, trajectories
 
 

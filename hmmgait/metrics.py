@@ -186,3 +186,19 @@ def trajectory_error(est_xy, true_xy, est_heading_deg=None, true_heading_deg=Non
             raise ValueError("headings must be finite")
         out["heading_error_deg"] = float(np.abs(wrap_deg(eh + sim.rotation_deg - th)).mean())
     return out
+
+
+def recovery_frames(true_states, pred_states, run: int = 15,
+                    state_space: StateSpace = DEFAULT_STATE_SPACE) -> int | None:
+    """Frames until a decoder is back on track: the first frame from which
+    ``run`` consecutive predictions are right up to a transitional error
+    (pose and view each within one of the truth).  None if it never is."""
+    t = np.asarray(true_states)
+    p = np.asarray(pred_states)
+    ok = ((state_space.pose_distance(state_space.pose(t), state_space.pose(p)) <= 1)
+          & (state_space.view_distance(state_space.view(t), state_space.view(p)) <= 1))
+    if ok.size < run:
+        return None
+    window = np.convolve(ok.astype(int), np.ones(run, int), mode="valid")
+    hits = np.flatnonzero(window == run)
+    return int(hits[0]) if hits.size else None

@@ -160,23 +160,6 @@ def features_from_masks(masks, params: SegmentParams = SegmentParams(), features
     return _assemble(segs, np.arange(1, len(segs) + 1), params, features)
 
 
-def _check_options(decoder: str, options: dict) -> None:
-    """Fail before the (slow) feature extraction on a misspelt decoder option."""
-    import inspect
-
-    from hmmgait.decode.registry import get
-
-    sig = inspect.signature(get(decoder))
-    if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
-        return
-    unknown = sorted(set(options) - set(sig.parameters))
-    if unknown:
-        allowed = [n for n, p in sig.parameters.items()
-                   if p.kind is p.KEYWORD_ONLY and n not in ("state_space",)]
-        raise ValueError(f"decoder {decoder!r} has no option(s) {unknown}; its options are "
-                         f"{allowed}")
-
-
 @dataclass(frozen=True)
 class DecodeRun:
     """Everything :func:`decode_frames` produced."""
@@ -184,15 +167,7 @@ class DecodeRun:
     feature_set: FeatureSet
     decoding: object          # hmmgait.decode.result.Decoding
     trajectory: object        # hmmgait.trajectory.Trajectory
-    scores: object            # the score source (evaluation counts)
-
-
-def _accepts(decoder: str, name: str) -> bool:
-    """True when registered decoder ``decoder`` takes keyword ``name``."""
-    import inspect
-
-    from hmmgait.decode.registry import get
-    return name in inspect.signature(get(decoder)).parameters
+    scores: object            # the score source
 
 
 def decode_frames(frames, bank, decoder: str = "dcs", params: SegmentParams = SegmentParams(),
@@ -205,34 +180,26 @@ def decode_frames(frames, bank, decoder: str = "dcs", params: SegmentParams = Se
     ----------
     frames : frame source, path or array (ignored when ``feature_set`` is given)
     bank : ClassifierBank
-    decoder : registry name (``dcs``, ``c64``, ``hmm-viterbi`` …)
+    decoder : registry name (``dcs``, ``c64``, ``hmm-viterbi`` …) or a decoder
+        configuration (:mod:`hmmgait.decode.base`)
     init_state : 0-based state before frame 1 (MATLAB label − 1) or None
     options : extra keyword options for the decoder
     step : trajectory step length
     """
-    from hmmgait.decode.registry import decode
     from hmmgait.decode.scores import BankScores
-    from hmmgait.trajectory import integrate_states
+    from hmmgait.run import decoder_config, run_decoder
 
-    _check_options(decoder, dict(options or {}))
+    # options are checked by the decoder's configuration before the (slow) features
+    cfg = decoder_config(decoder, options)
     fs = feature_set or extract_features(frames, params, homography=homography,
                                          progress=progress, skip_bad_frames=skip_bad_frames)
     if fs.features.shape[1] != bank.n_features:
         raise ValueError(f"the features have {fs.features.shape[1]} values per frame but the "
                          f"classifiers expect {bank.n_features}")
     scores = BankScores(bank, fs.features, missing=fs.missing)
-    opts = dict(options or {})
-    if init_state is not None:
-        opts["init_state"] = int(init_state)
-    if fs.fps is not None and "fps" not in opts and _accepts(decoder, "fps"):
-        opts["fps"] = fs.fps          # e.g. pf-heading's cadence prior is per frame
-    try:
-        dec = decode(decoder, scores, state_space=bank.state_space, **opts)
-    except TypeError as exc:          # an option the decoder does not take
-        if "argument" not in str(exc):
-            raise
-        raise ValueError(f"decoder {decoder!r} does not accept the options "
-                         f"{sorted(opts)}: {exc}") from None
-    traj = integrate_states(dec.states, step=step, state_space=bank.state_space,
-                            heading_deg=dec.heading_deg)
-    return DecodeRun(feature_set=fs, decoding=dec, trajectory=traj, scores=scores)
+    # the source's frame rate reaches the decoders that use one (e.g. pf-heading's
+    # cadence prior is per frame), through the one run path
+    run = run_decoder(scores, cfg, init_state=None if init_state is None else int(init_state),
+                      fps=fs.fps, step=step)
+    return DecodeRun(feature_set=fs, decoding=run.decoding, trajectory=run.trajectory,
+                     scores=scores)

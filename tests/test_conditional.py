@@ -115,9 +115,10 @@ def test_prior_weight_and_missing_frames_use_the_prior_row():
 
 def dcs_decoder():
     try:
-        return registry.get("dcs")
+        registry.get("dcs")
     except ValueError:
         return None
+    return lambda scores, **kw: registry.decode("dcs", scores, **kw)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

@@ -32,7 +32,7 @@ def scores(uav_h10):
 
 def path_log_prob(scores, path, init_state):
     """log P(path | x) under the conditional model (bare C4 probabilities)."""
-    lp = scores.fresh_copy().conditional_log_probs()
+    lp = scores.conditional_log_probs()
     prev = np.concatenate([[init_state], path[:-1]])
     total = 0.0
     for t, (a, b) in enumerate(zip(prev, path)):
@@ -43,22 +43,22 @@ def path_log_prob(scores, path, init_state):
 
 
 def test_beam_one_is_dcs_on_the_real_frames(scores):
-    dcs = registry.decode("dcs", scores.fresh_copy(), state_space=SS, init_state=LABEL_37)
-    beam = registry.decode("beam", scores.fresh_copy(), state_space=SS, init_state=LABEL_37,
+    dcs = registry.decode("dcs", scores, state_space=SS, init_state=LABEL_37)
+    beam = registry.decode("beam", scores, state_space=SS, init_state=LABEL_37,
                            width=1)
     np.testing.assert_array_equal(beam.states, dcs.states)
     np.testing.assert_array_equal(beam.binary_evaluations, dcs.binary_evaluations)
 
 
 def test_cond_viterbi_is_the_map_path_and_cycles_like_the_authors_run(scores):
-    vit = registry.decode("cond-viterbi", scores.fresh_copy(), state_space=SS,
+    vit = registry.decode("cond-viterbi", scores, state_space=SS,
                           init_state=LABEL_37)
-    dcs = registry.decode("dcs", scores.fresh_copy(), state_space=SS, init_state=LABEL_37)
+    dcs = registry.decode("dcs", scores, state_space=SS, init_state=LABEL_37)
     assert SS.path_violations(vit.states).size == 0
     lp_vit = path_log_prob(scores, vit.states, LABEL_37)
     assert vit.log_prob == pytest.approx(lp_vit, abs=1e-8)
     assert lp_vit >= path_log_prob(scores, dcs.states, LABEL_37) - 1e-9
-    wider = registry.decode("beam", scores.fresh_copy(), state_space=SS, init_state=LABEL_37,
+    wider = registry.decode("beam", scores, state_space=SS, init_state=LABEL_37,
                             width=8)
     assert dcs_lp_le(scores, dcs, wider, vit)
     # the authors' run: ~3 gait cycles (≈ 24 pose changes), V5 → V6
@@ -78,7 +78,7 @@ def dcs_lp_le(scores, dcs, wider, vit):
 
 def test_soft_decoders_from_a_uniform_start(scores):
     for name in ("cond-viterbi", "cond-smooth"):
-        d = registry.decode(name, scores.fresh_copy(), state_space=SS)
+        d = registry.decode(name, scores, state_space=SS)
         assert d.info["start"] == "uniform"
         assert np.isfinite(d.marginals).all()
         np.testing.assert_allclose(d.marginals.sum(1), 1.0, atol=1e-9)

@@ -4,8 +4,8 @@ import pytest
 from scipy.special import log_softmax
 
 from hmmgait.decode import registry
-from hmmgait.decode.particle import graph_transition_log_probs
-from hmmgait.decode.particle_discrete import build_model, graph_map_path, particle_filter
+from hmmgait.graph.transitions import Transitions
+from hmmgait.decode.particle.discrete import build_model, graph_map_path, particle_filter
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
@@ -130,7 +130,7 @@ def test_every_filterpy_resampler_converges(resampler):
 # ------------------------------------------------------------------ hand cases
 def test_stay_only_graph_keeps_the_initial_state():
     scores, _ = random_scores(T=12, seed=4)
-    A = graph_transition_log_probs(SS, p_stay=1.0)
+    A = Transitions(p_stay=1.0).log_probs(SS)
     for proposal in ("optimal", "bootstrap"):
         d = registry.decode("pf", scores, init_state=20, transition_log_probs=A,
                             n_particles=50, proposal=proposal)
@@ -232,13 +232,30 @@ def test_impossible_evidence_names_the_frame():
 @pytest.mark.parametrize("resampler", ["systematic", "stratified", "residual", "multinomial"])
 def test_resamplers_are_unbiased(resampler):
     """Every resampler gives particle i N·w_i copies on average (known answer)."""
-    from hmmgait.decode.particle import RESAMPLERS, resample_indices, seeded_global_numpy
+    from hmmgait.decode.particle import RESAMPLERS, resample_indices
     w = np.repeat([0.5, 0.3, 0.15, 0.05], 25) / 25          # 100 particles
     counts = np.zeros(100)
-    with seeded_global_numpy(0):
-        for _ in range(3000):
-            counts += np.bincount(resample_indices(RESAMPLERS[resampler], w), minlength=100)
-    np.testing.assert_allclose(counts / 3000, 100 * w, atol=0.08)
+    rng = np.random.default_rng(0)
+    for _ in range(6000):       # 0.08 is > 4 standard errors of a multinomial count
+        counts += np.bincount(resample_indices(RESAMPLERS[resampler], w, rng), minlength=100)
+    np.testing.assert_allclose(counts / 6000, 100 * w, atol=0.08)
+
+
+def test_systematic_resampling_gives_floor_or_ceil_copies():
+    """Systematic resampling gives each particle ⌊N·w⌋ or ⌈N·w⌉ copies (known
+    property of one offset and N evenly spaced positions), and no resampler
+    touches numpy's global generator."""
+    from hmmgait.decode.particle import RESAMPLERS, resample_indices
+    w = np.repeat([0.5, 0.3, 0.15, 0.05], 25) / 25
+    before = np.random.get_state()[1].copy()
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        c = np.bincount(resample_indices(RESAMPLERS["systematic"], w, rng), minlength=100)
+        assert c.sum() == 100
+        assert np.all(np.abs(c - 100 * w) < 1 + 1e-9)
+        for name in RESAMPLERS:
+            resample_indices(RESAMPLERS[name], w, rng)
+    np.testing.assert_array_equal(np.random.get_state()[1], before)
 
 
 # ----------------------------------------------- agreement with the exact decoders

@@ -4,7 +4,7 @@ import pytest
 from scipy.special import log_softmax
 
 from hmmgait.decode import registry
-from hmmgait.decode.particle_heading import c4_vote_log_evidence, heading_filter
+from hmmgait.decode.particle.heading import c4_vote_log_evidence, heading_filter
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
@@ -262,7 +262,7 @@ def test_continuous_heading_gives_a_smoother_closer_path():
 def test_cubic_view_interpolation_is_exact_for_quadratic_scores():
     """Catmull-Rom reproduces a log score quadratic in the view (a Gaussian
     profile), so its maximum lands between bins where the profile peaks."""
-    from hmmgait.decode.particle_heading import _catmull_rom
+    from hmmgait.decode.particle.heading import _catmull_rom
     peak = 3.3                                     # in view-index units, between V4 and V5
     v = np.arange(8)
     e = np.zeros(64)

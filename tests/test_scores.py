@@ -53,17 +53,23 @@ def test_bank_rejects_wrong_class_sets():
 
 
 def test_bank_scores_count_and_mark_missing():
+    from hmmgait.decode.scores import CostMeter
     rng = np.random.default_rng(3)
     bank = _random_bank(rng)
     X = rng.normal(size=(4, 7))
     sc = BankScores(bank, X, missing=[False, True, False, False])
-    sc.c4_loss_one(0, 36)
-    np.testing.assert_array_equal(sc.binary_evaluations, [6, 0, 0, 0])
+    meter = CostMeter(sc)
+    meter.c4_loss_one(0, 36)
+    np.testing.assert_array_equal(meter.binary_evaluations, [6, 0, 0, 0])
     with pytest.raises(ValueError, match="frame 2 is missing"):
-        sc.c4_loss_one(1, 36)
-    allp = sc.conditional_log_probs()
+        meter.c4_loss_one(1, 36)
+    np.testing.assert_array_equal(meter.binary_evaluations, [6, 0, 0, 0])
+    allp = meter.conditional_log_probs()
     assert np.isnan(allp[1]).all() and np.isfinite(allp[[0, 2, 3]]).all()
-    np.testing.assert_array_equal(sc.binary_evaluations, [6 + 384, 0, 384, 384])
+    np.testing.assert_array_equal(meter.binary_evaluations, [6 + 384, 0, 384, 384])
+    meter.conditional_log_probs()             # computed once, charged once
+    np.testing.assert_array_equal(meter.binary_evaluations, [6 + 384, 0, 384, 384])
+    assert not hasattr(sc, "binary_evaluations")      # the source itself counts nothing
     with pytest.raises(ValueError, match="features have 5 values"):
         BankScores(bank, np.zeros((3, 5)))
     with pytest.raises(ValueError, match="no C64"):
@@ -106,9 +112,15 @@ def test_precomputed_scores_equal_lazy_bank_scores_and_count_independently():
     pre = precompute_scores(bank, X, missing)
     np.testing.assert_allclose(pre.conditional_log_probs(), lazy.conditional_log_probs())
     np.testing.assert_allclose(pre.c4_loss_one(3, 20), lazy.c4_loss_one(3, 20))
-    a, b = pre.fresh_copy(), pre.fresh_copy()
+    from hmmgait.decode.scores import CostMeter
+    a, b = CostMeter(pre), CostMeter(pre)
     a.c4_loss_one(0, 1)
     assert a.binary_evaluations.sum() == 6 and b.binary_evaluations.sum() == 0
+    # two decoders on one source: each Decoding carries its own cost
+    d1 = registry.decode("dcs", pre, init_state=36)
+    d2 = registry.decode("dcs", pre, init_state=36)
+    np.testing.assert_array_equal(d1.binary_evaluations, np.where(missing, 0, 6))
+    np.testing.assert_array_equal(d2.binary_evaluations, d1.binary_evaluations)
 
 
 def test_precomputed_c64_scores_equal_the_banks_own():

@@ -8,7 +8,6 @@ raise :class:`~hmmgait.errors.HmmgaitError` from ``run``.
 from __future__ import annotations
 
 import argparse
-import inspect
 import os
 from pathlib import Path
 
@@ -104,41 +103,13 @@ def input_folder(path, flag: str, expected: str) -> Path:
     return p
 
 
-def decoder_options(decoder: str, options: dict, flag: str = "--decoder-option") -> None:
-    """Every key of ``options`` must be a keyword the decoder accepts."""
-    from hmmgait.decode.registry import get
-
-    sig = inspect.signature(get(decoder))
-    accepts_any = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
-    unknown = [] if accepts_any else sorted(set(options) - set(sig.parameters))
-    if unknown:
-        allowed = [n for n, p in sig.parameters.items()
-                   if p.kind is p.KEYWORD_ONLY and n != "state_space"]
-        raise HmmgaitError(f"{flag}: decoder {decoder!r} has no option(s) {unknown}; its "
-                           f"options are {allowed}")
-    if options:
-        _dry_run(decoder, options, flag)
-
-
-def _dry_run(decoder: str, options: dict, flag: str) -> None:
-    """Run the decoder on 3 random frames so a bad option *value* (``lag=-3``) fails
-    now, not after minutes of feature extraction.  Blamed on the options only if the
-    same run without them succeeds."""
-    import numpy as np
-
-    from hmmgait.decode.registry import decode
-    from hmmgait.decode.scores import ArrayScores
-
-    def scores():
-        rng = np.random.default_rng(0)
-        return ArrayScores(c4_loss=rng.normal(size=(3, N_LABELS, 4)),
-                           c64_loss=rng.normal(size=(3, N_LABELS)))
+def decoder_options(decoder: str, options: dict, flag: str = "--decoder-option"):
+    """The decoder's configuration built from ``options``: an unknown option or a
+    bad value fails here, before any slow work, naming the field (the
+    configuration dataclass checks its own fields)."""
+    from hmmgait.decode.registry import config
 
     try:
-        decode(decoder, scores(), **options)
-    except (ValueError, TypeError) as exc:
-        try:
-            decode(decoder, scores())
-        except Exception:                    # the stand-in scores do not suit it: no verdict
-            return
+        return config(decoder, **options)
+    except HmmgaitError as exc:
         raise HmmgaitError(f"{flag} for {decoder}: {exc}") from None

@@ -65,28 +65,29 @@ force ``"uniform"`` or ``"c64"``.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import log_softmax
 
-from hmmgait.decode.hmm import (_check_common, _reject_unknown, _transitions_from,
-                                after_state, run_kernels)
+from hmmgait.decode.base import (TransitionFields, check_init_state, check_scores, choice,
+                                 positive_int)
+from hmmgait.decode.hmm import after_state, kernel_module, run_kernels
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
+from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
-__all__ = ["conditional_transitions", "conditional_inputs", "cond_viterbi", "cond_smooth",
-           "beam_search", "beam"]
+__all__ = ["Conditional", "Beam", "conditional_transitions", "conditional_inputs",
+           "beam_search", "combine_row", "fit_evidence_weight"]
 
 COMBINE_MODES = ("conditional", "hybrid")
 
 
-def _weights(options):
-    combine = options.pop("combine", "conditional")
-    if combine not in COMBINE_MODES:
-        raise HmmgaitError(f"combine must be one of {COMBINE_MODES}, got {combine!r}")
-    alpha = options.pop("evidence_weight", 1.0)
+def check_weights(combine, alpha, w):
+    """Validated ``(combine, evidence_weight, prior_weight)``."""
+    choice(combine, "combine", COMBINE_MODES)
     if isinstance(alpha, str) and alpha == "auto":
         if combine != "hybrid":
             raise HmmgaitError("evidence_weight='auto' needs combine='hybrid' (a locally "
@@ -100,7 +101,7 @@ def _weights(options):
         if not (alpha >= 0 and np.isfinite(alpha)):
             raise HmmgaitError(f"evidence_weight must be ≥ 0, got {alpha}")
     try:
-        w = float(options.pop("prior_weight", 0.0))
+        w = float(w)
     except (TypeError, ValueError):
         raise HmmgaitError("prior_weight must be a number ≥ 0") from None
     if not (w >= 0 and np.isfinite(w)):
@@ -123,7 +124,6 @@ def fit_evidence_weight(c4, missing, prior_log, log_init_fn, successors, backend
     Returns ``(alpha, [(alpha, log Z), …])``.
     """
     from scipy.optimize import minimize_scalar
-    from hmmgait.decode.hmm import kernel_module
 
     lib = kernel_module(backend)
     T, S = missing.shape[0], successors.shape[0]
@@ -205,17 +205,13 @@ def _start(scores, init_state, start, S):
     return np.full(S, -np.log(S)), "uniform"
 
 
-def conditional_inputs(scores, state_space, init_state, options, name, backend="numpy"):
-    """(successors, log_trans (T,S,4), log_emit zeros, observed, log_init, info)."""
-    init_state = _check_common(scores, state_space, init_state)
-    combine, alpha, w = _weights(options)
-    prior = _transitions_from(options)
-    if prior.leak:
-        raise HmmgaitError(f"{name}: leak is not defined for the conditional model (C4s only "
-                           "score the graph's successors)")
-    start = options.pop("start", "auto")
+def conditional_inputs(scores, state_space, init_state, cfg, backend="numpy"):
+    """(successors, log_trans (T,S,4), log_emit zeros, observed, log_init, info)
+    for a :class:`Conditional` configuration ``cfg``."""
+    combine, alpha, w = cfg.combine, cfg.evidence_weight, cfg.prior_weight
+    prior = cfg.prior()
     S = state_space.n_states
-    log_init, how = _start(scores, init_state, start, S)
+    log_init, how = _start(scores, init_state, cfg.start, S)
     T = scores.n_frames
     missing = np.asarray(scores.missing, bool)
     c4 = (scores.conditional_log_probs() if T > 1 and not missing[1:].all()
@@ -237,45 +233,83 @@ def conditional_inputs(scores, state_space, init_state, options, name, backend="
     lt = conditional_transitions(c4, missing, prior_log, combine, alpha, w)
     log_init = start_for(alpha)
     info.update({"combine": combine, "evidence_weight": alpha, "prior_weight": w, "start": how,
-            "prior": {"p_stay": prior.p_stay, "p_turn_minus": prior.p_turn_minus,
-                      "p_turn_plus": prior.p_turn_plus}})
+                 "prior": {"p_stay": prior.p_stay, "p_turn_minus": prior.p_turn_minus,
+                           "p_turn_plus": prior.p_turn_plus}})
     return state_space.successors, lt, np.zeros((T, S)), ~missing, log_init, info
 
 
-def _decode(name, kind, scores, state_space, init_state, options):
-    options = dict(options)
-    backend = options.pop("backend", "numpy")
-    succ, lt, emit, observed, log_init, info = conditional_inputs(scores, state_space,
-                                                                  init_state, options, name,
-                                                                  backend)
-    _reject_unknown(name, options)
-    states, marg, lp, seconds = run_kernels(kind, backend, succ, lt, emit, observed, log_init)
-    info["backend"] = backend
-    if backend == "jax":
-        info["kernel_seconds_note"] = "includes JIT compilation on the first call per shape"
-    if info["combine"] == "conditional":
-        info["note"] = ("locally normalised transitions: the smoothed marginals equal the "
-                        "filtered ones")
-    info["log_prob"] = ("log P(path | scores)" if kind == "viterbi" else
-                        "log normaliser of the potentials (0 for 'conditional')")
-    return Decoding(decoder=name, states=states, missing=~observed,
-                    confidence=marg[np.arange(len(states)), states], marginals=marg,
-                    log_prob=lp, binary_evaluations=np.array(scores.binary_evaluations),
-                    kernel_seconds=seconds, info=info, state_space=state_space)
+@dataclass(frozen=True)
+class _ConditionalFields(TransitionFields):
+    combine: str = "conditional"
+    evidence_weight: float | str = 1.0
+    prior_weight: float = 0.0
+    start: str = "auto"
+
+    def __post_init__(self):
+        super().__post_init__()
+        combine, alpha, w = check_weights(self.combine, self.evidence_weight, self.prior_weight)
+        self._set("evidence_weight", alpha)
+        self._set("prior_weight", w)
+        choice(self.start, "start", ("auto", "c64", "uniform"))
+        if self.prior().leak:
+            raise HmmgaitError(f"{self.name}: leak is not defined for the conditional model "
+                               "(C4s only score the graph's successors)")
 
 
-@register("cond-viterbi")
-def cond_viterbi(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-                 seed: int = 0, **options) -> Decoding:
-    """Exact MAP path of the conditional model (the path DCS approximates greedily)."""
-    return _decode("cond-viterbi", "viterbi", scores, state_space, init_state, options)
+@dataclass(frozen=True)
+class Conditional(_ConditionalFields):
+    """The conditional model's exact decoders: ``cond-viterbi`` (MAP path, the
+    path DCS approximates greedily) and ``cond-smooth`` (per-frame arg-max of
+    the posterior marginals).
+
+    Parameters
+    ----------
+    mode : {"viterbi", "smooth"}
+    combine : {"conditional", "hybrid"} — see the module docstring.
+    evidence_weight : float ≥ 0 or "auto" (hybrid only) — α.
+    prior_weight : float ≥ 0 — w.
+    start : {"auto", "c64", "uniform"} — frame 1 without ``init_state``.
+    transitions, p_stay, p_turn_minus, p_turn_plus, fps, cadence_hz : the
+        graph prior G (no leak).
+    backend : {"numpy", "jax"}
+    """
+
+    mode: str = "viterbi"
+    backend: str = "numpy"
+
+    def __post_init__(self):
+        super().__post_init__()
+        choice(self.mode, "mode", ("viterbi", "smooth"))
+        choice(self.backend, "backend", ("numpy", "jax"))
+
+    @property
+    def name(self) -> str:
+        return f"cond-{self.mode}"
+
+    def decode(self, scores, *, init_state=None) -> Decoding:
+        ss = check_scores(scores)
+        init_state = check_init_state(init_state, ss)
+        meter = CostMeter(scores)
+        succ, lt, emit, observed, log_init, info = conditional_inputs(meter, ss, init_state,
+                                                                      self, self.backend)
+        states, marg, lp, seconds = run_kernels(self.mode, self.backend, succ, lt, emit,
+                                                observed, log_init)
+        info["backend"] = self.backend
+        if self.backend == "jax":
+            info["kernel_seconds_note"] = "includes JIT compilation on the first call per shape"
+        if info["combine"] == "conditional":
+            info["note"] = ("locally normalised transitions: the smoothed marginals equal the "
+                            "filtered ones")
+        info["log_prob"] = ("log P(path | scores)" if self.mode == "viterbi" else
+                            "log normaliser of the potentials (0 for 'conditional')")
+        return Decoding(decoder=self.name, states=states, missing=~observed,
+                        confidence=marg[np.arange(len(states)), states], marginals=marg,
+                        log_prob=lp, binary_evaluations=meter.binary_evaluations,
+                        kernel_seconds=seconds, info=info, state_space=ss)
 
 
-@register("cond-smooth")
-def cond_smooth(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-                seed: int = 0, **options) -> Decoding:
-    """Per-frame arg-max of the conditional model's posterior marginals."""
-    return _decode("cond-smooth", "smooth", scores, state_space, init_state, options)
+register("cond-viterbi", Conditional, mode="viterbi")
+register("cond-smooth", Conditional, mode="smooth")
 
 
 # ------------------------------------------------------------------- beam
@@ -357,41 +391,46 @@ def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPAC
     return path, float(score[0]), np.asarray(sizes, np.int64)
 
 
-@register("beam")
-def beam(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-         seed: int = 0, **options) -> Decoding:
-    """Beam search of width ``width`` (default 8) over the conditional model.
+@dataclass(frozen=True)
+class Beam(_ConditionalFields):
+    """Beam search of width ``width`` over the conditional model (``beam``).
 
     B = 1 reproduces ``dcs`` frame for frame (same start: ``init_state`` is the
     state before frame 1, or the C64 arg-max of frame 1); B ≥ 64 gives
     ``cond-viterbi``'s path on videos without missing frames (beam holds the
     state on a missing frame, as DCS does; cond-viterbi uses the prior row).
-    Options as ``cond-viterbi`` (``combine``, ``evidence_weight``,
-    ``prior_weight``, ``start``, prior parameters).
+    Other fields as :class:`Conditional` (``evidence_weight`` must be a number).
     """
-    options = dict(options)
-    width = options.pop("width", 8)
-    try:
-        width = int(width)
-    except (TypeError, ValueError):
-        raise HmmgaitError(f"width must be an integer ≥ 1, got {width!r}") from None
-    init_state = _check_common(scores, state_space, init_state)
-    combine, alpha, w = _weights(options)
-    if alpha == "auto":
-        raise HmmgaitError("beam evaluates C4s lazily: give a number for evidence_weight "
-                           "(e.g. the one cond-smooth chose, in its info)")
-    prior = _transitions_from(options)
-    start = options.pop("start", "auto")
-    _reject_unknown("beam", options)
-    log_init, how = _start(scores, init_state, start, state_space.n_states)
-    t0 = time.perf_counter()
-    path, lp, sizes = beam_search(scores, width, state_space, log_init,
-                                  prior.log_probs(state_space), combine, alpha, w, init_state)
-    seconds = time.perf_counter() - t0
-    return Decoding(decoder="beam", states=path, missing=np.asarray(scores.missing, bool),
-                    log_prob=lp, binary_evaluations=np.array(scores.binary_evaluations),
-                    kernel_seconds=seconds, state_space=state_space,
-                    info={"width": width, "combine": combine, "evidence_weight": alpha,
-                          "prior_weight": w, "start": how,
-                          "log_prob": "log P(path | scores) of the best hypothesis",
-                          "max_hypotheses": int(sizes.max())})
+
+    width: int = 8
+
+    name = "beam"
+
+    def __post_init__(self):
+        super().__post_init__()
+        self._set("width", positive_int(self.width, "width"))
+        if self.evidence_weight == "auto":
+            raise HmmgaitError("beam evaluates C4s lazily: give a number for evidence_weight "
+                               "(e.g. the one cond-smooth chose, in its info)")
+
+    def decode(self, scores, *, init_state=None) -> Decoding:
+        ss = check_scores(scores)
+        init_state = check_init_state(init_state, ss)
+        meter = CostMeter(scores)
+        log_init, how = _start(meter, init_state, self.start, ss.n_states)
+        t0 = time.perf_counter()
+        path, lp, sizes = beam_search(meter, self.width, ss, log_init,
+                                      self.prior().log_probs(ss), self.combine,
+                                      self.evidence_weight, self.prior_weight, init_state)
+        seconds = time.perf_counter() - t0
+        return Decoding(decoder="beam", states=path, missing=np.asarray(scores.missing, bool),
+                        log_prob=lp, binary_evaluations=meter.binary_evaluations,
+                        kernel_seconds=seconds, state_space=ss,
+                        info={"width": self.width, "combine": self.combine,
+                              "evidence_weight": self.evidence_weight,
+                              "prior_weight": self.prior_weight, "start": how,
+                              "log_prob": "log P(path | scores) of the best hypothesis",
+                              "max_hypotheses": int(sizes.max())})
+
+
+register("beam", Beam)

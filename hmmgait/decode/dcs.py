@@ -14,18 +14,28 @@ Optional re-initialisation (the paper's proposed improvement): classify by
 C64 instead every ``reinit_every`` frames, or whenever C4's winning margin
 (second-best loss − best loss) is below ``reinit_margin``.
 
-Every classifier call goes through the score source, which counts the
-binary-learner evaluations per frame (6 per one-versus-one C4 frame).
+Every classifier call goes through a cost meter private to the run, which
+counts the binary-learner evaluations per frame (6 per one-versus-one C4
+frame) for the ``Decoding``.
+
+Configurations (registry names): :class:`DCS` (``dcs``), :class:`C64`
+(``c64``).
 """
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
+from hmmgait.decode.base import (DecoderConfig, check_init_state, check_scores, non_negative,
+                                 optional, positive_int)
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
+from hmmgait.decode.scores import CostMeter
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
+
+__all__ = ["DCS", "C64", "decode_dcs", "decode_c64"]
 
 _NO_C64 = ("the scores have no C64 classifier (e.g. the authors' release): give an initial "
            "state (init_state=…, or --init-label L with the MATLAB label 1…64 of the state "
@@ -39,9 +49,53 @@ def _fill_leading(states: np.ndarray, known: np.ndarray) -> None:
         states[:first] = states[first]
 
 
-@register("dcs")
+@dataclass(frozen=True)
+class DCS(DecoderConfig):
+    """Algorithm 1 (hard-gated dynamic classifier selection), registry name ``dcs``.
+
+    Parameters
+    ----------
+    q : int — frames classified by C64 at the start (when no ``init_state``).
+    reinit_every : int or None — re-initialise by C64 every this many frames.
+    reinit_margin : float or None — re-initialise by C64 when C4's
+        (second-best − best) loss is below this.
+    """
+
+    q: int = 1
+    reinit_every: int | None = None
+    reinit_margin: float | None = None
+
+    name = "dcs"
+
+    def __post_init__(self):
+        self._set("q", positive_int(self.q, "q"))
+        self._set("reinit_every", optional(positive_int, self.reinit_every, "reinit_every"))
+        self._set("reinit_margin", optional(non_negative, self.reinit_margin, "reinit_margin"))
+
+    def decode(self, scores, *, init_state=None) -> Decoding:
+        ss = check_scores(scores)
+        return decode_dcs(scores, state_space=ss, init_state=check_init_state(init_state, ss),
+                          q=self.q, reinit_every=self.reinit_every,
+                          reinit_margin=self.reinit_margin)
+
+
+@dataclass(frozen=True)
+class C64(DecoderConfig):
+    """Per-frame arg-min of the C64 losses (no temporal model), registry name ``c64``."""
+
+    name = "c64"
+
+    def decode(self, scores, *, init_state=None) -> Decoding:
+        ss = check_scores(scores)
+        return decode_c64(scores, state_space=ss, init_state=check_init_state(init_state, ss))
+
+
+register("dcs", DCS)
+register("c64", C64)
+
+
 def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-               q: int = 1, reinit_every=None, reinit_margin=None, seed: int = 0) -> Decoding:
+               q: int = 1, reinit_every=None, reinit_margin=None) -> Decoding:
     """Algorithm 1 on a score source.
 
     Parameters
@@ -56,8 +110,6 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
         Re-initialise by C64 every this many frames.
     reinit_margin : float or None
         Re-initialise by C64 when C4's (second-best − best) loss < this.
-    seed : int
-        Unused (DCS is deterministic); accepted for the registry signature.
 
     Returns
     -------
@@ -65,6 +117,7 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
     by C64 (1-based) and how DCS was started.
     """
     t0 = time.perf_counter()
+    scores = CostMeter(scores)
     T = scores.n_frames
     missing = np.asarray(scores.missing, dtype=bool)
     q = int(q)
@@ -123,15 +176,15 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
                     state_space=state_space)
 
 
-@register("c64")
-def decode_c64(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-               seed: int = 0) -> Decoding:
+def decode_c64(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE,
+               init_state=None) -> Decoding:
     """Per-frame arg-min of the C64 losses (no temporal model).
 
     Missing frames hold the previous estimate (frames before the first
     observation take ``init_state`` if given, else the first estimate).
     """
     t0 = time.perf_counter()
+    scores = CostMeter(scores)
     if not scores.has_c64:
         raise ValueError("the c64 decoder needs a C64 classifier, and these scores have none "
                          "(the authors released only the 64 C4s: use --decoder dcs "

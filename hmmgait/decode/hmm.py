@@ -32,147 +32,31 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hmmgait.graph import kernels as K
+from hmmgait.decode.base import (TransitionFields, check_init_state, check_scores, choice,
+                                 non_negative_int)
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
+from hmmgait.decode.scores import CostMeter
+from hmmgait.graph import kernels as K
 from hmmgait.errors import HmmgaitError
-from hmmgait.graph.states import (ADVANCE, DEFAULT_STATE_SPACE, STAY, TURN_MINUS, TURN_PLUS,
-                            StateSpace)
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.transitions import (DEFAULT_P_TURN, Transitions, fit_supervised,
+                                       kind_counts)
 
 __all__ = ["GraphTransitions", "fit_transitions_supervised", "fit_transitions_em",
            "hmm_inputs", "run_kernels", "kernel_module", "after_state"]
 
-#: A 1 Hz gait cycle of 8 poses at 30 fps advances 8/30 of a pose per frame.
-DEFAULT_P_STAY = 1.0 - 8.0 / 30.0
-DEFAULT_P_TURN = 0.05
-
-
-def _fraction(value, name, lo=0.0, hi=1.0):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise HmmgaitError(f"{name} must be a number in [{lo}, {hi}], got {value!r}") from None
-    if not lo <= v <= hi or not np.isfinite(v):
-        raise HmmgaitError(f"{name} must be in [{lo}, {hi}], got {v}")
-    return v
-
-
-@dataclass(frozen=True)
-class GraphTransitions:
-    """Tied transition probabilities on the graph.
-
-    Parameters
-    ----------
-    p_stay : float
-        P(same pose and view next frame).
-    p_turn_minus, p_turn_plus : float
-        P(view ⊟1), P(view ⊞1) given that the pose advances; advancing
-        straight gets ``1 − p_turn_minus − p_turn_plus``.
-    leak : float
-        Probability of leaving the graph, spread uniformly over the states
-        that are not successors (0: a hard mask).
-    """
-
-    p_stay: float = DEFAULT_P_STAY
-    p_turn_minus: float = DEFAULT_P_TURN
-    p_turn_plus: float = DEFAULT_P_TURN
-    leak: float = 0.0
-
-    def __post_init__(self):
-        for name in ("p_stay", "p_turn_minus", "p_turn_plus"):
-            object.__setattr__(self, name, _fraction(getattr(self, name), name))
-        object.__setattr__(self, "leak", _fraction(self.leak, "leak", 0.0, 0.999))
-        if self.p_turn_minus + self.p_turn_plus > 1 + 1e-12:
-            raise HmmgaitError(f"p_turn_minus + p_turn_plus must be ≤ 1, got "
-                               f"{self.p_turn_minus} + {self.p_turn_plus}")
-
-    def row(self) -> np.ndarray:
-        """(4,) probabilities of the successor kinds (stay, advance, turn−, turn+),
-        on-graph part (sums to 1 − leak)."""
-        r = np.empty(4)
-        adv = 1.0 - self.p_stay
-        r[STAY] = self.p_stay
-        r[ADVANCE] = adv * max(0.0, 1.0 - self.p_turn_minus - self.p_turn_plus)
-        r[TURN_MINUS] = adv * self.p_turn_minus
-        r[TURN_PLUS] = adv * self.p_turn_plus
-        return r * (1.0 - self.leak)
-
-    def log_probs(self, state_space: StateSpace = DEFAULT_STATE_SPACE) -> np.ndarray:
-        """(S, 4) log P(successor k | state), the paper's successor order.
-
-        With ``leak > 0`` the rows sum to ``1 − leak`` (the rest is off the
-        graph: use :meth:`table`)."""
-        with np.errstate(divide="ignore"):
-            return np.tile(np.log(self.row()), (state_space.n_states, 1))
-
-    def table(self, state_space: StateSpace = DEFAULT_STATE_SPACE):
-        """``(successors, log_trans)`` for the kernels.
-
-        The sparse (S, 4) graph when ``leak == 0``; otherwise the dense
-        fallback: an (S, S) table (column k = state k) with the leak spread
-        over the S − 4 off-graph states.
-        """
-        if self.leak == 0.0:
-            return state_space.successors, self.log_probs(state_space)
-        return K.dense_successors(state_space.n_states), np.log(self.matrix(state_space))
-
-    def matrix(self, state_space: StateSpace = DEFAULT_STATE_SPACE) -> np.ndarray:
-        """(S, S) dense transition matrix (for tests and plots)."""
-        S = state_space.n_states
-        succ = state_space.successors
-        n_on = np.array([len(set(r)) for r in succ])
-        A = (np.repeat((self.leak / (S - n_on))[:, None], S, axis=1) if self.leak
-             else np.zeros((S, S)))
-        A[np.arange(S)[:, None], succ] = 0.0
-        np.add.at(A, (np.repeat(np.arange(S), succ.shape[1]), succ.ravel()),
-                  np.tile(self.row(), S))
-        return A
-
-
-# ---------------------------------------------------------------- fitting
-def _kind_counts(pair_sum: np.ndarray) -> np.ndarray:
-    """(4,) expected counts of stay / advance / turn− / turn+."""
-    return np.asarray(pair_sum, float).reshape(-1, 4).sum(0)
-
-
-def _from_counts(n, pseudo_count, leak=0.0) -> GraphTransitions:
-    n = np.asarray(n, float) + pseudo_count
-    adv = n[ADVANCE] + n[TURN_MINUS] + n[TURN_PLUS]
-    return GraphTransitions(p_stay=n[STAY] / (n[STAY] + adv),
-                            p_turn_minus=n[TURN_MINUS] / adv, p_turn_plus=n[TURN_PLUS] / adv,
-                            leak=leak)
+#: The HMM's prior is the graph layer's one transition model.
+GraphTransitions = Transitions
+DEFAULT_P_STAY = Transitions().p_stay
+DEFAULT_P_TURN = DEFAULT_P_TURN
 
 
 def fit_transitions_supervised(state_sequences, state_space: StateSpace = DEFAULT_STATE_SPACE,
                                pseudo_count: float = 1.0, fit_leak: bool = False
-                               ) -> GraphTransitions:
-    """Maximum-likelihood tied parameters from labelled state sequences.
-
-    Parameters
-    ----------
-    state_sequences : iterable of (T_i,) int arrays of 0-based states.
-    pseudo_count : float
-        Added to each of the four move counts (keeps estimates inside (0, 1)).
-    fit_leak : bool
-        Estimate ``leak`` as the fraction of off-graph moves; otherwise
-        off-graph moves (label noise) are ignored.
-    """
-    n = np.zeros(4)
-    off = total = 0
-    for i, seq in enumerate(state_sequences):
-        seq = np.asarray(seq)
-        if seq.ndim != 1:
-            raise HmmgaitError(f"state sequence {i} must be 1-D, got shape {seq.shape}")
-        if seq.size < 2:
-            continue
-        kinds = state_space.successor_kind(seq[:-1], seq[1:])
-        n += np.bincount(kinds[kinds >= 0], minlength=4)
-        off += int(np.sum(kinds < 0))
-        total += kinds.size
-    if total == 0:
-        raise HmmgaitError("fit_transitions_supervised needs at least one sequence of ≥ 2 frames")
-    leak = off / total if fit_leak else 0.0
-    return _from_counts(n, pseudo_count, min(leak, 0.999))
+                               ) -> Transitions:
+    """See :func:`hmmgait.graph.transitions.fit_supervised`."""
+    return fit_supervised(state_sequences, state_space, pseudo_count, fit_leak)
 
 
 def kernel_module(backend: str):
@@ -229,43 +113,16 @@ def fit_transitions_em(log_emits, observed=None, init: GraphTransitions | None =
         lt = params.log_probs(state_space)
         for e, o in zip(log_emits, observed):
             _, pair, l = K.smooth(state_space.successors, lt, e, o, log_init)
-            counts += _kind_counts(pair.sum(0))
+            counts += kind_counts(pair.sum(0))
             ll += l
         history.append(ll)
-        params = _from_counts(counts, pseudo_count)     # the M-step never lowers the likelihood
+        params = Transitions.from_counts(counts, pseudo_count)     # the M-step never lowers the likelihood
         if len(history) > 1 and history[-1] - history[-2] < tol:
             break
     return params, history
 
 
 # ---------------------------------------------------------------- decoders
-def _transitions_from(options) -> GraphTransitions:
-    tr = options.pop("transitions", None)
-    fields = {k: options.pop(k) for k in ("p_stay", "p_turn_minus", "p_turn_plus", "leak")
-              if k in options}
-    if tr is None:
-        return GraphTransitions(**fields)
-    if not isinstance(tr, GraphTransitions):
-        raise HmmgaitError(f"transitions must be a GraphTransitions, got {type(tr).__name__}")
-    return replace(tr, **fields) if fields else tr
-
-
-def _check_common(scores, state_space, init_state):
-    if getattr(scores, "state_space", state_space) != state_space:
-        raise HmmgaitError(f"scores use {scores.state_space}, the decoder was given {state_space}")
-    if init_state is not None:
-        try:
-            init_state = state_space.check_state(init_state, "init_state")
-        except ValueError as exc:
-            raise HmmgaitError(str(exc)) from None
-    return init_state
-
-
-def _reject_unknown(name, options):
-    if options:
-        raise HmmgaitError(f"decoder {name!r} got unknown option(s): {', '.join(sorted(options))}")
-
-
 def after_state(state, row, successors):
     """(S,) log-distribution of the next frame given ``state`` and its (K,) row."""
     out = np.full(successors.shape[0], -np.inf)
@@ -273,17 +130,11 @@ def after_state(state, row, successors):
     return out
 
 
-def hmm_inputs(scores, state_space, init_state, options, name):
+def hmm_inputs(scores, state_space, init_state, tr: Transitions, em_iters: int, name):
     """(successors, log_trans, log_emit, observed, log_init, info) for the kernels."""
-    init_state = _check_common(scores, state_space, init_state)
     if not scores.has_c64:
         raise HmmgaitError(f"{name} needs C64 scores for its emissions, and these scores have "
                            "no C64 (e.g. the authors' release): use cond-viterbi / cond-smooth")
-    tr = _transitions_from(options)
-    try:
-        em_iters = int(options.pop("em_iters", 0))
-    except (TypeError, ValueError):
-        raise HmmgaitError("em_iters must be an integer ≥ 0 (Baum–Welch iterations)") from None
     emit = scores.emission_log_probs()
     observed = ~np.asarray(scores.missing, bool)
     info = {}
@@ -298,8 +149,7 @@ def hmm_inputs(scores, state_space, init_state, options, name):
     succ, lt = tr.table(state_space)
     # init_state is the state *before* frame 1 (as dcs and the authors' start.m)
     log_init = None if init_state is None else after_state(init_state, lt[init_state], succ)
-    info["transitions"] = {"p_stay": tr.p_stay, "p_turn_minus": tr.p_turn_minus,
-                           "p_turn_plus": tr.p_turn_plus, "leak": tr.leak}
+    info["transitions"] = tr.as_dict()
     return succ, lt, emit, observed, log_init, info
 
 
@@ -309,7 +159,7 @@ def run_kernels(kind, backend, succ, lt, emit, observed, log_init, lag=None):
     t0 = time.perf_counter()
     if kind == "viterbi":
         path, lp = lib.viterbi(succ, lt, emit, observed, log_init)
-        marg = lib.marginals(succ, lt, emit, observed, log_init)[0]
+        marg = lib.marginals(succ, lt, emit, observed, log_init).marginals
     elif kind == "smooth":
         marg, lp = lib.marginals(succ, lt, emit, observed, log_init)
     elif kind == "filter":
@@ -326,56 +176,69 @@ def run_kernels(kind, backend, succ, lt, emit, observed, log_init, lag=None):
     return states, marg, (None if lp is None else float(lp)), seconds
 
 
-def _decode(name, kind, scores, state_space, init_state, options, lag=None):
-    options = dict(options)
-    backend = options.pop("backend", "numpy")
-    succ, lt, emit, observed, log_init, info = hmm_inputs(scores, state_space, init_state,
-                                                          options, name)
-    if kind == "lag":
-        try:
-            lag = int(options.pop("lag", 8))
-        except (TypeError, ValueError):
-            raise HmmgaitError("lag must be an integer ≥ 0 (frames of look-ahead)") from None
-        if lag < 0:
-            raise HmmgaitError(f"lag must be ≥ 0 frames, got {lag}")
-        info["lag"] = lag
-    _reject_unknown(name, options)
-    states, marg, lp, seconds = run_kernels(kind, backend, succ, lt, emit, observed, log_init,
-                                            lag)
-    if backend == "jax":
-        info["kernel_seconds_note"] = "includes JIT compilation on the first call per shape"
-    info.update(backend=backend, log_prob=("log P(path, scores)" if kind == "viterbi" else
-                                           "log-likelihood of the scores" if lp is not None
-                                           else None))
-    return Decoding(decoder=name, states=states, missing=~observed,
-                    confidence=marg[np.arange(len(states)), states], marginals=marg,
-                    log_prob=lp, binary_evaluations=np.array(scores.binary_evaluations),
-                    kernel_seconds=seconds, info=info, state_space=state_space)
+HMM_MODES = ("viterbi", "smooth", "filter", "lag")
+BACKENDS = ("numpy", "jax")
 
 
-@register("hmm-viterbi")
-def hmm_viterbi(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-                seed: int = 0, **options) -> Decoding:
-    """MAP state path of the HMM; confidence = smoothed posterior of the chosen state."""
-    return _decode("hmm-viterbi", "viterbi", scores, state_space, init_state, options)
+@dataclass(frozen=True)
+class HMM(TransitionFields):
+    """The generative HMM's decoders: ``hmm-viterbi`` (MAP path), ``hmm-smooth``
+    (per-frame arg-max of the smoothed marginals, may step off the graph),
+    ``hmm-filter`` (online, filtered marginals), ``hmm-lag`` (online with
+    ``lag`` frames of look-ahead).
+
+    Parameters
+    ----------
+    mode : {"viterbi", "smooth", "filter", "lag"}
+    transitions, p_stay, p_turn_minus, p_turn_plus, leak, fps, cadence_hz :
+        the graph prior (:class:`~hmmgait.decode.base.TransitionFields`).
+    em_iters : int — Baum–Welch iterations on this video before decoding.
+    backend : {"numpy", "jax"}
+    lag : int — frames of look-ahead (``hmm-lag`` only).
+    """
+
+    mode: str = "viterbi"
+    em_iters: int = 0
+    backend: str = "numpy"
+    lag: int = 8
+
+    #: fields a mode does not use (not offered as options of that name)
+    hidden_fields = {m: ("lag",) for m in ("viterbi", "smooth", "filter")}
+
+    def __post_init__(self):
+        super().__post_init__()
+        choice(self.mode, "mode", HMM_MODES)
+        self._set("em_iters", non_negative_int(self.em_iters, "em_iters"))
+        choice(self.backend, "backend", BACKENDS)
+        if isinstance(self.lag, (int, np.integer)) and not isinstance(self.lag, bool) \
+                and self.lag < 0:
+            raise HmmgaitError(f"lag must be ≥ 0 frames, got {self.lag}")
+        self._set("lag", non_negative_int(self.lag, "lag"))
+
+    @property
+    def name(self) -> str:
+        return f"hmm-{self.mode}"
+
+    def decode(self, scores, *, init_state=None) -> Decoding:
+        ss = check_scores(scores)
+        init_state = check_init_state(init_state, ss)
+        meter = CostMeter(scores)
+        succ, lt, emit, observed, log_init, info = hmm_inputs(
+            meter, ss, init_state, self.prior(), self.em_iters, self.name)
+        if self.mode == "lag":
+            info["lag"] = self.lag
+        states, marg, lp, seconds = run_kernels(self.mode, self.backend, succ, lt, emit,
+                                                observed, log_init, self.lag)
+        if self.backend == "jax":
+            info["kernel_seconds_note"] = "includes JIT compilation on the first call per shape"
+        info.update(backend=self.backend,
+                    log_prob=("log P(path, scores)" if self.mode == "viterbi" else
+                              "log-likelihood of the scores" if lp is not None else None))
+        return Decoding(decoder=self.name, states=states, missing=~observed,
+                        confidence=marg[np.arange(len(states)), states], marginals=marg,
+                        log_prob=lp, binary_evaluations=meter.binary_evaluations,
+                        kernel_seconds=seconds, info=info, state_space=ss)
 
 
-@register("hmm-smooth")
-def hmm_smooth(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-               seed: int = 0, **options) -> Decoding:
-    """Per-frame arg-max of the smoothed marginals (may step off the graph)."""
-    return _decode("hmm-smooth", "smooth", scores, state_space, init_state, options)
-
-
-@register("hmm-filter")
-def hmm_filter(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-               seed: int = 0, **options) -> Decoding:
-    """Online: per-frame arg-max of the filtered marginals P(s_t | y_0…y_t)."""
-    return _decode("hmm-filter", "filter", scores, state_space, init_state, options)
-
-
-@register("hmm-lag")
-def hmm_lag(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-            seed: int = 0, **options) -> Decoding:
-    """Online with ``lag`` (default 8) frames of look-ahead."""
-    return _decode("hmm-lag", "lag", scores, state_space, init_state, options)
+for _mode in HMM_MODES:
+    register(f"hmm-{_mode}", HMM, mode=_mode)

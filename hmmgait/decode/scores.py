@@ -13,9 +13,12 @@ observation) are NaN in the ``*_all`` arrays: a decoder must consult
 ``missing`` and treat those frames as carrying no evidence.  Asking for
 one missing frame's scores raises ``ValueError``.
 
-Binary-learner evaluations are counted per frame in ``binary_evaluations``
-(T,): the paper's cost measure (6 per frame for a one-versus-one C4, 2016
-for a 64-class one-versus-one C64).
+A source never counts anything on itself (one source can serve many
+decoders, in threads too): it states what one evaluation costs
+(``c64_cost``, ``c4_cost(state)``: binary learners, the paper's cost
+measure — 6 for a one-versus-one C4, 2016 for a 64-class one-versus-one
+C64), and each decoder wraps it in a :class:`CostMeter` of its own, whose
+per-frame counts it returns in its ``Decoding``.
 """
 from __future__ import annotations
 
@@ -25,8 +28,8 @@ from scipy.special import log_softmax
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 
-class _Counted:
-    """Shared bookkeeping: frame checks and evaluation counters."""
+class _Source:
+    """Shared bookkeeping: frame checks."""
 
     def _init_common(self, n_frames: int, missing, state_space: StateSpace):
         self.state_space = state_space
@@ -37,7 +40,6 @@ class _Counted:
         if missing.shape != (self.n_frames,):
             raise ValueError(f"missing must have shape ({self.n_frames},), got {missing.shape}")
         self.missing = missing
-        self.binary_evaluations = np.zeros(self.n_frames, dtype=np.int64)
 
     @property
     def n_states(self) -> int:
@@ -56,8 +58,9 @@ class _Counted:
         return arr
 
 
-class BankScores(_Counted):
-    """Lazy, counted scores of a classifier bank on per-frame features.
+class BankScores(_Source):
+    """Lazy scores of a classifier bank on per-frame features (arrays over all
+    frames are computed once and cached).
 
     Parameters
     ----------
@@ -85,53 +88,55 @@ class BankScores(_Counted):
     def _present(self):
         return np.flatnonzero(~self.missing)
 
-    def _all(self, key, fn, per_frame_cost, shape_tail):
+    @property
+    def c64_cost(self) -> int:
+        """Binary learners in one C64 evaluation."""
+        return self.bank.c64_n_learners
+
+    def c4_cost(self, state: int) -> int:
+        """Binary learners in one evaluation of C4(state)."""
+        return self.bank.c4_n_learners(state)
+
+    def _all(self, key, fn, shape_tail):
         if key not in self._cache:
             out = np.full((self.n_frames,) + shape_tail, np.nan)
             idx = self._present()
             if idx.size:
                 out[idx] = fn(self.features[idx])
-            self.binary_evaluations[idx] += per_frame_cost
             self._cache[key] = out
         return self._cache[key]
 
-    # -- one frame (counted) ------------------------------------------------
+    # -- one frame ----------------------------------------------------------
     def c64_loss_one(self, t: int) -> np.ndarray:
         t = self._check_frame(t)
-        self.binary_evaluations[t] += self.bank.c64_n_learners
         return self.bank.c64_loss(self.features[t])[0]
 
     def c4_loss_one(self, t: int, state: int) -> np.ndarray:
         t = self._check_frame(t)
-        self.binary_evaluations[t] += self.bank.c4_n_learners(state)
         return self.bank.c4_loss(self.features[t], state)[0]
 
     def conditional_log_probs_one(self, t: int, state: int) -> np.ndarray:
         t = self._check_frame(t)
-        self.binary_evaluations[t] += self.bank.c4_n_learners(state)
         return self.bank.conditional_log_probs_one(self.features[t], state)
 
     def c64_log_proba_one(self, t: int) -> np.ndarray:
-        """(S,) calibrated log P(s | x_t) for one frame (counted as one C64)."""
+        """(S,) calibrated log P(s | x_t) for one frame."""
         t = self._check_frame(t)
-        self.binary_evaluations[t] += self.bank.c64_n_learners
         return self.bank.c64_log_proba(self.features[t:t + 1])[0]
 
-    # -- all frames (computed once, counted once) ---------------------------
+    # -- all frames (computed once) -----------------------------------------
     def emission_log_probs(self) -> np.ndarray:
         # from the cached C64 posteriors: asking for both costs one C64 pass
         return self.c64_log_proba() - self.bank.class_log_prior_
 
     def c64_log_proba(self) -> np.ndarray:
-        return self._all("c64", self.bank.c64_log_proba, self.bank.c64_n_learners,
-                         (self.n_states,))
+        return self._all("c64", self.bank.c64_log_proba, (self.n_states,))
 
     def conditional_log_probs(self) -> np.ndarray:
-        cost = sum(self.bank.c4_n_learners(s) for s in range(self.n_states))
-        return self._all("cond", self.bank.conditional_log_probs, cost, (self.n_states, 4))
+        return self._all("cond", self.bank.conditional_log_probs, (self.n_states, 4))
 
 
-class ArrayScores(_Counted):
+class ArrayScores(_Source):
     """Scores from precomputed arrays.
 
     Parameters
@@ -188,12 +193,14 @@ class ArrayScores(_Counted):
     def has_c64(self) -> bool:
         return self._c64_lp is not None
 
-    def fresh_copy(self) -> "ArrayScores":
-        """The same (shared, read-only) scores with zeroed evaluation counters."""
-        new = object.__new__(ArrayScores)
-        new.__dict__.update(self.__dict__)
-        new.binary_evaluations = np.zeros(self.n_frames, dtype=np.int64)
-        return new
+    @property
+    def c64_cost(self) -> int:
+        """Binary learners in one C64 evaluation."""
+        return self.c64_learners
+
+    def c4_cost(self, state: int) -> int:
+        """Binary learners in one C4 evaluation."""
+        return self.c4_learners
 
     def _need(self, arr, what):
         if arr is None:
@@ -202,36 +209,30 @@ class ArrayScores(_Counted):
 
     def c64_loss_one(self, t):
         t = self._check_frame(t)
-        self.binary_evaluations[t] += self.c64_learners
         return self._need(self._c64_loss, "C64")[t].copy()
 
     def c4_loss_one(self, t, state):
         t = self._check_frame(t)
         state = self.state_space.check_state(state)
-        self.binary_evaluations[t] += self.c4_learners
         return self._need(self._c4_loss, "C4 scores")[t, state].copy()
 
     def conditional_log_probs_one(self, t, state):
         t = self._check_frame(t)
         state = self.state_space.check_state(state)
-        self.binary_evaluations[t] += self.c4_learners
         return self._need(self._c4_lp, "C4 scores")[t, state].copy()
 
     def c64_log_proba_one(self, t):
         """(S,) calibrated log P(s | x_t) for one frame (counted as one C64)."""
         t = self._check_frame(t)
-        self.binary_evaluations[t] += self.c64_learners
         return self._need(self._c64_lp, "C64")[t].copy()
 
     def c64_log_proba(self):
-        self.binary_evaluations[~self.missing] += self.c64_learners
         return self._nan_missing(self._need(self._c64_lp, "C64"))
 
     def emission_log_probs(self):
         return self.c64_log_proba() - self.class_log_prior
 
     def conditional_log_probs(self):
-        self.binary_evaluations[~self.missing] += self.c4_learners * self.n_states
         return self._nan_missing(self._need(self._c4_lp, "C4 scores"))
 
 
@@ -239,9 +240,10 @@ class ArrayScores(_Counted):
 def precompute_scores(bank, features, missing=None) -> ArrayScores:
     """Score every present frame with every classifier of ``bank`` once.
 
-    Returns :class:`ArrayScores` whose counters still charge each decoder
-    what it would cost on its own (6 learners per C4 call, the C64's
-    learners per C64 call), so several decoders can share one scoring pass.
+    Returns :class:`ArrayScores` whose costs (``c4_cost``, ``c64_cost``) still
+    charge each decoder what it would cost on its own (6 learners per C4 call,
+    the C64's learners per C64 call), so several decoders can share one
+    scoring pass.
     """
     X = np.asarray(features, dtype=float)
     if X.ndim != 2:
@@ -265,3 +267,68 @@ def precompute_scores(bank, features, missing=None) -> ArrayScores:
     widths = {bank.c4_n_learners(s) for s in range(S)}
     return ArrayScores(c4_loss=c4_loss, c4_log_proba=c4_lp, class_log_prior=bank.class_log_prior_,
                        missing=miss, state_space=bank.state_space, c4_learners=max(widths), **kw)
+
+
+class CostMeter:
+    """A decoder's private view of a score source that counts binary-learner
+    evaluations per frame.
+
+    Every per-frame call is charged at the source's ``c64_cost`` /
+    ``c4_cost(state)``; an all-frames array is charged once per decode, on
+    the observed frames (it is computed once).  The source itself is never
+    modified, so one source can serve any number of decoders.
+
+    Attributes
+    ----------
+    binary_evaluations : (T,) int64 — learners evaluated per frame so far.
+    """
+
+    def __init__(self, source):
+        self.source = source
+        self.binary_evaluations = np.zeros(source.n_frames, dtype=np.int64)
+        self._charged: set[str] = set()
+
+    def __getattr__(self, name):
+        # n_frames, missing, state_space, has_c64, n_states, … come from the source
+        return getattr(self.source, name)
+
+    def _charge_all(self, key: str, per_frame: int) -> None:
+        if key not in self._charged:
+            self.binary_evaluations[~np.asarray(self.source.missing, bool)] += per_frame
+            self._charged.add(key)
+
+    def c64_loss_one(self, t):
+        out = self.source.c64_loss_one(t)
+        self.binary_evaluations[int(t)] += self.source.c64_cost
+        return out
+
+    def c64_log_proba_one(self, t):
+        out = self.source.c64_log_proba_one(t)
+        self.binary_evaluations[int(t)] += self.source.c64_cost
+        return out
+
+    def c4_loss_one(self, t, state):
+        out = self.source.c4_loss_one(t, state)
+        self.binary_evaluations[int(t)] += self.source.c4_cost(int(state))
+        return out
+
+    def conditional_log_probs_one(self, t, state):
+        out = self.source.conditional_log_probs_one(t, state)
+        self.binary_evaluations[int(t)] += self.source.c4_cost(int(state))
+        return out
+
+    def c64_log_proba(self):
+        out = self.source.c64_log_proba()
+        self._charge_all("c64", self.source.c64_cost)
+        return out
+
+    def emission_log_probs(self):
+        out = self.source.emission_log_probs()
+        self._charge_all("c64", self.source.c64_cost)
+        return out
+
+    def conditional_log_probs(self):
+        out = self.source.conditional_log_probs()
+        S = self.source.state_space.n_states
+        self._charge_all("cond", sum(self.source.c4_cost(s) for s in range(S)))
+        return out

@@ -51,19 +51,25 @@ so the discrete path never leaves the graph.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import numpy as np
 
-from hmmgait.decode.particle import (check_fraction, check_init_state, check_positive_int,
+from hmmgait.decode.particle._common import (check_fraction, check_init_state, check_positive_int,
                                      check_resampler, check_scores, effective_sample_size,
-                                     log_normalise, resample_indices, seeded_global_numpy)
+                                     log_normalise, resample_indices)
+from hmmgait.decode.base import (DecoderConfig, choice, fraction, non_negative,
+                                 non_negative_int, positive_int)
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
+from hmmgait.decode.scores import CostMeter
+from hmmgait.graph.heading import heading_bin
+from hmmgait.graph.transitions import DEFAULT_FPS
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
-__all__ = ["HeadingFilterResult", "heading_filter", "c4_vote_log_evidence", "pf_heading"]
+__all__ = ["HeadingFilterResult", "heading_filter", "c4_vote_log_evidence", "HeadingFilter"]
 
 
 class HeadingFilterResult(NamedTuple):
@@ -127,7 +133,7 @@ def _circ_mean(w, angle_rad):
 
 
 def heading_filter(log_evidence, observed=None, *, state_space: StateSpace = DEFAULT_STATE_SPACE,
-                   init_state=None, seed: int = 0, n_particles: int = 1000, fps: float = 30.0,
+                   init_state=None, seed: int = 0, n_particles: int = 1000, fps: float = DEFAULT_FPS,
                    cadence_range=(0.75, 1.25), cadence_init=(0.9, 1.1), cadence_sd: float = 0.01,
                    phase_sd: float = 0.01, heading_sd: float = 10.0, turn_sd: float = 0.0,
                    reset_prob: float = 0.0, init_spread: float = 0.1,
@@ -178,7 +184,7 @@ def heading_filter(log_evidence, observed=None, *, state_space: StateSpace = DEF
         phase and heading (redrawn uniformly), a "kidnapped walker" escape.
         0 by default: on s3 it made the mirrored branch *more* likely.
     view_interpolation : {"cubic", "linear"} — see the module docstring.
-    resampler, ess_threshold : as for the discrete filter (filterpy).
+    resampler, ess_threshold : as for the discrete filter.
     """
     E = np.asarray(log_evidence, dtype=float)
     S, n_p, n_v = state_space.n_states, state_space.n_poses, state_space.n_views
@@ -244,73 +250,74 @@ def heading_filter(log_evidence, observed=None, *, state_space: StateSpace = DEF
     log_lik = 0.0
     two_pi = 2 * np.pi
     cyc = 0.0
-    with seeded_global_numpy(int(rng.integers(2 ** 32))):
-        for t in range(T):
-            if t > 0 or init_state is not None:      # init_state is before frame 1
-                z = rng.standard_normal((4, N))
-                # np.minimum/maximum, not np.clip: clip's dispatch costs more than
-                # the arithmetic on 1000 particles
-                cadence = np.minimum(np.maximum(cadence + cadence_sd * z[0], lo), hi)
-                dphi = np.maximum(cadence / fps + phase_sd * z[1], 0.0)
-                phase = (phase + dphi) % 1.0
-                lim = vw * n_p * dphi
-                root = np.sqrt(n_p * dphi)
-                if turn_sd > 0:
-                    turn = np.minimum(np.maximum(turn + turn_sd * root * z[3], -vw * n_p), vw * n_p)
-                heading = heading + np.minimum(np.maximum(turn * dphi + heading_sd * root * z[2],
-                                                          -lim), lim)
-                heading = (heading + 180.0) % 360.0 - 180.0
-                if reset_prob > 0:
-                    lost = np.flatnonzero(rng.random(N) < reset_prob)
-                    phase[lost] = rng.random(lost.size)
-                    heading[lost] = rng.random(lost.size) * 360.0 - 180.0
-                    turn[lost] = 0.0
-            pidx = np.rint(phase * n_p).astype(np.int64) % n_p
-            u = heading / vw + half
-            if obs[t]:
-                v0 = np.floor(u)
-                f = u - v0
-                v0 = v0.astype(np.int64)
-                e_max = E[t].max()
-                # floor far-off scores so one hopeless view cannot fling the
-                # cubic's slope (and the likelihood between two good views)
-                e = np.maximum(E[t] - e_max, -_LOG_FLOOR)
-                if cubic:
-                    ll = _catmull_rom(e, pidx, v0, f, n_p, n_v)
-                else:
-                    lik = (1.0 - f) * np.exp(e[n_p * (v0 % n_v) + pidx]) + \
-                        f * np.exp(e[n_p * ((v0 + 1) % n_v) + pidx])
-                    ll = np.log(lik)
-                ll = evidence_weight * ll
-                log_w, lse = log_normalise(log_w + ll)
-                if not np.isfinite(lse):
-                    raise HmmgaitError(f"frame {t + 1}: every particle has zero weight")
-                log_lik += lse + evidence_weight * e_max
-            w = np.exp(log_w)
-            w /= w.sum()
-            state = n_p * (np.rint(u).astype(np.int64) % n_v) + pidx
-            marginals[t] = np.bincount(state, weights=w, minlength=S)
-            mean_phase = (_circ_mean(w, two_pi * phase) / two_pi) % 1.0
-            if t == 0:
-                cyc = mean_phase
+    # resampling draws from its own stream, derived from the seed
+    resample_rng = np.random.default_rng(int(rng.integers(2 ** 32)))
+    for t in range(T):
+        if t > 0 or init_state is not None:      # init_state is before frame 1
+            z = rng.standard_normal((4, N))
+            # np.minimum/maximum, not np.clip: clip's dispatch costs more than
+            # the arithmetic on 1000 particles
+            cadence = np.minimum(np.maximum(cadence + cadence_sd * z[0], lo), hi)
+            dphi = np.maximum(cadence / fps + phase_sd * z[1], 0.0)
+            phase = (phase + dphi) % 1.0
+            lim = vw * n_p * dphi
+            root = np.sqrt(n_p * dphi)
+            if turn_sd > 0:
+                turn = np.minimum(np.maximum(turn + turn_sd * root * z[3], -vw * n_p), vw * n_p)
+            heading = heading + np.minimum(np.maximum(turn * dphi + heading_sd * root * z[2],
+                                                      -lim), lim)
+            heading = (heading + 180.0) % 360.0 - 180.0
+            if reset_prob > 0:
+                lost = np.flatnonzero(rng.random(N) < reset_prob)
+                phase[lost] = rng.random(lost.size)
+                heading[lost] = rng.random(lost.size) * 360.0 - 180.0
+                turn[lost] = 0.0
+        pidx = np.rint(phase * n_p).astype(np.int64) % n_p
+        u = heading / vw + half
+        if obs[t]:
+            v0 = np.floor(u)
+            f = u - v0
+            v0 = v0.astype(np.int64)
+            e_max = E[t].max()
+            # floor far-off scores so one hopeless view cannot fling the
+            # cubic's slope (and the likelihood between two good views)
+            e = np.maximum(E[t] - e_max, -_LOG_FLOOR)
+            if cubic:
+                ll = _catmull_rom(e, pidx, v0, f, n_p, n_v)
             else:
-                # forward-only report: the cloud's move, within [0, one pose step]
-                d = (mean_phase - cyc + 0.5) % 1.0 - 0.5
-                cyc += min(max(d, 0.0), 1.0 / n_p)
-            out_cycles[t] = cyc
-            out_phase[t] = cyc % 1.0
-            mean_heading = np.degrees(_circ_mean(w, np.radians(heading)))
-            out_heading[t] = (mean_heading + 180.0) % 360.0 - 180.0
-            out_cadence[t] = float(np.dot(w, cadence))
-            ess[t] = effective_sample_size(w)
-            if ess[t] < ess_threshold * N and t < T - 1:
-                idx = resample_indices(resample_fn, w)
-                phase, heading, cadence, turn = phase[idx], heading[idx], cadence[idx], turn[idx]
-                log_w = np.full(N, -np.log(N))
-                resampled[t] = True
+                lik = (1.0 - f) * np.exp(e[n_p * (v0 % n_v) + pidx]) + \
+                    f * np.exp(e[n_p * ((v0 + 1) % n_v) + pidx])
+                ll = np.log(lik)
+            ll = evidence_weight * ll
+            log_w, lse = log_normalise(log_w + ll)
+            if not np.isfinite(lse):
+                raise HmmgaitError(f"frame {t + 1}: every particle has zero weight")
+            log_lik += lse + evidence_weight * e_max
+        w = np.exp(log_w)
+        w /= w.sum()
+        state = n_p * heading_bin(heading, n_v) + pidx
+        marginals[t] = np.bincount(state, weights=w, minlength=S)
+        mean_phase = (_circ_mean(w, two_pi * phase) / two_pi) % 1.0
+        if t == 0:
+            cyc = mean_phase
+        else:
+            # forward-only report: the cloud's move, within [0, one pose step]
+            d = (mean_phase - cyc + 0.5) % 1.0 - 0.5
+            cyc += min(max(d, 0.0), 1.0 / n_p)
+        out_cycles[t] = cyc
+        out_phase[t] = cyc % 1.0
+        mean_heading = np.degrees(_circ_mean(w, np.radians(heading)))
+        out_heading[t] = (mean_heading + 180.0) % 360.0 - 180.0
+        out_cadence[t] = float(np.dot(w, cadence))
+        ess[t] = effective_sample_size(w)
+        if ess[t] < ess_threshold * N and t < T - 1:
+            idx = resample_indices(resample_fn, w, resample_rng)
+            phase, heading, cadence, turn = phase[idx], heading[idx], cadence[idx], turn[idx]
+            log_w = np.full(N, -np.log(N))
+            resampled[t] = True
 
     poses0 = np.rint(out_cycles * n_p).astype(np.int64) % n_p
-    target_views = np.rint(out_heading / vw + half).astype(np.int64) % n_v
+    target_views = heading_bin(out_heading, n_v)
     views0 = np.empty(T, dtype=np.int64)
     views0[0] = target_views[0]
     for t in range(1, T):
@@ -324,59 +331,110 @@ def heading_filter(log_evidence, observed=None, *, state_space: StateSpace = DEF
                                ess, resampled, float(log_lik))
 
 
-@register("pf-heading")
-def pf_heading(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-               seed: int = 0, n_particles: int = 1000, evidence: str = "auto", fps: float = 30.0,
-               **options) -> Decoding:
-    """Continuous-heading particle filter as a registered decoder.
+@dataclass(frozen=True)
+class HeadingFilter(DecoderConfig):
+    """Continuous-heading particle filter as a decoder (registry name ``pf-heading``).
 
-    Parameters
-    ----------
-    scores : score source
-    state_space, init_state, seed, n_particles : see :func:`heading_filter`.
-    evidence : {"auto", "c64", "c4"} — "auto": C64 emissions if the scores
-        have a C64, else the C4 vote (:func:`c4_vote_log_evidence`).
-    fps : float — frame rate of the video (cadence bounds are in Hz).
-    **options : the remaining keyword arguments of :func:`heading_filter`.
+    Fields are those of :func:`heading_filter` (see there for units and the
+    measurements behind the defaults), plus ``evidence``
+    ({"auto", "c64", "c4"}: "auto" = C64 emissions if the scores have a C64,
+    else the C4 vote, :func:`c4_vote_log_evidence`).  ``fps`` None: the
+    source's frame rate, else :data:`~hmmgait.graph.transitions.DEFAULT_FPS`.
 
-    Returns
-    -------
-    Decoding with ``heading_deg`` (T,) continuous, ``states`` the discrete
-    path (pose from phase, view from heading), ``confidence`` the particle
-    weight of the chosen state, ``info["phase"]`` and ``info["cadence_hz"]``.
+    ``decode`` returns a Decoding with ``heading_deg`` (T,) continuous,
+    ``states`` the discrete path (pose from phase, view from heading),
+    ``confidence`` the particle weight of the chosen state,
+    ``info["phase"]`` and ``info["cadence_hz"]``.
     """
-    allowed = {"cadence_range", "cadence_init", "cadence_sd", "phase_sd", "heading_sd", "turn_sd",
-               "evidence_weight", "view_interpolation", "reset_prob", "init_spread", "resampler",
-               "ess_threshold"}
-    unknown = set(options) - allowed
-    if unknown:
-        raise HmmgaitError(f"pf-heading got unknown options: {', '.join(sorted(unknown))}")
-    check_scores(scores, state_space)
-    if evidence not in ("auto", "c64", "c4"):
-        raise HmmgaitError(f"evidence must be 'auto', 'c64' or 'c4', got {evidence!r}")
-    if evidence == "auto":
-        evidence = "c64" if scores.has_c64 else "c4"
-    if evidence == "c64":
-        if not scores.has_c64:
-            raise HmmgaitError("evidence='c64' but these scores have no C64: use evidence='c4'")
-        E = scores.emission_log_probs()
-    else:
-        E = c4_vote_log_evidence(scores.conditional_log_probs(), state_space)
-    observed = ~np.asarray(scores.missing, dtype=bool)
-    t0 = time.perf_counter()
-    res = heading_filter(E, observed, state_space=state_space, init_state=init_state, seed=seed,
-                         n_particles=n_particles, fps=fps, **options)
-    seconds = time.perf_counter() - t0
-    T = res.states.shape[0]
-    return Decoding(
-        decoder="pf-heading", states=res.states, missing=~observed,
-        confidence=res.marginals[np.arange(T), res.states], marginals=res.marginals,
-        log_prob=res.log_likelihood,
-        binary_evaluations=np.asarray(scores.binary_evaluations).copy(),
-        kernel_seconds=seconds, heading_deg=res.heading_deg, state_space=state_space,
-        info={"log_prob": "particle estimate of the log-likelihood of the observations",
-              "evidence": evidence, "n_particles": int(n_particles), "fps": float(fps),
-              "phase": res.phase.tolist(), "cadence_hz": res.cadence_hz.tolist(),
-              "resample_count": int(res.resampled.sum()), "mean_ess": float(res.ess.mean()),
-              "seed": int(seed), **{k: (list(v) if isinstance(v, tuple) else v)
-                                    for k, v in options.items()}})
+
+    seed: int = 0
+    n_particles: int = 1000
+    evidence: str = "auto"
+    fps: float | None = None
+    cadence_range: tuple = (0.75, 1.25)
+    cadence_init: tuple = (0.9, 1.1)
+    cadence_sd: float = 0.01
+    phase_sd: float = 0.01
+    heading_sd: float = 10.0
+    turn_sd: float = 0.0
+    reset_prob: float = 0.0
+    init_spread: float = 0.1
+    evidence_weight: float = 0.5
+    view_interpolation: str = "cubic"
+    resampler: str = "systematic"
+    ess_threshold: float = 0.5
+
+    name = "pf-heading"
+
+    def __post_init__(self):
+        self._set("seed", non_negative_int(self.seed, "seed"))
+        self._set("n_particles", positive_int(self.n_particles, "n_particles"))
+        choice(self.evidence, "evidence", ("auto", "c64", "c4"))
+        if self.fps is not None:
+            fps = non_negative(self.fps, "fps")
+            if fps <= 0:
+                raise HmmgaitError(f"fps must be a positive number, got {self.fps!r}")
+            self._set("fps", fps)
+        for name in ("cadence_range", "cadence_init"):
+            v = getattr(self, name)
+            try:
+                lo, hi = (float(x) for x in v)
+            except (TypeError, ValueError):
+                raise HmmgaitError(f"{name} must be two numbers (lo, hi) in Hz, "
+                                   f"got {v!r}") from None
+            self._set(name, (lo, hi))
+        (lo, hi), (ilo, ihi) = self.cadence_range, self.cadence_init
+        if not 0 < lo <= hi or not lo <= ilo <= ihi <= hi:
+            raise HmmgaitError(f"need 0 < cadence_range[0] ≤ cadence_init ≤ cadence_range[1], "
+                               f"got cadence_range={self.cadence_range}, "
+                               f"cadence_init={self.cadence_init}")
+        for name in ("cadence_sd", "phase_sd", "heading_sd", "turn_sd", "evidence_weight"):
+            self._set(name, non_negative(getattr(self, name), name))
+        for name in ("reset_prob", "init_spread", "ess_threshold"):
+            self._set(name, fraction(getattr(self, name), name))
+        choice(self.view_interpolation, "view_interpolation", ("cubic", "linear"))
+        check_resampler(self.resampler)
+
+    def filter_options(self) -> dict:
+        """The keyword arguments of :func:`heading_filter` this configuration sets."""
+        skip = {"evidence"}
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
+        out["fps"] = DEFAULT_FPS if self.fps is None else self.fps
+        return out
+
+    def decode(self, scores, *, init_state=None) -> Decoding:
+        state_space = check_scores(scores)
+        init_state = check_init_state(init_state, state_space)
+        scores = CostMeter(scores)
+        evidence = self.evidence
+        if evidence == "auto":
+            evidence = "c64" if scores.has_c64 else "c4"
+        if evidence == "c64":
+            if not scores.has_c64:
+                raise HmmgaitError("evidence='c64' but these scores have no C64: use "
+                                   "evidence='c4'")
+            E = scores.emission_log_probs()
+        else:
+            E = c4_vote_log_evidence(scores.conditional_log_probs(), state_space)
+        observed = ~np.asarray(scores.missing, dtype=bool)
+        opts = self.filter_options()
+        t0 = time.perf_counter()
+        res = heading_filter(E, observed, state_space=state_space, init_state=init_state,
+                             **opts)
+        seconds = time.perf_counter() - t0
+        T = res.states.shape[0]
+        extra = {k: (list(v) if isinstance(v, tuple) else v) for k, v in opts.items()
+                 if k not in ("seed", "n_particles", "fps")}
+        return Decoding(
+            decoder="pf-heading", states=res.states, missing=~observed,
+            confidence=res.marginals[np.arange(T), res.states], marginals=res.marginals,
+            log_prob=res.log_likelihood, binary_evaluations=scores.binary_evaluations,
+            kernel_seconds=seconds, heading_deg=res.heading_deg, state_space=state_space,
+            info={"log_prob": "particle estimate of the log-likelihood of the observations",
+                  "evidence": evidence, "n_particles": self.n_particles, "fps": opts["fps"],
+                  "phase": res.phase.tolist(), "cadence_hz": res.cadence_hz.tolist(),
+                  "resample_count": int(res.resampled.sum()),
+                  "mean_ess": float(res.ess.mean()), "seed": self.seed, **extra})
+
+
+register("pf-heading", HeadingFilter)

@@ -21,7 +21,7 @@ Proposals:
   next to nothing and has the smallest weight variance;
 * ``"bootstrap"`` — draw k from A, weight by W_t(i, k) / A(i, k).
 
-Resampling is filterpy's (systematic by default; ``"residual"`` is a
+Resampling runs on a seeded numpy Generator (systematic by default; ``"residual"`` is a
 corrected local version, see :func:`hmmgait.decode.particle.residual_resample`)
 whenever the effective sample size falls below ``ess_threshold · N``.  The
 online path never leaves the graph (:func:`online_graph_path`); the
@@ -35,21 +35,27 @@ trajectories costs O(4) per frame instead of O(N).
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
-from hmmgait.decode.particle import (check_fraction, check_init_state, check_positive_int,
-                                     check_resampler, check_scores, check_transition_log_probs,
-                                     effective_sample_size, graph_transition_log_probs,
-                                     log_normalise, resample_indices, seeded_global_numpy)
+from hmmgait.decode.particle._common import (check_fraction, check_init_state,
+                                             check_positive_int, check_resampler,
+                                             check_scores, check_transition_log_probs,
+                                             effective_sample_size, log_normalise,
+                                             resample_indices)
+from hmmgait.decode.base import (TransitionFields, choice, flag, fraction, non_negative_int,
+                                 optional, positive_int)
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
+from hmmgait.decode.scores import CostMeter
+from hmmgait.graph.transitions import Transitions
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["ParticleFilterResult", "particle_filter", "backward_sample", "graph_map_path",
-           "graph_distance", "online_graph_path", "pf"]
+           "graph_distance", "online_graph_path", "build_model", "ParticleFilter"]
 
 
 class ParticleFilterResult(NamedTuple):
@@ -119,7 +125,7 @@ def particle_filter(successors, log_trans, log_init, *, n_particles: int = 1000,
         Target log-weights of frame 0 (prior plus frame 0's evidence).
     n_particles : int
     seed : int
-        Seeds the proposal draws and filterpy's resampler.
+        Seeds the proposal draws and the resampler.
     proposal : {"optimal", "bootstrap"}
     log_proposal : (S, K) float, bootstrap only
         Normalised proposal (the graph prior A); must cover every move the
@@ -127,7 +133,7 @@ def particle_filter(successors, log_trans, log_init, *, n_particles: int = 1000,
     log_proposal_init : (S,) float, bootstrap only
         Normalised proposal of frame 0 (the prior π).
     resampler : {"systematic", "stratified", "residual", "multinomial"}
-        filterpy resampling function.
+        resampling scheme (:data:`~hmmgait.decode.particle._common.RESAMPLERS`).
     ess_threshold : float in [0, 1]
         Resample when ESS < ess_threshold · n_particles (1: every frame,
         0: never).
@@ -171,40 +177,41 @@ def particle_filter(successors, log_trans, log_init, *, n_particles: int = 1000,
     ess = np.zeros(T)
     resampled = np.zeros(T, dtype=bool)
     log_lik = 0.0
-    with seeded_global_numpy(int(rng.integers(2 ** 32))):
-        for t in range(T):
-            if t == 0:
-                if proposal == "optimal":
-                    _, lse = log_normalise(log_init)
-                    x = _sample_categorical(np.exp(log_init - np.max(log_init)), N, rng)
-                    log_w = np.full(N, -np.log(N))
-                    incr = None
-                else:
-                    x = _sample_categorical(np.exp(log_prop0 - np.max(log_prop0)), N, rng)
-                    incr = log_init[x] - log_prop0[x]
-                    log_w = np.full(N, -np.log(N))
-            else:
-                w_rows = W[t][x]                                           # (N, K)
-                if proposal == "optimal":
-                    k, incr = _sample_rows(w_rows, rng.random(N))
-                else:
-                    p_rows = log_prop[x]
-                    k, _ = _sample_rows(p_rows, rng.random(N))
-                    incr = w_rows[rows, k] - p_rows[rows, k]
-                x = succ[x, k]
-            if incr is not None:
-                log_w, lse = log_normalise(log_w + incr)
-            if not np.isfinite(lse):
-                raise HmmgaitError(f"frame {t + 1}: every particle has zero weight (the "
-                                   f"evidence rules out every state the graph allows)")
-            log_lik += lse
-            w = np.exp(log_w)
-            marginals[t] = np.bincount(x, weights=w, minlength=S)
-            ess[t] = effective_sample_size(w)
-            if ess[t] < ess_threshold * N and t < T - 1:
-                x = x[resample_indices(resample_fn, w / w.sum())]
+    # resampling draws from its own stream, derived from the seed
+    resample_rng = np.random.default_rng(int(rng.integers(2 ** 32)))
+    for t in range(T):
+        if t == 0:
+            if proposal == "optimal":
+                _, lse = log_normalise(log_init)
+                x = _sample_categorical(np.exp(log_init - np.max(log_init)), N, rng)
                 log_w = np.full(N, -np.log(N))
-                resampled[t] = True
+                incr = None
+            else:
+                x = _sample_categorical(np.exp(log_prop0 - np.max(log_prop0)), N, rng)
+                incr = log_init[x] - log_prop0[x]
+                log_w = np.full(N, -np.log(N))
+        else:
+            w_rows = W[t][x]                                           # (N, K)
+            if proposal == "optimal":
+                k, incr = _sample_rows(w_rows, rng.random(N))
+            else:
+                p_rows = log_prop[x]
+                k, _ = _sample_rows(p_rows, rng.random(N))
+                incr = w_rows[rows, k] - p_rows[rows, k]
+            x = succ[x, k]
+        if incr is not None:
+            log_w, lse = log_normalise(log_w + incr)
+        if not np.isfinite(lse):
+            raise HmmgaitError(f"frame {t + 1}: every particle has zero weight (the "
+                               f"evidence rules out every state the graph allows)")
+        log_lik += lse
+        w = np.exp(log_w)
+        marginals[t] = np.bincount(x, weights=w, minlength=S)
+        ess[t] = effective_sample_size(w)
+        if ess[t] < ess_threshold * N and t < T - 1:
+            x = x[resample_indices(resample_fn, w / w.sum(), resample_rng)]
+            log_w = np.full(N, -np.log(N))
+            resampled[t] = True
     return ParticleFilterResult(marginals, float(log_lik), ess, resampled)
 
 
@@ -315,26 +322,6 @@ def online_graph_path(marginals, state_space: StateSpace, decay: float = 2.0) ->
     return path
 
 
-def default_transitions(state_space: StateSpace, transitions=None, **fields) -> np.ndarray:
-    """(S, 4) graph prior: ``transitions`` (a ``GraphTransitions`` or an (S, 4)
-    log table) or, when None, the HMM's ``GraphTransitions(**fields)`` — so
-    ``pf`` and ``hmm-*`` share one default — falling back to the local tied
-    table (:func:`graph_transition_log_probs`) if the HMM module is absent."""
-    if transitions is None:
-        try:
-            from hmmgait.decode.hmm import GraphTransitions
-        except ImportError:
-            return graph_transition_log_probs(state_space, **{
-                k: v for k, v in fields.items() if k == "p_stay"})
-        try:
-            transitions = GraphTransitions(**fields)
-        except TypeError as exc:
-            raise HmmgaitError(f"bad transition parameters: {exc}") from None
-    elif fields:
-        raise HmmgaitError(f"give either transitions or {', '.join(sorted(fields))}, not both")
-    return check_transition_log_probs(transitions, state_space)
-
-
 def build_model(scores, state_space: StateSpace, init_state=None, evidence: str = "auto",
                 transition_log_probs=None, conditional_prior: bool = False):
     """Target weights of the ``pf`` model from a score source.
@@ -351,7 +338,8 @@ def build_model(scores, state_space: StateSpace, init_state=None, evidence: str 
     """
     S = state_space.n_states
     succ = state_space.successors
-    log_A = default_transitions(state_space, transition_log_probs)
+    log_A = check_transition_log_probs(Transitions() if transition_log_probs is None
+                                       else transition_log_probs, state_space)
     init_state = check_init_state(init_state, state_space)
     if evidence not in ("auto", "c64", "c4"):
         raise HmmgaitError(f"evidence must be 'auto', 'c64' or 'c4', got {evidence!r}")
@@ -382,34 +370,30 @@ def build_model(scores, state_space: StateSpace, init_state=None, evidence: str 
     return W, log_init, log_A, log_pi, evidence
 
 
-@register("pf")
-def pf(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None, seed: int = 0,
-       n_particles: int = 1000, proposal: str = "optimal", resampler: str = "systematic",
-       ess_threshold: float = 0.5, smooth: bool = False, n_trajectories: int | None = None,
-       evidence: str = "auto", transitions=None, transition_log_probs=None,
-       conditional_prior: bool = False, path: str = "graph", **unused) -> Decoding:
-    """Discrete particle filter (online) or FFBS particle smoother (``smooth=True``).
+@dataclass(frozen=True)
+class ParticleFilter(TransitionFields):
+    """Discrete particle filter (online) or FFBS particle smoother (``smooth=True``),
+    registry name ``pf``.
+
+    ``decode(scores, init_state=None)``: ``init_state`` is the 0-based state
+    *before* frame 1 (as ``dcs``); None: uniform start (then frame 1's C64
+    evidence, if any).
 
     Parameters
     ----------
-    scores : score source (:mod:`hmmgait.decode.scores`)
-    state_space : StateSpace
-    init_state : int or None
-        0-based state *before* frame 1 (as ``dcs``); None: uniform start
-        (then frame 1's C64 evidence, if any).
     seed : int — same seed, same output.
     n_particles : int
     proposal : {"optimal", "bootstrap"}
-    resampler : {"systematic", "stratified", "residual", "multinomial"} (filterpy)
+    resampler : {"systematic", "stratified", "residual", "multinomial"}
     ess_threshold : float — resample when ESS < ess_threshold · n_particles.
     smooth : bool — forward-filtering backward-sampling (offline).
     n_trajectories : int or None — backward trajectories (default n_particles).
     evidence : {"auto", "c64", "c4"} — "auto": C64 emissions when the scores
         have a C64, else the C4 of each particle's previous state.
-    transitions : ``hmmgait.decode.hmm.GraphTransitions`` or None — the graph
-        prior A (default: ``GraphTransitions()``, shared with ``hmm-*``);
-        ``p_stay``, ``p_turn_minus``, ``p_turn_plus`` options build one.
-        Leak (off-graph moves) is not supported: the filters stay on the graph.
+    transitions, p_stay, p_turn_minus, p_turn_plus, fps, cadence_hz : the
+        graph prior A (:class:`~hmmgait.decode.base.TransitionFields`, shared
+        with ``hmm-*``).  Leak (off-graph moves) is not supported: the
+        filters stay on the graph.
     transition_log_probs : (S, 4) array or None — A as a log table instead.
     conditional_prior : bool — C4 evidence only: multiply A into the C4
         probabilities (DESIGN.md warns this can swamp weak evidence).
@@ -419,54 +403,87 @@ def pf(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None
         smoother: :func:`graph_map_path` on the smoothed marginals);
         "marginal": per-frame arg-max (may leave the graph).
 
-    Returns
-    -------
-    Decoding with ``marginals`` (filtered or smoothed), ``confidence`` = the
-    particle weight mass of the chosen state, ``log_prob`` = the particle
-    estimate of the log-likelihood.
+    ``decode`` returns a Decoding with ``marginals`` (filtered or smoothed),
+    ``confidence`` = the particle weight mass of the chosen state,
+    ``log_prob`` = the particle estimate of the log-likelihood.
     """
-    fields = {k: unused.pop(k) for k in ("p_stay", "p_turn_minus", "p_turn_plus")
-              if k in unused}
-    if unused:
-        raise HmmgaitError(f"pf got unknown options: {', '.join(sorted(unused))}")
-    if transitions is not None and transition_log_probs is not None:
-        raise HmmgaitError("give transitions or transition_log_probs, not both")
-    table = default_transitions(state_space, transitions if transitions is not None
-                                else transition_log_probs, **fields)
-    if path not in ("graph", "marginal"):
-        raise HmmgaitError(f"path must be 'graph' or 'marginal', got {path!r}")
-    check_scores(scores, state_space)
-    W, log_init, log_A, log_pi, used = build_model(scores, state_space, init_state, evidence,
-                                                   table, conditional_prior)
-    t0 = time.perf_counter()
-    res = particle_filter(state_space.successors, W, log_init, n_particles=n_particles, seed=seed,
-                          proposal=proposal, log_proposal=log_A, log_proposal_init=log_pi,
-                          resampler=resampler, ess_threshold=ess_threshold)
-    marg = res.marginals
-    if smooth:
-        M = n_particles if n_trajectories is None else n_trajectories
-        traj = backward_sample(state_space.successors, W, res.marginals, n_trajectories=M,
-                               seed=seed + 1)
-        T, S = marg.shape
-        flat = (np.arange(T)[None, :] * S + traj).ravel()
-        marg = np.bincount(flat, minlength=T * S).reshape(T, S) / traj.shape[0]
-    if path == "marginal":
-        states = np.argmax(marg, axis=1)
-    elif smooth:
-        with np.errstate(divide="ignore"):
-            states = graph_map_path(np.log(marg), state_space.successors)
-    else:
-        states = online_graph_path(marg, state_space)
-    seconds = time.perf_counter() - t0
-    return Decoding(
-        decoder="pf", states=states, missing=np.asarray(scores.missing, bool).copy(),
-        confidence=marg[np.arange(marg.shape[0]), states], marginals=marg,
-        log_prob=res.log_likelihood,
-        binary_evaluations=np.asarray(scores.binary_evaluations).copy(),
-        kernel_seconds=seconds, state_space=state_space,
-        info={"log_prob": "particle estimate of the log-likelihood of the observations",
-              "evidence": used, "n_particles": int(n_particles), "proposal": proposal,
-              "resampler": resampler, "ess_threshold": float(ess_threshold),
-              "resample_count": int(res.resampled.sum()),
-              "mean_ess": float(res.ess.mean()), "smooth": bool(smooth), "path": path,
-              "seed": int(seed)})
+
+    seed: int = 0
+    n_particles: int = 1000
+    proposal: str = "optimal"
+    resampler: str = "systematic"
+    ess_threshold: float = 0.5
+    smooth: bool = False
+    n_trajectories: int | None = None
+    evidence: str = "auto"
+    transition_log_probs: object = None
+    conditional_prior: bool = False
+    path: str = "graph"
+
+    name = "pf"
+
+    def __post_init__(self):
+        super().__post_init__()
+        self._set("seed", non_negative_int(self.seed, "seed"))
+        self._set("n_particles", positive_int(self.n_particles, "n_particles"))
+        choice(self.proposal, "proposal", ("optimal", "bootstrap"))
+        check_resampler(self.resampler)
+        self._set("ess_threshold", fraction(self.ess_threshold, "ess_threshold"))
+        self._set("smooth", flag(self.smooth, "smooth"))
+        self._set("n_trajectories", optional(positive_int, self.n_trajectories,
+                                             "n_trajectories"))
+        choice(self.evidence, "evidence", ("auto", "c64", "c4"))
+        self._set("conditional_prior", flag(self.conditional_prior, "conditional_prior"))
+        choice(self.path, "path", ("graph", "marginal"))
+        if self.transition_log_probs is not None and self.transitions is not None:
+            raise HmmgaitError("give transitions or transition_log_probs, not both")
+        if self.transition_log_probs is None and self.prior().leak:
+            raise HmmgaitError("the particle filters stay on the graph: leak must be 0")
+
+    def decode(self, scores, *, init_state=None) -> Decoding:
+        state_space = check_scores(scores)
+        init_state = check_init_state(init_state, state_space)
+        scores = CostMeter(scores)
+        table = check_transition_log_probs(
+            self.prior() if self.transition_log_probs is None else self.transition_log_probs,
+            state_space)
+        W, log_init, log_A, log_pi, used = build_model(scores, state_space, init_state,
+                                                       self.evidence, table,
+                                                       self.conditional_prior)
+        t0 = time.perf_counter()
+        res = particle_filter(state_space.successors, W, log_init,
+                              n_particles=self.n_particles, seed=self.seed,
+                              proposal=self.proposal, log_proposal=log_A,
+                              log_proposal_init=log_pi, resampler=self.resampler,
+                              ess_threshold=self.ess_threshold)
+        marg = res.marginals
+        if self.smooth:
+            M = self.n_particles if self.n_trajectories is None else self.n_trajectories
+            traj = backward_sample(state_space.successors, W, res.marginals, n_trajectories=M,
+                                   seed=self.seed + 1)
+            T, S = marg.shape
+            flat = (np.arange(T)[None, :] * S + traj).ravel()
+            marg = np.bincount(flat, minlength=T * S).reshape(T, S) / traj.shape[0]
+        if self.path == "marginal":
+            states = np.argmax(marg, axis=1)
+        elif self.smooth:
+            with np.errstate(divide="ignore"):
+                states = graph_map_path(np.log(marg), state_space.successors)
+        else:
+            states = online_graph_path(marg, state_space)
+        seconds = time.perf_counter() - t0
+        return Decoding(
+            decoder="pf", states=states, missing=np.asarray(scores.missing, bool).copy(),
+            confidence=marg[np.arange(marg.shape[0]), states], marginals=marg,
+            log_prob=res.log_likelihood, binary_evaluations=scores.binary_evaluations,
+            kernel_seconds=seconds, state_space=state_space,
+            info={"log_prob": "particle estimate of the log-likelihood of the observations",
+                  "evidence": used, "n_particles": self.n_particles,
+                  "proposal": self.proposal, "resampler": self.resampler,
+                  "ess_threshold": self.ess_threshold,
+                  "resample_count": int(res.resampled.sum()),
+                  "mean_ess": float(res.ess.mean()), "smooth": self.smooth, "path": self.path,
+                  "seed": self.seed})
+
+
+register("pf", ParticleFilter)
