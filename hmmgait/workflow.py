@@ -43,7 +43,7 @@ def train_bank_on_preset(out_dir, seed: int = 0, frames: int | None = None, feat
     states = data.labels["state"][keep]
     log(f"[train] fitting C64 + 64 C4 on {int(keep.sum())} samples…")
     t1 = time.perf_counter()
-    bank = ClassifierBank().fit(fs.features[keep], states, seed=seed, progress=progress)
+    bank = ClassifierBank(seed=seed).fit(fs.features[keep], states, progress=progress)
     fit_s = time.perf_counter() - t1
     save_bank(bank, out_dir, describe_features(features, params))
     report = {"samples": int(keep.sum()), "dropped": int((~keep).sum()),

@@ -21,7 +21,7 @@ def toy(n_per_state=10, noise=0.6, seed=0, D=24, states=None):
 @pytest.fixture(scope="module")
 def fitted():
     X, y = toy()
-    bank = ClassifierBank().fit(X, y, progress=False, seed=0)
+    bank = ClassifierBank(seed=0).fit(X, y, progress=False)
     return bank, X, y
 
 
@@ -49,7 +49,7 @@ def test_c64_and_every_c4_classify_a_fresh_draw(fitted):
 def test_reused_pair_learners_equal_separately_trained_c4s(fitted):
     # one-versus-one: C4's learner (a, b) sees the same samples as C64's (a, b)
     bank, X, y = fitted
-    alone = ClassifierBank().fit(X, y, progress=False, seed=0, fit_c64=False)
+    alone = ClassifierBank(seed=0, fit_c64=False).fit(X, y, progress=False)
     assert not alone.has_c64
     for s in (0, 17, 36, 63):
         assert np.allclose(alone.c4_[s].coef_, bank.c4_[s].coef_, atol=1e-9)
@@ -68,7 +68,7 @@ def test_calibrated_temperatures_keep_every_argmax(fitted):
 
 def test_calibration_lowers_heldout_log_loss():
     X, y = toy(noise=2.2, n_per_state=12)
-    bank = ClassifierBank().fit(X, y, progress=False, calibration_fraction=0.3)
+    bank = ClassifierBank(calibration_fraction=0.3).fit(X, y, progress=False)
     Xt, yt = toy(noise=2.2, seed=11)
     lp = bank.c64_log_proba(Xt)
     raw = ClassifierBank.from_models(bank.c4_, bank.c64_).c64_log_proba(Xt)   # τ = 1
@@ -111,8 +111,9 @@ def test_c4_without_any_data_is_uniform():
 
 def test_onevsall_bank_and_no_calibration():
     X, y = toy()
-    bank = ClassifierBank().fit(X, y, progress=False, c64_coding="onevsall",
-                                c4_coding="onevsall", calibration_fraction=0.0)
+    bank = ClassifierBank(
+        c64_coding="onevsall", c4_coding="onevsall", calibration_fraction=0.0,
+    ).fit(X, y, progress=False)
     assert bank.c64_n_learners == 64 and bank.c4_n_learners(0) == 4
     assert bank.c64_temperature_ == DEFAULT_TEMPERATURE
     Xt, yt = toy(seed=9)
@@ -121,8 +122,9 @@ def test_onevsall_bank_and_no_calibration():
 
 def test_per_classifier_temperatures():
     X, y = toy(n_per_state=20, noise=2.0)
-    bank = ClassifierBank().fit(X, y, progress=False, c4_calibration="per-classifier",
-                                min_calibration_samples=10, calibration_fraction=0.5)
+    bank = ClassifierBank(
+        c4_calibration="per-classifier", min_calibration_samples=10, calibration_fraction=0.5,
+    ).fit(X, y, progress=False)
     assert len(np.unique(bank.c4_temperature_)) > 1
 
 
@@ -146,7 +148,7 @@ def test_bad_training_input_is_named():
     with pytest.raises(ValueError, match="states"):
         ClassifierBank().fit(X, np.where(y == 0, 64, y), progress=False)
     with pytest.raises(ValueError, match="calibration_fraction"):
-        ClassifierBank().fit(X, y, calibration_fraction=1.0, progress=False)
+        ClassifierBank(calibration_fraction=1.0).fit(X, y, progress=False)
     with pytest.raises(ValueError, match="at least 2 states"):
         ClassifierBank().fit(X[:2], y[:2], progress=False)
 
@@ -176,9 +178,10 @@ def test_unsupervised_temperature_matches_supervised_fit_on_a_walk():
 
 def test_refit_uses_all_samples_and_keeps_heldout_temperatures():
     X, y = toy(noise=1.5)
-    first = ClassifierBank().fit(X, y, progress=False, refit=False)
+    first = ClassifierBank(refit=False).fit(X, y, progress=False)
     final = ClassifierBank().fit(X, y, progress=False)              # refit=True default
-    everything = ClassifierBank().fit(X, y, progress=False, calibration_fraction=0.0)
+    everything = ClassifierBank(calibration_fraction=0.0,
+    ).fit(X, y, progress=False)
     assert final.fit_report_["refit_on_all"] and final.fit_report_["n_final"] == len(y)
     assert first.fit_report_["n_final"] == first.fit_report_["n_train"] < len(y)
     # the learners are those of a fit on every sample, the temperatures the held-out ones
@@ -204,15 +207,29 @@ def test_stacked_c4_scores_equal_one_c4_at_a_time(fitted):
 
 def test_c64_coupling_is_chosen_by_heldout_log_loss():
     X, y = toy(noise=2.2, n_per_state=12)
-    bank = ClassifierBank().fit(X, y, progress=False, calibration_fraction=0.3)
+    bank = ClassifierBank(calibration_fraction=0.3).fit(X, y, progress=False)
     r = bank.fit_report_
     coupled = r["c64"]["coupling"]["after"]["log_loss"]
     chosen = "coupling" if coupled < r["c64"]["after"]["log_loss"] else "temperature"
     assert r["c64_calibration"] == bank.c64_calibration_ == chosen
     Xt, _ = toy(noise=2.2, seed=12)
     assert np.allclose(np.exp(bank.c64_log_proba(Xt)).sum(1), 1.0)
-    plain = ClassifierBank().fit(X, y, progress=False, calibration_fraction=0.3,
-                                 c64_coupling=False)
+    plain = ClassifierBank(calibration_fraction=0.3, c64_coupling=False).fit(X, y, progress=False)
     assert plain.c64_calibration_ == "temperature" and "coupling" not in plain.fit_report_["c64"]
     # the C4s keep their arg-max either way (DCS = beam width 1)
     assert np.array_equal(bank.conditional_log_probs(Xt).argmax(2), bank.c4_loss_all(Xt).argmin(2))
+
+
+def test_bank_follows_the_scikit_learn_estimator_contract():
+    """Hyper-parameters are kept as given and round-trip through get_params /
+    clone; fit learns trailing-underscore state and returns self."""
+    from sklearn.base import clone
+    bank = ClassifierBank(calibration_fraction=0.3, seed=4, fit_c64=False, refit=False)
+    params = bank.get_params()
+    assert params["calibration_fraction"] == 0.3 and params["seed"] == 4
+    assert params["fit_c64"] is False and params["state_space"] == SPACE
+    twin = clone(bank)
+    assert twin is not bank and twin.get_params() == params
+    assert not hasattr(twin, "c4_")                      # clone copies no learned state
+    twin.set_params(seed=5)
+    assert twin.seed == 5 and bank.seed == 4

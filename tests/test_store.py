@@ -58,7 +58,7 @@ def test_round_trip_gives_identical_scores(bank, saved):
 
 def test_bank_without_c64_round_trips(tmp_path):
     X, y = toy()
-    b = ClassifierBank().fit(X, y, progress=False, fit_c64=False)
+    b = ClassifierBank(fit_c64=False).fit(X, y, progress=False)
     loaded = load_bank(save_bank(b, tmp_path / "c4only", FEATURES))
     assert not loaded.has_c64
     Xt, _ = toy(seed=4)
@@ -189,15 +189,16 @@ def test_not_a_model_directory(tmp_path):
 
 def test_non_linear_bank_cannot_be_saved(tmp_path):
     X, y = toy(n=3)
-    b = ClassifierBank().fit(X, y, progress=False, fit_c64=False, estimator=SVC(kernel="rbf"),
-                             calibration_fraction=0.0)
+    b = ClassifierBank(
+        fit_c64=False, estimator=SVC(kernel="rbf"), calibration_fraction=0.0,
+    ).fit(X, y, progress=False)
     with pytest.raises(ValueError, match="linear"):
         save_bank(b, tmp_path / "x", FEATURES)
 
 
 def test_c64_coupling_survives_a_round_trip(tmp_path):
     X, y = toy(n=8)
-    b = ClassifierBank().fit(X, y, progress=False, calibration_fraction=0.3)
+    b = ClassifierBank(calibration_fraction=0.3).fit(X, y, progress=False)
     b.c64_calibration_, b.c64_pair_slope_ = "coupling", 3.5      # force it, whatever fit chose
     loaded = load_bank(save_bank(b, tmp_path / "c", FEATURES))
     assert loaded.c64_calibration_ == "coupling" and loaded.c64_pair_slope_ == 3.5

@@ -42,17 +42,18 @@ import warnings
 
 import numpy as np
 from scipy.special import log_softmax
+from sklearn.base import BaseEstimator
 
-from hmmgait.classify.ecoc import (ECOCClassifier, coding_onevsone, decoding_weights,
-                                   ecoc_losses, make_coding)
+from hmmgait.classify.ecoc import (DEFAULT_TEMPERATURE, ECOCClassifier, coding_onevsone,
+                                   decoding_weights, ecoc_losses, is_one_vs_one, make_coding)
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.progress import progress_bar
 
-#: Temperature used when nothing was fitted (the loss scale of hinge
-#: loss-weighted decoding).  It is far too flat for real banks: fit it —
-#: :meth:`ClassifierBank.fit` does on held-out data, and
-#: :meth:`ClassifierBank.fit_temperature_unsupervised` on an unlabelled video
-#: for imported models — or use :data:`IMPORTED_C4_TEMPERATURE`.
-DEFAULT_TEMPERATURE = 1.0
+# DEFAULT_TEMPERATURE (from ecoc: the loss scale of hinge loss-weighted
+# decoding) is used when nothing was fitted.  It is far too flat for real
+# banks: fit it — ClassifierBank.fit does on held-out data, and
+# ClassifierBank.fit_temperature_unsupervised on an unlabelled video for
+# imported models — or use IMPORTED_C4_TEMPERATURE.
 
 #: Documented default C4 temperature for imported one-versus-one hinge banks
 #: with no training data.  Measured: the unsupervised fit on the authors'
@@ -63,7 +64,7 @@ DEFAULT_TEMPERATURE = 1.0
 IMPORTED_C4_TEMPERATURE = 0.1
 
 
-class ClassifierBank:
+class ClassifierBank(BaseEstimator):
     """C64 (optional) and the 64 C4s, with calibration.
 
     Build with :meth:`from_models` (imported or pre-trained ECOC models).
@@ -82,8 +83,29 @@ class ClassifierBank:
         :meth:`emission_log_probs` (uniform unless fitted).
     """
 
-    def __init__(self, state_space: StateSpace = DEFAULT_STATE_SPACE):
+    def __init__(self, state_space: StateSpace = DEFAULT_STATE_SPACE, *,
+                 calibration_fraction: float = 0.2, seed: int = 0, n_jobs=None,
+                 estimator=None, c64_coding: str = "onevsone", c4_coding: str = "onevsone",
+                 binary_loss: str = "hinge", decoding: str = "lossweighted",
+                 fit_c64: bool = True, min_samples: int = 1, c4_calibration: str = "pooled",
+                 min_calibration_samples: int = 20, refit: bool = True,
+                 c64_coupling: bool = True):
+        # scikit-learn convention: keep the hyper-parameters as given; check in fit
         self.state_space = state_space
+        self.calibration_fraction = calibration_fraction
+        self.seed = seed
+        self.n_jobs = n_jobs
+        self.estimator = estimator
+        self.c64_coding = c64_coding
+        self.c4_coding = c4_coding
+        self.binary_loss = binary_loss
+        self.decoding = decoding
+        self.fit_c64 = fit_c64
+        self.min_samples = min_samples
+        self.c4_calibration = c4_calibration
+        self.min_calibration_samples = min_calibration_samples
+        self.refit = refit
+        self.c64_coupling = c64_coupling
 
     # ------------------------------------------------------------ building
     @classmethod
@@ -97,6 +119,15 @@ class ClassifierBank:
         slope ``c64_pair_slope``; see :meth:`c64_log_proba`).
         """
         bank = cls(state_space)
+        bank._set_models(c4, c64, c4_temperature, c64_temperature, class_log_prior,
+                         c64_calibration, c64_pair_slope)
+        return bank
+
+    def _set_models(self, c4, c64, c4_temperature=DEFAULT_TEMPERATURE,
+                    c64_temperature=DEFAULT_TEMPERATURE, class_log_prior=None,
+                    c64_calibration="temperature", c64_pair_slope=None) -> None:
+        """Check and install the learned models and calibration (trailing ``_``)."""
+        state_space = self.state_space
         S = state_space.n_states
         c4 = list(c4)
         if len(c4) != S:
@@ -110,38 +141,37 @@ class ClassifierBank:
         if c64 is not None and sorted(int(c) for c in c64.classes_) != list(range(S)):
             raise ValueError(f"c64 must classify all states 0…{S - 1}, "
                              f"got classes {list(c64.classes_)[:8]}…")
-        bank.c4_ = c4
-        bank.c64_ = c64
-        bank.c4_temperature_ = np.broadcast_to(np.asarray(c4_temperature, float), (S,)).copy()
-        bank.c64_temperature_ = float(c64_temperature)
+        self.c4_ = c4
+        self.c64_ = c64
+        self.c4_temperature_ = np.broadcast_to(np.asarray(c4_temperature, float), (S,)).copy()
+        self.c64_temperature_ = float(c64_temperature)
         if c64_calibration not in ("temperature", "coupling"):
             raise ValueError(f"c64_calibration must be 'temperature' or 'coupling', "
                              f"got {c64_calibration!r}")
         if c64_calibration == "coupling" and (c64 is None or c64_pair_slope is None):
             raise ValueError("c64_calibration='coupling' needs a C64 and c64_pair_slope")
-        bank.c64_calibration_ = c64_calibration
-        bank.c64_pair_slope_ = None if c64_pair_slope is None else float(c64_pair_slope)
-        bank.class_log_prior_ = (np.full(S, -np.log(S)) if class_log_prior is None
+        self.c64_calibration_ = c64_calibration
+        self.c64_pair_slope_ = None if c64_pair_slope is None else float(c64_pair_slope)
+        self.class_log_prior_ = (np.full(S, -np.log(S)) if class_log_prior is None
                                  else np.asarray(class_log_prior, float))
-        bank._stack = None
-        return bank
+        self._stack = None
 
-    def fit(self, X, states, calibration_fraction=0.2, seed=0, progress=True, n_jobs=None, *,
-            estimator=None, c64_coding="onevsone", c4_coding="onevsone", binary_loss="hinge",
-            decoding="lossweighted", fit_c64=True, min_samples=1, c4_calibration="pooled",
-            min_calibration_samples=20, refit=True, c64_coupling=True):
+    def fit(self, X, states, progress: bool = True):
         """Train C64 and the 64 C4s on (features, state) pairs, then calibrate.
 
         Parameters
         ----------
         X : (n, D) float features (float32 is kept: it halves the C64's memory).
         states : (n,) int 0-based state indices.
+        progress : bool — a tqdm bar over the binary learners.
+
+        Hyper-parameters (constructor arguments)
+        ----------------------------------------
         calibration_fraction : float in [0, 1)
             Fraction of each state's samples held out for the temperatures
             (at least one when the state has two or more).  0: no
             calibration, temperatures stay :data:`DEFAULT_TEMPERATURE`.
         seed : int — the held-out split (the learners are deterministic).
-        progress : bool — a tqdm bar over the binary learners.
         n_jobs : int or None — threads fitting learners.
         estimator, c64_coding, c4_coding, binary_loss, decoding :
             as :class:`ECOCClassifier` (defaults: the paper's linear SVMs,
@@ -173,6 +203,9 @@ class ClassifierBank:
         accuracy and calibration figures before/after, timings).
         """
         t0 = time.perf_counter()
+        calibration_fraction, seed = self.calibration_fraction, self.seed
+        fit_c64, c64_coding, c4_coding = self.fit_c64, self.c64_coding, self.c4_coding
+        min_samples, c4_calibration = self.min_samples, self.c4_calibration
         S = self.state_space.n_states
         X, y = _check_training_data(X, states, self.state_space)
         if not 0.0 <= float(calibration_fraction) < 1.0:
@@ -190,22 +223,20 @@ class ClassifierBank:
                           f"sample(s) and fall back to the absent-class rule: {names}"
                           f"{' …' if absent.size > 12 else ''}", UserWarning, stacklevel=2)
         Xtr, ytr = X[keep], y[keep]
-        params = dict(estimator=estimator, binary_loss=binary_loss, decoding=decoding,
-                      random_state=seed, n_jobs=n_jobs)
+        params = dict(estimator=self.estimator, binary_loss=self.binary_loss,
+                      decoding=self.decoding, random_state=seed, n_jobs=self.n_jobs)
         succ = self.state_space.successors
-        refit = bool(refit) and len(cal) > 0
+        refit = bool(self.refit) and len(cal) > 0
         per_fit = _count_learners(S, fit_c64, c64_coding, c4_coding, seed)
-        bar = _progress(per_fit * (2 if refit else 1), progress)
+        bar = progress_bar(per_fit * (2 if refit else 1), enabled=progress, unit="learner")
         try:
             c4, c64, t_c64 = self._fit_models(Xtr, ytr, params, fit_c64, c64_coding, c4_coding,
                                               seed, bar)
             t_fit = time.perf_counter() - t0
             prior = (counts + 1.0) / (counts.sum() + S)        # add-one: no state is impossible
-            fitted = ClassifierBank.from_models(c4, c64, self.state_space,
-                                                class_log_prior=np.log(prior))
-            self.__dict__.update(fitted.__dict__)
-            self._calibrate(X[cal], y[cal], c4_calibration, min_calibration_samples,
-                            c64_coupling)
+            self._set_models(c4, c64, class_log_prior=np.log(prior))
+            self._calibrate(X[cal], y[cal], c4_calibration, self.min_calibration_samples,
+                            self.c64_coupling)
             if refit:
                 # temperatures stay: measured on data the first models never saw
                 counts_all = np.bincount(y, minlength=S)
@@ -216,10 +247,9 @@ class ClassifierBank:
                                               c4_coding, seed, bar)
                 taus4, tau64 = self.c4_temperature_, self.c64_temperature_
                 prior = (counts_all + 1.0) / (counts_all.sum() + S)
-                fitted = ClassifierBank.from_models(
-                    c4, c64, self.state_space, taus4, tau64, class_log_prior=np.log(prior),
-                    c64_calibration=self.c64_calibration_, c64_pair_slope=self.c64_pair_slope_)
-                self.__dict__.update(fitted.__dict__)
+                self._set_models(c4, c64, taus4, tau64, class_log_prior=np.log(prior),
+                                 c64_calibration=self.c64_calibration_,
+                                 c64_pair_slope=self.c64_pair_slope_)
         finally:
             bar.close()
         t_all = time.perf_counter() - t0
@@ -287,7 +317,7 @@ class ClassifierBank:
             self.c64_temperature_ = tau
             report["c64"] = calibration_report(L64, yc, DEFAULT_TEMPERATURE, tau)
             report["c64_calibration"] = "temperature"
-            if c64_coupling and _is_onevsone(self.c64_.coding_matrix_):
+            if c64_coupling and is_one_vs_one(self.c64_.coding_matrix_):
                 from hmmgait.classify.calibration import (fit_coupling_slope,
                                                           pairwise_coupling_log_proba)
                 scores = self.c64_.binary_scores(Xc)
@@ -580,25 +610,6 @@ def _constant_model(model: ECOCClassifier, classes, n_features, dtype, seed) -> 
     return model
 
 
-class _NoBar:
-    def update(self, n=1):
-        pass
-
-    def set_description(self, text):
-        pass
-
-    def close(self):
-        pass
-
-
-def _progress(total, enabled):
-    if not enabled:
-        return _NoBar()
-    import sys
-    from tqdm import tqdm
-    return tqdm(total=total, unit="learner", disable=not sys.stderr.isatty())
-
-
 def _count_learners(S, fit_c64, c64_coding, c4_coding, seed) -> int:
     """Binary learners one bank fit trains (for the progress bar)."""
     n = 0
@@ -608,8 +619,3 @@ def _count_learners(S, fit_c64, c64_coding, c4_coding, seed) -> int:
     if not (fit_c64 and c64_coding == "onevsone" and c4_coding == "onevsone"):
         n += S * make_coding(c4_coding, 4, seed).shape[1]
     return n
-
-
-def _is_onevsone(M) -> bool:
-    M = np.asarray(M)
-    return bool(np.all((M == 1).sum(0) == 1) and np.all((M == -1).sum(0) == 1))

@@ -12,7 +12,7 @@ arg-max; hmmgait does not use one for the C4s.)
 
 τ is chosen by measurement (DESIGN.md pitfall): :func:`fit_temperature`
 minimises the log loss on held-out labelled data.  For an imported model
-with no training data there is :data:`~hmmgait.classify.bank.DEFAULT_TEMPERATURE`
+with no training data there is :data:`~hmmgait.classify.ecoc.DEFAULT_TEMPERATURE`
 and :func:`fit_temperature_unsupervised`, which maximises the likelihood of
 an unlabelled video under the decoders' hidden Markov model on the
 successor graph.
@@ -27,6 +27,10 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import minimize_scalar
 from scipy.special import log_softmax
+
+from hmmgait.classify.ecoc import is_one_vs_one
+from hmmgait.graph.kernels import forward_filter
+from hmmgait.graph.transitions import Transitions
 
 #: Search range of the temperature (the hinge losses live in [0, 1]).
 TEMPERATURE_BOUNDS = (1e-3, 1e2)
@@ -147,12 +151,13 @@ def calibrate_classifier(model, X, y, bounds=TEMPERATURE_BOUNDS):
 # ------------------------------------------------------ without labels
 def successor_forward_loglik(log_emission, log_transition, successors, log_init=None,
                              missing=None) -> float:
-    """log p(x_1…T) of a masked HMM on the successor graph (forward algorithm).
+    """log p(x_1…T) of a masked HMM on the successor graph: the decoders' own
+    forward kernel (:func:`hmmgait.graph.kernels.forward_filter`).
 
     Parameters
     ----------
     log_emission : (T, S) log emission scores (e.g. log P(s|x) − log P(s)).
-        Rows of missing frames are ignored (treated as 0: no evidence).
+        Rows of missing frames are ignored (no evidence).
     log_transition : (S, 4) or (T, S, 4) log weight of moving from s to its
         k-th successor (time-varying when 3-D; row t is the step t−1 → t).
     successors : (S, 4) int successor table.
@@ -161,48 +166,11 @@ def successor_forward_loglik(log_emission, log_transition, successors, log_init=
 
     Returns
     -------
-    float, natural log.  A numpy reference implementation for calibration;
-    the decoders' kernels live in :mod:`hmmgait.decode`.
+    float, natural log.
     """
-    E = np.array(log_emission, dtype=float)
-    if E.ndim != 2:
-        raise ValueError(f"log_emission must be (T, S), got shape {E.shape}")
-    T, S = E.shape
-    if missing is not None:
-        E[np.asarray(missing, bool)] = 0.0
-    A = np.asarray(log_transition, dtype=float)
-    succ = np.asarray(successors)
-    K = succ.shape[1]
-    if A.shape not in ((S, K), (T, S, K)):
-        raise ValueError(f"log_transition must be ({S}, {K}) or ({T}, {S}, {K}), got {A.shape}")
-    # every column of the table is a permutation of the states, so each state
-    # has exactly one predecessor per column: the forward step is a gather
-    pred = np.empty_like(succ)
-    for k in range(K):
-        if np.unique(succ[:, k]).shape[0] != S:
-            raise ValueError(f"column {k} of the successor table is not a permutation")
-        pred[succ[:, k], k] = np.arange(S)
-    cols = np.arange(K)[None, :]
-    if log_init is None:
-        log_init = np.full(S, -np.log(S))
-    alpha = np.asarray(log_init, float) + E[0]
-    Ap = A[:, pred, cols] if A.ndim == 3 else A[pred, cols]   # weight of pred[j, k] → j
-    total = 0.0
-    for t in range(1, T):
-        c = _lse(alpha)
-        total += c
-        x = (alpha - c)[pred] + (Ap[t] if A.ndim == 3 else Ap)      # (S, 4)
-        m = x.max(1)
-        finite = np.isfinite(m)
-        alpha = np.full(S, -np.inf)
-        alpha[finite] = m[finite] + np.log(np.exp(x[finite] - m[finite, None]).sum(1))
-        alpha += E[t]
-    return float(total + _lse(alpha))
-
-
-def _lse(v):
-    m = v.max()
-    return m if not np.isfinite(m) else m + np.log(np.exp(v - m).sum())
+    observed = None if missing is None else ~np.asarray(missing, bool)
+    return forward_filter(successors, log_transition, log_emission, observed,
+                          log_init).log_likelihood
 
 
 def bank_sequence_loglik(bank, X, *, which: str = "c64", missing=None,
@@ -264,17 +232,12 @@ def fit_temperature_unsupervised(loglik_of_temperature: Callable[[float], float]
 
 
 def graph_log_transition(stay: float = 0.5, turn: float = 0.05) -> np.ndarray:
-    """(4,) log transition prior over (stay, advance, turn−, turn+).
-
-    ``stay`` is the probability the pose does not change between frames
-    (high frame rates: ≈ 1 − cadence·8 / fps), ``turn`` that of each turn.
-    """
-    adv = 1.0 - stay - 2 * turn
-    if not (0 < stay < 1 and 0 <= turn and adv > 0):
-        raise ValueError(f"need 0 < stay < 1, turn ≥ 0 and stay + 2·turn < 1, "
-                         f"got stay={stay}, turn={turn}")
+    """(4,) log transition prior over (stay, advance, turn−, turn+) — the graph
+    layer's :class:`~hmmgait.graph.transitions.Transitions` with absolute
+    per-frame probabilities ``stay`` (the pose does not change; high frame
+    rates: ≈ 1 − cadence·8 / fps) and ``turn`` (each turn)."""
     with np.errstate(divide="ignore"):
-        return np.log(np.array([stay, adv, turn, turn]))
+        return np.log(Transitions.from_kind_probabilities(stay, turn).row())
 
 
 # ------------------------------------------- pairwise coupling (one-versus-one)
@@ -282,7 +245,7 @@ _COUPLING_CHUNK = 512
 def _pair_index(coding):
     """(i, j) class positions of every one-versus-one column (+1 class i, −1 class j)."""
     M = np.asarray(coding)
-    if not (np.all((M == 1).sum(0) == 1) and np.all((M == -1).sum(0) == 1)):
+    if not is_one_vs_one(M):
         raise ValueError("pairwise coupling needs a one-versus-one coding (one +1 and one −1 "
                          "class per learner)")
     return np.argmax(M == 1, axis=0), np.argmax(M == -1, axis=0)

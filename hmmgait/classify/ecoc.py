@@ -185,6 +185,14 @@ def coding_onevsone(n_classes: int) -> np.ndarray:
     return M
 
 
+def is_one_vs_one(coding) -> bool:
+    """True when every learner (column) of the (K, L) coding opposes exactly one
+    class (+1) to one other (−1) and ignores the rest (0)."""
+    M = np.asarray(coding)
+    return bool(M.ndim == 2 and np.all(np.isin(M, (-1, 0, 1)))
+                and np.all((M == 1).sum(0) == 1) and np.all((M == -1).sum(0) == 1))
+
+
 def coding_onevsall(n_classes: int) -> np.ndarray:
     """(K, K) binary one-versus-all code: +1 on the diagonal, −1 elsewhere."""
     K = int(n_classes)

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hmmgait.classify.ecoc import BINARY_LOSSES, ECOCClassifier
+from hmmgait.classify.ecoc import BINARY_LOSSES, ECOCClassifier, is_one_vs_one
 from hmmgait.errors import ModelFileError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
@@ -165,17 +165,12 @@ def load_matlab_ecoc(path, state_space: StateSpace = DEFAULT_STATE_SPACE) -> ECO
                                        np.stack([c for c, _ in lin]),
                                        np.array([b for _, b in lin]), binary_loss=loss,
                                        decoding="lossweighted", coding="onevsone"
-                                       if _is_one_vs_one(coding) else "custom")
+                                       if is_one_vs_one(coding) else "custom")
     w = getattr(s, "LearnerWeights", None)
     model.learner_weights_ = (np.ones(coding.shape[1]) if _empty(w)
                               else np.asarray(w, float).ravel())
     model.source_ = str(path)
     return model
-
-
-def _is_one_vs_one(coding: np.ndarray) -> bool:
-    nz = coding != 0
-    return bool(np.all(nz.sum(0) == 2) and np.all(coding.sum(0) == 0))
 
 
 def load_matlab_bank(directory, state_space: StateSpace = DEFAULT_STATE_SPACE,

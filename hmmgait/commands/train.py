@@ -114,10 +114,10 @@ def run(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UserWarning)
         try:
-            bank = ClassifierBank().fit(X, y, calibration_fraction=args.calibration_fraction,
-                                        seed=args.seed, progress=progress, n_jobs=args.n_jobs,
-                                        c64_coding=coding, c4_coding=coding,
-                                        fit_c64=not args.no_c64, refit=not args.no_refit)
+            bank = ClassifierBank(calibration_fraction=args.calibration_fraction,
+                                  seed=args.seed, n_jobs=args.n_jobs, c64_coding=coding,
+                                  c4_coding=coding, fit_c64=not args.no_c64,
+                                  refit=not args.no_refit).fit(X, y, progress=progress)
         finally:                             # one line each, not Python's file:line + source
             for w in caught:
                 print(f"hmmgait train: warning: {w.message}", file=sys.stderr)
