@@ -5,9 +5,9 @@ estimated pose skeleton of that frame, and the path (Algorithm 2) in 3-D
 with the estimated pose skeletons standing along it and foot-strike
 markers at P1 (right foot) and P5 (left foot).
 
-Skeletons come from :func:`hmmgait.synth.walker.canonical_pose_skeletons`;
-without it the authors' ``skel3D.mat`` is read from the reference folder
-when present (never copied), else no skeletons are drawn.
+Skeletons come from :func:`hmmgait.synth.walker.canonical_pose_skeletons`
+(not from the authors' ``skel3D.mat``, which names the feet the other way
+round: DESIGN.md).
 """
 from __future__ import annotations
 
@@ -23,31 +23,10 @@ _RIGHT = {(1, 3), (3, 5), (11, 9), (9, 7)}
 
 
 def pose_skeletons(n_poses: int = 8) -> np.ndarray | None:
-    """(n_poses, 13, 3) skeletons walking along +x (z up), or None."""
-    try:
-        from hmmgait.synth.walker import canonical_pose_skeletons
+    """(n_poses, 13, 3) skeletons walking along +x (z up)."""
+    from hmmgait.synth.walker import canonical_pose_skeletons
 
-        return np.asarray(canonical_pose_skeletons(n_poses), dtype=float)
-    except (ImportError, AttributeError):
-        pass
-    try:
-        from scipy.io import loadmat
-
-        from hmmgait.reference import reference_dir
-
-        ref = reference_dir()
-        f = None if ref is None else ref / "uav-circle-h10" / "skel3D.mat"
-        if f is None or not f.is_file():
-            return None
-        s = np.asarray(loadmat(str(f))["Skel3Dplot"], dtype=float)      # (39, 8)
-        if s.shape != (39, n_poses):
-            return None
-        sk = np.stack([s[0:13].T, -s[13:26].T, -s[26:39].T], axis=-1)   # authors negate y, z
-        sk[..., 2] -= sk[..., 2].min(axis=1, keepdims=True)
-        sk[..., :2] -= sk[:, 4:6, :2].mean(axis=1, keepdims=True)
-        return sk
-    except Exception:       # a damaged optional file must not stop the figure
-        return None
+    return np.asarray(canonical_pose_skeletons(n_poses), dtype=float)
 
 
 def _draw_skeleton(ax, sk, color="k", lw=1.5, three_d=False, proj=None):

@@ -67,11 +67,7 @@ def _load_bank(args):
                      "the authors' classifier01.mat … classifier64.mat")
         return load_matlab_bank(args.matlab_models)
     input_folder(args.models, "--models", "a bank saved by `hmmgait train`")
-    try:
-        from hmmgait.classify.store import load_bank
-    except ModuleNotFoundError as exc:
-        raise ValueError("--models needs hmmgait.classify.store, which is not available in "
-                         "this version; use --matlab-models") from exc
+    from hmmgait.classify.store import load_bank
     return load_bank(args.models)
 
 
