@@ -72,7 +72,7 @@ from scipy.special import log_softmax
 
 from hmmgait.decode.base import (TransitionFields, check_init_state, check_scores, choice,
                                  positive_int)
-from hmmgait.decode.hmm import after_state, kernel_module, run_kernels
+from hmmgait.decode.hmm import after_state, kernel_decoding, kernel_module
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
@@ -292,20 +292,13 @@ class Conditional(_ConditionalFields):
         meter = CostMeter(scores)
         succ, lt, emit, observed, log_init, info = conditional_inputs(meter, ss, init_state,
                                                                       self, self.backend)
-        states, marg, lp, seconds = run_kernels(self.mode, self.backend, succ, lt, emit,
-                                                observed, log_init)
-        info["backend"] = self.backend
-        if self.backend == "jax":
-            info["kernel_seconds_note"] = "includes JIT compilation on the first call per shape"
         if info["combine"] == "conditional":
             info["note"] = ("locally normalised transitions: the smoothed marginals equal the "
                             "filtered ones")
         info["log_prob"] = ("log P(path | scores)" if self.mode == "viterbi" else
                             "log normaliser of the potentials (0 for 'conditional')")
-        return Decoding(decoder=self.name, states=states, missing=~observed,
-                        confidence=marg[np.arange(len(states)), states], marginals=marg,
-                        log_prob=lp, binary_evaluations=meter.binary_evaluations,
-                        kernel_seconds=seconds, info=info, state_space=ss)
+        return kernel_decoding(self.name, self.mode, self.backend, meter, ss,
+                               (succ, lt, emit, observed, log_init), info)
 
 
 register("cond-viterbi", Conditional, mode="viterbi")

@@ -20,8 +20,8 @@ or from unlabelled videos by Baum–Welch on the tied parameters
 Decoders (registry names): ``hmm-viterbi`` (MAP path), ``hmm-smooth``
 (per-frame arg-max of the smoothed marginals), ``hmm-filter`` (online,
 filtered marginals), ``hmm-lag`` (online with ``lag`` frames of look-ahead).
-Options shared by all four: ``transitions`` (a :class:`GraphTransitions`),
-or ``p_stay`` / ``p_turn_minus`` / ``p_turn_plus`` / ``leak``;
+Configuration: :class:`HMM` (``mode`` picks the decoder); the graph prior from
+``transitions`` or ``p_stay`` / ``p_turn_minus`` / ``p_turn_plus`` / ``leak`` / ``fps``;
 ``em_iters`` (default 0: Baum–Welch iterations on this video before
 decoding); ``backend`` ``"numpy"`` (default) or ``"jax"``.
 """
@@ -227,17 +227,25 @@ class HMM(TransitionFields):
             meter, ss, init_state, self.prior(), self.em_iters, self.name)
         if self.mode == "lag":
             info["lag"] = self.lag
-        states, marg, lp, seconds = run_kernels(self.mode, self.backend, succ, lt, emit,
-                                                observed, log_init, self.lag)
-        if self.backend == "jax":
-            info["kernel_seconds_note"] = "includes JIT compilation on the first call per shape"
-        info.update(backend=self.backend,
-                    log_prob=("log P(path, scores)" if self.mode == "viterbi" else
-                              "log-likelihood of the scores" if lp is not None else None))
-        return Decoding(decoder=self.name, states=states, missing=~observed,
-                        confidence=marg[np.arange(len(states)), states], marginals=marg,
-                        log_prob=lp, binary_evaluations=meter.binary_evaluations,
-                        kernel_seconds=seconds, info=info, state_space=ss)
+        info["log_prob"] = ("log P(path, scores)" if self.mode == "viterbi" else
+                            None if self.mode == "lag" else "log-likelihood of the scores")
+        return kernel_decoding(self.name, self.mode, self.backend, meter, ss,
+                               (succ, lt, emit, observed, log_init), info, self.lag)
+
+
+def kernel_decoding(name, mode, backend, meter, state_space, inputs, info, lag=None):
+    """Run the kernels on ``inputs`` = (successors, log_trans, log_emit,
+    observed, log_init) and wrap the result (the HMM's and the conditional
+    model's decoders)."""
+    observed = inputs[3]
+    states, marg, lp, seconds = run_kernels(mode, backend, *inputs, lag)
+    info["backend"] = backend
+    if backend == "jax":
+        info["kernel_seconds_note"] = "includes JIT compilation on the first call per shape"
+    return Decoding(decoder=name, states=states, missing=~observed,
+                    confidence=marg[np.arange(len(states)), states], marginals=marg,
+                    log_prob=lp, binary_evaluations=meter.binary_evaluations,
+                    kernel_seconds=seconds, info=info, state_space=state_space)
 
 
 for _mode in HMM_MODES:

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from hmmgait.decode.base import check_init_state, check_scores  # noqa: F401 (shared checks)
+from hmmgait.decode.base import (check_init_state, check_scores,  # noqa: F401 (shared checks)
+                                 fraction as check_fraction,
+                                 positive_int as check_positive_int)
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.transitions import check_log_table
 
@@ -77,22 +79,6 @@ def check_resampler(name: str):
 def resample_indices(resample_fn, weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Indices (N,) int64 of the resampled particles (``weights`` normalised)."""
     return np.asarray(resample_fn(weights, rng), dtype=np.int64)
-
-
-def check_positive_int(value, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise HmmgaitError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
-
-
-def check_fraction(value, name: str, lo: float = 0.0, hi: float = 1.0) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise HmmgaitError(f"{name} must be a number in [{lo}, {hi}], got {value!r}") from None
-    if not lo <= v <= hi:
-        raise HmmgaitError(f"{name} must be in [{lo}, {hi}], got {value!r}")
-    return v
 
 
 def effective_sample_size(weights: np.ndarray) -> float:
