@@ -37,6 +37,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hmmgait.graph import _loops
+
 __all__ = ["FilterPosterior", "SmoothPosterior", "MarginalPosterior", "ViterbiPath",
            "PredecessorTable", "predecessor_table", "prepare", "forward_filter", "backward",
            "smooth", "marginals", "viterbi", "fixed_lag_smooth", "dense_successors"]
@@ -128,14 +130,19 @@ def predecessor_table(successors) -> PredecessorTable:
 
 
 class Prepared(NamedTuple):
-    """Validated inputs in the kernels' internal layout."""
+    """Validated inputs in the kernels' internal layout.
 
-    succ: np.ndarray        # (S, K)
+    Fixed transitions are kept once (a leading axis of length 1, ``tv = 0``)
+    rather than broadcast over frames: step t reads row ``t · tv``.
+    """
+
+    succ: np.ndarray        # (S, K) int64
     pred: PredecessorTable
-    lt_in: np.ndarray       # (T, S, D): log-prob of the d-th move *into* j at step t−1 → t
-    lt_out: np.ndarray      # (T, S, K): log_trans per step, successor layout
+    lt_in: np.ndarray       # (T or 1, S, D): log-prob of the d-th move *into* j, step t−1 → t
+    lt_out: np.ndarray      # (T or 1, S, K): log_trans, successor layout
     emit: np.ndarray        # (T, S): emission with missing frames zeroed
     log_init: np.ndarray    # (S,)
+    tv: int                 # 1: time-varying transitions, 0: fixed
 
 
 def prepare(successors, log_trans, log_emit, observed=None, log_init=None,
@@ -161,24 +168,29 @@ def prepare(successors, log_trans, log_emit, observed=None, log_init=None,
         raise ValueError(f"log_emit is NaN at observed frame {t + 1}: mark it missing "
                          "(observed=False) or give finite scores")
     lt = np.asarray(log_trans, dtype=float)
+    tv = int(lt.ndim == 3)
     if lt.shape == (S, K):
-        lt = np.broadcast_to(lt, (T, S, K))
+        if np.isnan(lt).any():
+            raise ValueError("log_trans has NaN: every allowed move needs a log-probability "
+                             "(−inf forbids it)")
+        lt = lt[None]
     elif lt.shape != (T, S, K):
         raise ValueError(f"log_trans must have shape ({S}, {K}) or ({T}, {S}, {K}), "
                          f"got {lt.shape}")
-    if T > 1 and np.isnan(lt[1:]).any():
+    if tv and T > 1 and np.isnan(lt[1:]).any():
         t = int(np.flatnonzero(np.isnan(lt[1:]).any((1, 2)))[0]) + 1
         raise ValueError(f"log_trans is NaN for the step into frame {t + 1}: replace the rows "
                          "of missing frames by a prior transition row")
-    lt = np.where(np.isnan(lt), -np.inf, lt)      # row 0 is never read
+    lt = np.ascontiguousarray(np.where(np.isnan(lt), -np.inf, lt))      # row 0 is never read
     if log_init is None:
         log_init = np.full(S, -np.log(S))
     log_init = np.asarray(log_init, dtype=float)
     if log_init.shape != (S,) or np.isnan(log_init).any() or np.all(np.isneginf(log_init)):
         raise ValueError(f"log_init must be ({S},) log-probabilities with some finite entry, "
                          f"got shape {log_init.shape}")
-    lt_in = np.where(pred.valid, lt[:, pred.src, pred.col], -np.inf)
-    return Prepared(succ, pred, lt_in, lt, emit, log_init)
+    lt_in = np.ascontiguousarray(np.where(pred.valid, lt[:, pred.src, pred.col], -np.inf))
+    return Prepared(np.ascontiguousarray(succ, dtype=np.int64), pred, lt_in, lt,
+                    np.ascontiguousarray(emit), np.ascontiguousarray(log_init), tv)
 
 
 def _lse(x, axis):
@@ -231,7 +243,53 @@ def forward_filter(successors, log_trans, log_emit, observed=None, log_init=None
     return _forward(p)
 
 
-def _forward(p: Prepared):
+class _Scaled(NamedTuple):
+    """Probability-space inputs of the compiled loops (each row's max is 1)."""
+
+    E: np.ndarray           # (T, S) exp(emit − row max)
+    shift: float            # Σ_t row max + max log_init: what the scaling took out
+    init: np.ndarray        # (S,) exp(log_init − max)
+
+
+def _scaled(p: Prepared) -> _Scaled:
+    m = p.emit.max(axis=1)
+    mi = float(np.max(p.log_init))
+    with np.errstate(invalid="ignore"):
+        E = np.exp(p.emit - m[:, None])
+    return _Scaled(np.ascontiguousarray(E), float(m.sum()) + mi, np.exp(p.log_init - mi))
+
+
+def _passes_scaled(p: Prepared):
+    """(alpha, beta, log_likelihood, scaled inputs) in probability space, rows
+    normalised, or None when the evidence's dynamic range needs log space."""
+    if not np.all(np.isfinite(p.emit.max(axis=1))):
+        return None
+    sc = _scaled(p)
+    T, S = p.emit.shape
+    alpha, scale, beta = np.empty((T, S)), np.empty(T), np.empty((T, S))
+    with np.errstate(under="ignore"):
+        p_in, p_out = np.exp(p.lt_in), np.exp(p.lt_out)
+    if not (_loops.forward_scaled(p.pred.src, p_in, p.tv, sc.E, sc.init, alpha, scale)
+            and _loops.backward_scaled(p.succ, p_out, p.tv, sc.E, beta)):
+        return None
+    return alpha, beta, float(np.log(scale).sum() + sc.shift), sc, p_out
+
+
+def _forward(p: Prepared, sc: _Scaled | None = None):
+    T, S = p.emit.shape
+    if np.all(np.isfinite(p.emit.max(axis=1))):
+        sc = _scaled(p) if sc is None else sc
+        alpha, scale = np.empty((T, S)), np.empty(T)
+        with np.errstate(under="ignore"):
+            p_in = np.exp(p.lt_in)
+        if _loops.forward_scaled(p.pred.src, p_in, p.tv, sc.E, sc.init, alpha, scale):
+            with np.errstate(divide="ignore"):
+                return FilterPosterior(np.log(alpha), float(np.log(scale).sum() + sc.shift))
+    return _forward_log(p)
+
+
+def _forward_log(p: Prepared):
+    """Log-space forward pass (robust to any dynamic range; the fallback)."""
     T, S = p.emit.shape
     out = np.empty((T, S))
     cs = np.empty(T)
@@ -240,7 +298,7 @@ def _forward(p: Prepared):
         v = p.log_init + emit[0]
         for t in range(T):
             if t:
-                v = _lse_rows(a[src] + lt_in[t]) + emit[t]
+                v = _lse_rows(a[src] + lt_in[t * p.tv]) + emit[t]
             c = _lse_vec(v)
             a = v - c
             out[t] = a
@@ -263,7 +321,21 @@ def backward(successors, log_trans, log_emit, observed=None, log_init=None):
     return _backward(p)
 
 
-def _backward(p: Prepared):
+def _backward(p: Prepared, sc: _Scaled | None = None):
+    T, S = p.emit.shape
+    if np.all(np.isfinite(p.emit.max(axis=1))):
+        sc = _scaled(p) if sc is None else sc
+        beta = np.empty((T, S))
+        with np.errstate(under="ignore"):
+            p_out = np.exp(p.lt_out)
+        if _loops.backward_scaled(p.succ, p_out, p.tv, sc.E, beta):
+            with np.errstate(divide="ignore"):
+                return np.log(beta)
+    return _backward_log(p)
+
+
+def _backward_log(p: Prepared):
+    """Log-space backward pass (the fallback)."""
     T, S = p.emit.shape
     out = np.empty((T, S))
     b = np.full(S, -np.log(S))
@@ -272,7 +344,7 @@ def _backward(p: Prepared):
     with np.errstate(divide="ignore", invalid="ignore"):
         for t in range(T - 1, 0, -1):
             # β_{t−1}(i) = Σ_k A_t(i, k) e_t(succ[i,k]) β_t(succ[i,k])
-            v = _lse_rows(lt[t] + (emit[t] + b)[succ])
+            v = _lse_rows(lt[t * p.tv] + (emit[t] + b)[succ])
             b = v - _lse_vec(v)
             out[t - 1] = b
     if not np.all(np.isfinite(out.max(axis=1))):
@@ -292,13 +364,24 @@ def smooth(successors, log_trans, log_emit, observed=None, log_init=None):
     log_likelihood : float
     """
     p = prepare(successors, log_trans, log_emit, observed, log_init)
-    la, ll = _forward(p)
-    lb = _backward(p)
+    fast = _passes_scaled(p)
+    if fast is not None:
+        alpha, beta, ll, sc, p_out = fast
+        g = alpha * beta
+        g /= g.sum(axis=1, keepdims=True)
+        # ξ_t(i, k) ∝ α_t(i) A_{t+1}(i, k) e_{t+1}(j) β_{t+1}(j), j = succ[i, k]
+        xi = alpha[:-1, :, None] * (p_out[1:] if p.tv else p_out[0][None]) \
+            * (sc.E[1:] * beta[1:])[:, p.succ]
+        xi /= xi.reshape(xi.shape[0], -1).sum(axis=1)[:, None, None]
+        return SmoothPosterior(g, xi, ll)
+    la, ll = _forward_log(p)
+    lb = _backward_log(p)
     g = la + lb
     g -= _lse(g, -1)[:, None]
     T = la.shape[0]
     # ξ_t(i, k) ∝ α_t(i) A_{t+1}(i, k) e_{t+1}(j) β_{t+1}(j), j = succ[i, k]
-    xi = (la[:-1, :, None] + p.lt_out[1:] + (p.emit[1:] + lb[1:])[:, p.succ])
+    xi = (la[:-1, :, None] + (p.lt_out[1:] if p.tv else p.lt_out[0][None])
+          + (p.emit[1:] + lb[1:])[:, p.succ])
     xi = xi - _lse(xi.reshape(T - 1, xi.shape[1] * xi.shape[2]), -1)[:, None, None]
     return SmoothPosterior(np.exp(g), np.exp(xi), ll)
 
@@ -312,8 +395,13 @@ def marginals(successors, log_trans, log_emit, observed=None, log_init=None):
     log_likelihood : float
     """
     p = prepare(successors, log_trans, log_emit, observed, log_init)
-    la, ll = _forward(p)
-    g = la + _backward(p)
+    fast = _passes_scaled(p)
+    if fast is not None:
+        alpha, beta, ll = fast[:3]
+        g = alpha * beta
+        return MarginalPosterior(g / g.sum(axis=1, keepdims=True), ll)
+    la, ll = _forward_log(p)
+    g = la + _backward_log(p)
     return MarginalPosterior(np.exp(g - _lse(g, -1)[:, None]), ll)
 
 
@@ -327,22 +415,10 @@ def viterbi(successors, log_trans, log_emit, observed=None, log_init=None):
         ``log P(path, y)`` in the units of ``log_emit``/``log_trans``.
     """
     p = prepare(successors, log_trans, log_emit, observed, log_init)
-    T, S = p.emit.shape
-    back = np.empty((T, S), np.int64)
-    d = p.log_init + p.emit[0]
-    rows = np.arange(S)
-    for t in range(1, T):
-        cand = d[p.pred.src] + p.lt_in[t]                 # (S, D)
-        best = np.argmax(cand, axis=1)
-        back[t] = p.pred.src[rows, best]
-        d = cand[rows, best] + p.emit[t]
-    path = np.empty(T, np.int64)
-    path[-1] = int(np.argmax(d))
-    log_prob = float(d[path[-1]])
+    path = np.empty(p.emit.shape[0], np.int64)
+    log_prob = float(_loops.viterbi_loop(p.pred.src, p.lt_in, p.tv, p.emit, p.log_init, path))
     if not np.isfinite(log_prob):
         raise ValueError("no path has non-zero probability under the model")
-    for t in range(T - 1, 0, -1):
-        path[t - 1] = back[t, path[t]]
     return ViterbiPath(path, log_prob)
 
 
@@ -371,7 +447,7 @@ def fixed_lag_smooth(successors, log_trans, log_emit, observed=None, log_init=No
             continue
         b = np.zeros(la.shape[1])
         for u in range(end, t, -1):       # β over the window only: O(lag·S·K) per frame
-            b, _ = _normalise(_lse(p.lt_out[u] + (p.emit[u] + b)[p.succ], -1))
+            b, _ = _normalise(_lse(p.lt_out[u * p.tv] + (p.emit[u] + b)[p.succ], -1))
         out[t] = la[t] + b
     out -= _lse(out, -1)[:, None]
     return np.exp(out)

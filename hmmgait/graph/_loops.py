@@ -1,0 +1,120 @@
+"""Compiled inner loops of :mod:`hmmgait.graph.kernels` (numba).
+
+Each frame of a recursion visits the S states and their D predecessors (or
+K successors) — 64 × 4 for the paper's graph — so a frame is a few hundred
+multiply-adds; a loop over frames in Python/numpy pays more in per-call
+overhead than in arithmetic.  These loops run the same recursions compiled
+(``cache=True``: compiled once per machine, then loaded).
+
+Conventions as in the kernels: ``tv`` is 1 for time-varying transitions
+(row t for the step t−1 → t) and 0 for fixed ones (row 0 always); the
+predecessor table is padded, padding carrying log-probability −inf
+(probability 0).
+
+The forward and backward loops work in probability space with per-frame
+scaling (emissions and the initial distribution arrive divided by their
+maximum, so the largest entry is 1): no exp/log in the loop.  They return
+False when a frame's total underflows to 0 — evidence more than e^−745
+below its best state everywhere the graph allows — and the caller then
+falls back to the log-space recursions.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def viterbi_loop(src, lt_in, tv, emit, log_init, path):  # pragma: no cover - compiled
+    """Max-product over the predecessor table; fills ``path`` (T,), returns
+    log P(path, y).  Ties go to the first predecessor in table order."""
+    T, S = emit.shape
+    D = src.shape[1]
+    back = np.empty((T, S), np.int64)
+    d = log_init + emit[0]
+    nd = np.empty(S)
+    for t in range(1, T):
+        r = t * tv
+        for j in range(S):
+            best = -np.inf
+            arg = src[j, 0]
+            for q in range(D):
+                c = d[src[j, q]] + lt_in[r, j, q]
+                if c > best:
+                    best = c
+                    arg = src[j, q]
+            nd[j] = best + emit[t, j]
+            back[t, j] = arg
+        d, nd = nd, d
+    b = 0
+    for j in range(1, S):
+        if d[j] > d[b]:
+            b = j
+    path[T - 1] = b
+    for t in range(T - 1, 0, -1):
+        path[t - 1] = back[t, path[t]]
+    return d[b]
+
+
+@njit(cache=True, nogil=True)
+def forward_scaled(src, p_in, tv, E, init, alpha, scale):  # pragma: no cover - compiled
+    """Scaled forward pass: ``alpha`` (T, S) rows sum to 1, ``scale`` (T,)
+    the per-frame totals.  False on underflow."""
+    T, S = E.shape
+    D = src.shape[1]
+    c = 0.0
+    for j in range(S):
+        v = init[j] * E[0, j]
+        alpha[0, j] = v
+        c += v
+    if not (c > 0.0 and c < np.inf):
+        return False
+    inv = 1.0 / c
+    for j in range(S):
+        alpha[0, j] *= inv
+    scale[0] = c
+    for t in range(1, T):
+        r = t * tv
+        c = 0.0
+        for j in range(S):
+            acc = 0.0
+            for q in range(D):
+                acc += alpha[t - 1, src[j, q]] * p_in[r, j, q]
+            v = acc * E[t, j]
+            alpha[t, j] = v
+            c += v
+        if not (c > 0.0 and c < np.inf):
+            return False
+        inv = 1.0 / c
+        for j in range(S):
+            alpha[t, j] *= inv
+        scale[t] = c
+    return True
+
+
+@njit(cache=True, nogil=True)
+def backward_scaled(succ, p_out, tv, E, beta):  # pragma: no cover - compiled
+    """Scaled backward pass: ``beta`` (T, S) rows sum to 1 (last row 1/S).
+    False on underflow."""
+    T, S = E.shape
+    K = succ.shape[1]
+    w = np.empty(S)
+    for j in range(S):
+        beta[T - 1, j] = 1.0 / S
+    for t in range(T - 1, 0, -1):
+        r = t * tv
+        for j in range(S):
+            w[j] = E[t, j] * beta[t, j]
+        c = 0.0
+        for i in range(S):
+            acc = 0.0
+            for k in range(K):
+                acc += p_out[r, i, k] * w[succ[i, k]]
+            beta[t - 1, i] = acc
+            c += acc
+        if not (c > 0.0 and c < np.inf):
+            return False
+        inv = 1.0 / c
+        for i in range(S):
+            beta[t - 1, i] *= inv
+    return True
