@@ -152,3 +152,31 @@ def test_bad_input_is_named():
         e = np.zeros((2, 9))
         e[1] = -np.inf
         K.forward_filter(succ, np.zeros((9, 4)), e)
+
+
+@pytest.mark.parametrize("time_varying", [False, True])
+def test_extreme_dynamic_range_matches_the_plain_problem(time_varying):
+    """Evidence far beyond double precision's range (an unreachable state scored
+    e^1000 above the rest) makes the scaled probability-space passes underflow;
+    the kernels must fall back to log space and give exactly the answers of the
+    same problem without that state's score (it cannot be reached, so it
+    changes nothing: a known answer)."""
+    ss = StateSpace(8, 8)
+    rng = np.random.default_rng(11)
+    T, S = 5, 64
+    succ = ss.successors
+    lt = log_softmax(rng.normal(size=(T, S, 4) if time_varying else (S, 4)), axis=-1)
+    init = np.full(S, -np.inf)
+    init[0] = 0.0                                  # P1V1: P8V8 is 7 pose steps away
+    plain = rng.normal(size=(T, S))
+    plain[:, 63] = -np.inf
+    extreme = plain.copy()
+    extreme[:, 63] = 1000.0
+    for name in ("marginals", "forward_filter", "viterbi"):
+        a = getattr(K, name)(succ, lt, plain, None, init)
+        b = getattr(K, name)(succ, lt, extreme, None, init)
+        np.testing.assert_allclose(np.asarray(b[0], float), np.asarray(a[0], float),
+                                   rtol=1e-9, atol=1e-12)
+        assert b[1] == pytest.approx(a[1], rel=1e-12), name
+    sm_a, sm_b = K.smooth(succ, lt, plain, None, init), K.smooth(succ, lt, extreme, None, init)
+    np.testing.assert_allclose(sm_b.pairwise, sm_a.pairwise, atol=1e-12)
