@@ -102,6 +102,34 @@ def test_batch_of_different_lengths_matches_single_videos():
                                    atol=1e-6)
 
 
+@pytest.mark.parametrize("shared_init", [True, False])
+def test_batch_viterbi_with_shared_transitions_matches_single_videos(shared_init):
+    """The videos-on-the-last-axis Viterbi (shared (S, 4) transitions): each
+    video's path and log-probability equal the numpy kernel's on that video
+    alone, missing frames included; past its length a path repeats its last
+    state (documented)."""
+    rng = np.random.default_rng(9)
+    ss = StateSpace()
+    S, lengths = ss.n_states, [20, 7, 1, 13]
+    B, T = len(lengths), max(lengths)
+    lt = log_softmax(rng.normal(size=(S, 4)), axis=-1)
+    lt[:, 3] = -np.inf                                   # a forbidden move
+    emit = rng.normal(scale=2.0, size=(B, T, S))
+    obs = rng.random((B, T)) > 0.2
+    init = (log_softmax(rng.normal(size=S)) if shared_init
+            else log_softmax(rng.normal(size=(B, S)), axis=-1))
+    with jax.enable_x64(True):
+        paths, lps = KJ.viterbi_batch(ss.successors, lt, np.where(obs[..., None], emit, np.nan),
+                                      obs, init, lengths)
+    paths = np.asarray(paths)
+    for b, n in enumerate(lengths):
+        li = init if shared_init else init[b]
+        ref_path, ref_lp = K.viterbi(ss.successors, lt, emit[b, :n], obs[b, :n], li)
+        np.testing.assert_array_equal(paths[b, :n], ref_path)
+        assert float(lps[b]) == pytest.approx(ref_lp, abs=1e-9)
+        assert (paths[b, n:] == ref_path[-1]).all()
+
+
 def test_batch_bad_lengths():
     ss = StateSpace()
     with pytest.raises(ValueError, match="lengths must be"):

@@ -372,7 +372,7 @@ def smooth(successors, log_trans, log_emit, observed=None, log_init=None):
         # ξ_t(i, k) ∝ α_t(i) A_{t+1}(i, k) e_{t+1}(j) β_{t+1}(j), j = succ[i, k]
         xi = alpha[:-1, :, None] * (p_out[1:] if p.tv else p_out[0][None]) \
             * (sc.E[1:] * beta[1:])[:, p.succ]
-        xi /= xi.reshape(xi.shape[0], -1).sum(axis=1)[:, None, None]
+        xi /= xi.sum(axis=(1, 2))[:, None, None]
         return SmoothPosterior(g, xi, ll)
     la, ll = _forward_log(p)
     lb = _backward_log(p)

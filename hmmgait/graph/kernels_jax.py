@@ -67,7 +67,9 @@ def _norm(v):
 def _check(succ, log_trans, log_emit, observed, log_init, batched):
     """numpy-side validation; returns arrays with time-varying log_trans."""
     S, K = succ.shape
-    emit = np.asarray(log_emit, dtype=float)
+    emit = np.asarray(log_emit)
+    if not np.issubdtype(emit.dtype, np.floating):
+        emit = emit.astype(float)        # float32 input stays float32 (batches are large)
     lead = emit.shape[:-2] if batched else ()
     if emit.ndim != 2 + batched or emit.shape[-1] != S:
         want = "(n_videos, n_frames, %d)" % S if batched else "(n_frames, %d)" % S
@@ -79,7 +81,8 @@ def _check(succ, log_trans, log_emit, observed, log_init, batched):
            else np.asarray(observed, dtype=bool))
     if obs.shape != emit.shape[:-1]:
         raise ValueError(f"observed must have shape {emit.shape[:-1]}, got {obs.shape}")
-    emit = np.where(obs[..., None], emit, 0.0)
+    if observed is not None:
+        emit = np.where(obs[..., None], emit, 0.0)
     if np.isnan(emit).any():
         raise ValueError("log_emit is NaN at an observed frame: mark it missing "
                          "(observed=False) or give finite scores")
@@ -215,13 +218,14 @@ def _marginals_core(succ, src, col, valid, lt, emit, log_init, length):
 
 def _viterbi_core(src, col, valid, lt, emit, log_init, length):
     T, S = emit.shape
-    lt = _full_lt(lt, T)
-    lt_in = jnp.where(valid, lt[:, src, col], -jnp.inf)
+    fixed = lt.ndim == 2          # static: fixed transitions are not broadcast over frames
+    lt_in = (jnp.where(valid, lt[src, col], -jnp.inf) if fixed
+             else jnp.where(valid, lt[:, src, col], -jnp.inf))
     rows = jnp.arange(S)
 
     def step(carry, x):
         d, off = carry
-        lti, e, t = x
+        lti, e, t = (lt_in,) + x if fixed else x
         cand = d[src] + lti
         best = jnp.argmax(cand, axis=1)
         new, c = _shift(jnp.take_along_axis(cand, best[:, None], axis=1)[:, 0] + e)
@@ -230,8 +234,8 @@ def _viterbi_core(src, col, valid, lt, emit, log_init, length):
                 _where(keep, src[rows, best], rows))
 
     d0, c0 = _shift(log_init + emit[0])
-    (d, off), back = lax.scan(step, (d0, c0), (lt_in[1:], emit[1:], jnp.arange(1, T)),
-                              unroll=UNROLL)
+    xs = (emit[1:], jnp.arange(1, T)) if fixed else (lt_in[1:], emit[1:], jnp.arange(1, T))
+    (d, off), back = lax.scan(step, (d0, c0), xs, unroll=UNROLL)
     last = jnp.argmax(d)
 
     def trace(s, bp):
@@ -389,11 +393,67 @@ def marginals_batch(successors, log_trans, log_emit, observed=None, log_init=Non
         succ, src, col, valid, lt, emit, li, n))
 
 
+def _viterbi_videos_last(src, lt_in, emit, log_init, length):
+    """Viterbi over B videos at once with the videos on the last axis.
+
+    ``emit`` (B, T, S) is turned into (T, S, B) inside the jit, so each step
+    gathers whole rows of B contiguous values per predecessor instead of B
+    separate (S, D) gathers (what ``vmap`` of the single-video kernel does);
+    the transitions (S, D) are shared.  Returns paths (B, T), log_prob (B,).
+    """
+    B, T, S = emit.shape
+    E = jnp.transpose(emit, (1, 2, 0))                               # (T, S, B)
+    D = src.shape[1]
+    # back-pointers as the predecessor's column q (int8: a quarter of the memory
+    # traffic of state indices); −1 marks a step past the video's end
+    idx = jnp.int8 if D < 127 else jnp.int32
+
+    def step(carry, x):
+        d, off = carry
+        e, t = x
+        best = d[src[:, 0]] + lt_in[:, 0, None]
+        arg = jnp.zeros(best.shape, idx)
+        for q in range(1, D):                       # D = 4 on the paper's graph
+            c = d[src[:, q]] + lt_in[:, q, None]
+            arg = jnp.where(c > best, jnp.asarray(q, idx), arg)     # ties: the first
+            best = jnp.maximum(c, best)
+        new = best + e
+        c = jnp.max(new, axis=0)
+        c = jnp.where(jnp.isfinite(c), c, 0.0)
+        keep = t < length                                            # (B,)
+        return ((jnp.where(keep, new - c, d), off + jnp.where(keep, c, 0.0)),
+                jnp.where(keep, arg, jnp.asarray(-1, idx)))
+
+    d0 = log_init.T + E[0] if log_init.ndim == 2 else log_init[:, None] + E[0]
+    c0 = jnp.max(d0, axis=0)
+    c0 = jnp.where(jnp.isfinite(c0), c0, 0.0)
+    (d, off), back = lax.scan(step, (d0 - c0, c0), (E[1:], jnp.arange(1, T)))
+    last = jnp.argmax(d, axis=0)                                     # (B,)
+    cols = jnp.arange(B)
+
+    def trace(s, bq):
+        q = bq[s, cols]
+        prev = jnp.where(q >= 0, src[s, jnp.maximum(q, 0).astype(jnp.int32)], s)
+        return prev, prev
+
+    _, earlier = lax.scan(trace, last, back, reverse=True)          # (T−1, B)
+    paths = jnp.concatenate([earlier, last[None]]).T
+    return paths, d[last, cols] + off
+
+
+_viterbi_videos_last_jit = jax.jit(_viterbi_videos_last)
+
+
 def viterbi_batch(successors, log_trans, log_emit, observed=None, log_init=None, lengths=None):
     """Batched :func:`viterbi` → paths (B, T) (past a video's length: its last
-    state repeated), log_prob (B,)."""
+    state repeated), log_prob (B,).  Shared transitions (S, K) run with the
+    videos on the last axis (:func:`_viterbi_videos_last`); per-video ones
+    (B, T, S, K) through ``vmap``."""
     succ, src, col, valid, lt, emit, li, n = _batch_args(successors, log_trans, log_emit,
                                                          observed, log_init, lengths)
+    if lt.ndim == 2:
+        lt_in = jnp.where(jnp.asarray(valid), lt[src, col], -jnp.inf)
+        return ViterbiPath(*_viterbi_videos_last_jit(jnp.asarray(src), lt_in, emit, li, n))
     return ViterbiPath(*_batched_cached("viterbi", lt.ndim, li.ndim, None)(
         src, col, valid, lt, emit, li, n))
 
