@@ -1,29 +1,37 @@
-"""Speed of the sparse kernels against hmmlearn, as ratios measured in one run.
+"""Speed of the sparse kernels against hmmlearn and dynamax, as ratios measured in one run.
 
-    python benchmarks/bench_decoders.py [--json FILE] [--frames 1652] [--videos 256] [--repeat 5]
+    python benchmarks/bench_decoders.py [--json FILE] [--frames 1652] [--videos 256] [--repeat 20]
 
 On one video (default 1652 frames — Scenario 3's length — and the paper's
 64 states) it times Viterbi and forward–backward (posterior marginals +
 log-likelihood, i.e. ``kernels.marginals``; what hmmlearn's ``score_samples``
 returns):
 
-* hmmgait numpy kernels (sparse 64×4 successor table);
-* hmmgait JAX kernels (jit + lax.scan; compile excluded, float32 default
+* hmmgait's numpy-backend kernels (compiled loops over the sparse 64×4
+  predecessor table, :mod:`hmmgait.graph._loops`);
+* hmmgait's JAX kernels (jit + lax.scan; compile excluded, float32 default
   and float64 via ``jax.enable_x64``);
-* hmmlearn (C implementation, dense 64×64 transition matrix with zeros off
-  the graph) on the *same* emission scores, through a BaseHMM subclass
-  whose per-frame log-likelihoods are the given scores.
+* hmmlearn (C implementation, both its "log" and "scaling" variants, dense
+  64×64 transition matrix with zeros off the graph) on the *same* emission
+  scores, through a BaseHMM subclass whose per-frame log-likelihoods are the
+  given scores;
+* dynamax (``hmm_posterior_mode``, ``hmm_smoother`` without pairwise
+  probabilities; jit, compile excluded, float32) on the same scores.
 
-Then the batched JAX path (``vmap`` over ``--videos`` padded videos of
-random lengths up to ``--frames``) in frames per second.  Every timing is
-the best of ``--repeat`` runs (least disturbed by other load); the JSON
-holds the raw seconds, the speed-up ratios (hmmlearn time / our time; > 1 =
-faster than hmmlearn) and agreement checks (same Viterbi path, max marginal
-difference).
+Then the batched JAX Viterbi and marginals over ``--videos`` padded videos
+of random lengths up to ``--frames`` (float32 emissions), in frames per
+second of real (unpadded) frames.  Every timing is the best of ``--repeat``
+runs (least disturbed by other load on a shared machine); the JSON holds the
+raw seconds, the ratios (baseline time / our time; > 1 = we are faster) with
+the keys ``viterbi.speedup_vs_hmmlearn``, ``forward_backward.speedup_vs_hmmlearn``
+(against hmmlearn's faster implementation), ``viterbi.speedup_vs_dynamax``,
+``forward_backward.speedup_vs_dynamax`` and ``batch.frames_per_s``, and the
+agreement checks (same Viterbi path, max marginal difference).
 """
 from __future__ import annotations
 
 import argparse
+from importlib import metadata
 import json
 import platform
 import sys
@@ -32,7 +40,7 @@ import time
 import numpy as np
 
 
-def _median_time(fn, repeat):
+def _best_time(fn, repeat):
     """Best wall time of ``repeat`` runs: the least disturbed by other work on
     a shared machine (every contender is timed the same way)."""
     times = []
@@ -50,12 +58,12 @@ def _block(x):
 
 
 def make_problem(T, seed=0):
-    from hmmgait.decode.hmm import GraphTransitions
     from hmmgait.graph.states import StateSpace
+    from hmmgait.graph.transitions import Transitions
     ss = StateSpace()
     rng = np.random.default_rng(seed)
     # emissions shaped like calibrated C64 scores: a noisy walk along the graph
-    tr = GraphTransitions()
+    tr = Transitions()
     s = [int(rng.integers(64))]
     row = tr.row()
     for _ in range(T - 1):
@@ -106,15 +114,38 @@ def run(frames=1652, videos=256, repeat=20, seed=0, batch_repeat=3):
     # ---- hmmlearn (both of its implementations)
     for impl in ("log", "scaling"):
         m = hmmlearn_model(emit, A, pi, impl)
-        sec[f"hmmlearn_{impl}_viterbi"], (h_lp, h_path) = _median_time(
+        sec[f"hmmlearn_{impl}_viterbi"], (h_lp, h_path) = _best_time(
             lambda: m.decode(X, algorithm="viterbi"), repeat)
-        sec[f"hmmlearn_{impl}_forward_backward"], (h_ll, h_post) = _median_time(
+        sec[f"hmmlearn_{impl}_forward_backward"], (h_ll, h_post) = _best_time(
             lambda: m.score_samples(X), repeat)
-    # ---- numpy kernels
-    sec["numpy_viterbi"], (n_path, n_lp) = _median_time(
+    # ---- numpy-backend kernels (first call compiles the loops, or loads them)
+    K.viterbi(succ, lt, emit, None, li)
+    K.marginals(succ, lt, emit, None, li)
+    sec["numpy_viterbi"], (n_path, n_lp) = _best_time(
         lambda: K.viterbi(succ, lt, emit, None, li), repeat)
-    sec["numpy_forward_backward"], (n_post, n_ll) = _median_time(
+    sec["numpy_forward_backward"], (n_post, n_ll) = _best_time(
         lambda: K.marginals(succ, lt, emit, None, li), repeat)
+    # ---- dynamax (dense 64×64, jit; compile once first)
+    from dynamax.hidden_markov_model import hmm_posterior_mode, hmm_smoother
+    import jax.numpy as jnp
+    dyn_vit = jax.jit(hmm_posterior_mode)
+    # hmm_smoother's own jit traces compute_trans_probs (it cannot be False there):
+    # jit the undecorated function with it fixed, so dynamax skips the (T, S, S)
+    # pairwise probabilities as we do
+    dyn_fb = jax.jit(lambda p0, A_, ll: hmm_smoother.__wrapped__(p0, A_, ll,
+                                                                 compute_trans_probs=False))
+    d_args = (jnp.asarray(pi, jnp.float32), jnp.asarray(A, jnp.float32),
+              jnp.asarray(emit, jnp.float32))
+    _block(dyn_vit(*d_args))
+    _block(dyn_fb(*d_args).smoothed_probs)
+    sec["dynamax_viterbi"], d_path = _best_time(lambda: _block(dyn_vit(*d_args)), repeat)
+    sec["dynamax_forward_backward"], d_post = _best_time(
+        lambda: _block(dyn_fb(*d_args).smoothed_probs), repeat)
+    res["agreement"]["dynamax_viterbi_path_equals_hmmlearn"] = bool(
+        np.array_equal(np.asarray(d_path), h_path))
+    res["agreement"]["dynamax_max_marginal_diff_vs_hmmlearn"] = float(
+        np.abs(np.asarray(d_post) - h_post).max())
+
     # ---- JAX kernels (compile once first; compile time reported separately)
     for label, x64 in (("jax32", False), ("jax64", True)):
         with jax.enable_x64(x64):
@@ -122,9 +153,9 @@ def run(frames=1652, videos=256, repeat=20, seed=0, batch_repeat=3):
             _block(KJ.viterbi(succ, lt, emit, None, li))
             _block(KJ.marginals(succ, lt, emit, None, li))
             sec[f"{label}_compile_and_first_run"] = time.perf_counter() - t0
-            sec[f"{label}_viterbi"], (j_path, _) = _median_time(
+            sec[f"{label}_viterbi"], (j_path, _) = _best_time(
                 lambda: _block(KJ.viterbi(succ, lt, emit, None, li)), repeat)
-            sec[f"{label}_forward_backward"], (j_post, _) = _median_time(
+            sec[f"{label}_forward_backward"], (j_post, _) = _best_time(
                 lambda: _block(KJ.marginals(succ, lt, emit, None, li)), repeat)
         res["agreement"][f"{label}_viterbi_path_equals_hmmlearn"] = bool(
             np.array_equal(np.asarray(j_path), h_path))
@@ -135,12 +166,18 @@ def run(frames=1652, videos=256, repeat=20, seed=0, batch_repeat=3):
     res["agreement"]["numpy_max_marginal_diff_vs_hmmlearn"] = float(np.abs(n_post - h_post).max())
     res["agreement"]["numpy_log_likelihood_diff_vs_hmmlearn"] = float(abs(n_ll - h_ll))
 
-    # ---- ratios: the faster of hmmlearn's two implementations is the baseline
+    # ---- ratios: the faster of hmmlearn's two implementations is its baseline;
+    # "ours" is the faster of our backends (the numpy one on a single video)
     ratio = {}
     for task in ("viterbi", "forward_backward"):
         base = min(sec[f"hmmlearn_log_{task}"], sec[f"hmmlearn_scaling_{task}"])
         for ours in ("numpy", "jax32", "jax64"):
             ratio[f"{ours}_{task}_speedup_vs_hmmlearn"] = base / sec[f"{ours}_{task}"]
+            ratio[f"{ours}_{task}_speedup_vs_dynamax"] = (sec[f"dynamax_{task}"]
+                                                         / sec[f"{ours}_{task}"])
+        best = min(sec[f"{o}_{task}"] for o in ("numpy", "jax32", "jax64"))
+        ratio[f"{task}.speedup_vs_hmmlearn"] = base / best
+        ratio[f"{task}.speedup_vs_dynamax"] = sec[f"dynamax_{task}"] / best
     res["ratios"] = ratio
 
     # ---- batched JAX: videos of random lengths, padded and masked
@@ -148,17 +185,18 @@ def run(frames=1652, videos=256, repeat=20, seed=0, batch_repeat=3):
     lengths = rng.integers(frames // 2, frames + 1, size=videos)
     lengths[0] = frames
     e = np.stack([make_problem(frames, seed + 2 + b)[2] for b in range(min(videos, 8))])
-    batch_emit = e[np.arange(videos) % e.shape[0]]
+    batch_emit = e[np.arange(videos) % e.shape[0]].astype(np.float32)
     total = int(lengths.sum())
-    res["batch"] = {"videos": videos, "padded_frames": frames, "total_frames": total}
+    res["batch"] = {"videos": videos, "padded_frames": frames, "total_frames": total,
+                    "dtype": "float32"}
     for task, fn in (("viterbi", KJ.viterbi_batch), ("forward_backward", KJ.marginals_batch)):
         _block(fn(succ, lt, batch_emit, None, li, lengths))
-        s, _ = _median_time(lambda: _block(fn(succ, lt, batch_emit, None, li, lengths)),
-                            batch_repeat)
+        s, _ = _best_time(lambda: _block(fn(succ, lt, batch_emit, None, li, lengths)),
+                          batch_repeat)
         res["batch"][f"{task}_seconds"] = s
         res["batch"][f"{task}_frames_per_second"] = total / s
-        # the same videos one at a time through the numpy kernels (a few, extrapolated)
-    n_probe = 4
+    # the same videos one at a time through the numpy-backend kernel (a few, extrapolated)
+    n_probe = 8
     t0 = time.perf_counter()
     for b in range(n_probe):
         K.viterbi(succ, lt, batch_emit[b, :lengths[b]], None, li)
@@ -166,14 +204,19 @@ def run(frames=1652, videos=256, repeat=20, seed=0, batch_repeat=3):
     res["batch"]["numpy_viterbi_frames_per_second"] = float(lengths[:n_probe].sum() / probe)
     res["batch"]["jax_batch_vs_numpy_viterbi_throughput"] = (
         res["batch"]["viterbi_frames_per_second"] / res["batch"]["numpy_viterbi_frames_per_second"])
+    ratio["batch.frames_per_s"] = res["batch"]["viterbi_frames_per_second"]
+    res["targets"] = {
+        "viterbi.speedup_vs_hmmlearn >= 5": ratio["viterbi.speedup_vs_hmmlearn"] >= 5,
+        "forward_backward.speedup_vs_hmmlearn >= 5":
+            ratio["forward_backward.speedup_vs_hmmlearn"] >= 5,
+        "viterbi.speedup_vs_dynamax > 1": ratio["viterbi.speedup_vs_dynamax"] > 1,
+        "forward_backward.speedup_vs_dynamax > 1": ratio["forward_backward.speedup_vs_dynamax"] > 1,
+        "batch.frames_per_s >= 2e6": ratio["batch.frames_per_s"] >= 2e6}
     res["environment"] = {"python": sys.version.split()[0], "numpy": np.__version__,
                           "jax": jax.__version__, "jax_backend": jax.default_backend(),
                           "machine": platform.machine(), "processor": platform.processor()}
-    try:
-        import hmmlearn
-        res["environment"]["hmmlearn"] = hmmlearn.__version__
-    except Exception:                                        # pragma: no cover
-        pass
+    for pkg in ("hmmlearn", "dynamax", "numba"):
+        res["environment"][pkg] = metadata.version(pkg)
     return res
 
 

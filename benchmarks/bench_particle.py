@@ -7,8 +7,14 @@ pose and view plus noise (as in tests/test_particle_heading.py).  Timed:
 * ``pf-heading`` (:func:`heading_filter`) with 100 / 1000 / 10000 particles,
   and with each resampler at 1000 — target ≥ 2000 frames/s at 1000;
 * the discrete ``pf`` (filter, and FFBS smoother) at 1000 particles;
-* baseline: the exact numpy forward filter (``kernels.forward_filter``) on
-  the same emissions, the work a particle filter approximates.
+* baseline: the exact numpy-backend forward filter (``kernels.forward_filter``)
+  on the same emissions, the work a particle filter approximates;
+* resampling: the four schemes on a seeded ``numpy.random.Generator``
+  (:mod:`hmmgait.decode.particle`) against filterpy's (global generator),
+  N = 1000, as a ratio.
+
+Keys for the bench suite: ``pf_heading.particles_1000.frames_per_s``,
+``pf.particles_1000.frames_per_s`` and ``resampling.<scheme>.speedup_vs_filterpy``.
 
 Each figure is the best of ``--repeat`` runs (wall time of the inference,
 scores precomputed).  Usage::
@@ -26,8 +32,8 @@ import time
 import numpy as np
 from scipy.special import log_softmax
 
-from hmmgait.decode.particle_discrete import build_model, backward_sample, particle_filter
-from hmmgait.decode.particle_heading import heading_filter
+from hmmgait.decode.particle.discrete import build_model, backward_sample, particle_filter
+from hmmgait.decode.particle.heading import heading_filter
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
@@ -65,6 +71,7 @@ def main(argv=None) -> int:
     W, log_init, log_A, *_ = build_model(scores, SS)
 
     from hmmgait.graph import kernels
+    kernels.forward_filter(SS.successors, log_A, E)          # compile (or load) the loops
     base_s = best_of(lambda: kernels.forward_filter(SS.successors, log_A, E, None,
                                                     np.full(SS.n_states, -np.log(SS.n_states))),
                      args.repeat)
@@ -91,6 +98,21 @@ def main(argv=None) -> int:
         row["frames_per_second"] = T / row["seconds"]
         row["ratio_to_exact_filter"] = row["frames_per_second"] / (T / base_s)
     target = next(r for r in rows if r["name"] == "pf-heading N=1000")
+
+    # resampling: ours (Generator) against filterpy's (global state), same weights
+    import filterpy.monte_carlo as fmc
+    from hmmgait.decode.particle import RESAMPLERS, resample_indices
+    w = np.random.default_rng(1).random(1000)
+    w /= w.sum()
+    rng = np.random.default_rng(2)
+    resampling = {}
+    for name in RESAMPLERS:
+        ours = best_of(lambda: [resample_indices(RESAMPLERS[name], w, rng)
+                                for _ in range(200)], args.repeat)
+        theirs = best_of(lambda: [getattr(fmc, f"{name}_resample")(w) for _ in range(200)],
+                         args.repeat)
+        resampling[name] = {"ours_us": ours / 200 * 1e6, "filterpy_us": theirs / 200 * 1e6,
+                            "speedup_vs_filterpy": theirs / ours}
     out = {
         "benchmark": "particle filters", "frames": T, "repeat": args.repeat,
         "python": sys.version.split()[0], "numpy": np.__version__,
@@ -100,10 +122,19 @@ def main(argv=None) -> int:
                    "met": bool(target["frames_per_second"] >= 2000)},
         "pf-heading N=1000 resample fraction": float(res.resampled.mean()),
         "results": rows,
+        "resampling": resampling,
+        "pf_heading.particles_1000.frames_per_s": target["frames_per_second"],
+        "pf.particles_1000.frames_per_s": next(
+            r for r in rows if r["name"] == "pf (discrete filter) N=1000")["frames_per_second"],
     }
+    for name, r in resampling.items():
+        out[f"resampling.{name}.speedup_vs_filterpy"] = r["speedup_vs_filterpy"]
     for row in rows:
         print(f"{row['name']:<55s} {row['frames_per_second']:10.0f} frames/s "
               f"({row['ratio_to_exact_filter']:.3f}× exact filter)")
+    for name, r in resampling.items():
+        print(f"resampling {name:<12s} {r['ours_us']:7.1f} µs vs filterpy {r['filterpy_us']:7.1f} µs"
+              f" ({r['speedup_vs_filterpy']:.2f}×)")
     print(f"target pf-heading N=1000 ≥ 2000 frames/s: "
           f"{'met' if out['target']['met'] else 'NOT met'}")
     if args.json:
