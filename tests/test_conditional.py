@@ -9,7 +9,7 @@ from hmmgait.decode import registry
 from hmmgait.decode.hmm import GraphTransitions
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import StateSpace
+from hmmgait.graph.states import StateSpace
 
 SS9 = StateSpace(3, 3)
 SS = StateSpace()
@@ -115,9 +115,10 @@ def test_prior_weight_and_missing_frames_use_the_prior_row():
 
 def dcs_decoder():
     try:
-        return registry.get("dcs")
+        registry.get("dcs")
     except ValueError:
         return None
+    return lambda scores, **kw: registry.decode("dcs", scores, **kw)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
