@@ -58,9 +58,14 @@ see ``info["note"]``).
 Missing frames (no observation) carry no C4 evidence: their transition row
 is the prior G in both modes.  Start: ``init_state`` is the state *before*
 frame 1, as in ``dcs`` and the authors' ``start.m`` (frame 1 is scored by
-C4(init_state)); without it, the calibrated C64 of frame 1 where the
-scores have a C64 (option ``start="auto"``), else uniform; ``start`` may
-force ``"uniform"`` or ``"c64"``.
+C4(init_state)); without it (option ``start="auto"``), where the scores
+have a C64, the generative HMM's smoothed posterior of frame 1 given the
+C64s of the first 45 frames (``"hmm"``: one frame's C64 often cannot tell
+left from right, and a locally normalised chain never revises its start —
+measured on the authors' frames with an earlier default bank, a C64 start
+put cond-viterbi half a cycle off on every frame), else uniform; ``start``
+may force ``"hmm"``, ``"c64"`` (frame 1's C64 alone, the earlier default)
+or ``"uniform"``.  ``beam`` starts from frame 1's C64, as DCS does.
 """
 from __future__ import annotations
 
@@ -186,15 +191,45 @@ def conditional_transitions(c4_log_probs, missing, prior_log, combine="condition
     return out
 
 
-def _start(scores, init_state, start, S):
+#: Frames of C64 evidence behind ``start="hmm"`` (one to two gait cycles at 30 fps).
+HMM_START_FRAMES = 45
+
+
+def hmm_start(scores, prior, state_space, n_frames: int = HMM_START_FRAMES) -> np.ndarray:
+    """(S,) log P(s_1 | C64 of frames 1…n): the generative HMM's smoothed start.
+
+    One frame's C64 cannot tell a walker's left from right reliably (P1 and
+    P5 silhouettes are near mirror images), and the locally normalised
+    conditional model never revises its first frame: a start decided on one
+    frame can hold the whole video half a cycle off.  Pooling the C64
+    evidence of the first second or so through the graph settles it.
+    """
+    from hmmgait.graph import kernels
+    T = min(int(n_frames), scores.n_frames)
+    emit = np.asarray(scores.emission_log_probs()[:T], float)
+    observed = ~np.asarray(scores.missing[:T], bool)
+    emit = np.where(observed[:, None], emit, 0.0)
+    lt = prior.log_probs(state_space)
+    post = kernels.smooth(state_space.successors, lt, emit, observed).marginals[0]
+    return np.log(np.maximum(post, 1e-300))
+
+
+def _start(scores, init_state, start, S, prior=None, state_space=None):
     """(log_init or None, description); None means "the state before frame 1 is
     ``init_state``" — the caller builds frame 1's distribution from its row."""
-    if start not in ("auto", "c64", "uniform"):
-        raise HmmgaitError(f"start must be 'auto', 'c64' or 'uniform', got {start!r}")
+    if start not in ("auto", "c64", "uniform", "hmm"):
+        raise HmmgaitError(f"start must be 'auto', 'hmm', 'c64' or 'uniform', got {start!r}")
     if init_state is not None:
         return None, f"state {init_state} (label {init_state + 1}) before frame 1"
     if start == "uniform":
         return np.full(S, -np.log(S)), "uniform"
+    if start in ("auto", "hmm") and scores.has_c64 and not np.all(scores.missing) \
+            and prior is not None:
+        return hmm_start(scores, prior, state_space), \
+            f"HMM-smoothed C64 of frames 1–{min(HMM_START_FRAMES, scores.n_frames)}"
+    if start == "hmm":
+        raise HmmgaitError("start='hmm' needs scores with a C64 (the authors' release has "
+                           "none): give init_state or start='uniform'")
     if scores.has_c64 and not scores.missing[0]:
         one = getattr(scores, "c64_log_proba_one", None)
         row = one(0) if one is not None else scores.c64_log_proba()[0]
@@ -211,7 +246,7 @@ def conditional_inputs(scores, state_space, init_state, cfg, backend="numpy"):
     combine, alpha, w = cfg.combine, cfg.evidence_weight, cfg.prior_weight
     prior = cfg.prior()
     S = state_space.n_states
-    log_init, how = _start(scores, init_state, cfg.start, S)
+    log_init, how = _start(scores, init_state, cfg.start, S, prior, state_space)
     T = scores.n_frames
     missing = np.asarray(scores.missing, bool)
     c4 = (scores.conditional_log_probs() if T > 1 and not missing[1:].all()
@@ -250,7 +285,7 @@ class _ConditionalFields(TransitionFields):
         combine, alpha, w = check_weights(self.combine, self.evidence_weight, self.prior_weight)
         self._set("evidence_weight", alpha)
         self._set("prior_weight", w)
-        choice(self.start, "start", ("auto", "c64", "uniform"))
+        choice(self.start, "start", ("auto", "hmm", "c64", "uniform"))
         if self.prior().leak:
             raise HmmgaitError(f"{self.name}: leak is not defined for the conditional model "
                                "(C4s only score the graph's successors)")
@@ -268,7 +303,8 @@ class Conditional(_ConditionalFields):
     combine : {"conditional", "hybrid"} — see the module docstring.
     evidence_weight : float ≥ 0 or "auto" (hybrid only) — α.
     prior_weight : float ≥ 0 — w.
-    start : {"auto", "c64", "uniform"} — frame 1 without ``init_state``.
+    start : {"auto", "hmm", "c64", "uniform"} — frame 1 without ``init_state``
+        ("auto" = "hmm" where the scores have a C64, else uniform).
     transitions, p_stay, p_turn_minus, p_turn_plus, fps, cadence_hz : the
         graph prior G (no leak).
     backend : {"numpy", "jax"}
