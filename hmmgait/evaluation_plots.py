@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hmmgait.atomic import atomic_path
 from hmmgait.states import DEFAULT_STATE_SPACE
 
 
@@ -59,7 +60,8 @@ def plot_comparison(path, true_states, true_xy, decodings: dict, trajectories: d
     axp.legend(fontsize=7, loc="best")
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=90)
     plt.close(fig)
     return path
 
@@ -86,6 +88,7 @@ def plot_confusions(path, pose_conf, view_conf, title=""):
         ax.set_ylabel("true")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=90)
     plt.close(fig)
     return path

@@ -39,7 +39,8 @@ def write_decode_csv(path, decoding, trajectory, frame_numbers=None) -> Path:
     header = list(COLUMNS) + (["confidence"] if conf is not None else [])
     path.parent.mkdir(parents=True, exist_ok=True)
     poses, views, labels = decoding.poses, decoding.views, decoding.labels
-    with open(path, "w", newline="") as fh:
+    from hmmgait.atomic import atomic_open
+    with atomic_open(path, "w", newline="") as fh:   # never a half-written CSV
         w = csv.writer(fh)
         w.writerow(header)
         for t in range(T):

@@ -188,6 +188,8 @@ def plot_decode(path, decoding, trajectory, frame=None, silhouette=None, bbox=No
         fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    from hmmgait.atomic import atomic_path
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
     plt.close(fig)
     return path

@@ -75,5 +75,11 @@ def default_bank(seed: int = 0, progress: bool = True, log=print):
             return load_bank(d)
         except ValueError as exc:   # stale schema: retrain rather than fail
             log(f"[train] cached model at {d} is unusable ({exc}); retraining")
-    bank, _ = train_bank_on_preset(d, seed=seed, progress=progress, log=log)
+            import shutil
+            shutil.rmtree(d, ignore_errors=True)   # else the new entry could not take its name
+    from hmmgait.atomic import atomic_directory
+    # built under a temporary name and renamed in one step: an interrupted
+    # training never leaves a half-written cache entry that looks complete
+    with atomic_directory(d) as tmp:
+        bank, _ = train_bank_on_preset(tmp, seed=seed, progress=progress, log=log)
     return bank

@@ -186,8 +186,11 @@ def save_bank(bank: ClassifierBank, directory, feature_info: dict | None = None,
                    for k, v in arrays.items()},
     }
     d.mkdir(parents=True, exist_ok=True)
-    np.savez(d / NPZ_NAME, **arrays)
-    (d / JSON_NAME).write_text(json.dumps(meta, indent=1))
+    # each file atomically; the JSON (which declares the arrays' shapes) last
+    from hmmgait.atomic import atomic_path, write_text
+    with atomic_path(d / NPZ_NAME) as tmp:
+        np.savez(tmp, **arrays)
+    write_text(d / JSON_NAME, json.dumps(meta, indent=1))
     return d
 
 

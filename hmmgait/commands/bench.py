@@ -65,7 +65,8 @@ def run(args) -> int:
     text = json.dumps({"benchmarks": results, "failed": failed}, indent=1)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(text)
+        from hmmgait.atomic import write_text
+        write_text(args.json, text)
         print(f"[bench] results: {args.json}")
     else:
         print(text)

@@ -56,7 +56,8 @@ def run(args) -> int:
         _write_outputs(out, prepared, decs, trajs)
     report = {"results": records, "training": train_report,
               "seconds": time.perf_counter() - t0}
-    (out / "report.json").write_text(json.dumps(report, indent=1))
+    from hmmgait.atomic import write_text
+    write_text(out / "report.json", json.dumps(report, indent=1))
     print(format_table(records))
     print(f"[demo] done in {report['seconds']:.0f} s: report {out / 'report.json'}, "
           f"plots and CSVs in {out}/")

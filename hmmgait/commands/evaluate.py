@@ -102,7 +102,8 @@ def run(args) -> int:
     print(format_table(records))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"results": records}, indent=1))
+        from hmmgait.atomic import write_text
+        write_text(args.json, json.dumps({"results": records}, indent=1))
         print(f"report: {args.json}")
     return 0
 

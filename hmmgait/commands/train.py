@@ -125,7 +125,8 @@ def run(args) -> int:
     save_bank(bank, out, describe_features(args.features, params))
     report = {"data": per, "features": args.features, "coding": coding, "seed": args.seed,
               "seconds_features": t_feat, "model_bytes": _dir_size(out), **rep}
-    (out / REPORT_NAME).write_text(json.dumps(report, indent=1))
+    from hmmgait.atomic import write_text
+    write_text(out / REPORT_NAME, json.dumps(report, indent=1))
 
     if rep["absent_states"]:
         log(f"[train] states without training samples (never predicted): {rep['absent_states']}")

@@ -104,7 +104,9 @@ def write_masks(path, masks: np.ndarray) -> None:
     if masks.dtype != bool or masks.ndim != 3:
         raise HmmgaitError(f"masks must be a (T, H, W) bool array, got {masks.dtype} {masks.shape}")
     arrays = {"packed": np.packbits(masks, axis=-1), "shape": np.asarray(masks.shape, np.int64)}
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=6) as zf:
+    from hmmgait.atomic import atomic_open
+    with atomic_open(path, "wb") as fh, \
+            zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=6) as zf:
         for name, arr in arrays.items():
             buf = _io.BytesIO()
             np.lib.format.write_array(buf, arr, allow_pickle=False)
@@ -137,7 +139,8 @@ def write_labels(path, labels: dict) -> None:
     if missing:
         raise HmmgaitError(f"labels lack columns {missing}")
     cols = [np.asarray(labels[c]) for c in LABEL_COLUMNS]
-    with open(path, "w", newline="") as f:
+    from hmmgait.atomic import atomic_open
+    with atomic_open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(LABEL_COLUMNS)
         for row in zip(*cols):
@@ -189,7 +192,8 @@ def write_synth(directory, result: SynthResult, *, preview: bool = True) -> Path
     T = len(result)
     write_masks(d / "silhouettes.npz", result.masks)
     write_labels(d / "labels.csv", result.labels)
-    (d / "camera.json").write_text(json.dumps(_jsonable(result.camera), indent=1))
+    from hmmgait.atomic import write_text
+    write_text(d / "camera.json", json.dumps(_jsonable(result.camera), indent=1))
     meta = {"fps": float(result.fps), "n_frames": T, **_jsonable(result.info)}
     frames = result.frames
     if frames is not None:
@@ -200,7 +204,7 @@ def write_synth(directory, result: SynthResult, *, preview: bool = True) -> Path
                 for i in range(T):
                     writer.submit(i, np.ascontiguousarray(frames[i]))
     meta["rgb"] = frames is not None
-    (d / "meta.json").write_text(json.dumps(meta, indent=1))
+    write_text(d / "meta.json", json.dumps(meta, indent=1))
     if preview:
         from hmmgait.synth.preview import write_preview
         write_preview(d / "preview.png", result)

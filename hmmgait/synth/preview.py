@@ -65,6 +65,8 @@ def write_preview(path, result: SynthResult, n_strip: int = 8) -> Path:
           f"{T} frames  graph violations {100 * info.get('graph_violation_rate', np.nan):.1f} %"
     fig.suptitle(ttl, fontsize=9, y=0.995)
     path = Path(path)
-    fig.savefig(path, dpi=80)
+    from hmmgait.atomic import atomic_path
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=80)
     plt.close(fig)
     return path
