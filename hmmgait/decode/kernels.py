@@ -37,6 +37,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hmmgait.errors import HmmgaitError
+
 __all__ = ["PredecessorTable", "predecessor_table", "prepare", "forward_filter", "backward",
            "smooth", "marginals", "viterbi", "fixed_lag_smooth", "dense_successors"]
 
@@ -65,11 +67,11 @@ def predecessor_table(successors) -> PredecessorTable:
     """
     succ = np.asarray(successors)
     if succ.ndim != 2 or not np.issubdtype(succ.dtype, np.integer):
-        raise ValueError(f"successors must be an (n_states, K) integer table, got "
+        raise HmmgaitError(f"successors must be an (n_states, K) integer table, got "
                          f"{succ.dtype} array of shape {succ.shape}")
     S, K = succ.shape
     if succ.size and (succ.min() < 0 or succ.max() >= S):
-        raise ValueError(f"successors must hold state indices 0…{S - 1}, "
+        raise HmmgaitError(f"successors must hold state indices 0…{S - 1}, "
                          f"got values {succ.min()}…{succ.max()}")
     dest = succ.ravel()
     order = np.argsort(dest, kind="stable")
@@ -107,36 +109,36 @@ def prepare(successors, log_trans, log_emit, observed=None, log_init=None,
     S, K = succ.shape
     emit = np.asarray(log_emit, dtype=float)
     if emit.ndim != 2 or emit.shape[1] != S:
-        raise ValueError(f"log_emit must have shape (n_frames, {S}), got {emit.shape}")
+        raise HmmgaitError(f"log_emit must have shape (n_frames, {S}), got {emit.shape}")
     T = emit.shape[0]
     if T == 0:
-        raise ValueError("log_emit has no frames: nothing to decode")
+        raise HmmgaitError("log_emit has no frames: nothing to decode")
     if observed is None:
         observed = np.ones(T, bool)
     observed = np.asarray(observed, dtype=bool)
     if observed.shape != (T,):
-        raise ValueError(f"observed must have shape ({T},), got {observed.shape}")
+        raise HmmgaitError(f"observed must have shape ({T},), got {observed.shape}")
     emit = np.where(observed[:, None], emit, 0.0)
     if np.isnan(emit).any():
         t = int(np.flatnonzero(np.isnan(emit).any(1))[0])
-        raise ValueError(f"log_emit is NaN at observed frame {t + 1}: mark it missing "
+        raise HmmgaitError(f"log_emit is NaN at observed frame {t + 1}: mark it missing "
                          "(observed=False) or give finite scores")
     lt = np.asarray(log_trans, dtype=float)
     if lt.shape == (S, K):
         lt = np.broadcast_to(lt, (T, S, K))
     elif lt.shape != (T, S, K):
-        raise ValueError(f"log_trans must have shape ({S}, {K}) or ({T}, {S}, {K}), "
+        raise HmmgaitError(f"log_trans must have shape ({S}, {K}) or ({T}, {S}, {K}), "
                          f"got {lt.shape}")
     if T > 1 and np.isnan(lt[1:]).any():
         t = int(np.flatnonzero(np.isnan(lt[1:]).any((1, 2)))[0]) + 1
-        raise ValueError(f"log_trans is NaN for the step into frame {t + 1}: replace the rows "
+        raise HmmgaitError(f"log_trans is NaN for the step into frame {t + 1}: replace the rows "
                          "of missing frames by a prior transition row")
     lt = np.where(np.isnan(lt), -np.inf, lt)      # row 0 is never read
     if log_init is None:
         log_init = np.full(S, -np.log(S))
     log_init = np.asarray(log_init, dtype=float)
     if log_init.shape != (S,) or np.isnan(log_init).any() or np.all(np.isneginf(log_init)):
-        raise ValueError(f"log_init must be ({S},) log-probabilities with some finite entry, "
+        raise HmmgaitError(f"log_init must be ({S},) log-probabilities with some finite entry, "
                          f"got shape {log_init.shape}")
     lt_in = np.where(pred.valid, lt[:, pred.src, pred.col], -np.inf)
     return Prepared(succ, pred, lt_in, lt, emit, log_init)
@@ -160,7 +162,7 @@ _FLOOR = np.finfo(float).min
 def _normalise(v):
     c = _lse(v, -1)
     if not np.isfinite(c):
-        raise ValueError(_ZERO_PROB)
+        raise HmmgaitError(_ZERO_PROB)
     return v - c, c
 
 
@@ -207,7 +209,7 @@ def _forward(p: Prepared):
             out[t] = a
             cs[t] = c
     if not np.all(np.isfinite(cs)):
-        raise ValueError(_ZERO_PROB)
+        raise HmmgaitError(_ZERO_PROB)
     return out, float(cs.sum())
 
 
@@ -237,7 +239,7 @@ def _backward(p: Prepared):
             b = v - _lse_vec(v)
             out[t - 1] = b
     if not np.all(np.isfinite(out.max(axis=1))):
-        raise ValueError(_ZERO_PROB)
+        raise HmmgaitError(_ZERO_PROB)
     return out
 
 
@@ -301,7 +303,7 @@ def viterbi(successors, log_trans, log_emit, observed=None, log_init=None):
     path[-1] = int(np.argmax(d))
     log_prob = float(d[path[-1]])
     if not np.isfinite(log_prob):
-        raise ValueError("no path has non-zero probability under the model")
+        raise HmmgaitError("no path has non-zero probability under the model")
     for t in range(T - 1, 0, -1):
         path[t - 1] = back[t, path[t]]
     return path, log_prob
@@ -320,7 +322,7 @@ def fixed_lag_smooth(successors, log_trans, log_emit, observed=None, log_init=No
     """
     lag = int(lag)
     if lag < 0:
-        raise ValueError(f"lag must be ≥ 0 frames, got {lag}")
+        raise HmmgaitError(f"lag must be ≥ 0 frames, got {lag}")
     p = prepare(successors, log_trans, log_emit, observed, log_init)
     la, _ = _forward(p)
     T = la.shape[0]

@@ -21,6 +21,8 @@ from __future__ import annotations
 from functools import lru_cache, partial
 
 import numpy as np
+
+from hmmgait.errors import HmmgaitError
 import jax
 import jax.numpy as jnp
 from jax import lax
@@ -48,7 +50,7 @@ def _tables(succ_bytes: bytes, shape: tuple):
 def _graph(successors):
     succ = np.ascontiguousarray(np.asarray(successors), dtype=np.int64)
     if succ.ndim != 2:
-        raise ValueError(f"successors must be an (n_states, K) integer table, "
+        raise HmmgaitError(f"successors must be an (n_states, K) integer table, "
                          f"got shape {succ.shape}")
     return _tables(succ.tobytes(), succ.shape)
 
@@ -70,32 +72,32 @@ def _check(succ, log_trans, log_emit, observed, log_init, batched):
     lead = emit.shape[:-2] if batched else ()
     if emit.ndim != 2 + batched or emit.shape[-1] != S:
         want = "(n_videos, n_frames, %d)" % S if batched else "(n_frames, %d)" % S
-        raise ValueError(f"log_emit must have shape {want}, got {emit.shape}")
+        raise HmmgaitError(f"log_emit must have shape {want}, got {emit.shape}")
     T = emit.shape[-2]
     if T == 0:
-        raise ValueError("log_emit has no frames: nothing to decode")
+        raise HmmgaitError("log_emit has no frames: nothing to decode")
     obs = (np.ones(emit.shape[:-1], bool) if observed is None
            else np.asarray(observed, dtype=bool))
     if obs.shape != emit.shape[:-1]:
-        raise ValueError(f"observed must have shape {emit.shape[:-1]}, got {obs.shape}")
+        raise HmmgaitError(f"observed must have shape {emit.shape[:-1]}, got {obs.shape}")
     emit = np.where(obs[..., None], emit, 0.0)
     if np.isnan(emit).any():
-        raise ValueError("log_emit is NaN at an observed frame: mark it missing "
+        raise HmmgaitError("log_emit is NaN at an observed frame: mark it missing "
                          "(observed=False) or give finite scores")
     lt = np.asarray(log_trans, dtype=float)
     if lt.shape != (S, K) and lt.shape != lead + (T, S, K):
-        raise ValueError(f"log_trans must have shape ({S}, {K}) or {lead + (T, S, K)}, "
+        raise HmmgaitError(f"log_trans must have shape ({S}, {K}) or {lead + (T, S, K)}, "
                          f"got {lt.shape}")
     if lt.ndim > 2:
         if np.isnan(lt[..., 1:, :, :]).any():
-            raise ValueError("log_trans is NaN for some step: replace the rows of missing "
+            raise HmmgaitError("log_trans is NaN for some step: replace the rows of missing "
                              "frames by a prior transition row")
         lt = np.where(np.isnan(lt), -np.inf, lt)
     if log_init is None:
         log_init = np.full(S, -np.log(S))
     li = np.asarray(log_init, dtype=float)
     if li.shape not in ((S,), lead + (S,)) or np.isnan(li).any():
-        raise ValueError(f"log_init must be ({S},) log-probabilities, got shape {li.shape}")
+        raise HmmgaitError(f"log_init must be ({S},) log-probabilities, got shape {li.shape}")
     return lt, emit, obs, li
 
 
@@ -336,7 +338,7 @@ def fixed_lag_smooth(successors, log_trans, log_emit, observed=None, log_init=No
     """See :func:`hmmgait.decode.kernels.fixed_lag_smooth`."""
     lag = int(lag)
     if lag < 0:
-        raise ValueError(f"lag must be ≥ 0 frames, got {lag}")
+        raise HmmgaitError(f"lag must be ≥ 0 frames, got {lag}")
     succ, src, col, valid = _graph(successors)
     lt, emit, _, li = _check(succ, log_trans, log_emit, observed, log_init, False)
     # a look-ahead past the end changes nothing; clamping bounds the (T, lag, …) windows
@@ -350,7 +352,7 @@ def _batch_args(successors, log_trans, log_emit, observed, log_init, lengths):
     B, T = emit.shape[:2]
     lengths = np.full(B, T) if lengths is None else np.asarray(lengths)
     if lengths.shape != (B,) or lengths.min() < 1 or lengths.max() > T:
-        raise ValueError(f"lengths must be ({B},) integers in 1…{T}, got {lengths}")
+        raise HmmgaitError(f"lengths must be ({B},) integers in 1…{T}, got {lengths}")
     return succ, src, col, valid, jnp.asarray(lt), jnp.asarray(emit), jnp.asarray(li), \
         jnp.asarray(lengths)
 
@@ -400,6 +402,6 @@ def fixed_lag_smooth_batch(successors, log_trans, log_emit, observed=None, log_i
                                                          observed, log_init, lengths)
     lag = int(lag)
     if lag < 0:
-        raise ValueError(f"lag must be ≥ 0 frames, got {lag}")
+        raise HmmgaitError(f"lag must be ≥ 0 frames, got {lag}")
     lag = min(lag, emit.shape[1] - 1)
     return _batched_cached("lag", lt.ndim, li.ndim, lag)(succ, src, col, valid, lt, emit, li, n)
