@@ -29,6 +29,8 @@ import re
 
 import numpy as np
 
+from hmmgait.errors import HmmgaitError
+
 STAY, ADVANCE, TURN_MINUS, TURN_PLUS = 0, 1, 2, 3
 SUCCESSOR_KINDS = ("stay", "advance", "turn-", "turn+")
 
@@ -38,11 +40,11 @@ def _as_int_array(value, name: str) -> tuple[np.ndarray, bool]:
     arr = np.asarray(value)
     if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.integer)
                                  or np.issubdtype(arr.dtype, np.floating)):
-        raise ValueError(f"{name} must be an integer or integer array, got {value!r}")
+        raise HmmgaitError(f"{name} must be an integer or integer array, got {value!r}")
     if np.issubdtype(arr.dtype, np.floating):
         if not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
             bad = arr[~(np.isfinite(arr) & (arr == np.round(arr)))].ravel()[0]
-            raise ValueError(f"{name} must be integer-valued, got {bad!r}")
+            raise HmmgaitError(f"{name} must be integer-valued, got {bad!r}")
         arr = arr.astype(np.int64)
     return arr.astype(np.int64, copy=False), arr.ndim == 0
 
@@ -50,7 +52,7 @@ def _as_int_array(value, name: str) -> tuple[np.ndarray, bool]:
 def _check_range(arr: np.ndarray, lo: int, hi: int, name: str) -> None:
     bad = (arr < lo) | (arr > hi)
     if np.any(bad):
-        raise ValueError(f"{name} must be in {lo}…{hi}, got {int(arr[bad].ravel()[0])}")
+        raise HmmgaitError(f"{name} must be in {lo}…{hi}, got {int(arr[bad].ravel()[0])}")
 
 
 def _out(arr: np.ndarray, scalar: bool):

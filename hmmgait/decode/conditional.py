@@ -218,7 +218,9 @@ def conditional_inputs(scores, state_space, init_state, options, name, backend="
     log_init, how = _start(scores, init_state, start, S)
     T = scores.n_frames
     missing = np.asarray(scores.missing, bool)
-    c4 = (scores.conditional_log_probs() if T > 1 and not missing[1:].all()
+    # frame 1's C4 is read too when the state before it is given (start_for)
+    used = missing[1:] if init_state is None else missing
+    c4 = (scores.conditional_log_probs() if not used.all()
           else np.full((T, S, 4), np.nan))
     prior_log = prior.log_probs(state_space)
 

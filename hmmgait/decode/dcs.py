@@ -25,6 +25,7 @@ import numpy as np
 
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
+from hmmgait.errors import HmmgaitError
 from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
 
 _NO_C64 = ("the scores have no C64 classifier (e.g. the authors' release): give an initial "
@@ -69,14 +70,14 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
     missing = np.asarray(scores.missing, dtype=bool)
     q = int(q)
     if q < 1:
-        raise ValueError(f"q must be ≥ 1, got {q}")
+        raise HmmgaitError(f"q must be ≥ 1, got {q}")
     if reinit_every is not None and int(reinit_every) < 1:
-        raise ValueError(f"reinit_every must be ≥ 1 frame, got {reinit_every}")
+        raise HmmgaitError(f"reinit_every must be ≥ 1 frame, got {reinit_every}")
     wants_c64 = init_state is None or reinit_every is not None or reinit_margin is not None
     if wants_c64 and not scores.has_c64:
         if init_state is None:
-            raise ValueError(_NO_C64)
-        raise ValueError("re-initialisation (reinit_every / reinit_margin) needs a C64, and "
+            raise HmmgaitError(_NO_C64)
+        raise HmmgaitError("re-initialisation (reinit_every / reinit_margin) needs a C64, and "
                          "these scores have none")
     states = np.zeros(T, dtype=np.int64)
     known = np.zeros(T, dtype=bool)         # a real estimate exists at or before t
@@ -133,7 +134,7 @@ def decode_c64(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
     """
     t0 = time.perf_counter()
     if not scores.has_c64:
-        raise ValueError("the c64 decoder needs a C64 classifier, and these scores have none "
+        raise HmmgaitError("the c64 decoder needs a C64 classifier, and these scores have none "
                          "(the authors released only the 64 C4s: use --decoder dcs "
                          "--init-label L)")
     T = scores.n_frames

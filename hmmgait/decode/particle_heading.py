@@ -103,7 +103,10 @@ def c4_vote_log_evidence(cond_log_probs, state_space: StateSpace) -> np.ndarray:
     K = pred.shape[1]
     votes = c[:, pred, np.arange(K)[None, :]]                              # (T, S, K)
     m = np.max(votes, axis=2, keepdims=True)
-    return (m[..., 0] + np.log(np.mean(np.exp(votes - m), axis=2)))
+    # a state every predecessor's C4 rules out has evidence −inf, not NaN (−inf − −inf)
+    m = np.where(np.isneginf(m), 0.0, m)
+    with np.errstate(divide="ignore"):
+        return (m[..., 0] + np.log(np.mean(np.exp(votes - m), axis=2)))
 
 
 _LOG_FLOOR = 30.0
@@ -190,7 +193,7 @@ def heading_filter(log_evidence, observed=None, *, state_space: StateSpace = DEF
         raise HmmgaitError(f"observed must have shape ({T},), got {obs.shape}")
     if np.isnan(E[obs]).any():
         raise HmmgaitError(f"log_evidence has NaN on observed frame "
-                           f"{int(np.flatnonzero(np.isnan(E[obs]).any(1))[0]) + 1}")
+                           f"{int(np.flatnonzero(obs & np.isnan(E).any(1))[0]) + 1}")
     N = check_positive_int(n_particles, "n_particles")
     fps = float(fps)
     if not np.isfinite(fps) or fps <= 0:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import log_softmax
 
+from hmmgait.errors import HmmgaitError
 from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
 
 
@@ -35,7 +36,7 @@ class _Counted:
             missing = np.zeros(self.n_frames, dtype=bool)
         missing = np.asarray(missing, dtype=bool)
         if missing.shape != (self.n_frames,):
-            raise ValueError(f"missing must have shape ({self.n_frames},), got {missing.shape}")
+            raise HmmgaitError(f"missing must have shape ({self.n_frames},), got {missing.shape}")
         self.missing = missing
         self.binary_evaluations = np.zeros(self.n_frames, dtype=np.int64)
 
@@ -45,9 +46,9 @@ class _Counted:
 
     def _check_frame(self, t: int) -> int:
         if not 0 <= int(t) < self.n_frames:
-            raise ValueError(f"frame index must be in 0…{self.n_frames - 1}, got {t}")
+            raise HmmgaitError(f"frame index must be in 0…{self.n_frames - 1}, got {t}")
         if self.missing[int(t)]:
-            raise ValueError(f"frame {int(t) + 1} is missing (no observation): it has no scores")
+            raise HmmgaitError(f"frame {int(t) + 1} is missing (no observation): it has no scores")
         return int(t)
 
     def _nan_missing(self, arr: np.ndarray) -> np.ndarray:
@@ -69,10 +70,10 @@ class BankScores(_Counted):
     def __init__(self, bank, features, missing=None):
         X = np.asarray(features, dtype=float)
         if X.ndim != 2:
-            raise ValueError(f"features must be (n_frames, n_features), got shape {X.shape}")
+            raise HmmgaitError(f"features must be (n_frames, n_features), got shape {X.shape}")
         self._init_common(X.shape[0], missing, bank.state_space)
         if X.shape[1] != bank.n_features:
-            raise ValueError(f"features have {X.shape[1]} values per frame, the bank expects "
+            raise HmmgaitError(f"features have {X.shape[1]} values per frame, the bank expects "
                              f"{bank.n_features}")
         self.bank = bank
         self.features = X
@@ -150,14 +151,14 @@ class ArrayScores(_Counted):
                  c4_learners: int = 6, c64_learners: int | None = None):
         S = state_space.n_states
         if c4_loss is None and c4_log_proba is None and c64_loss is None and c64_log_proba is None:
-            raise ValueError("ArrayScores needs at least one of c4_loss, c4_log_proba, "
+            raise HmmgaitError("ArrayScores needs at least one of c4_loss, c4_log_proba, "
                              "c64_loss, c64_log_proba")
         def arr(x, name, tail):
             if x is None:
                 return None
             x = np.asarray(x, dtype=float)
             if x.ndim != 1 + len(tail) or x.shape[1:] != tail:
-                raise ValueError(f"{name} must have shape (n_frames, {', '.join(map(str, tail))}),"
+                raise HmmgaitError(f"{name} must have shape (n_frames, {', '.join(map(str, tail))}),"
                                  f" got {x.shape}")
             return x
         self._c4_loss = arr(c4_loss, "c4_loss", (S, 4))
@@ -176,8 +177,18 @@ class ArrayScores(_Counted):
         self._c64_lp = c64_lp
         lengths = {a.shape[0] for a in (self._c4_loss, self._c64_loss) if a is not None}
         if len(lengths) != 1:
-            raise ValueError(f"score arrays have different frame counts: {sorted(lengths)}")
+            raise HmmgaitError(f"score arrays have different frame counts: {sorted(lengths)}")
         self._init_common(lengths.pop(), missing, state_space)
+        for name, a in (("c4_loss", c4_loss), ("c4_log_proba", c4_log_proba),
+                        ("c64_loss", c64_loss), ("c64_log_proba", c64_log_proba)):
+            # NaN on an observed frame would reach the decoders as garbage (argmin of NaN)
+            bad = None if a is None else np.isnan(np.asarray(a, float)[~self.missing])
+            if bad is not None and bad.any():
+                t = int(np.flatnonzero(~self.missing)[np.flatnonzero(bad.reshape(len(bad), -1)
+                                                                     .any(1))[0]])
+                raise HmmgaitError(f"{name}: the scores of frame {t + 1} are NaN but the "
+                                   "frame is not marked missing (mark it missing or give "
+                                   "finite scores)")
         self.class_log_prior = (np.full(S, -np.log(S)) if class_log_prior is None
                                 else np.asarray(class_log_prior, float))
         self.c4_learners = int(c4_learners)
@@ -197,7 +208,7 @@ class ArrayScores(_Counted):
 
     def _need(self, arr, what):
         if arr is None:
-            raise ValueError(f"these scores have no {what}")
+            raise HmmgaitError(f"these scores have no {what}")
         return arr
 
     def c64_loss_one(self, t):
@@ -245,11 +256,11 @@ def precompute_scores(bank, features, missing=None) -> ArrayScores:
     """
     X = np.asarray(features, dtype=float)
     if X.ndim != 2:
-        raise ValueError(f"features must be (n_frames, n_features), got shape {X.shape}")
+        raise HmmgaitError(f"features must be (n_frames, n_features), got shape {X.shape}")
     T, S = X.shape[0], bank.state_space.n_states
     miss = np.zeros(T, bool) if missing is None else np.asarray(missing, bool)
     if miss.shape != (T,):
-        raise ValueError(f"missing must have shape ({T},), got {miss.shape}")
+        raise HmmgaitError(f"missing must have shape ({T},), got {miss.shape}")
     idx = np.flatnonzero(~miss)
     def fill(fn, tail):
         # one pass of the learners gives both the losses and the probabilities
