@@ -101,11 +101,39 @@ def _on_track_after(true, pred, start):
     return r
 
 
+def score(true, states, missing, hit, kind, clean_states) -> dict:
+    """One record: error figures and, after each burst, the frames to recover."""
+    err = metrics.error_rates(true, states, missing)
+    allf = metrics.error_rates(true, states, None)
+    rec = {"frames": err["frames"], "damaged": int(hit.sum()), "missing": err["missing"],
+           "damaged_but_observed": int((hit & ~missing).sum())}
+    for k in ("e_pose_te", "e_pose_no_te", "e_view_te", "e_view_no_te"):
+        rec[k] = err[k]
+        rec[f"missing_{k}"] = err.get(f"missing_{k}")
+        rec[f"all_{k}"] = allf[k]
+    rec["pose_changes"] = int(np.count_nonzero(np.diff(states % 8)))
+    if kind in (None, "random"):
+        return rec
+    rs = []
+    for _, b in occlusion.bursts(hit):
+        if b >= len(true) - 15:
+            continue
+        base = _on_track_after(true, clean_states, b)
+        if base is None or base > ON_TRACK:
+            continue                 # the clean run was not on track here either
+        rs.append(_on_track_after(true, states, b))
+    rec["bursts"] = len(occlusion.bursts(hit))
+    rec["recoveries"] = rs           # None: never back on track
+    return rec
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--models", help="bank folder (default: the default bank, trained if needed)")
     ap.add_argument("--seed", type=int, default=100, help="scenario seed (demo's test seed)")
-    ap.add_argument("--damage-seed", type=int, default=0)
+    ap.add_argument("--damage-seeds", default="0,1,2",
+                    help="seeds of the damage (which frames, trunk offsets); figures are "
+                         "averaged over them, recoveries pooled")
     ap.add_argument("--frames", type=int, default=None, help="first N frames only (quick)")
     ap.add_argument("--json", default=str(ROOT / "docs/results/dropout-s2-h10.json"))
     ap.add_argument("--md", default=str(ROOT / "docs/results/dropout-s2-h10.md"))
@@ -125,50 +153,26 @@ def main(argv=None) -> int:
     clean = extract_features(result.frames, progress=False)
     print(f"[dropout] s2 h=10 seed {args.seed}: {len(result)} frames, "
           f"{int(clean.missing.sum())} missing when clean ({time.perf_counter() - t0:.0f} s)")
+    seeds = [int(v) for v in str(args.damage_seeds).split(",")]
     clean_pred = None
     records = []
     for label, kind, rate in CONDITIONS:
-        fs, hit = condition_features(clean, result, kind, rate, args.damage_seed)
-        preds = run_decoders(bank, fs, args.seed)
-        if clean_pred is None:
-            clean_pred = preds
-        runs = occlusion.bursts(hit) if kind not in (None, "random") else []
-        for name, states in preds.items():
-            err = metrics.error_rates(true, states, fs.missing)
-            allf = metrics.error_rates(true, states, None)
-            rec = {"condition": label, "damage": kind or "none", "rate": rate,
-                   "decoder": name, "frames": err["frames"], "damaged": int(hit.sum()),
-                   "missing": err["missing"],
-                   "damaged_but_observed": int((hit & ~fs.missing).sum())}
-            for k in ("e_pose_te", "e_pose_no_te", "e_view_te", "e_view_no_te"):
-                rec[k] = err[k]
-                rec[f"missing_{k}"] = err.get(f"missing_{k}")
-                rec[f"all_{k}"] = allf[k]
-            rec["pose_changes"] = int(np.count_nonzero(np.diff(states % 8)))
-            if runs:
-                rs, ok = [], []
-                for a, b in runs:
-                    if b >= len(true) - 15:
-                        continue
-                    base_r = _on_track_after(true, clean_pred[name], b)
-                    if base_r is None or base_r > ON_TRACK:
-                        continue         # the clean run was not on track here either
-                    r = _on_track_after(true, states, b)
-                    rs.append(r)
-                    ok.append(r is not None and r <= ON_TRACK)
-                finite = [r for r in rs if r is not None]
-                rec["bursts"] = len(runs)
-                rec["bursts_scored"] = len(rs)
-                rec["recovered_1s"] = float(np.mean(ok)) if ok else None
-                rec["recovery_median"] = float(np.median(finite)) if finite else None
-                rec["recovery_max"] = int(max(finite)) if finite else None
-                rec["never_recovered"] = int(sum(r is None for r in rs))
-            records.append(rec)
-        print(f"[dropout] {label}: {int(fs.missing.sum())} missing "
-              f"({int(hit.sum())} damaged) — " + ", ".join(
-                  f"{r['decoder']} {r['all_e_pose_te']:.1f}/{r['all_e_view_te']:.1f}"
-                  for r in records[-len(preds):]), flush=True)
-    meta = {"scenario": "s2", "height": 10, "seed": args.seed, "damage_seed": args.damage_seed,
+        for dseed in (seeds[:1] if kind is None else seeds):
+            fs, hit = condition_features(clean, result, kind, rate, dseed)
+            preds = run_decoders(bank, fs, args.seed)
+            if clean_pred is None:
+                clean_pred = preds
+            recs = [score(true, states, fs.missing, hit, kind, clean_pred[name])
+                    for name, states in preds.items()]
+            for name, rec in zip(preds, recs):
+                rec.update(condition=label, damage=kind or "none", rate=rate,
+                           damage_seed=dseed, decoder=name)
+            records += recs
+            print(f"[dropout] {label} (damage seed {dseed}): {int(fs.missing.sum())} missing "
+                  f"({int(hit.sum())} damaged) — " + ", ".join(
+                      f"{r['decoder']} {r['all_e_pose_te']:.1f}/{r['all_e_view_te']:.1f}"
+                      for r in recs), flush=True)
+    meta = {"scenario": "s2", "height": 10, "seed": args.seed, "damage_seeds": seeds,
             "frames": len(result), "bank": args.models or "default bank",
             "command": "python3 experiments/dropout.py " + " ".join(argv or sys.argv[1:]),
             "seconds": time.perf_counter() - t0}
@@ -182,22 +186,49 @@ def _f(v, nd=1):
     return "–" if v is None else f"{v:.{nd}f}"
 
 
+def aggregate(records):
+    """{(condition, decoder): mean figures over damage seeds, recoveries pooled}."""
+    groups = {}
+    for r in records:
+        groups.setdefault((r["condition"], r["decoder"]), []).append(r)
+    out = {}
+    for key, rs in groups.items():
+        agg = {"n_seeds": len(rs), "missing": float(np.mean([r["missing"] for r in rs]))}
+        for k in rs[0]:
+            if k.startswith(("e_", "all_e_", "missing_e_")):
+                vals = [r[k] for r in rs if r[k] is not None]
+                agg[k] = float(np.mean(vals)) if vals else None
+        if "recoveries" in rs[0]:
+            pooled = [v for r in rs for v in r["recoveries"]]
+            ok = [v is not None and v <= ON_TRACK for v in pooled]
+            finite = [v for v in pooled if v is not None]
+            agg.update(bursts_scored=len(pooled),
+                       recovered_1s=float(np.mean(ok)) if ok else None,
+                       recovery_median=float(np.median(finite)) if finite else None,
+                       never_recovered=int(sum(v is None for v in pooled)))
+        out[key] = agg
+    return out
+
+
 def markdown(records, meta) -> str:
-    lines = [f"# Dropout and occlusion: s2 (circle), h = {meta['height']} m, seed {meta['seed']}, "
-             f"{meta['frames']} frames, {meta['bank']}", "",
-             f"Produced by `{meta['command']}` ({meta['seconds']:.0f} s).", "",
-             "e_pose / e_view in % with transitional errors counted (TE, the strict figure) "
-             "and forgiven (no TE). *obs*: frames that kept an observation; *all*: every frame "
-             "(dropped frames scored on what the decoder inferred for them). "
-             "*recov ≤1 s*: share of bursts after which the decoder was back on track "
-             "(15 frames right up to TE) within 30 frames, over bursts where the clean run was; "
-             "*median*: median frames to recover.", ""]
+    by = aggregate(records)
     conds = list(dict.fromkeys(r["condition"] for r in records))
     decs = list(dict.fromkeys(r["decoder"] for r in records))
-    by = {(r["condition"], r["decoder"]): r for r in records}
-    lines += ["## e_pose / e_view, all frames, TE (no TE)", "",
-              "| decoder | " + " | ".join(conds) + " |",
-              "|---|" + "---|" * len(conds)]
+    lines = [f"# Dropout and occlusion: s2 (circle), h = {meta['height']} m, scenario seed "
+             f"{meta['seed']}, {meta['frames']} frames, {meta['bank']}", "",
+             f"Produced by `{meta['command'].strip()}` ({meta['seconds']:.0f} s); every figure "
+             f"is the mean over damage seeds {meta['damage_seeds']} (the clean run once).", "",
+             "e_pose / e_view in %, transitional errors counted (TE, the strict figure) and, "
+             "in brackets, forgiven (no TE). *random*: frames with no silhouette scattered at "
+             "random; *burst*: in runs of 1–3 s; *bar* / *tree*: a light rail across the "
+             "knees and shins / a trunk in front of the legs on that share of the frames "
+             "(in 1–3 s runs). The person is painted out of the RGB frame (or the occluder "
+             "painted in) and the real segmentation decides what is missing. DCS holds its "
+             "last state through a missing frame; dcs+reinit30 re-initialises by C64 every "
+             "30 frames (the paper's proposed fix).", ""]
+    lines += ["## All frames (dropped frames scored on what the decoder inferred): "
+              "e_pose TE (no TE) / e_view TE (no TE)", "",
+              "| decoder | " + " | ".join(conds) + " |", "|---|" + "---|" * len(conds)]
     for d in decs:
         cells = []
         for c in conds:
@@ -205,15 +236,25 @@ def markdown(records, meta) -> str:
             cells.append(f"{_f(r['all_e_pose_te'])} ({_f(r['all_e_pose_no_te'])}) / "
                          f"{_f(r['all_e_view_te'])} ({_f(r['all_e_view_no_te'])})")
         lines.append(f"| {d} | " + " | ".join(cells) + " |")
-    lines += ["", "## e_pose / e_view on the observed frames only, TE", "",
+    lines += ["", "## Observed frames only: e_pose TE / e_view TE", "",
               "| decoder | " + " | ".join(conds) + " |", "|---|" + "---|" * len(conds)]
     for d in decs:
         lines.append(f"| {d} | " + " | ".join(
             f"{_f(by[(c, d)]['e_pose_te'])} / {_f(by[(c, d)]['e_view_te'])}" for c in conds) + " |")
+    lines += ["", "## Dropped frames only (what was inferred there): e_pose TE / e_view TE", "",
+              "| decoder | " + " | ".join(conds[1:]) + " |", "|---|" + "---|" * (len(conds) - 1)]
+    for d in decs:
+        lines.append(f"| {d} | " + " | ".join(
+            f"{_f(by[(c, d)].get('missing_e_pose_te'))} / {_f(by[(c, d)].get('missing_e_view_te'))}"
+            for c in conds[1:]) + " |")
     bc = [c for c in conds if "recovered_1s" in by[(c, decs[0])]]
     if bc:
-        lines += ["", "## Recovery after bursts: recov ≤1 s (median frames)", "",
-                  "| decoder | " + " | ".join(bc) + " |", "|---|" + "---|" * len(bc)]
+        lines += ["", "## Recovery after each burst", "",
+                  "Share of bursts after which the decoder was back on track (15 consecutive "
+                  "frames right up to a transitional error) within 1 s (30 frames), median "
+                  "frames to get there, and bursts scored (pooled over damage seeds; a burst "
+                  "after which the clean run itself was not on track within 1 s is left out).",
+                  "", "| decoder | " + " | ".join(bc) + " |", "|---|" + "---|" * len(bc)]
         for d in decs:
             cells = []
             for c in bc:
@@ -222,8 +263,8 @@ def markdown(records, meta) -> str:
                 cells.append(f"{_f(None if share is None else 100 * share, 0)} % "
                              f"({_f(r['recovery_median'], 0)}) of {r['bursts_scored']}")
             lines.append(f"| {d} | " + " | ".join(cells) + " |")
-    lines += ["", "Missing frames per condition (the segmenter's verdict on the damaged "
-              "frames): " + ", ".join(f"{c}: {by[(c, decs[0])]['missing']}" for c in conds), ""]
+    lines += ["", "Missing frames per condition (the segmenter's verdict, mean over seeds): "
+              + ", ".join(f"{c}: {by[(c, decs[0])]['missing']:.0f}" for c in conds), ""]
     return "\n".join(lines)
 
 
