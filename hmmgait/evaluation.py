@@ -108,6 +108,12 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
     """
     decoder_options = decoder_options or {}
     fs = prepared.feature_set
+    from hmmgait.errors import HmmgaitError
+    from hmmgait.pipeline import check_bank_features
+    if bank.state_space != state_space:
+        raise HmmgaitError(f"{getattr(bank, 'source_', None) or 'the bank'} classifies "
+                           f"{bank.state_space} states, the ground truth uses {state_space}")
+    check_bank_features(bank, prepared.features_name, fs.features.shape[1])
     t0 = time.perf_counter()
     base = precompute_scores(bank, fs.features, fs.missing)
     scoring_seconds = time.perf_counter() - t0

@@ -195,6 +195,26 @@ def _accepts(decoder: str, name: str) -> bool:
     return name in inspect.signature(get(decoder)).parameters
 
 
+def check_bank_features(bank, name: str, length: int | None) -> None:
+    """Refuse a bank trained on other features than ``name`` (``length`` values per frame).
+
+    Raises :class:`~hmmgait.errors.HmmgaitError` naming the bank's folder, what
+    it was trained on and what this run computes.
+    """
+    from hmmgait.errors import HmmgaitError
+    src = getattr(bank, "source_", None) or "the classifier bank"
+    info = getattr(bank, "feature_info_", None) or {}
+    trained = info.get("name")
+    if trained not in (None, "unknown") and trained != name:
+        raise HmmgaitError(f"{src}: the bank was trained on {trained!r} features "
+                           f"({bank.n_features} values per frame), this run computes {name!r} "
+                           "features: use a bank trained on them")
+    if length is not None and int(length) != bank.n_features:
+        raise HmmgaitError(f"{src}: the bank expects {bank.n_features} feature values per frame "
+                           f"({trained or 'unknown'} features), the {name} features here have "
+                           f"{int(length)} (other extractor or segmentation settings?)")
+
+
 def decode_frames(frames, bank, decoder: str = "dcs", params: SegmentParams = SegmentParams(),
                   init_state=None, homography=None, options: dict | None = None,
                   step: float = 1.0, progress: bool = True, skip_bad_frames: bool = False,
@@ -215,6 +235,8 @@ def decode_frames(frames, bank, decoder: str = "dcs", params: SegmentParams = Se
     from hmmgait.trajectory import integrate_states
 
     _check_options(decoder, dict(options or {}))
+    if feature_set is None:
+        check_bank_features(bank, "hog", hog_length(params.out_shape))
     fs = feature_set or extract_features(frames, params, homography=homography,
                                          progress=progress, skip_bad_frames=skip_bad_frames)
     if fs.features.shape[1] != bank.n_features:

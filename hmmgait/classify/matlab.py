@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from hmmgait.classify.ecoc import BINARY_LOSSES, ECOCClassifier
-from hmmgait.errors import ModelFileError
+from hmmgait.errors import ModelFileError, reading
 from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
 
 #: file names of the 64 C4s (NN = label of the previous state) and of a C64
@@ -62,6 +62,12 @@ def _labels(names, path) -> np.ndarray:
 def _load_struct(path: Path):
     from scipy.io import loadmat
 
+    from hmmgait.classify.mat5check import check_mat5
+    try:
+        # scipy crashes the interpreter (segfault) on some damaged files: check first
+        check_mat5(path.read_bytes())
+    except ValueError as exc:
+        raise ModelFileError(f"{path}: not a readable MATLAB .mat file ({exc})") from None
     try:
         data = loadmat(str(path), squeeze_me=True, struct_as_record=False)
     except FileNotFoundError:
@@ -115,6 +121,13 @@ def _learner_linear(learner, path, index):
 
 
 def load_matlab_ecoc(path, state_space: StateSpace = DEFAULT_STATE_SPACE) -> ECOCClassifier:
+    """Read one MATLAB ECOC model file (see :func:`_load_matlab_ecoc`); any damage ends
+    in a :class:`ModelFileError` naming the file."""
+    with reading(path, "MATLAB ECOC model (.mat)", ModelFileError):
+        return _load_matlab_ecoc(path, state_space)
+
+
+def _load_matlab_ecoc(path, state_space: StateSpace = DEFAULT_STATE_SPACE) -> ECOCClassifier:
     """Read one MATLAB ECOC model file into an :class:`ECOCClassifier`.
 
     Returns a fitted model whose ``classes_`` are 0-based state indices

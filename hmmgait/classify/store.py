@@ -39,7 +39,7 @@ import scipy.sparse
 
 from hmmgait.classify.bank import ClassifierBank
 from hmmgait.classify.ecoc import ECOCClassifier, dual_to_coef
-from hmmgait.errors import ModelFileError
+from hmmgait.errors import ModelFileError, reading
 from hmmgait.states import StateSpace
 
 SCHEMA = "hmmgait-bank"
@@ -199,6 +199,17 @@ def _fail(path, message):
 
 
 def load_bank(directory, expect_features: dict | None = None) -> ClassifierBank:
+    """Read a bank written by :func:`save_bank` (see :func:`_load_bank` for the checks).
+
+    Whatever the damage, a bad model folder ends in a
+    :class:`~hmmgait.errors.ModelFileError` naming it, never another exception.
+    """
+    with reading(Path(directory), "hmmgait model folder (bank.json + bank.npz)",
+                 ModelFileError):
+        return _load_bank(directory, expect_features)
+
+
+def _load_bank(directory, expect_features: dict | None = None) -> ClassifierBank:
     """Read a bank written by :func:`save_bank`.
 
     Parameters
@@ -317,10 +328,16 @@ def load_bank(directory, expect_features: dict | None = None) -> ClassifierBank:
     if W.shape[0] != widths.sum() or b.shape != (widths.sum(),) or constant.shape != b.shape:
         _fail(npath, f"c4_coef has {W.shape[0]} learners, c4_intercept {b.shape[0]}, "
                      f"c4_widths sum to {int(widths.sum())}")
+    for name in ("c4_coef", "c4_intercept") + (("c64_coef", "c64_intercept") if has64 else ()):
+        if not np.all(np.isfinite(arrays[name])):       # NaN weights: NaN scores, silently
+            _fail(npath, f"array {name!r} holds NaN or infinite values")
     temps = np.asarray(c4_meta["temperatures"], dtype=float)
     if temps.shape != (S,) or prior.shape != (S,):
         _fail(jpath, f"expected {S} C4 temperatures and class log-priors, "
-                     f"got {temps.shape[0]} and {prior.shape[0]}")
+                     f"got {temps.shape[0] if temps.ndim else temps.shape} and "
+                     f"{prior.shape[0] if prior.ndim else prior.shape}")
+    if not (np.all(np.isfinite(temps)) and np.all(temps > 0)) or np.isnan(prior).any():
+        _fail(jpath, "C4 temperatures must be positive numbers and class log-priors not NaN")
     offsets = np.concatenate([[0], np.cumsum(widths)])
     c4 = []
     for s in range(S):
@@ -371,4 +388,5 @@ def load_bank(directory, expect_features: dict | None = None) -> ClassifierBank:
     for s, m in enumerate(bank.c4_):
         m.temperature_ = float(temps[s])
     bank.feature_info_ = features
+    bank.source_ = str(d)
     return bank

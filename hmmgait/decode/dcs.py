@@ -33,6 +33,11 @@ _NO_C64 = ("the scores have no C64 classifier (e.g. the authors' release): give 
            "before the first frame)")
 
 
+def _check_space(scores, state_space: StateSpace) -> None:
+    if getattr(scores, "state_space", state_space) != state_space:
+        raise HmmgaitError(f"scores use {scores.state_space}, the decoder was given {state_space}")
+
+
 def _fill_leading(states: np.ndarray, known: np.ndarray) -> None:
     """Frames before the first decoded one take its state (nothing better to say)."""
     if known.any():
@@ -66,6 +71,7 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
     by C64 (1-based) and how DCS was started.
     """
     t0 = time.perf_counter()
+    _check_space(scores, state_space)
     T = scores.n_frames
     missing = np.asarray(scores.missing, dtype=bool)
     q = int(q)
@@ -133,6 +139,7 @@ def decode_c64(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
     observation take ``init_state`` if given, else the first estimate).
     """
     t0 = time.perf_counter()
+    _check_space(scores, state_space)
     if not scores.has_c64:
         raise HmmgaitError("the c64 decoder needs a C64 classifier, and these scores have none "
                          "(the authors released only the 64 C4s: use --decoder dcs "

@@ -22,7 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hmmgait.errors import HmmgaitError
+from hmmgait.errors import HmmgaitError, reading
 from hmmgait.synth.result import INT_COLUMNS, LABEL_COLUMNS, FrameStack, SynthResult
 
 FRAME_PATTERN = "frame{:06d}.png"
@@ -120,17 +120,21 @@ def read_masks(path) -> np.ndarray:
     if path.is_file() and not zipfile.is_zipfile(path):
         raise HmmgaitError(f"{path}: not an .npz archive (expected the silhouettes file "
                            f"`hmmgait synth` writes, with arrays 'packed' and 'shape')")
-    try:
-        with np.load(path, allow_pickle=False) as d:
-            packed, shape = d["packed"], tuple(int(v) for v in d["shape"])
-    except (OSError, KeyError, ValueError) as exc:
-        raise HmmgaitError(f"{path}: not a silhouettes file (expected arrays 'packed' and "
-                           f"'shape'; {exc})") from None
-    if len(shape) != 3 or packed.shape[:2] != shape[:2]:
-        raise HmmgaitError(f"{path}: packed masks {packed.shape} do not match shape {shape}")
-    out = np.empty(shape, dtype=bool)
-    for i in range(0, shape[0], 64):      # chunks keep the uint8 temporary small
-        out[i:i + 64] = np.unpackbits(packed[i:i + 64], axis=-1, count=shape[2]).view(bool)
+    with reading(path, "silhouettes file (arrays 'packed' and 'shape')"):
+        try:
+            with np.load(path, allow_pickle=False) as d:
+                packed, shape = d["packed"], tuple(int(v) for v in d["shape"])
+        except (OSError, KeyError, ValueError) as exc:
+            raise HmmgaitError(f"{path}: not a silhouettes file (expected arrays 'packed' and "
+                               f"'shape'; {exc})") from None
+        # the shape must be the packed bits' (else np.empty could ask for terabytes)
+        if len(shape) != 3 or min(shape) < 0 or packed.dtype != np.uint8 \
+                or packed.shape != (shape[0], shape[1], -(-shape[2] // 8)):
+            raise HmmgaitError(f"{path}: packed masks {packed.dtype} {packed.shape} do not "
+                               f"match shape {shape}")
+        out = np.empty(shape, dtype=bool)
+        for i in range(0, shape[0], 64):      # chunks keep the uint8 temporary small
+            out[i:i + 64] = np.unpackbits(packed[i:i + 64], axis=-1, count=shape[2]).view(bool)
     return out
 
 
@@ -152,8 +156,9 @@ def read_labels(path) -> dict:
     path = Path(path)
     if not path.is_file():
         raise HmmgaitError(f"{path}: labels.csv not found")
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
+    with reading(path, "labels.csv (UTF-8 text)"):
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
     if not rows or tuple(c.strip() for c in rows[0]) != LABEL_COLUMNS:
         raise HmmgaitError(f"{path}: header must be {','.join(LABEL_COLUMNS)}, "
                            f"got {','.join(rows[0]) if rows else '(empty file)'}")
@@ -164,7 +169,7 @@ def read_labels(path) -> dict:
             vals = [r[j] for r in body]
             out[c] = (np.array([int(v) for v in vals], np.int64) if c in INT_COLUMNS
                       else np.array([float(v) for v in vals], np.float64))
-        except (ValueError, IndexError):
+        except (ValueError, IndexError, OverflowError):
             bad = next(i for i, r in enumerate(body) if len(r) <= j or not _parses(r[j], c))
             raise HmmgaitError(f"{path}: line {bad + 2}: column '{c}' is missing or not a "
                                f"{'integer' if c in INT_COLUMNS else 'number'}") from None
@@ -173,9 +178,9 @@ def read_labels(path) -> dict:
 
 def _parses(v, c):
     try:
-        (int if c in INT_COLUMNS else float)(v)
-        return True
-    except ValueError:
+        return np.asarray((int if c in INT_COLUMNS else float)(v), np.int64 if c in INT_COLUMNS
+                          else np.float64) is not None
+    except (ValueError, OverflowError):
         return False
 
 
@@ -225,18 +230,22 @@ def read_synth(directory) -> SynthResult:
     if len(labels["frame"]) != T:
         raise HmmgaitError(f"{d}: labels.csv has {len(labels['frame'])} rows but "
                            f"silhouettes.npz holds {T} masks")
-    try:
+    with reading(d / "camera.json", "camera.json (K, image_size, position/rotation)"):
         camera = json.loads((d / "camera.json").read_text())
+        for k in ("K", "position", "rotation", "positions", "rotations",
+                  "elevation_deg_per_frame"):
+            if k in camera:
+                camera[k] = np.asarray(camera[k], float)
+        camera["image_size"] = tuple(int(v) for v in camera["image_size"])
+        if len(camera["image_size"]) != 2 or min(camera["image_size"]) < 1:
+            raise ValueError(f"image_size {camera['image_size']} is not (width, height)")
+    with reading(d / "meta.json", "meta.json (fps, scenario info)"):
         meta = json.loads((d / "meta.json").read_text()) if (d / "meta.json").is_file() else {}
-    except json.JSONDecodeError as exc:
-        raise HmmgaitError(f"{d}: camera.json or meta.json is not valid JSON ({exc})") from None
-    for k in ("K", "position", "rotation", "positions", "rotations", "elevation_deg_per_frame"):
-        if k in camera:
-            camera[k] = np.asarray(camera[k], float)
-    camera["image_size"] = tuple(int(v) for v in camera["image_size"])
-    fps = float(meta.pop("fps", 30.0))
-    meta.pop("n_frames", None)
-    has_rgb = meta.pop("rgb", None)
+        fps = float(meta.pop("fps", 30.0))
+        if not (np.isfinite(fps) and fps > 0):
+            raise ValueError(f"fps {fps} is not a positive number")
+        meta.pop("n_frames", None)
+        has_rgb = meta.pop("rgb", None)
     frames = None
     fdir = d / "frames"
     if fdir.is_dir() and has_rgb is not False:

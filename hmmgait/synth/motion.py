@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hmmgait.errors import HmmgaitError
+from hmmgait.errors import HmmgaitError, reading
 from hmmgait.synth.walker import Motion
 
 
@@ -39,17 +39,19 @@ def load_motion(path) -> tuple[np.ndarray, float]:
     if Path(path).is_file() and not zipfile.is_zipfile(path):
         raise HmmgaitError(f"{path}: not a readable .npz motion file (not an .npz archive; "
                            f"expected arrays 'joints' (T, 13, 3) and 'fps')")
-    try:
+    with reading(path, ".npz motion file (arrays 'joints' (T, 13, 3) and 'fps')"):
         with np.load(path, allow_pickle=False) as d:
             if "joints" not in d or "fps" not in d:
                 raise HmmgaitError(f"{path}: a motion file needs arrays 'joints' (T, 13, 3) "
                                    f"and 'fps'; found {sorted(d.keys())}")
+            if d["joints"].dtype.kind not in "fiu" or d["fps"].dtype.kind not in "fiu":
+                raise HmmgaitError(f"{path}: 'joints' and 'fps' must be real numbers, got "
+                                   f"{d['joints'].dtype} and {d['fps'].dtype}")
             joints = np.asarray(d["joints"], float)
-            fps = float(np.asarray(d["fps"]).ravel()[0])
-    except (OSError, ValueError) as exc:
-        if isinstance(exc, HmmgaitError):
-            raise
-        raise HmmgaitError(f"{path}: not a readable .npz motion file ({exc})") from None
+            fps = np.asarray(d["fps"], float).ravel()
+            if fps.size != 1:
+                raise HmmgaitError(f"{path}: 'fps' must be one number, got {fps.size} values")
+            fps = float(fps[0])
     if joints.ndim != 3 or joints.shape[1:] != (13, 3) or joints.shape[0] < 2:
         raise HmmgaitError(f"{path}: 'joints' must have shape (T ≥ 2, 13, 3), got {joints.shape}")
     if not np.all(np.isfinite(joints)):

@@ -80,7 +80,10 @@ class FrameStack:
 
     def _read(self, i: int) -> np.ndarray:
         p = self.paths[i]
-        img = cv2.imread(str(p), cv2.IMREAD_COLOR)
+        try:
+            img = cv2.imread(str(p), cv2.IMREAD_COLOR)
+        except cv2.error:       # e.g. a header claiming more pixels than OpenCV allows
+            img = None
         if img is None:
             raise FrameError(f"{p}: cannot read frame {i + 1} (missing or not an image)",
                              frame=i + 1, path=str(p))

@@ -22,7 +22,7 @@ from typing import Iterator
 
 import numpy as np
 
-from hmmgait.errors import FrameError
+from hmmgait.errors import FrameError, reading
 
 IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff")
 VIDEO_EXTENSIONS = (".mp4", ".avi", ".mov", ".mkv", ".m4v", ".mpg", ".mpeg", ".wmv")
@@ -48,9 +48,22 @@ def read_image(path) -> np.ndarray:
             rgb = np.asarray(im.convert("RGB"))
     except FileNotFoundError:
         raise FrameError(f"{path}: file not found", path=str(path)) from None
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError,
+            Image.DecompressionBombError) as exc:   # the bomb: a header claiming ~10⁹ pixels
         raise FrameError(f"{path}: cannot decode image ({exc})", path=str(path)) from None
     return np.ascontiguousarray(rgb)
+
+
+def _size_check(first, number: int, rgb: np.ndarray):
+    """``(error or None, first)``: every frame of a video must have the first frame's size
+    (a size change mid-stream breaks the ROI, the homography and the models' geometry)."""
+    h, w = rgb.shape[:2]
+    if first is None:
+        return None, (number, h, w)
+    if (h, w) != first[1:]:
+        return (f"frame {number} is {w}×{h} px but frame {first[0]} is {first[2]}×{first[1]} px "
+                "(the frame size changed mid-stream)"), first
+    return None, first
 
 
 class _Source:
@@ -91,11 +104,16 @@ class FolderSource(_Source):
         return len(self.files)
 
     def __iter__(self):
+        first = None
         for i, f in enumerate(self.files, start=1):
             try:
-                yield (i, read_image(f), None)
+                rgb = read_image(f)
             except FrameError as exc:
                 yield self._bad(i, f"{f.name} is unreadable: {exc}", path=str(f))
+                continue
+            err, first = _size_check(first, i, rgb)
+            yield (self._bad(i, f"{f} ({self.path}): {err}", path=str(f)) if err
+                   else (i, rgb, None))
 
 
 class SynthFolderSource(FolderSource):
@@ -131,7 +149,11 @@ class SynthFolderSource(FolderSource):
         p = self.root / "camera.json"
         if not p.is_file():
             raise FileNotFoundError(f"{p} not found")
-        return json.loads(p.read_text())
+        with reading(p, "camera.json"):
+            cam = json.loads(p.read_text())
+            if not isinstance(cam, dict):
+                raise TypeError(f"expected a JSON object, got {type(cam).__name__}")
+        return cam
 
 
 class VideoSource(_Source):
@@ -164,13 +186,15 @@ class VideoSource(_Source):
 
         cap = cv2.VideoCapture(str(self.path))
         try:
-            n = 0
+            n, first = 0, None
             while True:
                 ok, bgr = cap.read()
                 if not ok:
                     break
                 n += 1
-                yield (n, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), None)
+                err, first = _size_check(first, n, bgr)
+                yield (self._bad(n, f"{self.path}: {err}", path=str(self.path)) if err
+                       else (n, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), None))
             # OpenCV cannot resume after a frame it fails to decode; report the
             # gap (the container announced more frames) rather than end silently
             if n < self._count - 1:
@@ -200,6 +224,7 @@ class ArraySource(_Source):
         return len(self.frames)
 
     def __iter__(self):
+        first = None
         for i, f in enumerate(self.frames, start=1):
             if f is None:
                 yield self._bad(i, "no image in the array", path=None)
@@ -212,7 +237,8 @@ class ArraySource(_Source):
                 if np.issubdtype(f.dtype, np.floating) and f.size and f.max() <= 1.0:
                     f = f * 255.0
                 f = np.clip(np.round(f), 0, 255).astype(np.uint8)
-            yield (i, f, None)
+            err, first = _size_check(first, i, f)
+            yield self._bad(i, err) if err else (i, f, None)
 
 
 def open_frames(source, skip_bad_frames: bool = False) -> _Source:
