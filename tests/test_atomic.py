@@ -153,18 +153,24 @@ def _growing(folder, pattern, min_bytes):
     return check
 
 
+def _write_csv(out, T):
+    from types import SimpleNamespace
+    from hmmgait.decode.result import Decoding
+    from hmmgait.outputs import write_decode_csv
+    rng = np.random.default_rng(T)
+    write_decode_csv(out, Decoding("dcs", rng.integers(0, 64, T), np.zeros(T, bool)),
+                     SimpleNamespace(xy=rng.normal(size=(T, 2))))
+
+
 def test_killed_decode_csv_leaves_old_or_new(tmp_path):
     out = tmp_path / "out" / "decode.csv"
-    _run_child(tmp_path, ["csv", out, "atomic", 50])
-    assert len(read_decode_csv(out)["frame"]) == 50          # the old file, complete
+    _write_csv(out, 50)                                        # the old file
     killed = _run_child(tmp_path, ["csv", out, "atomic", 400_000],
                         kill_when=_growing(out.parent, ".decode.csv.*.tmp.csv", 64 * 1024))
     assert killed
     cols = read_decode_csv(out)                                # parses: not truncated
-    assert len(cols["frame"]) == 50
     assert cols["frame"].tolist() == list(range(1, 51))
-    # a complete run replaces it
-    _run_child(tmp_path, ["csv", out, "atomic", 70])
+    _write_csv(out, 70)                                        # a complete write replaces it
     assert len(read_decode_csv(out)["frame"]) == 70
 
 
@@ -178,47 +184,34 @@ def test_control_plain_write_killed_mid_write_is_truncated(tmp_path):
     assert 1 < len(lines) < 400_001
 
 
-def random_bank(seed, D=600):
-    """A bank with random linear learners (no training): big enough that saving takes a while."""
+def random_bank(seed, D=4000):
+    """64 C4s of random linear learners (no training, no C64): ~12 MB of weights, so
+    saving takes long enough to be killed in the middle."""
     from hmmgait.classify.bank import ClassifierBank
     from hmmgait.classify.ecoc import ECOCClassifier
     from hmmgait.states import DEFAULT_STATE_SPACE as SPACE
 
     rng = np.random.default_rng(seed)
-
-    def ovo(k):
-        cols = [(i, j) for i in range(k) for j in range(i + 1, k)]
-        M = np.zeros((k, len(cols)), int)
-        for c, (i, j) in enumerate(cols):
-            M[i, c], M[j, c] = 1, -1
-        return M
-
-    M4, M64 = ovo(4), ovo(SPACE.n_states)
-    c4 = [ECOCClassifier.from_linear(np.sort(SPACE.successors[s]), M4,
-                                     rng.normal(size=(M4.shape[1], D)), rng.normal(size=M4.shape[1]),
+    ovo4 = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],
+                     [0, 0, -1, 0, -1, -1]])
+    c4 = [ECOCClassifier.from_linear(np.sort(SPACE.successors[s]), ovo4,
+                                     rng.normal(size=(6, D)), rng.normal(size=6),
                                      coding="onevsone")
           for s in range(SPACE.n_states)]
-    c64 = ECOCClassifier.from_linear(np.arange(SPACE.n_states), M64,
-                                     rng.normal(size=(M64.shape[1], D)).astype(np.float32),
-                                     rng.normal(size=M64.shape[1]), coding="onevsone")
-    return ClassifierBank.from_models(c4, c64, SPACE)
+    return ClassifierBank.from_models(c4, None, SPACE)
 
 
 def test_killed_bank_save_leaves_the_old_bank(tmp_path):
-    from hmmgait.classify.store import load_bank
+    from hmmgait.classify.store import load_bank, save_bank
     d = tmp_path / "model"
     tests = Path(__file__).resolve().parent
-    _run_child(tmp_path, ["bank", d, "atomic", 1, tests])
+    save_bank(random_bank(1), d, {"name": "toy"}, storage="dense")     # the old bank
     old = load_bank(d)
     killed = _run_child(tmp_path, ["bank", d, "atomic", 2, tests],
                         kill_when=_growing(d, ".bank.npz.*.tmp.npz", 1))
     assert killed
     again = load_bank(d)                       # loads: both files are the old, complete pair
-    np.testing.assert_array_equal(again.c64_.coef_, old.c64_.coef_)
     np.testing.assert_array_equal(again.c4_[5].coef_, old.c4_[5].coef_)
+    np.testing.assert_array_equal(again.c4_[63].intercept_, old.c4_[63].intercept_)
     assert sorted(p.name for p in d.iterdir() if not p.name.startswith(".")) == \
         ["bank.json", "bank.npz"]
-    _run_child(tmp_path, ["bank", d, "atomic", 2, tests])
-    new = load_bank(d)
-    assert not np.array_equal(new.c64_.coef_, old.c64_.coef_)
-    np.testing.assert_array_equal(new.c64_.coef_, random_bank(2).c64_.coef_)

@@ -169,11 +169,12 @@ def test_wide_beam_reaches_cond_viterbi(args, init):
     assert is_on_graph(beam.states, init) and is_on_graph(vit.states, init)
 
 
-@settings(max_examples=8, deadline=None, derandomize=True,
+@settings(max_examples=6, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(score_arrays(frames=8, allow_inf=False),
-       st.sampled_from(["hmm-viterbi", "hmm-smooth", "hmm-filter", "hmm-lag", "cond-viterbi",
-                        "cond-smooth"]))
+       # together these run every JAX kernel (viterbi, marginals, filter, lag) on both
+       # models; one frame count so each compiles once
+       st.sampled_from(["hmm-viterbi", "hmm-filter", "hmm-lag", "cond-smooth"]))
 def test_jax_backend_agrees_with_numpy(args, name):
     pytest.importorskip("jax")
     kw, init = args

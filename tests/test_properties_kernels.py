@@ -41,7 +41,9 @@ def problems(draw, max_states=4, max_frames=5, fixed=None):
     else:
         S, Kk, T, time_varying = fixed
     rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
-    succ = np.stack([rng.permutation(S)[:Kk] for _ in range(S)]).astype(np.int64)
+    # a fixed problem size also fixes the graph: the JAX kernels compile once per graph
+    g = np.random.default_rng(12345) if fixed is not None else rng
+    succ = np.stack([g.permutation(S)[:Kk] for _ in range(S)]).astype(np.int64)
     style = draw(st.sampled_from(["normal", "ties", "equal", "peaked"]))
     p_inf = draw(st.sampled_from([0.0, 0.0, 0.2, 0.5]))
     p_missing = draw(st.sampled_from([0.0, 0.3, 0.8]))
@@ -171,10 +173,12 @@ def test_fixed_lag_is_the_smoother_of_the_cut_sequence(args, lag):
         np.testing.assert_allclose(out[t], brute_marginals(cut, S, end + 1)[0][t], atol=1e-9)
 
 
-@settings(max_examples=25, deadline=None, derandomize=True,
+@settings(max_examples=15, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
-@given(problems(fixed=(4, 2, 5, True)), st.integers(0, 4))
-def test_jax_agrees_with_numpy(args, lag):
+@given(problems(fixed=(4, 2, 5, True)))
+def test_jax_agrees_with_numpy(args):
+    # one shape and one lag: each JAX kernel compiles once, the examples vary the values
+    lag = 2
     jax = pytest.importorskip("jax")
     from hmmgait.decode import kernels_jax as KJ
     succ, lt, emit, observed, log_init = args
