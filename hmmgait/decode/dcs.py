@@ -33,6 +33,7 @@ from hmmgait.decode.base import (DecoderConfig, check_init_state, check_scores, 
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
+from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["DCS", "C64", "decode_dcs", "decode_c64"]
@@ -40,6 +41,11 @@ __all__ = ["DCS", "C64", "decode_dcs", "decode_c64"]
 _NO_C64 = ("the scores have no C64 classifier (e.g. the authors' release): give an initial "
            "state (init_state=…, or --init-label L with the MATLAB label 1…64 of the state "
            "before the first frame)")
+
+
+def _check_space(scores, state_space: StateSpace) -> None:
+    if getattr(scores, "state_space", state_space) != state_space:
+        raise HmmgaitError(f"scores use {scores.state_space}, the decoder was given {state_space}")
 
 
 def _fill_leading(states: np.ndarray, known: np.ndarray) -> None:
@@ -117,19 +123,20 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
     by C64 (1-based) and how DCS was started.
     """
     t0 = time.perf_counter()
+    _check_space(scores, state_space)
     scores = CostMeter(scores)
     T = scores.n_frames
     missing = np.asarray(scores.missing, dtype=bool)
     q = int(q)
     if q < 1:
-        raise ValueError(f"q must be ≥ 1, got {q}")
+        raise HmmgaitError(f"q must be ≥ 1, got {q}")
     if reinit_every is not None and int(reinit_every) < 1:
-        raise ValueError(f"reinit_every must be ≥ 1 frame, got {reinit_every}")
+        raise HmmgaitError(f"reinit_every must be ≥ 1 frame, got {reinit_every}")
     wants_c64 = init_state is None or reinit_every is not None or reinit_margin is not None
     if wants_c64 and not scores.has_c64:
         if init_state is None:
-            raise ValueError(_NO_C64)
-        raise ValueError("re-initialisation (reinit_every / reinit_margin) needs a C64, and "
+            raise HmmgaitError(_NO_C64)
+        raise HmmgaitError("re-initialisation (reinit_every / reinit_margin) needs a C64, and "
                          "these scores have none")
     states = np.zeros(T, dtype=np.int64)
     known = np.zeros(T, dtype=bool)         # a real estimate exists at or before t
@@ -184,9 +191,10 @@ def decode_c64(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE,
     observation take ``init_state`` if given, else the first estimate).
     """
     t0 = time.perf_counter()
+    _check_space(scores, state_space)
     scores = CostMeter(scores)
     if not scores.has_c64:
-        raise ValueError("the c64 decoder needs a C64 classifier, and these scores have none "
+        raise HmmgaitError("the c64 decoder needs a C64 classifier, and these scores have none "
                          "(the authors released only the 64 C4s: use --decoder dcs "
                          "--init-label L)")
     T = scores.n_frames

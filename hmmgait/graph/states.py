@@ -29,6 +29,8 @@ import re
 
 import numpy as np
 
+from hmmgait.errors import HmmgaitError
+
 STAY, ADVANCE, TURN_MINUS, TURN_PLUS = 0, 1, 2, 3
 SUCCESSOR_KINDS = ("stay", "advance", "turn-", "turn+")
 
@@ -38,11 +40,11 @@ def _as_int_array(value, name: str) -> tuple[np.ndarray, bool]:
     arr = np.asarray(value)
     if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.integer)
                                  or np.issubdtype(arr.dtype, np.floating)):
-        raise ValueError(f"{name} must be an integer or integer array, got {value!r}")
+        raise HmmgaitError(f"{name} must be an integer or integer array, got {value!r}")
     if np.issubdtype(arr.dtype, np.floating):
         if not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
             bad = arr[~(np.isfinite(arr) & (arr == np.round(arr)))].ravel()[0]
-            raise ValueError(f"{name} must be integer-valued, got {bad!r}")
+            raise HmmgaitError(f"{name} must be integer-valued, got {bad!r}")
         arr = arr.astype(np.int64)
     return arr.astype(np.int64, copy=False), arr.ndim == 0
 
@@ -50,7 +52,7 @@ def _as_int_array(value, name: str) -> tuple[np.ndarray, bool]:
 def _check_range(arr: np.ndarray, lo: int, hi: int, name: str) -> None:
     bad = (arr < lo) | (arr > hi)
     if np.any(bad):
-        raise ValueError(f"{name} must be in {lo}…{hi}, got {int(arr[bad].ravel()[0])}")
+        raise HmmgaitError(f"{name} must be in {lo}…{hi}, got {int(arr[bad].ravel()[0])}")
 
 
 def _out(arr: np.ndarray, scalar: bool):
@@ -74,7 +76,7 @@ class StateSpace:
         for name in ("n_poses", "n_views"):
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or v < 3:
-                raise ValueError(f"{name} must be an integer ≥ 3 (the graph needs "
+                raise HmmgaitError(f"{name} must be an integer ≥ 3 (the graph needs "
                                  f"distinct ⊞1 and ⊟1), got {v!r}")
 
     # ------------------------------------------------------------------ sizes
@@ -90,7 +92,7 @@ class StateSpace:
         _check_range(p, 1, self.n_poses, "pose")
         _check_range(v, 1, self.n_views, "view")
         if not (ps and vs) and p.shape != v.shape and p.ndim and v.ndim:
-            raise ValueError(f"pose and view must have the same shape, got {p.shape} and {v.shape}")
+            raise HmmgaitError(f"pose and view must have the same shape, got {p.shape} and {v.shape}")
         return _out(self.n_poses * (v - 1) + (p - 1), ps and vs)
 
     def check_state(self, state, name: str = "state"):
@@ -124,14 +126,14 @@ class StateSpace:
         """Readable name, e.g. ``"P5V5"`` for state 36 (label 37)."""
         s = self.check_state(state)
         if not isinstance(s, int):
-            raise ValueError(f"state must be a single integer for name(), got shape {np.shape(s)}")
+            raise HmmgaitError(f"state must be a single integer for name(), got shape {np.shape(s)}")
         return f"P{self.pose(s)}V{self.view(s)}"
 
     def from_name(self, name: str) -> int:
         """Inverse of :meth:`name` (``"P5V5"`` → 36)."""
         m = re.fullmatch(r"\s*P(\d+)\s*V(\d+)\s*", str(name), flags=re.IGNORECASE)
         if m is None:
-            raise ValueError(f"name must look like 'P5V5', got {name!r}")
+            raise HmmgaitError(f"name must look like 'P5V5', got {name!r}")
         return self.index(int(m.group(1)), int(m.group(2)))
 
     # -------------------------------------------------------- circular steps
@@ -226,7 +228,7 @@ class StateSpace:
         """Indices t ≥ 1 where ``path[t]`` is not a successor of ``path[t−1]``."""
         p = np.asarray(self.check_state(path, "path"))
         if p.ndim != 1:
-            raise ValueError(f"path must be 1-D, got shape {p.shape}")
+            raise HmmgaitError(f"path must be 1-D, got shape {p.shape}")
         if p.size < 2:
             return np.zeros(0, dtype=np.int64)
         return np.flatnonzero(~self.mask[p[:-1], p[1:]]) + 1
