@@ -2,7 +2,7 @@
 
 State of each particle (DESIGN.md conventions):
 
-* phase φ ∈ [0, 1) — gait cycles since the last right-foot strike; pose
+* phase φ ∈ [0, 1) — gait cycles since the last left heel strike (DESIGN.md); pose
   P = (round(n_p·φ) mod n_p) + 1;
 * heading ψ in degrees, counter-clockwise from the image's +x, not
   quantised; view V = (round(ψ / w) + n_v/2) mod n_v + 1 with w = 360°/n_v
