@@ -101,9 +101,9 @@ def test_train_prefix_covers_all_classes_masks_only():
 def test_train_selection_covers_classes_headings_directions_subjects():
     res = generate("train", progress=False, rgb=False)
     L = res.labels
-    assert 900 <= len(res) <= 1100
+    assert 1900 <= len(res) <= 2100
     counts = np.bincount(L["state"], minlength=64)
-    assert counts.min() >= 10
+    assert counts.min() >= 24
     sel = res.info["selection"]
     assert len(set(sel["subject"])) >= 4 and set(sel["clockwise"]) == {True, False}
     for v in range(1, 9):
@@ -153,7 +153,8 @@ def test_train_sequences_are_the_selections_sources(tmp_path):
         i = s["source_frame"][k]
         np.testing.assert_array_equal(sel.masks[k], first.masks[i])
         assert sel.labels["state"][k] == first.labels["state"][i]
-    assert sum(1 for _ in seqs) == 11                     # 12 sequences in all
+    from hmmgait.synth.scenarios import TRAIN_SUBJECTS, TRAIN_VARIED
+    assert sum(1 for _ in seqs) == 2 * TRAIN_SUBJECTS + TRAIN_VARIED - 1   # all sequences
 
 
 def test_in_memory_camera_equals_the_read_back_one(s2_small):

@@ -32,8 +32,9 @@ def add_arguments(parser) -> None:
                      help="also RGB frames for 'train' (its default is masks only)")
     parser.set_defaults(rgb=None)
     parser.add_argument("--sequences", action="store_true",
-                        help="with --scenario train: write its 12 source videos (≈ 8800 frames, "
-                             "one synth folder each, RGB unless --no-rgb) instead of the selection")
+                        help="with --scenario train: write its 72 source videos (≈ 44 000 frames: "
+                             "the paper's circle walks and the varied walks, one synth folder "
+                             "each, RGB unless --no-rgb) instead of the selection")
     parser.add_argument("--out", required=True, help="output folder")
 
 
@@ -76,12 +77,13 @@ def run(args) -> int:
         from hmmgait.synth.scenarios import train_sequences
         if args.scenario != "train":
             raise HmmgaitError(f"--sequences needs --scenario train, got --scenario {args.scenario}")
-        n = 0
+        n = k = 0
         for result in train_sequences(seed=args.seed, height=10.0 if args.height is None else args.height,
                                       out=out, rgb=args.rgb is not False, progress=progress,
                                       frames=args.frames):
             n += len(result)
-        print(f"wrote {out}: 12 training sequences, {n} frames")
+            k += 1
+        print(f"wrote {out}: {k} training sequences, {n} frames")
         return 0
     else:
         result = generate(args.scenario, height=args.height, seed=args.seed, out=out,
