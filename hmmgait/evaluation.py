@@ -116,9 +116,14 @@ def prepare_motion(path, height: float = 10.0, distance: float = 30.0, seed: int
 
 def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options=None,
                      init_state=None, seed: int = 0, step: float = 1.0,
-                     state_space: StateSpace = DEFAULT_STATE_SPACE):
+                     state_space: StateSpace = DEFAULT_STATE_SPACE, motion_cue: float = 0.0):
     """Run every decoder on the prepared scenario (through
     :func:`hmmgait.run.run_decoder`, on one scoring pass).
+
+    ``motion_cue`` > 0 adds the image-motion view evidence of
+    :mod:`hmmgait.vision.motion_cue` (its ``kappa_max``) to what the
+    probabilistic decoders read (DCS and C64 are unchanged); the camera's
+    elevation comes from the scenario's camera.
 
     Returns ``(records, decodings, trajectories)``; records are DESIGN.md
     report records, decodings/trajectories are keyed by decoder name.
@@ -133,6 +138,13 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
     check_bank_features(bank, prepared.features_name, fs.features.shape[1])
     t0 = time.perf_counter()
     scores = precompute_scores(bank, fs.features, fs.missing)
+    if motion_cue > 0:
+        from hmmgait.decode.evidence import WithViewEvidence
+        from hmmgait.vision.motion_cue import view_log_evidence
+        elev = float(np.mean(prepared.camera.get("elevation_deg", TRAIN_ELEVATION_DEG)))
+        scores = WithViewEvidence(scores, view_log_evidence(
+            fs.bboxes, fs.missing, fs.fps or 30.0, n_views=state_space.n_views,
+            elevation_deg=elev, kappa_max=float(motion_cue)))
     scoring_seconds = time.perf_counter() - t0
     if scores.state_space != state_space:
         raise ValueError(f"the bank uses {scores.state_space}, evaluation was given "
@@ -148,6 +160,8 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
         rec = {"scenario": prepared.scenario, "height": prepared.height, "seed": prepared.seed,
                "features": prepared.features_name, "perspective": prepared.perspective,
                "decoder": name}
+        if motion_cue > 0:
+            rec["motion_cue"] = float(motion_cue)
         figures = dict(run.metrics)
         recovery = figures.pop("recovery_frames")
         rec.update(figures)

@@ -45,6 +45,10 @@ def add_arguments(p):
                    "file(s) with 'joints' (T, 13, 3) and 'fps', comma-separated")
     p.add_argument("--distance", type=float, default=30.0, help="with --motion: ground distance "
                    "(m) of the hovering camera south of the path's centre (default 30)")
+    p.add_argument("--motion-cue", type=float, default=0.0, metavar="KAPPA",
+                   help="add view evidence from how the person moves in the image (towards "
+                   "the camera = down the image), concentration KAPPA (e.g. 1; default 0 = off); "
+                   "for a hovering camera")
     p.add_argument("--control", action="store_true", help="with --motion: also score the "
                    "same-path control (the parametric walker on the recording's own path and "
                    "timing), to separate the cost of real motion from the cost of the path")
@@ -74,6 +78,8 @@ def run(args) -> int:
     motions = parse_list(getattr(args, "motion", None), "--motion") or []
     if not scenarios and not motions:
         raise HmmgaitError("give --scenario NAME[,NAME…] and/or --motion FILE.npz[,FILE…]")
+    if not (math.isfinite(args.motion_cue) and args.motion_cue >= 0):
+        raise HmmgaitError(f"--motion-cue must be a number ≥ 0, got {args.motion_cue:g}")
     if getattr(args, "control", False) and not motions:
         raise HmmgaitError("--control needs --motion (it is the same-path control of a recording)")
     if motions and not (math.isfinite(args.distance) and args.distance > 0):
@@ -111,7 +117,8 @@ def run(args) -> int:
             prepared = prepare_scenario(scen, height=h, seed=args.seed, frames=args.frames,
                                         perspective=args.perspective, progress=progress)
             recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
-                                                 init_state=init_state, seed=args.seed)
+                                                 init_state=init_state, seed=args.seed,
+                                                 motion_cue=args.motion_cue)
             records += recs
             if args.out:
                 _write_outputs(Path(args.out), prepared, decs, trajs)
@@ -123,7 +130,8 @@ def run(args) -> int:
                                           control=control, perspective=args.perspective,
                                           progress=progress)
                 recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
-                                                     init_state=init_state, seed=args.seed)
+                                                     init_state=init_state, seed=args.seed,
+                                                     motion_cue=args.motion_cue)
                 records += recs
                 if args.out:
                     _write_outputs(Path(args.out), prepared, decs, trajs)
