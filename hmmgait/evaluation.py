@@ -65,7 +65,8 @@ def scenario_homography(camera: dict, target_elevation_deg: float = TRAIN_ELEVAT
 def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None = None,
                      perspective: str = "off", features: str = "hog", segment_params=None,
                      progress: bool = True) -> PreparedScenario:
-    """Render scenario ``name`` and extract its per-frame features."""
+    """Render scenario ``name`` and extract its per-frame features
+    (``features``: "hog" or a CNN extractor, :func:`hmmgait.pipeline.extract_features`)."""
     from hmmgait.pipeline import extract_features
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.frames import ArraySource
@@ -78,7 +79,8 @@ def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None =
     fs = extract_features(ArraySource(result.frames), segment_params or SegmentParams(),
                           homography=H, features=features, progress=progress)
     return PreparedScenario(scenario=name, height=height, seed=seed, perspective=perspective,
-                            features_name=features, labels=result.labels, feature_set=fs,
+                            features_name=getattr(features, "name", features),
+                            labels=result.labels, feature_set=fs,
                             camera=result.camera, info=dict(getattr(result, "info", {}) or {}))
 
 

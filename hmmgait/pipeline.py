@@ -59,15 +59,9 @@ def _featuriser(features) -> Callable[[np.ndarray], np.ndarray]:
     if features == "hog":
         return hog_matlab
     if features == "cnn":
-        try:
-            from hmmgait.vision import cnn
-        except ModuleNotFoundError as exc:
-            raise ValueError("features 'cnn' are not available in this version "
-                             "(hmmgait.vision.cnn is missing)") from exc
-        fn = getattr(cnn, "cnn_features", None) or getattr(cnn, "extract_features", None)
-        if fn is None:
-            raise ValueError("hmmgait.vision.cnn has no cnn_features(images) function")
-        return fn
+        raise ValueError("features 'cnn' need a CNN extractor of the RGB crop, not a name: "
+                         "pass hmmgait.vision.cnn.load_extractor(FILE) (or the one a CNN model "
+                         "folder holds, hmmgait.cnn_workflow.load_cnn_models)")
     raise ValueError(f"features must be 'hog', 'cnn' or a callable, got {features!r}")
 
 
@@ -110,7 +104,9 @@ def extract_features(source, params: SegmentParams = SegmentParams(), homography
     params : SegmentParams
     homography : (3, 3) or None
         Perspective correction applied to each frame before segmentation.
-    features : "hog", "cnn" or callable (N, 160, 96) uint8 → (N, D)
+    features : "hog", a callable (N, 160, 96) uint8 → (N, D), or a CNN extractor
+        with ``crop_rgb(rgb, bbox)`` (:class:`hmmgait.vision.cnn.CNNExtractor`):
+        it gets the person's RGB crops instead of the silhouettes
     progress : bool — tqdm bar (only on a terminal).
     skip_bad_frames : bool — unreadable frames become missing observations.
 
@@ -128,6 +124,10 @@ def extract_features(source, params: SegmentParams = SegmentParams(), homography
     except TypeError:
         total = None
     segs, numbers = [], []
+    # extractors of the person's RGB crop (CNN): crop each frame as it is read,
+    # from the frame the box was found in, so no full frame is kept
+    crop = getattr(features, "crop_rgb", None)
+    crops = []
     for number, rgb, error in progress_bar(src, total, "segmenting", progress):
         numbers.append(number)
         if rgb is None:
@@ -136,8 +136,13 @@ def extract_features(source, params: SegmentParams = SegmentParams(), homography
         if homography is not None:
             rgb = warp_image(rgb, homography)
         segs.append(segment_frame(rgb, params))
+        if crop is not None and segs[-1].silhouette is not None:
+            crops.append(crop(rgb, segs[-1].bbox))
     if not segs:
         raise ValueError(f"{source}: no frames")
+    if crop is not None:        # the extractor sees the crops of the frames with a person
+        fn = features
+        features = lambda _images: fn(np.stack(crops))        # noqa: E731
     fs = _assemble(segs, numbers, params, features)
     fps = getattr(src, "fps", None)
     if fps is not None and np.isfinite(fps) and fps > 0:
@@ -152,6 +157,9 @@ def features_from_masks(masks, params: SegmentParams = SegmentParams(), features
     thresholding."""
     from hmmgait.vision.perspective import warp_mask
 
+    if getattr(features, "crop_rgb", None) is not None:
+        raise ValueError("CNN features need the RGB frames, not masks only: use "
+                         "hmmgait.cnn_workflow.crops_from_synth")
     m = np.asarray(masks)
     if m.ndim != 3:
         raise ValueError(f"masks must be (T, H, W), got shape {m.shape}")

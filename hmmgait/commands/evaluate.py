@@ -46,6 +46,9 @@ def add_arguments(p):
     p.add_argument("--frames", type=int, help="render only the first N frames (quick runs)")
     p.add_argument("--models", help="model folder from `hmmgait train` (default: the bank "
                    "trained on the built-in train preset, cached)")
+    p.add_argument("--features", choices=("hog", "cnn"), default="hog",
+                   help="features (default hog; cnn: the RGB crop through the CNN the "
+                   "--models folder holds, or the built-in small CNN's default bank)")
     p.add_argument("--decoders", help="comma-separated decoder names (default: all)")
     p.add_argument("--perspective", choices=["on", "off"], default="off",
                    help="undo vertical perspective distortion before segmentation")
@@ -88,12 +91,22 @@ def run(args) -> int:
         input_folder(args.models, "--models", "a bank saved by `hmmgait train`")
     init_state = None if args.init_label is None else SS.from_label(args.init_label)
     progress = not args.no_progress
-    bank = _load_models(args.models, progress)
+    features = getattr(args, "features", "hog")
+    if features == "cnn":
+        from hmmgait.cnn_workflow import default_cnn_models, load_cnn_models
+        bank, features = (load_cnn_models(args.models) if args.models is not None
+                          else default_cnn_models(progress=progress))
+    else:
+        bank = _load_models(args.models, progress)
+        if (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
+            raise HmmgaitError(f"--models {args.models}: the bank was trained on CNN features; "
+                               f"add --features cnn")
     records = []
     for scen in scenarios:
         for h in heights:
             prepared = prepare_scenario(scen, height=h, seed=args.seed, frames=args.frames,
-                                        perspective=args.perspective, progress=progress)
+                                        perspective=args.perspective, features=features,
+                                        progress=progress)
             recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
                                                  init_state=init_state, seed=args.seed)
             records += recs

@@ -35,6 +35,10 @@ def add_arguments(parser) -> None:
                              "(e.g. from `hmmgait synth --scenario train --no-rgb`)")
     parser.add_argument("--features", choices=("hog", "cnn"), default="hog",
                         help="feature extractor (default hog, the paper's 32292-value HOG)")
+    parser.add_argument("--cnn-weights", metavar="FILE",
+                        help="--features cnn: AlexNet weights (.npz, `hmmgait convert` writes "
+                             "them from torchvision/Caffe layouts) or a small-CNN file; default "
+                             "the small CNN hmmgait trains on the built-in train preset (cached)")
     parser.add_argument("--out", required=True, metavar="MODEL_DIR", help="output model folder")
     parser.add_argument("--seed", type=int, default=0, help="held-out split seed (default 0)")
     parser.add_argument("--calibration-fraction", type=float, default=0.2,
@@ -95,19 +99,23 @@ def run(args) -> int:
         input_folder(d, "--data", "a synth folder with silhouettes.npz and labels.csv")
     out = Path(args.out)
     output_folder(out, "--out")
-    if args.features == "cnn":
-        try:
-            from hmmgait.vision import cnn  # noqa: F401
-        except ImportError:
-            raise HmmgaitError("--features cnn: the CNN feature extractor is not available in "
-                               "this version; use --features hog") from None
+    cnn_weights = getattr(args, "cnn_weights", None)
+    if cnn_weights is not None and args.features != "cnn":
+        raise HmmgaitError("--cnn-weights needs --features cnn")
     if not 0.0 <= args.calibration_fraction < 1.0:
         raise HmmgaitError(f"--calibration-fraction must be in [0, 1), got "
                            f"{args.calibration_fraction}")
     coding = args.coding or ("onevsone" if args.features == "hog" else "onevsall")
 
     t0 = time.perf_counter()
-    X, y, per, params = load_training_data(args.data, args.features, progress, log)
+    extractor = None
+    if args.features == "cnn":          # the RGB crop through a fixed CNN (cnn_workflow)
+        from hmmgait.cnn_workflow import resolve_extractor, synth_training_data
+        extractor = resolve_extractor(cnn_weights, seed=args.seed, progress=progress, log=log)
+        t0 = time.perf_counter()
+        X, y, per, params = synth_training_data(args.data, extractor, progress, log)
+    else:
+        X, y, per, params = load_training_data(args.data, args.features, progress, log)
     t_feat = time.perf_counter() - t0
     log(f"[train] fitting {'C4s' if args.no_c64 else 'C64 + 64 C4'} ({coding}) on {len(y)} "
         f"samples × {X.shape[1]} features…")
@@ -122,7 +130,13 @@ def run(args) -> int:
             for w in caught:
                 print(f"hmmgait train: warning: {w.message}", file=sys.stderr)
     rep = bank.fit_report_
-    save_bank(bank, out, describe_features(args.features, params))
+    if extractor is None:
+        save_bank(bank, out, describe_features(args.features, params))
+    else:
+        from hmmgait.cnn_workflow import CNN_FILE, feature_info
+        from hmmgait.vision.cnn import save_extractor
+        save_bank(bank, out, feature_info(extractor, params))
+        save_extractor(extractor, out / CNN_FILE)
     report = {"data": per, "features": args.features, "coding": coding, "seed": args.seed,
               "seconds_features": t_feat, "model_bytes": _dir_size(out), **rep}
     (out / REPORT_NAME).write_text(json.dumps(report, indent=1))
