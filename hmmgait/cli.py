@@ -20,6 +20,7 @@ COMMANDS = {
     "evaluate": "compare decoders on synthetic scenarios against ground truth",
     "repro": "the paper's Tables 1-3 side by side with ours",
     "bench": "throughput and cost benchmarks (JSON)",
+    "convert": "convert published AlexNet weights (torchvision, Caffe) to hmmgait's CNN .npz",
 }
 
 

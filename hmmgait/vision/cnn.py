@@ -187,6 +187,7 @@ def _build_alexnet():
 
 
 _ALEXNET_CLASS = None
+_FORWARD = None
 
 
 def AlexNet(arch: str = "alexnet-caffe", *, key):     # noqa: N802 — a class factory
@@ -200,6 +201,14 @@ def AlexNet(arch: str = "alexnet-caffe", *, key):     # noqa: N802 — a class f
     return _ALEXNET_CLASS(arch, key=key)
 
 
+def skeleton(factory, *args):
+    """The module ``factory(*args, key=…)`` builds, with shape-only leaves: no
+    random initialisation of weights that are about to be replaced."""
+    import equinox as eqx
+    import jax
+    return eqx.filter_eval_shape(lambda: factory(*args, key=jax.random.PRNGKey(0)))
+
+
 def set_layer_arrays(model, arrays: dict, layers: dict):
     """A copy of equinox ``model`` with each ``layers[name]`` (a conv/linear
     module getter) set to ``arrays[name + '.weight' / '.bias']``."""
@@ -209,7 +218,7 @@ def set_layer_arrays(model, arrays: dict, layers: dict):
     for name, get in layers.items():
         layer = get(model)
         w = jnp.asarray(arrays[f"{name}.weight"], jnp.float32)
-        b = jnp.asarray(arrays[f"{name}.bias"], jnp.float32).reshape(layer.bias.shape)
+        b = jnp.asarray(arrays[f"{name}.bias"], jnp.float32).reshape(tuple(layer.bias.shape))
         model = eqx.tree_at(lambda m, g=get: (g(m).weight, g(m).bias), model, (w, b))
     return model
 
@@ -232,14 +241,12 @@ def _alexnet_layers() -> dict:
 
 def alexnet_from_arrays(arrays: dict, source="<arrays>"):
     """An :class:`AlexNet` holding ``arrays`` (the weight-file layout), checked."""
-    import jax
-
     arch = _arch_of(arrays, source)
     if arch not in ALEXNET_VARIANTS:
         raise ModelFileError(f"{source}: arch {arch!r} is not an AlexNet variant "
                              f"({', '.join(ALEXNET_VARIANTS)})")
     check_arrays(arrays, alexnet_shapes(arch), source, arch)
-    return set_layer_arrays(AlexNet(arch, key=jax.random.PRNGKey(0)), arrays, _alexnet_layers())
+    return set_layer_arrays(skeleton(AlexNet, arch), arrays, _alexnet_layers())
 
 
 # ------------------------------------------------------------------ the crop
@@ -317,25 +324,27 @@ class CNNExtractor:
                    .shape[1])
 
     def _compiled(self):
-        fn = self.__dict__.get("_fn")
-        if fn is None:
+        global _FORWARD
+        if _FORWARD is None:
+            # one jit-compiled function for every extractor: equinox caches the
+            # compilation per model structure and batch shape, so extractors of
+            # the same architecture share it
             import equinox as eqx
             import jax
             import jax.numpy as jnp
 
-            mean = jnp.asarray(self.mean, jnp.float32).reshape(3, 1, 1)
-            std = jnp.asarray(self.std, jnp.float32).reshape(3, 1, 1)
-
             @eqx.filter_jit
-            def fn(model, batch):                   # (B, rows, cols, 3) uint8
+            def forward(model, batch, mean, std):     # (B, rows, cols, 3) uint8
                 x = jnp.transpose(batch.astype(jnp.float32) / 255.0, (0, 3, 1, 2))
-                return jax.vmap(model)((x - mean) / std)
+                return jax.vmap(model)((x - mean[:, None, None]) / std[:, None, None])
 
-            object.__setattr__(self, "_fn", fn)
-        return fn
+            _FORWARD = forward
+        return _FORWARD
 
     def _forward(self, crops: np.ndarray) -> np.ndarray:
         fn = self._compiled()
+        mean = np.asarray(self.mean, np.float32)
+        std = np.asarray(self.std, np.float32)
         B = int(self.batch_size)
         out = []
         for i in range(0, len(crops), B):
@@ -343,7 +352,7 @@ class CNNExtractor:
             k = len(chunk)
             if k < B:                      # pad: one compiled shape for every batch
                 chunk = np.concatenate([chunk, np.zeros((B - k,) + chunk.shape[1:], np.uint8)])
-            out.append(np.asarray(fn(self.model, chunk))[:k])
+            out.append(np.asarray(fn(self.model, chunk, mean, std))[:k])
         return np.concatenate(out).astype(np.float32)
 
     def __call__(self, crops) -> np.ndarray:
@@ -396,10 +405,16 @@ def alexnet_extractor(arrays: dict, source="<arrays>", batch_size: int = 16) -> 
 
 
 def random_alexnet_arrays(arch: str = "alexnet-caffe", seed: int = 0) -> dict:
-    """Weight-file arrays of a randomly initialised AlexNet (tests, shape checks)."""
-    import jax
-    model = AlexNet(arch, key=jax.random.PRNGKey(seed))
-    arrays = layer_arrays(model, _alexnet_layers())
+    """Weight-file arrays of a random AlexNet (He-scaled normal weights, zero
+    biases; numpy, so no slow eager JAX initialisation of 60 M parameters)."""
+    rng = np.random.default_rng(seed)
+    arrays = {}
+    for k, shape in alexnet_shapes(arch).items():
+        if k.endswith("bias"):
+            arrays[k] = np.zeros(shape, np.float32)
+        else:
+            fan_in = int(np.prod(shape[1:]))
+            arrays[k] = (rng.standard_normal(shape) * np.sqrt(2.0 / fan_in)).astype(np.float32)
     caffe = arch == "alexnet-caffe"
     arrays.update(arch=np.array(arch), mean=CAFFE_MEAN if caffe else TORCH_MEAN,
                   std=CAFFE_STD if caffe else TORCH_STD)

@@ -102,12 +102,12 @@ def SmallCNN(n_classes: int = N_CLASSES, *, key):          # noqa: N802 — clas
 
 def small_extractor(arrays: dict, source="<arrays>", info: dict | None = None) -> CNNExtractor:
     """A :class:`CNNExtractor` over a small-CNN weight file's arrays."""
-    import jax
+    from hmmgait.vision.cnn import skeleton
     if str(arrays.get("arch")) != ARCH:
         raise ModelFileError(f"{source}: arch {arrays.get('arch')!r} is not {ARCH!r}")
     check_small_arrays(arrays, source)
     n = int(np.shape(arrays["fc2.bias"])[0])
-    model = set_layer_arrays(SmallCNN(n, key=jax.random.PRNGKey(0)), arrays, SMALL_LAYERS)
+    model = set_layer_arrays(skeleton(SmallCNN, n), arrays, SMALL_LAYERS)
     return CNNExtractor(model, ARCH, INPUT, np.asarray(arrays["mean"], float),
                         np.asarray(arrays["std"], float), info=dict(info or {"source": str(source)}),
                         batch_size=128)
