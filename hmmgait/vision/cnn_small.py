@@ -174,7 +174,7 @@ def train_small_cnn(crops: np.ndarray, states: np.ndarray, *, seed: int = 0, epo
     key, kinit = jax.random.split(key)
     model = SmallCNN(n_classes, key=kinit)
     steps_per_epoch = len(y) // batch_size
-    sched = optax.cosine_decay_schedule(learning_rate, epochs * steps_per_epoch)
+    sched = optax.cosine_decay_schedule(learning_rate, max(1, int(epochs) * steps_per_epoch))
     opt = optax.adamw(sched, weight_decay=weight_decay)
     state = opt.init(eqx.filter(model, eqx.is_array))
 

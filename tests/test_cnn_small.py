@@ -1,0 +1,125 @@
+"""The small CNN hmmgait trains itself, the crop-as-you-go pipeline and the
+CNN model folder (hmmgait.vision.cnn_small, hmmgait.cnn_workflow)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hmmgait.errors import ModelFileError
+from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.vision import cnn
+from hmmgait.vision.cnn_small import ARCH, INPUT, small_extractor, small_shapes, train_small_cnn
+
+
+def _random_small(seed=0):
+    rng = np.random.default_rng(seed)
+    arrays = {}
+    for k, shape in small_shapes().items():
+        fan_in = int(np.prod(shape[1:])) if len(shape) > 1 else 1
+        arrays[k] = (rng.standard_normal(shape) * np.sqrt(2.0 / fan_in)
+                     if k.endswith("weight") else np.zeros(shape)).astype(np.float32)
+    arrays.update(arch=np.array(ARCH), mean=np.full(3, 0.4), std=np.full(3, 0.25))
+    return arrays
+
+
+def test_small_cnn_file_round_trip_and_wrong_shape(tmp_path):
+    ext = small_extractor(_random_small())
+    x = np.random.default_rng(0).integers(0, 256, (5,) + INPUT + (3,), dtype=np.uint8)
+    f = ext(x)
+    assert f.shape == (5, 256) and np.all(f >= 0)            # fc1 after its ReLU
+    p = cnn.save_extractor(ext, tmp_path / "small.npz")
+    assert (tmp_path / "small.json").is_file()
+    back = cnn.load_extractor(p)
+    np.testing.assert_array_equal(back(x), f)
+    bad = _random_small()
+    bad["conv2.weight"] = bad["conv2.weight"][:, :8]
+    cnn.save_weights(tmp_path / "bad.npz", bad)
+    with pytest.raises(ModelFileError, match=r"layer conv2: conv2\.weight has shape \(32, 8, 3, 3\), "
+                                             r"expected \(32, 16, 3, 3\) for small-v1"):
+        cnn.load_extractor(tmp_path / "bad.npz")
+
+
+def test_pipeline_crops_each_frame_around_the_segmentation_box():
+    """extract_features with a CNN extractor: each present frame's features are
+    the network's on the crop of that frame at its segmentation box; repeated
+    runs give the same numbers."""
+    from hmmgait.pipeline import extract_features
+    from hmmgait.synth.scenarios import generate
+    from hmmgait.vision.frames import ArraySource
+    from hmmgait.vision.segment import segment_frame
+
+    data = generate("s2", frames=4, progress=False)
+    frames = np.asarray(data.frames).copy()
+    frames[2] = 255                                    # an empty (white) frame: missing
+    ext = small_extractor(_random_small(1))
+    fs = extract_features(ArraySource(frames), features=ext, progress=False)
+    assert fs.missing.tolist() == [False, False, True, False]
+    assert fs.features.shape == (4, 256) and np.all(fs.features[2] == 0)
+    for t in (0, 1, 3):
+        box = segment_frame(frames[t]).bbox
+        want = ext(cnn.person_crop(frames[t], box, INPUT)[None])[0]
+        np.testing.assert_array_equal(fs.features[t], want)
+    again = extract_features(ArraySource(frames), features=ext, progress=False)
+    np.testing.assert_array_equal(again.features, fs.features)
+    with pytest.raises(ValueError, match="RGB frames"):
+        from hmmgait.pipeline import features_from_masks
+        features_from_masks(data.masks, features=ext, progress=False)
+
+
+def test_train_command_needs_rgb_frames(tmp_path, capsys):
+    from hmmgait.cli import main
+    from hmmgait.synth.scenarios import generate
+
+    generate("s2", frames=3, rgb=False, out=tmp_path / "masks", progress=False)
+    w = tmp_path / "w.npz"
+    cnn.save_extractor(small_extractor(_random_small()), w)
+    rc = main(["train", "--data", str(tmp_path / "masks"), "--features", "cnn",
+               "--cnn-weights", str(w), "--out", str(tmp_path / "m"), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "needs the RGB frames" in err and len(err.splitlines()) == 1
+    rc = main(["train", "--data", str(tmp_path / "masks"), "--cnn-weights", str(w),
+               "--out", str(tmp_path / "m2")])
+    assert rc == 2 and "--cnn-weights needs --features cnn" in capsys.readouterr().err
+
+
+def _nearest_centroid_view_accuracy(Xtr, vtr, Xte, vte):
+    mu, sd = Xtr.mean(0), Xtr.std(0) + 1e-6
+    a, b = (Xtr - mu) / sd, (Xte - mu) / sd
+    cents = np.stack([a[vtr == v].mean(0) for v in range(1, 9)])
+    pred = np.argmin(((b[:, None, :] - cents[None]) ** 2).sum(-1), 1) + 1
+    return float(np.mean(pred == vte))
+
+
+@pytest.mark.slow
+def test_trained_cnn_features_separate_viewpoints_of_heldout_subjects():
+    """Train the small CNN briefly on the train preset's subjects (seed 0), then
+    classify the viewpoint of *other* subjects (the preset with seed 1 draws new
+    bodies, cadences and clothes) by nearest class centroid on the frozen
+    features.
+
+    Threshold 35 %: chance is 12.5 % (8 balanced views); with 128 held-out
+    crops a classifier without information scores 12.5 ± 2.9 % (binomial σ),
+    so 35 % is ≈ 8 σ above chance.  The trained features must also beat the
+    same network with its random initial weights (random convolutional
+    features carry some view information of their own) by 10 points: the
+    gain is what training bought.  Training twice with one seed gives the
+    same weights."""
+    from hmmgait.cnn_workflow import preset_crops
+    from hmmgait.vision.cnn_small import SMALL_LAYERS
+
+    crop = lambda rgb, box: cnn.person_crop(rgb, box, INPUT)          # noqa: E731
+    c_tr, s_tr, _, _ = preset_crops(crop, seed=0, frames=320, progress=False, log=lambda *a: 0)
+    c_te, s_te, _, _ = preset_crops(crop, seed=1, frames=128, progress=False, log=lambda *a: 0)
+    kw = dict(seed=0, epochs=10, batch_size=32, learning_rate=3e-3, log=lambda *a: 0)
+    ext = train_small_cnn(c_tr, s_tr, **kw)
+    acc = _nearest_centroid_view_accuracy(ext(c_tr), SS.view(s_tr), ext(c_te), SS.view(s_te))
+    init = train_small_cnn(c_tr, s_tr, **{**kw, "epochs": 0})
+    acc0 = _nearest_centroid_view_accuracy(init(c_tr), SS.view(s_tr), init(c_te), SS.view(s_te))
+    assert acc >= 0.35, (acc, acc0)
+    assert acc >= acc0 + 0.10, (acc, acc0)
+    # determinism: same seed, same weights (short run: same code path)
+    a = train_small_cnn(c_tr[:64], s_tr[:64], **{**kw, "epochs": 1})
+    b = train_small_cnn(c_tr[:64], s_tr[:64], **{**kw, "epochs": 1})
+    wa, wb = (cnn.layer_arrays(m.model, SMALL_LAYERS) for m in (a, b))
+    for k in wa:
+        np.testing.assert_array_equal(wa[k], wb[k], err_msg=k)
