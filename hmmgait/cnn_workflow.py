@@ -193,7 +193,8 @@ def train_cnn_bank_on_preset(out_dir, seed: int = 0, extractor=None, progress: b
 
 
 def load_cnn_models(model_dir):
-    """``(bank, extractor)`` of a model folder trained on CNN features."""
+    """``(bank, extractor)`` of a model folder trained on CNN features; the bank
+    also carries the extractor as ``bank.cnn_extractor_``."""
     from hmmgait.classify.store import load_bank
     from hmmgait.vision.cnn import load_extractor
 
@@ -210,6 +211,7 @@ def load_cnn_models(model_dir):
     if want is not None and ext.fingerprint() != want:
         raise ModelFileError(f"{d / CNN_FILE}: weights {ext.fingerprint()} differ from the "
                              f"ones the bank was trained on ({want})")
+    bank.cnn_extractor_ = ext        # decode_frames extracts the bank's own features
     return bank, ext
 
 

@@ -206,7 +206,7 @@ def _accepts(decoder: str, name: str) -> bool:
 def decode_frames(frames, bank, decoder: str = "dcs", params: SegmentParams = SegmentParams(),
                   init_state=None, homography=None, options: dict | None = None,
                   step: float = 1.0, progress: bool = True, skip_bad_frames: bool = False,
-                  feature_set: FeatureSet | None = None) -> DecodeRun:
+                  feature_set: FeatureSet | None = None, features=None) -> DecodeRun:
     """Frames → features → :class:`~hmmgait.decode.scores.BankScores` → decoder → path.
 
     Parameters
@@ -217,14 +217,20 @@ def decode_frames(frames, bank, decoder: str = "dcs", params: SegmentParams = Se
     init_state : 0-based state before frame 1 (MATLAB label − 1) or None
     options : extra keyword options for the decoder
     step : trajectory step length
+    features : "hog", a CNN extractor, or None: the bank's own CNN
+        (``bank.cnn_extractor_``, set by :func:`hmmgait.cnn_workflow.load_cnn_models`)
+        when it has one, else HOG
     """
     from hmmgait.decode.registry import decode
     from hmmgait.decode.scores import BankScores
     from hmmgait.trajectory import integrate_states
 
     _check_options(decoder, dict(options or {}))
+    if features is None:
+        features = getattr(bank, "cnn_extractor_", None) or "hog"
     fs = feature_set or extract_features(frames, params, homography=homography,
-                                         progress=progress, skip_bad_frames=skip_bad_frames)
+                                         features=features, progress=progress,
+                                         skip_bad_frames=skip_bad_frames)
     if fs.features.shape[1] != bank.n_features:
         raise ValueError(f"the features have {fs.features.shape[1]} values per frame but the "
                          f"classifiers expect {bank.n_features}")

@@ -123,3 +123,43 @@ def test_trained_cnn_features_separate_viewpoints_of_heldout_subjects():
     wa, wb = (cnn.layer_arrays(m.model, SMALL_LAYERS) for m in (a, b))
     for k in wa:
         np.testing.assert_array_equal(wa[k], wb[k], err_msg=k)
+
+
+@pytest.mark.slow
+def test_train_decode_evaluate_with_a_cnn_model_folder(tmp_path, capsys):
+    """`train --features cnn --cnn-weights` → a model folder with bank + cnn.npz, which
+    `decode` and `evaluate --features cnn` use with the same network."""
+    import json
+
+    from hmmgait.cli import main
+    from hmmgait.cnn_workflow import load_cnn_models
+    from hmmgait.synth.scenarios import generate
+
+    generate("s2", frames=48, out=tmp_path / "data", progress=False)
+    w = tmp_path / "w.npz"
+    ext = small_extractor(_random_small(2))
+    cnn.save_extractor(ext, w)
+    models = tmp_path / "m"
+    assert main(["train", "--data", str(tmp_path / "data"), "--features", "cnn", "--cnn-weights",
+                 str(w), "--out", str(models), "--calibration-fraction", "0", "--quiet"]) == 0
+    meta = json.loads((models / "bank.json").read_text())
+    assert meta["features"]["name"] == "cnn" and meta["n_features"] == 256
+    assert meta["c4"]["coding"] == "onevsall"                   # the paper's CNN coding
+    bank, back = load_cnn_models(models)
+    assert back.fingerprint() == ext.fingerprint()
+    assert main(["decode", str(tmp_path / "data"), "--models", str(models), "--decoder", "dcs",
+                 "--out", str(tmp_path / "d.csv"), "--quiet"]) == 0
+    assert len((tmp_path / "d.csv").read_text().splitlines()) == 49
+    capsys.readouterr()
+    assert main(["evaluate", "--scenario", "s2", "--frames", "16", "--features", "cnn",
+                 "--models", str(models), "--decoders", "dcs", "--no-progress",
+                 "--json", str(tmp_path / "r.json")]) == 0
+    rec = json.loads((tmp_path / "r.json").read_text())["results"][0]
+    assert rec["features"] == "cnn" and rec["frames"] == 16
+    # a CNN folder without --features cnn is refused, naming the fix
+    rc = main(["evaluate", "--scenario", "s2", "--frames", "4", "--models", str(models),
+               "--decoders", "dcs", "--no-progress"])
+    assert rc == 2 and "--features cnn" in capsys.readouterr().err
+    (models / "cnn.npz").unlink()
+    with pytest.raises(ModelFileError, match="cnn.npz.*missing"):
+        load_cnn_models(models)

@@ -72,7 +72,11 @@ def _load_bank(args):
     except ModuleNotFoundError as exc:
         raise ValueError("--models needs hmmgait.classify.store, which is not available in "
                          "this version; use --matlab-models") from exc
-    return load_bank(args.models)
+    bank = load_bank(args.models)
+    if (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
+        from hmmgait.cnn_workflow import load_cnn_models
+        bank = load_cnn_models(args.models)[0]       # carries its CNN as bank.cnn_extractor_
+    return bank
 
 
 def _homography(args, source):
