@@ -12,7 +12,7 @@ import time
 # the code that decides what the default bank is: its hash names the cache
 # entry, so a cached bank is never reused after the renderer, segmentation,
 # HOG or training code changed
-_BANK_SOURCES = ("synth", "vision", "classify", "pipeline.py", "states.py")
+_BANK_SOURCES = ("synth", "vision", "classify", "pipeline.py", "states.py", "cnn_workflow.py")
 
 
 def default_cache_dir() -> Path:
