@@ -34,8 +34,9 @@ def test_small_cnn_file_round_trip_and_wrong_shape(tmp_path):
     bad = _random_small()
     bad["conv2.weight"] = bad["conv2.weight"][:, :8]
     cnn.save_weights(tmp_path / "bad.npz", bad)
-    with pytest.raises(ModelFileError, match=r"layer conv2: conv2\.weight has shape \(32, 8, 3, 3\), "
-                                             r"expected \(32, 16, 3, 3\) for small-v1"):
+    with pytest.raises(ModelFileError, match=r"layer conv2: conv2\.weight has shape "
+                                             r"\(32, 8, 3, 3\), expected \(32, 16, 3, 3\) "
+                                             r"for small-v1"):
         cnn.load_extractor(tmp_path / "bad.npz")
 
 

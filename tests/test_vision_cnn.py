@@ -3,7 +3,6 @@ the person crop (hmmgait.vision.cnn, cnn_convert)."""
 from __future__ import annotations
 
 import dataclasses
-import pickle
 
 import numpy as np
 import pytest
@@ -208,7 +207,6 @@ def test_convert_caffe_tensorflow_npy(tmp_path, caffe_arrays):
     want = convert(_caffe_blobs(caffe_arrays), source="x")
     for k in cnn.alexnet_shapes("alexnet-caffe"):
         np.testing.assert_array_equal(got[k], want[k], err_msg=k)
-    assert pickle  # the fixture file above is the only pickle: test data, never a model
 
 
 def test_convert_command(tmp_path, capsys):

@@ -101,10 +101,11 @@ def check_arrays(arrays: dict, shapes: dict, source, arch: str) -> None:
             raise ModelFileError(f"{source}: layer {name.split('.')[0]}: {name} has shape "
                                  f"{got}, expected {tuple(shape)} for {arch}")
         a = np.asarray(arrays[name])
-        if not np.issubdtype(a.dtype, np.floating) or not np.all(np.isfinite(a)):
+        floating = np.issubdtype(a.dtype, np.floating)
+        if not floating or not np.all(np.isfinite(a)):
             raise ModelFileError(f"{source}: layer {name.split('.')[0]}: {name} must hold "
                                  f"finite floats, got {a.dtype}"
-                                 f"{'' if not np.issubdtype(a.dtype, np.floating) else ' with NaN/inf'}")
+                                 f"{' with NaN/inf' if floating else ''}")
 
 
 def read_npz(path) -> dict:

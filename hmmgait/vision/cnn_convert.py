@@ -132,7 +132,8 @@ def detect_layout(arrays: dict, source="<arrays>") -> str:
             return "caffe-tf"
         return "caffe"
     raise ModelFileError(f"{source}: cannot tell the layout: no torchvision keys "
-                         f"(features.0.weight …) and no Caffe layer names (conv1_0, conv1_w, …); "
+                         f"(features.0.weight …) and no Caffe layer names (conv1_0, conv1_w, …);"
+                         f" "
                          f"found {', '.join(keys[:8])}{' …' if len(keys) > 8 else ''}")
 
 

@@ -55,7 +55,8 @@ def small_shapes(n_classes: int = N_CLASSES) -> dict:
 
 
 def check_small_arrays(arrays: dict, source) -> None:
-    n = np.shape(arrays.get("fc2.bias", np.zeros(N_CLASSES)))[0] if "fc2.bias" in arrays else N_CLASSES
+    # the class count is read from fc2 itself (a network may be trained on views only)
+    n = np.shape(arrays["fc2.bias"])[0] if "fc2.bias" in arrays else N_CLASSES
     check_arrays(arrays, small_shapes(int(n)), source, ARCH)
 
 
@@ -109,8 +110,8 @@ def small_extractor(arrays: dict, source="<arrays>", info: dict | None = None) -
     n = int(np.shape(arrays["fc2.bias"])[0])
     model = set_layer_arrays(skeleton(SmallCNN, n), arrays, SMALL_LAYERS)
     return CNNExtractor(model, ARCH, INPUT, np.asarray(arrays["mean"], float),
-                        np.asarray(arrays["std"], float), info=dict(info or {"source": str(source)}),
-                        batch_size=128)
+                        np.asarray(arrays["std"], float),
+                        info=dict(info or {"source": str(source)}), batch_size=128)
 
 
 def _augment(key, x):
