@@ -65,14 +65,9 @@ def code_fingerprint() -> str:
     return h.hexdigest()[:10]
 
 
-def default_bank(seed: int = 0, progress: bool = True, log=print, features: str = "hog"):
-    """The bank trained on the ``train`` preset, from the cache or trained now
-    (``features="cnn"``: the bank on the built-in small CNN's features, see
-    :func:`hmmgait.cnn_workflow.default_cnn_models` for it with its extractor)."""
+def default_bank(seed: int = 0, progress: bool = True, log=print):
+    """The bank trained on the ``train`` preset, from the cache or trained now."""
     from hmmgait.classify.store import load_bank
-    if features == "cnn":
-        from hmmgait.cnn_workflow import default_cnn_models
-        return default_cnn_models(seed, progress=progress, log=log)[0]
     d = default_cache_dir() / f"bank-hog-seed{seed}-{code_fingerprint()}"
     if (d / "bank.json").exists():
         log(f"[train] using the cached default bank {d}")
