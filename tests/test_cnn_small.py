@@ -105,9 +105,10 @@ def test_trained_cnn_features_separate_viewpoints_of_heldout_subjects():
     for n = 128), so 35 % is ≈ 8 σ above chance.  What this guards is the
     chain crop → CNN → features → labels on unseen people; it is not the gain
     from training: random convolutional features also carry view information
-    (measured: 63 % with the initial weights, 82 % for the fully trained
-    built-in CNN, see the issue-13 note), and a few steps cannot show that gain
-    within a test's budget.  Training twice with one seed gives the same
+    (measured with this probe on other crops: 63 % with the initial weights,
+    82 % for the fully trained built-in CNN, see the issue-13 note), and a few
+    steps cannot show that gain within a test's budget.  The "it did train"
+    check below only asserts the weights moved.  Training twice with one seed gives the same
     weights."""
     from hmmgait.cnn_workflow import preset_crops
     from hmmgait.vision.cnn_small import SMALL_LAYERS
@@ -119,16 +120,16 @@ def test_trained_cnn_features_separate_viewpoints_of_heldout_subjects():
     kw = dict(seed=0, epochs=4, batch_size=32, log=lambda *a: 0)
     ext = train_small_cnn(c_tr, s_tr, **kw)
     acc = _linear_probe_accuracy(ext(c_tr), SS.view(s_tr), ext(c_te), SS.view(s_te))
-    assert acc >= 0.35, acc
-    # determinism: same seed, same weights (and a different seed, different ones)
+    assert acc >= 0.35, acc                  # measured 0.59 (2026-12-16)
+    # determinism: same seed, same weights (a short run: the same code path)
     a = train_small_cnn(c_tr[:64], s_tr[:64], **{**kw, "epochs": 1})
     b = train_small_cnn(c_tr[:64], s_tr[:64], **{**kw, "epochs": 1})
     wa, wb = (cnn.layer_arrays(m.model, SMALL_LAYERS) for m in (a, b))
     for k in wa:
         np.testing.assert_array_equal(wa[k], wb[k], err_msg=k)
-    wc = cnn.layer_arrays(train_small_cnn(c_tr[:64], s_tr[:64], **{**kw, "epochs": 1,
-                                                                   "seed": 1}).model, SMALL_LAYERS)
-    assert not np.array_equal(wa["conv1.weight"], wc["conv1.weight"])
+    init = cnn.layer_arrays(train_small_cnn(c_tr[:64], s_tr[:64], **{**kw, "epochs": 0}).model,
+                            SMALL_LAYERS)
+    assert not np.array_equal(wa["conv1.weight"], init["conv1.weight"])   # it did train
 
 
 @pytest.mark.slow
