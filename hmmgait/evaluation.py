@@ -64,7 +64,8 @@ def scenario_homography(camera: dict, target_elevation_deg: float = TRAIN_ELEVAT
 def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None = None,
                      perspective: str = "off", features: str = "hog", segment_params=None,
                      progress: bool = True) -> PreparedScenario:
-    """Render scenario ``name`` and extract its per-frame features."""
+    """Render scenario ``name`` and extract its per-frame features
+    (``features``: "hog" or a CNN extractor, :func:`hmmgait.pipeline.extract_features`)."""
     from hmmgait.pipeline import extract_features
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.frames import ArraySource
@@ -77,7 +78,8 @@ def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None =
     fs = extract_features(ArraySource(result.frames), segment_params or SegmentParams(),
                           homography=H, features=features, progress=progress)
     return PreparedScenario(scenario=name, height=height, seed=seed, perspective=perspective,
-                            features_name=features, labels=result.labels, feature_set=fs,
+                            features_name=getattr(features, "name", features),
+                            labels=result.labels, feature_set=fs,
                             camera=result.camera, info=dict(getattr(result, "info", {}) or {}))
 
 
@@ -110,8 +112,9 @@ def prepare_motion(path, height: float = 10.0, distance: float = 30.0, seed: int
     fs = replace(fs, fps=float(fps))
     name = ("motion-control:" if control else "motion:") + _P(path).stem
     return PreparedScenario(scenario=name, height=height, seed=seed, perspective=perspective,
-                            features_name=features, labels=result.labels, feature_set=fs,
-                            camera=result.camera, info=dict(result.info))
+                            features_name=getattr(features, "name", features),
+                            labels=result.labels, feature_set=fs, camera=result.camera,
+                            info=dict(result.info))
 
 
 def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options=None,

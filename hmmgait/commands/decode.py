@@ -68,7 +68,11 @@ def _load_bank(args):
         return load_matlab_bank(args.matlab_models)
     input_folder(args.models, "--models", "a bank saved by `hmmgait train`")
     from hmmgait.classify.store import load_bank
-    return load_bank(args.models)
+    bank = load_bank(args.models)
+    if (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
+        from hmmgait.cnn_workflow import load_cnn_models
+        bank = load_cnn_models(args.models)[0]       # carries its CNN as bank.cnn_extractor_
+    return bank
 
 
 def _homography(args, source):

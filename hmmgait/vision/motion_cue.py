@@ -86,7 +86,7 @@ def view_log_evidence(bboxes, missing, fps: float, *, n_views: int = 8,
         if sel.sum() < 3:
             continue
         ts = tt[lo:hi][sel]
-        if np.ptp(ts) < half:            # too short a stretch to fit a velocity
+        if np.ptp(ts) < half / 2:        # too short a stretch to fit a velocity
             continue
         vx, vy = (np.polyfit(ts, feet[lo:hi][sel, k], 1)[0] * fps for k in (0, 1))
         m_per_px = STATURE_M / np.median(height[lo:hi][sel])
