@@ -41,9 +41,11 @@ def _frames(folder, sizes):
     return folder
 
 
-@pytest.mark.parametrize("name, D, expect", [("cnn", 16, "'cnn' features"),
-                                             ("hog", 16, "expects 16 feature values")])
-def test_decode_refuses_a_bank_trained_on_other_features(tmp_path, capsys, name, D, expect):
+@pytest.mark.parametrize("name, D, expect, expect_cli", [
+    ("cnn", 16, "'cnn' features", "cnn.npz (the CNN the bank was trained on) is missing"),
+    ("hog", 16, "expects 16 feature values", "expects 16 feature values")])
+def test_decode_refuses_a_bank_trained_on_other_features(tmp_path, capsys, name, D, expect,
+                                                         expect_cli):
     from hmmgait.cli import main
     d = save_bank(_bank(D=D), tmp_path / "model", {"name": name})
     frames = _frames(tmp_path / "frames", [(64, 48)] * 3)
@@ -54,7 +56,8 @@ def test_decode_refuses_a_bank_trained_on_other_features(tmp_path, capsys, name,
     assert main(["decode", str(frames), "--models", str(d), "--decoder", "dcs",
                  "--init-label", "1", "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and expect in err[0] and "model" in err[0]
+    # the CLI loads a CNN bank with its own CNN, so there the missing CNN is the error
+    assert len(err) == 1 and expect_cli in err[0] and "model" in err[0]
 
 
 def test_a_bank_of_the_right_features_passes_the_check():
