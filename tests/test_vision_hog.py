@@ -138,3 +138,30 @@ def test_bad_input_is_a_clear_error():
         hog_matlab(np.zeros((4, 4)))
     with pytest.raises(ValueError, match="shape"):
         hog_matlab(np.zeros((2, 2, 2, 2)))
+
+
+def test_sparse_voting_equals_dense_voting_on_silhouettes():
+    # drawn silhouettes with grey (bicubic) edges, a flat image and noise:
+    # the sparse accumulation must agree with the every-pixel tensordot version
+    from hmmgait.vision.hog import _hog_dense, _hog_sparse
+    from hmmgait.vision.segment import imresize
+
+    rng = np.random.default_rng(3)
+    imgs = np.zeros((4, 160, 96))
+    body = np.zeros((60, 30), bool)
+    body[5:55, 8:22] = True
+    body[40:60, 2:8] = True
+    imgs[0, 20:134, 20:77] = imresize(imresize(body, (114, None)).astype(np.uint8) * 255,
+                                      (114, 57))
+    imgs[2] = rng.integers(0, 256, (160, 96))
+    imgs[3, 50:70, 10:40] = 255.0
+    np.testing.assert_allclose(_hog_sparse(imgs), _hog_dense(imgs), rtol=1e-12, atol=1e-15)
+    assert not _hog_sparse(imgs[1:2]).any()        # flat image: every block zero
+
+
+def test_integer_and_float_inputs_give_the_same_features():
+    rng = np.random.default_rng(4)
+    img = rng.integers(0, 256, (2, 32, 24)).astype(np.uint8)
+    np.testing.assert_array_equal(hog_matlab(img), hog_matlab(img.astype(float)))
+    b = img > 128
+    np.testing.assert_array_equal(hog_matlab(b), hog_matlab(b.astype(np.uint8) * 255))

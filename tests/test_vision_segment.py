@@ -170,3 +170,60 @@ def test_imclearborder_equals_skimage_reconstruction():
     seed[0], seed[-1], seed[:, 0], seed[:, -1] = img[0], img[-1], img[:, 0], img[:, -1]
     want = img - reconstruction(seed, img.astype(float), footprint=np.ones((3, 3)))
     np.testing.assert_array_equal(imclearborder(img), want.astype(np.uint8))
+
+
+def _walk(n=6, step=7, w=600):
+    for i in range(n):
+        yield _render(_figure_mask(w=w, left=150 + step * i))
+
+
+def test_search_window_gives_the_whole_frame_result_while_tracking():
+    from hmmgait.vision.segment import segment_video
+
+    frames = list(_walk())
+    full = [segment_frame(f) for f in frames]
+    near = list(segment_video(frames, keyframe_interval=100))
+    for a, b in zip(full, near):
+        assert a.bbox == b.bbox
+        np.testing.assert_array_equal(a.image, b.image)
+
+
+def test_search_window_falls_back_to_the_whole_frame_when_the_person_is_lost():
+    from hmmgait.vision.segment import segment_frame_near
+
+    frame = _render(_figure_mask(left=450))
+    seen = segment_frame(frame)
+    # the previous box is far away (the person jumped): the window is empty
+    lost = segment_frame_near(frame, SegmentParams(), previous=(20, 20, 40, 150))
+    assert lost.bbox == seen.bbox
+    np.testing.assert_array_equal(lost.image, seen.image)
+    # nothing anywhere: missing, with a reason, not an exception
+    empty = segment_frame_near(np.full((400, 600, 3), 220, np.uint8), SegmentParams(),
+                               previous=seen.bbox)
+    assert empty.silhouette is None and empty.reason
+
+
+def test_search_window_follows_the_person_past_a_larger_dark_blob():
+    # a bigger dark patch far from the walker: the whole-frame rule takes the
+    # patch, the window keeps the person it was tracking
+    from hmmgait.vision.segment import segment_frame_near
+
+    person = _figure_mask()
+    frame = _render(person)
+    frame[10:110, 500:590] = 30
+    tracked = segment_frame_near(frame, SegmentParams(), previous=segment_frame(
+        _render(person)).bbox)
+    assert segment_frame(frame).bbox[0] >= 500
+    assert tracked.bbox == segment_frame(_render(person)).bbox
+
+
+def test_a_cut_off_blob_in_the_window_is_searched_in_full():
+    # the previous box covers only the head: the body leaves the window,
+    # so the whole frame is searched and the full silhouette comes back
+    from hmmgait.vision.segment import segment_frame_near
+
+    frame = _render(_figure_mask())
+    seen = segment_frame(frame)
+    x, y, w, h = seen.bbox
+    cut = segment_frame_near(frame, SegmentParams(margin=2), previous=(x, y, w, 10))
+    assert cut.bbox == segment_frame(frame, SegmentParams(margin=2)).bbox

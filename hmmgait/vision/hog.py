@@ -24,7 +24,11 @@ work at all — see DESIGN.md, "Known pitfalls"):
 For a 160×96 silhouette that is 39 × 23 blocks × 36 = 32292 values.
 
 Everything is vectorised: a batch of N silhouettes is one set of array
-operations (no per-pixel or per-block Python loops).
+operations (no per-pixel or per-block Python loops).  Silhouettes are
+mostly flat (about 6 % of a 160×96 silhouette's pixels have a gradient),
+so the votes are accumulated only for pixels with a non-zero gradient
+(:func:`_hog_sparse`, one ``bincount``); :func:`_hog_dense` is the same
+algorithm over every pixel, kept as an independent check.
 """
 from __future__ import annotations
 
@@ -120,7 +124,7 @@ def _as_images(silhouettes) -> tuple[np.ndarray, bool]:
     return x, single
 
 
-def hog_matlab(silhouettes, chunk: int = 4) -> np.ndarray:
+def hog_matlab(silhouettes, chunk: int = 16) -> np.ndarray:
     """MATLAB ``extractHOGFeatures(img, 'CellSize', [4 4])`` of one or more images.
 
     Parameters
@@ -135,15 +139,93 @@ def hog_matlab(silhouettes, chunk: int = 4) -> np.ndarray:
     -------
     (D,) or (N, D) float64, D = :func:`hog_length` ((H, W)) — 32292 for 160×96.
     """
-    x, single = _as_images(silhouettes)
+    raw = np.asarray(silhouettes)
+    if raw.ndim in (2, 3) and (raw.dtype == bool or np.issubdtype(raw.dtype, np.integer)):
+        # integer images: gradients are exact in int32 (cheaper than float64)
+        single = raw.ndim == 2
+        x = raw[None] if single else raw
+        hog_shape(x.shape[1:])
+        x = x.astype(np.int32) * 255 if x.dtype == bool else x
+        if x.dtype.itemsize > 2 or x.dtype == np.uint16:
+            if x.size and (x.max() > 2 ** 30 or x.min() < -2 ** 30):
+                x = x.astype(np.float64)      # differences could overflow int32
+    else:
+        x, single = _as_images(silhouettes)
     n = x.shape[0]
+    chunk = max(1, int(chunk))
     out = np.empty((n, hog_length(x.shape[1:])))
-    for start in range(0, n, max(1, int(chunk))):
-        out[start:start + chunk] = _hog_batch(x[start:start + chunk])
+    for start in range(0, n, chunk):
+        block = x[start:start + chunk]
+        out[start:start + chunk] = _hog_sparse(block if block.dtype == np.float64
+                                               else block.astype(np.int32))
     return out[0] if single else out
 
 
-def _hog_batch(img: np.ndarray) -> np.ndarray:
+def _hog_sparse(img: np.ndarray) -> np.ndarray:
+    """(N, H, W) float64 → (N, D) HOG, voting only pixels with a gradient.
+
+    A pixel at row r lies in the blocks of rows r//4 − 1 and r//4 (in-block
+    row r mod 4 + 4 and r mod 4); likewise for columns.  Each of those ≤ 4
+    blocks gets its 2 × 2 cell weights (Gaussian × bilinear, separable) times
+    the two orientation-bin weights: ≤ 32 (index, weight) pairs per pixel,
+    summed by one ``bincount``.  Blocks without any vote are 0, as L2-Hys of
+    a zero histogram is.
+    """
+    n, h, w = img.shape
+    br, bc = hog_shape((h, w))
+    per_block = BLOCK * BLOCK * N_BINS
+    D = br * bc * per_block
+    gx, gy = _gradients(img)
+    k, r, c = np.nonzero((gx != 0) | (gy != 0))
+    gxn, gyn = gx[k, r, c].astype(np.float64), gy[k, r, c].astype(np.float64)
+    mag = np.hypot(gxn, gyn) / _GAUSS_TOTAL
+    ang = np.degrees(np.arctan2(-gyn, gxn))               # y axis up
+    ang = np.where(ang < 0, ang + 180.0, ang)             # unsigned: [0, 180]
+    lower = np.floor(ang / BIN_WIDTH - 0.5)
+    w_lower = 1.0 - (ang - BIN_WIDTH * (lower + 0.5)) / BIN_WIDTH
+    lo = lower.astype(np.int64) % N_BINS
+    hi = (lo + 1) % N_BINS
+    m_lo, m_hi = mag * w_lower, mag * (1.0 - w_lower)
+    image_base = k * D
+    idx, wts = [], []
+    for di in (0, 1):
+        bi = r // CELL - 1 + di
+        p = r - CELL * bi                                 # in-block row 0…7
+        ok_i = (bi >= 0) & (bi < br)
+        for dj in (0, 1):
+            bj = c // CELL - 1 + dj
+            q = c - CELL * bj
+            ok = ok_i & (bj >= 0) & (bj < bc)
+            if not ok.any():
+                continue
+            base = (image_base + (bj * br + bi) * per_block)[ok]
+            pp, qq, l_, h_ = p[ok], q[ok], lo[ok], hi[ok]
+            ml, mh = m_lo[ok], m_hi[ok]
+            for a in range(BLOCK):                        # cell row in the block
+                wa = _W1[pp, a]
+                for b in range(BLOCK):                    # cell column in the block
+                    wab = wa * _W1[qq, b]
+                    # a quarter of the block pixels have no weight for a given
+                    # cell (beyond its neighbour's centre): skip those votes
+                    use = np.flatnonzero(wab)
+                    cell = base[use] + (b * BLOCK + a) * N_BINS
+                    wu = wab[use]
+                    idx += [cell + l_[use], cell + h_[use]]
+                    wts += [ml[use] * wu, mh[use] * wu]
+    if not idx:
+        return np.zeros((n, D))
+    hist = np.bincount(np.concatenate(idx), weights=np.concatenate(wts),
+                       minlength=n * D).reshape(-1, per_block)
+    # most blocks of a silhouette are flat: normalise only those with a vote
+    # (L2-Hys of a zero histogram is zero)
+    voted = np.flatnonzero(hist.any(axis=1))
+    hist[voted] = _l2hys(hist[voted])
+    return hist.reshape(n, D)
+
+
+def _hog_dense(img: np.ndarray) -> np.ndarray:
+    """The same HOG voting every pixel (separable tensordots); an independent
+    check of :func:`_hog_sparse` and the baseline its speed is measured against."""
     n, h, w = img.shape
     br, bc = hog_shape((h, w))
     gx, gy = _gradients(img)

@@ -29,6 +29,7 @@ person-sized blob is a *missing observation*: ``silhouette is None`` and
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy import ndimage
@@ -212,6 +213,7 @@ def _cubic(x):
             + (-0.5 * ax3 + 2.5 * ax2 - 4 * ax + 2) * ((1 < ax) & (ax <= 2)))
 
 
+@lru_cache(maxsize=256)
 def _contributions(in_len: int, out_len: int, scale: float):
     """MATLAB imresize weights/indices along one dimension (bicubic, antialiased)."""
     if scale < 1:
@@ -232,7 +234,9 @@ def _contributions(in_len: int, out_len: int, scale: float):
     aux = np.r_[np.arange(in_len), np.arange(in_len)[::-1]]
     idx = aux[(idx.astype(np.int64) - 1) % aux.size]
     keep = np.any(w != 0, axis=0)
-    return w[:, keep], idx[:, keep]
+    w, idx = w[:, keep], idx[:, keep]
+    w.flags.writeable = idx.flags.writeable = False      # cached: shared between calls
+    return w, idx
 
 
 def _resize_dim(a: np.ndarray, axis: int, out_len: int, scale: float, as_uint8: bool):
@@ -344,6 +348,24 @@ def largest_blob(mask: np.ndarray):
     """(area, (row0, col0, rows, cols)) of the largest 8-connected blob, ties
     broken as MATLAB's ``max`` over ``regionprops`` (first in column-major
     order); None for an empty mask."""
+    import cv2
+
+    m = np.ascontiguousarray(mask, dtype=np.uint8)
+    # OpenCV's labelling is several times faster than ndimage's; areas and boxes
+    # do not depend on how blobs are numbered, so only a tie needs the slow path
+    n, _, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if n <= 1:
+        return None
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    best = np.flatnonzero(areas == areas.max())
+    if best.size == 1:
+        left, top, w, h = (int(v) for v in stats[1 + best[0], :4])
+        return int(areas[best[0]]), (top, left, h, w)
+    return _largest_blob_ndimage(mask)
+
+
+def _largest_blob_ndimage(mask: np.ndarray):
+    """:func:`largest_blob` with MATLAB's column-major tie-break (slow path)."""
     labels, n = ndimage.label(mask, structure=_EIGHT)
     if n == 0:
         return None
@@ -390,6 +412,112 @@ def segment_frame(rgb, params: SegmentParams = SegmentParams()) -> Segmentation:
     return _segment_mask(mask, params, r0, c0)
 
 
+#: Frames between two whole-frame searches of :func:`segment_video` (a fixed
+#: cadence, so that the result does not depend on how frames are batched or
+#: how many worker processes share them).
+KEYFRAME_INTERVAL = 32
+
+
+def search_window(bbox, frame_shape, params: SegmentParams):
+    """(row0, row1, col0, col1) of the region searched around the previous box.
+
+    ``bbox`` is the previous (x, y, w, h) in the coordinates of the frame
+    after the ROI crop; the window grows it on every side by half its larger
+    side (a walker moves a few pixels per frame, and a leg swings out by
+    less than that) plus the smoothing margin.
+    """
+    x, y, w, h = bbox
+    pad_r = pad_c = max(int(w), int(h)) // 2 + int(params.margin) + 8
+    H, W = frame_shape[:2]
+    return (max(0, y - pad_r), min(H, y + h + pad_r), max(0, x - pad_c), min(W, x + w + pad_c))
+
+
+def _inside(box, window, frame_shape, margin: int) -> bool:
+    """True when ``box`` (row0, col0, rows, cols; window coordinates) grown by
+    ``margin`` + 1 pixels lies inside ``window`` — or reaches the frame's own
+    edge — so that everything the segmentation looks at was searched."""
+    r0, r1, c0, c1 = window
+    H, W = frame_shape[:2]
+    br, bc, bh, bw = box
+    a = int(margin) + 1
+    return ((br - a >= 0 or r0 == 0) and (bc - a >= 0 or c0 == 0)
+            and (br + bh + a <= r1 - r0 or r1 == H) and (bc + bw + a <= c1 - c0 or c1 == W))
+
+
+def segment_frame_near(rgb, params: SegmentParams = SegmentParams(), previous=None):
+    """:func:`segment_frame` searching only a window around ``previous``.
+
+    Parameters
+    ----------
+    rgb : (H, W, 3) uint8
+    params : SegmentParams
+    previous : (x, y, w, h) or None
+        The person's box in the previous frame (frame pixels, as
+        :attr:`Segmentation.bbox`); None searches the whole frame.
+
+    Returns
+    -------
+    Segmentation — the same as :func:`segment_frame` whenever the person is
+    the largest dark blob of the frame.  The window is used only when the
+    largest blob in it, with its smoothing margin, lies wholly inside it;
+    otherwise (person lost, cut by the window, tiny) the whole frame is
+    searched.
+    """
+    if previous is None:
+        return segment_frame(rgb, params)
+    rgb = np.asarray(rgb)
+    if rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f"frame must be an RGB image (H, W, 3), got shape {rgb.shape}")
+    r_off = c_off = 0
+    frame = rgb
+    if params.roi is not None:
+        frame, r_off, c_off = imcrop(rgb, params.roi)
+        if frame.size == 0:
+            raise ValueError(f"roi {params.roi} lies outside the frame")
+    x, y, w, h = previous
+    win = search_window((x - c_off, y - r_off, w, h), frame.shape, params)
+    r0, r1, c0, c1 = win
+    if r1 - r0 < 2 or c1 - c0 < 2:
+        return segment_frame(rgb, params)
+    person = ~luminance_white(frame[r0:r1, c0:c1], params.threshold)
+    found = largest_blob(person) if person.any() else None
+    if (found is None or found[0] < params.min_person_pixels
+            or not _inside(found[1], win, frame.shape, params.margin)):
+        return segment_frame(rgb, params)
+    return _segment_mask(person, params, r_off + r0, c_off + c0, found=found)
+
+
+def segment_video(frames, params: SegmentParams = SegmentParams(),
+                  keyframe_interval: int = KEYFRAME_INTERVAL, start: int = 0):
+    """Segment a sequence of frames, each searched near the previous box.
+
+    Parameters
+    ----------
+    frames : iterable of (H, W, 3) uint8 or None (None: an unreadable frame,
+        yielded as None)
+    keyframe_interval : int
+        Every frame whose position ``start + i`` is a multiple of this is
+        searched in full (so that a lost person is found again, and so that
+        any split of a video into batches gives the same result).
+    start : int — position of the first frame in the video (0-based).
+
+    Yields
+    ------
+    Segmentation or None, one per frame.
+    """
+    previous = None
+    for i, rgb in enumerate(frames):
+        if rgb is None:
+            previous = None
+            yield None
+            continue
+        if (start + i) % max(1, int(keyframe_interval)) == 0:
+            previous = None
+        seg = segment_frame_near(rgb, params, previous)
+        previous = seg.bbox if seg.silhouette is not None else None
+        yield seg
+
+
 def normalise_silhouette(mask, params: SegmentParams = SegmentParams()):
     """(160, 96) bool silhouette from a full-frame binary person mask, by the
     same steps as :func:`segment_frame` after thresholding (the synthetic
@@ -410,8 +538,10 @@ def segment_mask(mask, params: SegmentParams = SegmentParams()) -> Segmentation:
     return _segment_mask(mask, params, r0, c0)
 
 
-def _segment_mask(person: np.ndarray, p: SegmentParams, r0: int, c0: int) -> Segmentation:
-    found = largest_blob(person) if person.any() else None
+def _segment_mask(person: np.ndarray, p: SegmentParams, r0: int, c0: int,
+                  found=False) -> Segmentation:
+    if found is False:
+        found = largest_blob(person) if person.any() else None
     if found is None:
         return Segmentation(None, reason="no foreground pixel (nothing darker than the "
                                          "threshold)")
