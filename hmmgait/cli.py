@@ -16,6 +16,7 @@ COMMANDS = {
     "demo": "the main job: synthesise, train, decode and evaluate on the built-in benchmark",
     "synth": "render a synthetic aerial gait video with ground truth",
     "train": "train the classifier bank (C64 + 64 C4) on labelled silhouettes",
+    "score": "score a video once with a classifier bank (for decode --scores)",
     "decode": "decode a video / image folder / synth folder into poses, views and a path",
     "evaluate": "compare decoders on synthetic scenarios against ground truth",
     "repro": "the paper's Tables 1-3 side by side with ours",

@@ -17,7 +17,8 @@ import numpy as np
 
 from hmmgait.progress import progress as progress_bar
 from hmmgait.vision.hog import hog_length, hog_matlab
-from hmmgait.vision.segment import Segmentation, SegmentParams, segment_frame, segment_mask
+from hmmgait.vision.segment import (Segmentation, SegmentParams, segment_frame, segment_mask,
+                                    segment_video)
 
 
 @dataclass(frozen=True)
@@ -127,15 +128,18 @@ def extract_features(source, params: SegmentParams = SegmentParams(), homography
         total = len(src)
     except TypeError:
         total = None
-    segs, numbers = [], []
-    for number, rgb, error in progress_bar(src, total, "segmenting", progress):
-        numbers.append(number)
-        if rgb is None:
-            segs.append(Segmentation(None, reason=error or "unreadable frame"))
-            continue
-        if homography is not None:
-            rgb = warp_image(rgb, homography)
-        segs.append(segment_frame(rgb, params))
+    numbers, errors = [], []
+
+    def frames():
+        for number, rgb, error in progress_bar(src, total, "segmenting", progress):
+            numbers.append(number)
+            errors.append(error)
+            yield None if rgb is None else (rgb if homography is None
+                                            else warp_image(rgb, homography))
+
+    # each frame is searched near the previous one's box (whole frame on keyframes)
+    segs = [Segmentation(None, reason=errors[t] or "unreadable frame") if s is None else s
+            for t, s in enumerate(segment_video(frames(), params))]
     if not segs:
         raise ValueError(f"{source}: no frames")
     fs = _assemble(segs, numbers, params, features)

@@ -57,6 +57,7 @@ def no_decode_work(monkeypatch):
     """decode must fail before loading a bank or touching the frames."""
     monkeypatch.setattr("hmmgait.commands.decode._load_bank", _tripwire)
     monkeypatch.setattr("hmmgait.pipeline.decode_frames", _tripwire)
+    monkeypatch.setattr("hmmgait.streaming.score_frames", _tripwire)
 
 
 @pytest.fixture
@@ -65,6 +66,7 @@ def stub_bank(monkeypatch):
     monkeypatch.setattr("hmmgait.commands.decode._load_bank",
                         lambda args: types.SimpleNamespace(state_space=SS))
     monkeypatch.setattr("hmmgait.pipeline.decode_frames", _tripwire)
+    monkeypatch.setattr("hmmgait.streaming.score_frames", _tripwire)
 
 
 # ------------------------------------------------------------------ decode
@@ -280,6 +282,7 @@ def test_decode_corrupt_frame_without_reference(tmp_path, stub_bank, monkeypatch
         for _ in source:
             pass
     monkeypatch.setattr("hmmgait.pipeline.decode_frames", decode_frames)
+    monkeypatch.setattr("hmmgait.streaming.score_frames", decode_frames)
     rc, err = run_cli(["decode", str(d), "--models", "m"], capsys)
     assert_one_line_error(rc, err, "decode", "frame 2", "a2.png", "--skip-bad-frames")
 

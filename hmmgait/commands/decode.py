@@ -31,9 +31,10 @@ def _option(text: str):
 
 
 def add_arguments(p) -> None:
-    p.add_argument("frames", metavar="FRAMES",
-                   help="video file, folder of images (natural order) or hmmgait synth folder")
-    src = p.add_mutually_exclusive_group(required=True)
+    p.add_argument("frames", metavar="FRAMES", nargs="?",
+                   help="video file, folder of images (natural order) or hmmgait synth folder "
+                        "(not needed with --scores)")
+    src = p.add_mutually_exclusive_group()
     src.add_argument("--matlab-models", metavar="DIR",
                      help="the authors' classifier folder (classifier01.mat … classifier64.mat)")
     src.add_argument("--models", metavar="MODEL_DIR", help="a bank saved by 'hmmgait train'")
@@ -57,6 +58,11 @@ def add_arguments(p) -> None:
                    metavar="KEY=VALUE", help="extra decoder option (repeatable), e.g. q=3")
     p.add_argument("--step", type=float, default=1.0, help="trajectory step length")
     p.add_argument("--quiet", action="store_true", help="print only the summary line")
+    p.add_argument("--scores", metavar="SCORES.npz",
+                   help="decode a score file written by `hmmgait score` (no frames are read; "
+                        "--models/--matlab-models, if given, must be the bank that scored it)")
+    p.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="processes that read, segment and featurise frames (default 1)")
 
 
 def _load_bank(args):
@@ -114,8 +120,23 @@ def _check_roi(roi, source) -> None:
         return
 
 
+def _decode_score_file(args, options):
+    """``--scores``: decode a score file (checked against the bank when one is named)."""
+    from hmmgait.scorefile import load_scores
+    from hmmgait.states import DEFAULT_STATE_SPACE
+    from hmmgait.streaming import decode_scored
+
+    bank = _load_bank(args) if (args.models or args.matlab_models) else None
+    scored = load_scores(args.scores, bank=bank)
+    init_state = None
+    if args.init_label is not None:
+        init_state = args.init_label - 1
+    space = bank.state_space if bank is not None else DEFAULT_STATE_SPACE
+    return decode_scored(scored, args.decoder, state_space=space, init_state=init_state,
+                         options=options, step=args.step)
+
+
 def run(args) -> int:
-    from hmmgait.pipeline import decode_frames
     from hmmgait.vision.frames import open_frames
     from hmmgait.vision.segment import SegmentParams
 
@@ -123,6 +144,14 @@ def run(args) -> int:
     # lines around our one-line error; unreadable frames are reported by us.  Read when
     # the backend first opens a video, so setting it here is early enough.
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "8")      # AV_LOG_FATAL
+    if args.scores is None and args.frames is None:
+        raise HmmgaitError("give FRAMES (a video, an image folder or a synth folder) or "
+                           "--scores SCORES.npz (see `hmmgait decode --help`)")
+    if args.scores is None and not (args.models or args.matlab_models):
+        raise HmmgaitError("one of --models MODEL_DIR or --matlab-models DIR is required "
+                           "(or --scores SCORES.npz; see `hmmgait decode --help`)")
+    if args.workers < 1:
+        raise HmmgaitError(f"--workers must be ≥ 1, got {args.workers}")
     if args.out:
         output_file(args.out, "--out")
     if args.plot:
@@ -151,25 +180,34 @@ def run(args) -> int:
     if args.threshold is not None:
         kw["threshold"] = args.threshold
     params = SegmentParams(**kw)
-    source = open_frames(args.frames, skip_bad_frames=args.skip_bad_frames)
-    if args.roi is not None:
-        _check_roi(args.roi, source)
-    bank = _load_bank(args)
-    init_state = None
-    if args.init_label is not None:
-        check_label(args.init_label, n=bank.state_space.n_states)
-        init_state = args.init_label - 1
-    H = _homography(args, source)
-    try:
-        run_ = decode_frames(source, bank, decoder=args.decoder, params=params,
-                             init_state=init_state, homography=H, options=options,
-                             step=args.step, progress=not args.quiet,
-                             skip_bad_frames=args.skip_bad_frames)
-    except FrameError as exc:
-        if args.skip_bad_frames:
-            raise
-        raise FrameError(f"{exc} (--skip-bad-frames turns it into a missing frame)",
-                         frame=exc.frame, path=exc.path) from None
+    from hmmgait.streaming import decode_scored, score_frames
+
+    if args.scores is not None:
+        run_, source = _decode_score_file(args, options), None
+        if args.frames is not None:          # only to show a frame in --plot
+            source = open_frames(args.frames, skip_bad_frames=True)
+    else:
+        source = open_frames(args.frames, skip_bad_frames=args.skip_bad_frames)
+        if args.roi is not None:
+            _check_roi(args.roi, source)
+        bank = _load_bank(args)
+        init_state = None
+        if args.init_label is not None:
+            check_label(args.init_label, n=bank.state_space.n_states)
+            init_state = args.init_label - 1
+        H = _homography(args, source)
+        try:
+            # streaming: features are dropped once scored (memory flat in the frames)
+            scored = score_frames(source, bank, params, homography=H, workers=args.workers,
+                                  progress=not args.quiet,
+                                  skip_bad_frames=args.skip_bad_frames)
+        except FrameError as exc:
+            if args.skip_bad_frames:
+                raise
+            raise FrameError(f"{exc} (--skip-bad-frames turns it into a missing frame)",
+                             frame=exc.frame, path=exc.path) from None
+        run_ = decode_scored(scored, args.decoder, state_space=bank.state_space,
+                             init_state=init_state, options=options, step=args.step)
     dec, traj, fs = run_.decoding, run_.trajectory, run_.feature_set
     if args.out:
         from hmmgait.outputs import write_decode_csv
@@ -185,7 +223,9 @@ def run(args) -> int:
             t = int(present[-1])
         frame = None
         files = getattr(source, "files", None)
-        if files is not None:             # a folder: read just the frame shown
+        if source is None:
+            pass                          # --scores without FRAMES: no frame to show
+        elif files is not None:           # a folder: read just the frame shown
             from hmmgait.vision.frames import read_image
 
             try:
@@ -197,11 +237,11 @@ def run(args) -> int:
                 if n == fs.frame_numbers[t]:
                     frame = rgb
                     break
-        name = Path(args.frames)
+        name = Path(args.frames or args.scores)
         label = f"{name.parent.name}/{name.name}" if name.name == "frames" else name.name
         start = f", from label {args.init_label}" if args.init_label is not None else ""
         plot_decode(args.plot, dec, traj, frame=frame,
-                    silhouette=None if fs.missing[t] else fs.images[t],
+                    silhouette=None if fs.missing[t] else fs.image(t),
                     bbox=fs.bboxes[t] if fs.bboxes else None, frame_index=t,
                     title=f"{label}: {dec.decoder}{start}")
     evals = dec.binary_evaluations
