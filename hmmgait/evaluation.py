@@ -30,9 +30,10 @@ class PreparedScenario:
     perspective: str
     features_name: str
     labels: dict
-    feature_set: object            # hmmgait.pipeline.FeatureSet
+    feature_set: object            # hmmgait.pipeline.FeatureSet, or None when scored
     camera: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    scored: object = None          # hmmgait.streaming.ScoredVideo (features not kept)
 
     @property
     def true_states(self) -> np.ndarray:
@@ -40,7 +41,8 @@ class PreparedScenario:
 
     @property
     def missing(self) -> np.ndarray:
-        return np.asarray(self.feature_set.missing, dtype=bool)
+        src = self.scored if self.scored is not None else self.feature_set
+        return np.asarray(src.missing, dtype=bool)
 
 
 #: Elevation of the built-in training preset's camera (h = 10 m, d = 30 m).
@@ -64,8 +66,17 @@ def scenario_homography(camera: dict, target_elevation_deg: float = TRAIN_ELEVAT
 
 def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None = None,
                      perspective: str = "off", features: str = "hog", segment_params=None,
-                     progress: bool = True) -> PreparedScenario:
-    """Render scenario ``name`` and extract its per-frame features."""
+                     progress: bool = True, bank=None, workers: int = 1) -> PreparedScenario:
+    """Render scenario ``name`` and extract its per-frame features.
+
+    With ``bank``, the frames are rendered to a temporary folder (not held in
+    memory) and scored in chunks by :func:`hmmgait.streaming.score_frames`:
+    the result holds ``scored`` (scores, no features) instead of
+    ``feature_set``, and memory stays flat in the number of frames.
+    """
+    if bank is not None:
+        return _prepare_scored(name, height, seed, frames, perspective, features,
+                               segment_params, progress, bank, workers)
     from hmmgait.pipeline import extract_features
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.frames import ArraySource
@@ -80,6 +91,35 @@ def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None =
     return PreparedScenario(scenario=name, height=height, seed=seed, perspective=perspective,
                             features_name=features, labels=result.labels, feature_set=fs,
                             camera=result.camera, info=dict(getattr(result, "info", {}) or {}))
+
+
+def _prepare_scored(name, height, seed, frames, perspective, features, segment_params,
+                    progress, bank, workers) -> PreparedScenario:
+    import tempfile
+
+    from hmmgait.streaming import score_frames
+    from hmmgait.synth.scenarios import generate
+    from hmmgait.vision.segment import SegmentParams
+
+    if perspective not in ("on", "off"):
+        raise ValueError(f"perspective must be 'on' or 'off', got {perspective!r}")
+    with tempfile.TemporaryDirectory(prefix="hmmgait-scenario-") as tmp:
+        result = generate(name, height=height, seed=seed, frames=frames, rgb=True,
+                          progress=progress, out=tmp)
+        H = scenario_homography(result.camera) if perspective == "on" else None
+        scored = score_frames(tmp, bank, segment_params or SegmentParams(),
+                              homography=H, features=features, progress=progress,
+                              workers=workers)
+        from hmmgait.scorefile import bank_fingerprint
+
+        scored.info.update(bank=bank_fingerprint(bank), source=f"scenario {name}",
+                           height=height, seed=int(seed))
+        labels, camera = result.labels, result.camera
+        info = dict(getattr(result, "info", {}) or {})
+        del result
+    return PreparedScenario(scenario=name, height=height, seed=seed, perspective=perspective,
+                            features_name=features, labels=labels, feature_set=None,
+                            camera=camera, info=info, scored=scored)
 
 
 def recovery_frames(true_states, pred_states, run: int = 15,
@@ -109,8 +149,12 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
     decoder_options = decoder_options or {}
     fs = prepared.feature_set
     t0 = time.perf_counter()
-    base = precompute_scores(bank, fs.features, fs.missing)
-    scoring_seconds = time.perf_counter() - t0
+    if prepared.scored is not None:        # scored while streaming (same arrays)
+        base = prepared.scored.scores(state_space)
+        scoring_seconds = float(prepared.scored.info.get("scoring_seconds", 0.0))
+    else:
+        base = precompute_scores(bank, fs.features, fs.missing)
+        scoring_seconds = time.perf_counter() - t0
     true = prepared.true_states
     true_xy = np.stack([np.asarray(prepared.labels["x"], float),
                         np.asarray(prepared.labels["y"], float)], 1)

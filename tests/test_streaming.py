@@ -158,3 +158,29 @@ def test_score_then_decode_scores_equals_decode_frames(bank, folder, tmp_path, c
     assert "another classifier bank" in err and "scores.npz" in err
     assert main(["decode", "--decoder", "dcs"]) == 2
     assert "--scores" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_scenario_scored_while_streaming_gives_the_in_memory_records(bank, tmp_path):
+    from hmmgait.commands.evaluate import _write_outputs
+    from hmmgait.evaluation import decode_and_score, prepare_scenario
+    from hmmgait.scorefile import load_scores
+
+    mem = prepare_scenario("s2", height=10, seed=5, frames=12, progress=False)
+    streamed = prepare_scenario("s2", height=10, seed=5, frames=12, progress=False, bank=bank)
+    assert streamed.feature_set is None and streamed.scored.n_frames == 12
+    np.testing.assert_array_equal(mem.missing, streamed.missing)
+    decoders = ["dcs", "hmm-smooth"]
+    r_mem, d_mem, _ = decode_and_score(mem, bank, decoders)
+    r_str, d_str, t_str = decode_and_score(streamed, bank, decoders)
+    for a, b in zip(r_mem, r_str):
+        a, b = dict(a), dict(b)
+        a.pop("scoring_seconds"), b.pop("scoring_seconds")
+        a.pop("kernel_seconds"), b.pop("kernel_seconds")
+        assert a == b
+    for name in decoders:
+        np.testing.assert_array_equal(d_mem[name].states, d_str[name].states)
+    # the evaluation output holds the scenario's scores in the score-cache format
+    _write_outputs(tmp_path, streamed, d_str, t_str)
+    back = load_scores(tmp_path / "s2-h10-scores.npz", bank=bank)
+    np.testing.assert_array_equal(back.arrays.c4_loss, streamed.scored.arrays.c4_loss)

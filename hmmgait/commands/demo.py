@@ -50,7 +50,7 @@ def run(args) -> int:
         print(f"[demo] scenario {scen}" + (f" h={height:g} m" if height else "") +
               (f", first {frames} frames" if frames else ""))
         prepared = prepare_scenario(scen, height=height, seed=args.seed + 100, frames=frames,
-                                    progress=progress)
+                                    progress=progress, bank=bank)
         recs, decs, trajs = decode_and_score(prepared, bank, decoders, seed=args.seed)
         records += recs
         _write_outputs(out, prepared, decs, trajs)

@@ -93,6 +93,7 @@ def run(args) -> int:
     for scen in scenarios:
         for h in heights:
             prepared = prepare_scenario(scen, height=h, seed=args.seed, frames=args.frames,
+                                        bank=bank,
                                         perspective=args.perspective, progress=progress)
             recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
                                                  init_state=init_state, seed=args.seed)
@@ -141,6 +142,11 @@ def _write_outputs(out: Path, prepared, decodings, trajectories):
     out.mkdir(parents=True, exist_ok=True)
     for name, dec in decodings.items():
         write_decode_csv(out / f"{tag}-{name}.csv", dec, trajectories[name])
+    if getattr(prepared, "scored", None) is not None:     # the score cache's format
+        from hmmgait.scorefile import save_scores
+
+        save_scores(out / f"{tag}-scores.npz", prepared.scored,
+                    bank_id=prepared.scored.info["bank"])
     true = prepared.true_states
     true_xy = np.stack([prepared.labels["x"], prepared.labels["y"]], 1)
     plot_comparison(out / f"{tag}-decoders.png", true, true_xy, decodings, trajectories,
