@@ -91,8 +91,11 @@ def _assemble(segs, numbers, params: SegmentParams, features) -> FeatureSet:
         if got.ndim != 2 or got.shape[0] != present.size:
             raise ValueError(f"feature extractor returned shape {got.shape} for "
                              f"{present.size} silhouettes")
-        feats = np.zeros((T, got.shape[1]))
-        feats[present] = got
+        if present.size == T:          # nothing missing: no second (T, D) copy
+            feats = got
+        else:
+            feats = np.zeros((T, got.shape[1]))
+            feats[present] = got
     else:                       # nothing observed: keep the feature width where known
         feats = np.zeros((T, hog_length(shape) if features == "hog" else 0))
     return FeatureSet(features=feats, missing=missing, silhouettes=images >= 128,

@@ -41,9 +41,16 @@ def train_bank_on_preset(out_dir, seed: int = 0, frames: int | None = None, feat
     fs = features_from_masks(data.masks, params, progress=progress)
     keep = ~fs.missing
     states = data.labels["state"][keep]
+    del data                    # the full-frame masks (≈ 0.9 GB) are not needed to fit
+    # float32 features: the fitted weights are float32 too, which halves the
+    # bank's memory (the C64 alone has 2016 × 32292 weights)
+    import numpy as np
+    X = fs.features[keep].astype(np.float32)
+    fs = None
     log(f"[train] fitting C64 + 64 C4 on {int(keep.sum())} samples…")
     t1 = time.perf_counter()
-    bank = ClassifierBank().fit(fs.features[keep], states, seed=seed, progress=progress)
+    bank = ClassifierBank().fit(X, states, seed=seed, progress=progress)
+    del X
     fit_s = time.perf_counter() - t1
     save_bank(bank, out_dir, describe_features(features, params))
     report = {"samples": int(keep.sum()), "dropped": int((~keep).sum()),

@@ -1,0 +1,1 @@
+"""Benchmarks behind ``hmmgait bench``: each module's run(quick) returns a flat dict of figures."""

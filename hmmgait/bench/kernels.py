@@ -1,0 +1,137 @@
+"""The HMM kernels on the paper's problem size (64 states, a 1652-frame
+video: Scenario 3), against hmmlearn and dynamax on the same scores.
+
+* Viterbi and forward–backward (posterior marginals + log-likelihood):
+  hmmgait's JAX kernels (compile excluded) against the faster of hmmlearn's
+  two implementations ("log" and "scaling", dense 64×64 transitions with
+  zeros off the graph) and against dynamax (``hmm_posterior_mode``,
+  ``hmm_smoother``, jit-compiled, dense);
+* ``batch.frames_per_s``: batched JAX Viterbi over many padded videos;
+* ``pf_heading.particles_1000.frames_per_s``: the continuous particle filter.
+
+Every time is the best of N runs; a ratio > 1 means hmmgait is faster.
+Kernel names follow hmmgait.decode.kernels_jax as of this writing.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from hmmgait.bench._timing import best_of
+
+
+def _problem(T: int, seed: int = 0):
+    from hmmgait.decode.hmm import GraphTransitions
+    from hmmgait.states import StateSpace
+
+    ss = StateSpace()
+    rng = np.random.default_rng(seed)
+    tr = GraphTransitions()
+    s = [int(rng.integers(64))]
+    row = tr.row()
+    for _ in range(T - 1):          # a noisy walk along the graph, like calibrated C64 scores
+        s.append(int(ss.successors[s[-1], rng.choice(4, p=row)]))
+    emit = rng.normal(size=(T, 64))
+    emit[np.arange(T), s] += 2.0
+    emit -= np.log(np.exp(emit).sum(1, keepdims=True))
+    return ss, tr, emit
+
+
+def _hmmlearn(emit, A, pi, implementation):
+    from hmmlearn.base import BaseHMM
+
+    class FixedEmissionHMM(BaseHMM):
+        """Per-frame log-likelihoods given: observation t is frame t."""
+
+        def _compute_log_likelihood(self, X):
+            return emit[X[:, 0].astype(int)]
+
+        def _get_n_fit_scalars_per_param(self):
+            return {}
+
+        def _init(self, X, lengths=None):
+            pass
+
+        def _check(self):
+            pass
+
+    m = FixedEmissionHMM(n_components=A.shape[0], implementation=implementation)
+    m.startprob_, m.transmat_ = pi, A
+    return m
+
+
+def run(quick: bool = False) -> dict:
+    import jax
+
+    from hmmgait.decode import kernels_jax as KJ
+
+    T = 1652
+    repeat = 3 if quick else 10
+    ss, tr, emit = _problem(T)
+    succ, lt = ss.successors, tr.log_probs(ss)
+    li = np.full(64, -np.log(64))
+    A, pi = tr.matrix(ss), np.exp(li)
+    out = {"kernels.frames": T, "kernels.states": 64}
+    block = jax.block_until_ready
+
+    block(KJ.viterbi(succ, lt, emit, None, li))
+    block(KJ.marginals(succ, lt, emit, None, li))
+    t_vit, (path, _) = best_of(lambda: block(KJ.viterbi(succ, lt, emit, None, li)), repeat)
+    t_fb, (post, _) = best_of(lambda: block(KJ.marginals(succ, lt, emit, None, li)), repeat)
+    out["viterbi.ms"], out["forward_backward.ms"] = 1e3 * t_vit, 1e3 * t_fb
+
+    try:
+        X = np.arange(T)[:, None]
+        best_v = best_f = np.inf
+        for impl in ("log", "scaling"):
+            m = _hmmlearn(emit, A, pi, impl)
+            tv, (_, h_path) = best_of(lambda: m.decode(X, algorithm="viterbi"), repeat)
+            tf, (_, h_post) = best_of(lambda: m.score_samples(X), repeat)
+            best_v, best_f = min(best_v, tv), min(best_f, tf)
+        out["viterbi.speedup_vs_hmmlearn"] = best_v / t_vit
+        out["forward_backward.speedup_vs_hmmlearn"] = best_f / t_fb
+        out["viterbi.same_path_as_hmmlearn"] = bool(np.array_equal(np.asarray(path), h_path))
+        out["forward_backward.max_diff_vs_hmmlearn"] = float(np.abs(np.asarray(post)
+                                                                    - h_post).max())
+    except ImportError as exc:
+        out["viterbi.speedup_vs_hmmlearn"] = out["forward_backward.speedup_vs_hmmlearn"] = None
+        out["hmmlearn.reason"] = f"hmmlearn not installed ({exc})"
+
+    try:
+        from dynamax.hidden_markov_model.inference import hmm_posterior_mode, hmm_smoother
+
+        dv, ds = jax.jit(hmm_posterior_mode), jax.jit(hmm_smoother)
+        args = (pi, A, emit)
+        block(dv(*args))
+        block(ds(*args).smoothed_probs)
+        tv, d_path = best_of(lambda: block(dv(*args)), repeat)
+        tf, d_post = best_of(lambda: block(ds(*args).smoothed_probs), repeat)
+        out["viterbi.speedup_vs_dynamax"] = tv / t_vit
+        out["forward_backward.speedup_vs_dynamax"] = tf / t_fb
+        out["viterbi.same_path_as_dynamax"] = bool(np.array_equal(np.asarray(path),
+                                                                  np.asarray(d_path)))
+    except ImportError as exc:
+        out["viterbi.speedup_vs_dynamax"] = out["forward_backward.speedup_vs_dynamax"] = None
+        out["dynamax.reason"] = f"dynamax not installed ({exc})"
+
+    videos = 32 if quick else 256
+    rng = np.random.default_rng(1)
+    lengths = rng.integers(T // 2, T + 1, size=videos)
+    lengths[0] = T
+    e = np.stack([_problem(T, 2 + b)[2] for b in range(4)])
+    batch = e[np.arange(videos) % 4]
+    block(KJ.viterbi_batch(succ, lt, batch, None, li, lengths))
+    tb, _ = best_of(lambda: block(KJ.viterbi_batch(succ, lt, batch, None, li, lengths)),
+                    2 if quick else 3)
+    out["batch.videos"] = videos
+    out["batch.frames_per_s"] = float(lengths.sum() / tb)
+
+    from hmmgait.decode.particle_heading import heading_filter
+    from hmmgait.decode.scores import ArrayScores
+
+    from scipy.special import log_softmax
+    E = ArrayScores(c64_log_proba=log_softmax(emit, axis=1)).emission_log_probs()
+    heading_filter(E[:50], n_particles=1000)
+    tp, _ = best_of(lambda: heading_filter(E, n_particles=1000), 1 if quick else 3)
+    out["pf_heading.particles_1000.frames_per_s"] = T / tp
+    out["jax.version"] = jax.__version__
+    return out
