@@ -322,8 +322,8 @@ def test_random_bytes_silhouettes_npz(tmp_path):
 
 
 def test_bench_json_checked_before_running(afile, monkeypatch, capsys):
-    monkeypatch.setattr("hmmgait.commands.bench.subprocess.run", _tripwire)
-    rc, err = run_cli(["bench", "--json", str(afile / "b.json"), "--only", "synth"], capsys)
+    monkeypatch.setattr("hmmgait.commands.bench._run_module", _tripwire)
+    rc, err = run_cli(["bench", "--json", str(afile / "b.json"), "--only", "kernels"], capsys)
     assert_one_line_error(rc, err, "bench", "--json", "is a file, not a folder")
 
 

@@ -1,72 +1,94 @@
-"""``hmmgait bench``: run the benchmark scripts in ``benchmarks/`` and merge
-their JSON into one report.
+"""``hmmgait bench [--quick] [--json FILE]``: every benchmark of
+:mod:`hmmgait.bench`, merged into one flat record of figures.
 
-The scripts live beside the package in a source checkout (they are not
-installed); each takes ``--json FILE``.  Figures are ratios measured in one
-run (ours against a baseline), because these machines are shared.
+Each module's ``run(quick)`` returns a flat dict (units in the key names);
+speed figures are ratios against a baseline timed in the same run, because
+these machines are shared.  A module that fails is reported and its keys
+are missing; the exit code is then 1.
 """
 from __future__ import annotations
 
 import json
-from pathlib import Path
-import subprocess
-import sys
-import tempfile
+import platform
 import time
 
-BENCH_DIR = Path(__file__).resolve().parents[2] / "benchmarks"
+MODULES = ("front_end", "pipeline", "kernels", "train", "memory")
 
 
 def add_arguments(p):
-    p.add_argument("--json", help="write the merged results here")
-    p.add_argument("--only", help="comma-separated benchmark names (e.g. decoders,particle)")
+    p.add_argument("--quick", action="store_true",
+                   help="short runs (about a minute); memory runs are skipped (null)")
+    p.add_argument("--json", help="write the figures here")
+    p.add_argument("--only", help=f"comma-separated benchmarks ({', '.join(MODULES)})")
     p.add_argument("--list", action="store_true", help="list the benchmarks and exit")
 
 
-def _scripts():
-    if not BENCH_DIR.is_dir():
-        raise FileNotFoundError(f"benchmark scripts not found at {BENCH_DIR}: `hmmgait bench` "
-                                "runs from a source checkout (pip install -e .)")
-    return {p.stem.removeprefix("bench_"): p for p in sorted(BENCH_DIR.glob("bench_*.py"))}
+def _run_module(name: str, quick: bool) -> dict:
+    import importlib
+
+    return importlib.import_module(f"hmmgait.bench.{name}").run(quick)
+
+
+def machine() -> dict:
+    import os
+
+    import numpy as np
+
+    info = {"machine.platform": platform.platform(), "machine.processor": platform.processor()
+            or platform.machine(), "machine.cpus": os.cpu_count(),
+            "machine.python": platform.python_version(), "machine.numpy": np.__version__}
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    info["machine.cpu_model"] = line.split(":", 1)[1].strip()
+                    break
+        with open("/proc/loadavg") as f:
+            info["machine.load_average_1min"] = float(f.read().split()[0])
+    except OSError:
+        pass
+    return info
 
 
 def run(args) -> int:
-    scripts = _scripts()
     if args.list:
-        for name, path in scripts.items():
-            print(f"{name:12s} {path}")
+        for name in MODULES:
+            print(name)
         return 0
     if args.json:
         from hmmgait.commands._checks import output_file
 
         output_file(args.json, "--json")    # before minutes of benchmarks, not after
-    names = list(scripts)
+    names = list(MODULES)
     if args.only:
         names = [n.strip() for n in args.only.split(",") if n.strip()]
-        unknown = [n for n in names if n not in scripts]
+        unknown = [n for n in names if n not in MODULES]
         if unknown:
-            raise ValueError(f"unknown benchmark(s) {', '.join(unknown)}; available: "
-                             f"{', '.join(scripts)}")
-    results, failed = {}, []
-    with tempfile.TemporaryDirectory() as tmp:
-        for name in names:
-            out = Path(tmp) / f"{name}.json"
-            print(f"[bench] {name} …", flush=True)
-            t0 = time.perf_counter()
-            proc = subprocess.run([sys.executable, str(scripts[name]), "--json", str(out)],
-                                  capture_output=True, text=True)
-            if proc.returncode != 0 or not out.exists():
-                failed.append(name)
-                print(f"[bench] {name} failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}",
-                      file=sys.stderr)
-                continue
-            results[name] = json.loads(out.read_text())
-            print(f"[bench] {name} done in {time.perf_counter() - t0:.0f} s")
-    text = json.dumps({"benchmarks": results, "failed": failed}, indent=1)
+            raise ValueError(f"--only: unknown benchmark(s) {', '.join(unknown)}; available: "
+                             f"{', '.join(MODULES)}")
+    figures = {"bench.quick": bool(args.quick), **machine()}
+    failed = []
+    for name in names:
+        print(f"[bench] {name} …", flush=True)
+        t0 = time.perf_counter()
+        try:
+            got = _run_module(name, args.quick)
+        except Exception as exc:            # one broken benchmark must not hide the others
+            failed.append(name)
+            figures[f"{name}.error"] = f"{type(exc).__name__}: {exc}"
+            print(f"[bench] {name} failed: {exc}", flush=True)
+            continue
+        figures.update(got)
+        figures[f"bench.{name}.seconds"] = time.perf_counter() - t0
+        print(f"[bench] {name} done in {time.perf_counter() - t0:.0f} s", flush=True)
+    figures["bench.failed"] = failed
+    text = json.dumps(figures, indent=1)
     if args.json:
+        from pathlib import Path
+
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(text)
-        print(f"[bench] results: {args.json}")
+        Path(args.json).write_text(text + "\n")
+        print(f"[bench] figures: {args.json}")
     else:
         print(text)
     return 1 if failed else 0
