@@ -17,8 +17,8 @@ import numpy as np
 
 from hmmgait.progress import progress as progress_bar
 from hmmgait.vision.hog import hog_length, hog_matlab
-from hmmgait.vision.segment import (Segmentation, SegmentParams, segment_frame, segment_mask,
-                                    segment_video)
+from hmmgait.vision.segment import (Segmentation, SegmentParams, _segment_mask, segment_frame,
+                                    segment_mask, segment_video)
 
 
 @dataclass(frozen=True)
@@ -157,13 +157,24 @@ def features_from_masks(masks, params: SegmentParams = SegmentParams(), features
     """FeatureSet from full-frame ground-truth person masks (T, H, W) bool
     (training on the synthetic benchmark); same steps as for frames after
     thresholding."""
+    from hmmgait.synth.result import CroppedMasks
     from hmmgait.vision.perspective import warp_mask
 
-    m = np.asarray(masks)
+    if isinstance(masks, CroppedMasks) and homography is None and params.roi is None:
+        # the person's box with room for the smoothing margin: outside it the
+        # mask is all False, so segmenting it gives the whole frame's result
+        pad = int(params.margin) + 2
+        segs = []
+        for t in progress_bar(range(len(masks)), len(masks), "silhouettes", progress):
+            sub, r0, c0 = masks.region(t, pad)
+            segs.append(_segment_mask(sub, params, r0, c0))
+        return _assemble(segs, np.arange(1, len(segs) + 1), params, features)
+    m = masks if isinstance(masks, CroppedMasks) else np.asarray(masks)
     if m.ndim != 3:
         raise ValueError(f"masks must be (T, H, W), got shape {m.shape}")
     segs = [segment_mask(warp_mask(mk, homography) if homography is not None else mk, params)
-            for mk in progress_bar(m.astype(bool), len(m), "silhouettes", progress)]
+            for mk in progress_bar(iter(m) if isinstance(m, CroppedMasks) else m.astype(bool),
+                                   len(m), "silhouettes", progress)]
     return _assemble(segs, np.arange(1, len(segs) + 1), params, features)
 
 

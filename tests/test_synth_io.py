@@ -36,7 +36,7 @@ def test_folder_layout_and_header(s2_small):
     assert np.asarray(cam["K"]).shape == (3, 3) and cam["image_size"] == [1280, 720]
     assert np.asarray(cam["positions"]).shape == (6, 3)       # drifting UAV: per frame
     with np.load(out / "silhouettes.npz", allow_pickle=False) as d:
-        assert set(d.files) == {"packed", "shape"}
+        assert set(d.files) == {"boxes", "bits", "shape"}      # person boxes + crops
 
 
 def test_write_read_roundtrip_is_identical(s2_small, tmp_path):
@@ -166,3 +166,59 @@ def test_in_memory_camera_equals_the_read_back_one(s2_small):
         else:
             assert back.camera[k] == v, k
     assert res.camera["image_size"] == (1280, 720)
+
+
+def _blobs(T=5, shape=(120, 200)):
+    rng = np.random.default_rng(7)
+    m = np.zeros((T,) + shape, bool)
+    for t in range(T):
+        r, c = rng.integers(0, shape[0] - 40), rng.integers(0, shape[1] - 20)
+        m[t, r:r + 40, c:c + 12] = True
+        m[t, r + 30:r + 40, c + 14:c + 18] = True          # a second, separate blob
+    m[1] = False                                             # an empty frame
+    m[2, -30:, -10:] = True                                  # touching the frame's corner
+    return m
+
+
+def test_cropped_masks_store_boxes_and_give_back_full_frames(tmp_path):
+    from hmmgait.synth.io import read_masks, write_masks
+    from hmmgait.synth.result import CroppedMasks
+
+    m = _blobs()
+    cm = CroppedMasks.from_array(m)
+    assert cm.shape == m.shape and len(cm) == 5 and cm.nbytes < m.nbytes / 5
+    np.testing.assert_array_equal(np.asarray(cm), m)
+    np.testing.assert_array_equal(cm[3], m[3])
+    np.testing.assert_array_equal(np.asarray(cm[1:4]), m[1:4])
+    np.testing.assert_array_equal(cm.any(axis=(1, 2)), m.any(axis=(1, 2)))
+    np.testing.assert_array_equal(cm.sum(axis=(1, 2)), m.sum(axis=(1, 2)))
+    assert tuple(cm.boxes[1]) == (0, 0, 0, 0)
+    write_masks(tmp_path / "s.npz", cm)
+    back = read_masks(tmp_path / "s.npz")
+    np.testing.assert_array_equal(np.asarray(back), m)
+    with np.load(tmp_path / "s.npz") as d:
+        assert "boxes" in d.files and "packed" not in d.files
+
+
+def test_masks_in_the_earlier_full_frame_format_are_still_read(tmp_path):
+    import zipfile
+
+    from hmmgait.synth.io import read_masks
+
+    m = _blobs()
+    np.savez(tmp_path / "old.npz", packed=np.packbits(m, axis=-1), shape=np.array(m.shape))
+    assert zipfile.is_zipfile(tmp_path / "old.npz")
+    np.testing.assert_array_equal(np.asarray(read_masks(tmp_path / "old.npz")), m)
+
+
+def test_training_features_from_cropped_masks_equal_full_frame_ones():
+    from hmmgait.pipeline import features_from_masks
+    from hmmgait.synth.result import CroppedMasks
+
+    m = _blobs()
+    full = features_from_masks(m, progress=False)
+    crop = features_from_masks(CroppedMasks.from_array(m), progress=False)
+    np.testing.assert_array_equal(full.missing, crop.missing)
+    assert full.missing[1] and not full.missing[2]
+    np.testing.assert_array_equal(full.features, crop.features)
+    assert full.bboxes == crop.bboxes

@@ -2,7 +2,7 @@
 
     DIR/
       frames/frame000001.png …   RGB frames (absent for masks-only folders)
-      silhouettes.npz            packed (T, H, W) bool masks (np.packbits along W)
+      silhouettes.npz            (T, H, W) bool masks as person boxes + packed crops
       labels.csv                 frame,pose,view,state,label,x,y,heading_deg,phase
       camera.json                K, image_size, position+rotation or positions+rotations
       meta.json                  fps and the scenario's info (subjects, violation rate, …)
@@ -92,18 +92,28 @@ def _jsonable(obj):
     return obj
 
 
-def write_masks(path, masks: np.ndarray) -> None:
-    """Save (T, H, W) bool masks as an .npz (``packed`` bits along W, ``shape``).
+def write_masks(path, masks) -> None:
+    """Save (T, H, W) bool masks as an .npz: each frame's person box and the
+    mask inside it (arrays ``shape`` (3,), ``boxes`` (T, 4) row0, col0, rows,
+    cols, ``bits``: the crops' pixels, row-major, concatenated and packed).
 
-    Written through :mod:`zipfile` with a fixed timestamp so the same masks
-    give the same bytes (``np.savez_compressed`` stamps the current time).
+    A 720p frame's full mask is 115 KB packed; its crop is a few hundred
+    bytes.  Written through :mod:`zipfile` with a fixed timestamp so the same
+    masks give the same bytes (``np.savez_compressed`` stamps the current time).
     """
     import io as _io
     import zipfile
-    masks = np.asarray(masks)
-    if masks.dtype != bool or masks.ndim != 3:
-        raise HmmgaitError(f"masks must be a (T, H, W) bool array, got {masks.dtype} {masks.shape}")
-    arrays = {"packed": np.packbits(masks, axis=-1), "shape": np.asarray(masks.shape, np.int64)}
+
+    from hmmgait.synth.result import CroppedMasks
+
+    if not isinstance(masks, CroppedMasks):
+        m = np.asarray(masks)
+        if m.dtype != bool or m.ndim != 3:
+            raise HmmgaitError(f"masks must be a (T, H, W) bool array, got {m.dtype} {m.shape}")
+        masks = CroppedMasks.from_array(m)
+    flat = [c.ravel() for c in masks.crops]
+    bits = np.packbits(np.concatenate(flat)) if flat else np.zeros(0, np.uint8)
+    arrays = {"shape": np.asarray(masks.shape, np.int64), "boxes": masks.boxes, "bits": bits}
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=6) as zf:
         for name, arr in arrays.items():
             buf = _io.BytesIO()
@@ -113,22 +123,48 @@ def write_masks(path, masks: np.ndarray) -> None:
             zf.writestr(info, buf.getvalue())
 
 
-def read_masks(path) -> np.ndarray:
+def read_masks(path):
+    """The masks of a silhouettes file as a :class:`~hmmgait.synth.result.CroppedMasks`
+    (also reads the earlier full-frame format: ``packed`` bits along W)."""
+    from hmmgait.synth.result import CroppedMasks
+
     path = Path(path)
     if path.is_file() and not zipfile.is_zipfile(path):
         raise HmmgaitError(f"{path}: not an .npz archive (expected the silhouettes file "
-                           f"`hmmgait synth` writes, with arrays 'packed' and 'shape')")
+                           f"`hmmgait synth` writes, with arrays 'boxes', 'bits' and 'shape')")
     try:
         with np.load(path, allow_pickle=False) as d:
-            packed, shape = d["packed"], tuple(int(v) for v in d["shape"])
+            shape = tuple(int(v) for v in d["shape"])
+            if "boxes" in d.files:
+                boxes, bits, packed = d["boxes"], d["bits"], None
+            else:
+                boxes = bits = None
+                packed = d["packed"]
     except (OSError, KeyError, ValueError) as exc:
-        raise HmmgaitError(f"{path}: not a silhouettes file (expected arrays 'packed' and "
-                           f"'shape'; {exc})") from None
-    if len(shape) != 3 or packed.shape[:2] != shape[:2]:
-        raise HmmgaitError(f"{path}: packed masks {packed.shape} do not match shape {shape}")
-    out = np.empty(shape, dtype=bool)
-    for i in range(0, shape[0], 64):      # chunks keep the uint8 temporary small
-        out[i:i + 64] = np.unpackbits(packed[i:i + 64], axis=-1, count=shape[2]).view(bool)
+        raise HmmgaitError(f"{path}: not a silhouettes file (expected arrays 'boxes', 'bits' "
+                           f"and 'shape'; {exc})") from None
+    if len(shape) != 3:
+        raise HmmgaitError(f"{path}: masks shape {shape} is not (T, H, W)")
+    out = CroppedMasks(shape[0], shape[1:])
+    if packed is not None:                # the earlier format: full frames
+        if packed.shape[:2] != shape[:2]:
+            raise HmmgaitError(f"{path}: packed masks {packed.shape} do not match shape {shape}")
+        for t in range(shape[0]):
+            out[t] = np.unpackbits(packed[t], axis=-1, count=shape[2]).view(bool)
+        return out
+    if boxes.shape != (shape[0], 4):
+        raise HmmgaitError(f"{path}: boxes {boxes.shape} do not match {shape[0]} masks")
+    sizes = boxes[:, 2] * boxes[:, 3]
+    H, W = shape[1:]
+    bad = (boxes < 0).any(axis=1) | (boxes[:, 0] + boxes[:, 2] > H) | (boxes[:, 1] + boxes[:, 3] > W)
+    if bad.any() or int(sizes.sum()) > bits.size * 8:
+        raise HmmgaitError(f"{path}: person boxes do not fit the {H}×{W} frames or the stored "
+                           "pixels (damaged file)")
+    flat = np.unpackbits(bits, count=int(sizes.sum())).view(bool)
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    for t in range(shape[0]):
+        r0, c0, h, w = (int(v) for v in boxes[t])
+        out.set_crop(t, (r0, c0, h, w), flat[offsets[t]:offsets[t + 1]].reshape(h, w))
     return out
 
 
