@@ -110,10 +110,11 @@ def save_scores(path, scored, bank=None, bank_id: str | None = None, info: dict 
             "c4_learners": int(a.c4_learners),
             "c64_learners": None if a.c64_learners is None else int(a.c64_learners),
             "reasons": list(scored.reasons), "info": {**scored.info, **(info or {})}}
-    arrays = {"c4_loss": a.c4_loss, "c4_log_proba": a.c4_log_proba,
-              "class_log_prior": a.class_log_prior, "missing": a.missing,
+    arrays = {"class_log_prior": a.class_log_prior, "missing": a.missing,
               "frame_numbers": scored.frame_numbers, "bboxes": boxes,
               "meta": np.frombuffer(json.dumps(meta, default=_json_default).encode(), np.uint8)}
+    if a.c4_log_proba is not None:
+        arrays["c4_loss"], arrays["c4_log_proba"] = a.c4_loss, a.c4_log_proba
     if a.c64_log_proba is not None:
         arrays["c64_loss"], arrays["c64_log_proba"] = a.c64_loss, a.c64_log_proba
     path = Path(path)
@@ -189,19 +190,24 @@ def load_scores(path, bank=None, bank_id: str | None = None, check_code: bool = 
         raise ScoreFileError(f"{path}: scored by another classifier bank (fingerprint "
                              f"{meta.get('bank')}, the models given have {bank_id}): score "
                              "the video with these models, or decode without --models")
-    want = ["c4_loss", "c4_log_proba", "class_log_prior", "missing", "frame_numbers", "bboxes"]
+    want = ["class_log_prior", "missing", "frame_numbers", "bboxes"]
     try:
         with np.load(path, allow_pickle=False) as d:
             got = {k: d[k] for k in want}
-            has_c64 = "c64_log_proba" in d.files
+            has_c64, has_c4 = "c64_log_proba" in d.files, "c4_log_proba" in d.files
             if has_c64:
                 got["c64_loss"], got["c64_log_proba"] = d["c64_loss"], d["c64_log_proba"]
+            if has_c4:
+                got["c4_loss"], got["c4_log_proba"] = d["c4_loss"], d["c4_log_proba"]
+            if not (has_c4 or has_c64):
+                raise KeyError("neither C4 nor C64 scores")
     except (KeyError, ValueError, OSError, zipfile.BadZipFile) as exc:
         raise ScoreFileError(f"{path}: damaged score file ({exc})") from None
     T = got["missing"].shape[0]
     S = got["class_log_prior"].shape[0]
-    shapes = {"c4_loss": (T, S, 4), "c4_log_proba": (T, S, 4), "frame_numbers": (T,),
-              "bboxes": (T, 4)}
+    shapes = {"frame_numbers": (T,), "bboxes": (T, 4)}
+    if has_c4:
+        shapes.update(c4_loss=(T, S, 4), c4_log_proba=(T, S, 4))
     if has_c64:
         shapes.update(c64_loss=(T, S), c64_log_proba=(T, S))
     for k, shape in shapes.items():
@@ -211,7 +217,7 @@ def load_scores(path, bank=None, bank_id: str | None = None, check_code: bool = 
     reasons = list(meta.get("reasons") or [None] * T)
     if len(reasons) != T:
         raise ScoreFileError(f"{path}: {len(reasons)} reasons for {T} frames")
-    arrays = ScoreArrays(c4_loss=got["c4_loss"], c4_log_proba=got["c4_log_proba"],
+    arrays = ScoreArrays(c4_loss=got.get("c4_loss"), c4_log_proba=got.get("c4_log_proba"),
                          c64_loss=got.get("c64_loss"), c64_log_proba=got.get("c64_log_proba"),
                          class_log_prior=got["class_log_prior"],
                          missing=got["missing"].astype(bool),

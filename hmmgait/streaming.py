@@ -35,7 +35,8 @@ class ScoreArrays:
 
     Attributes
     ----------
-    c4_loss, c4_log_proba : (T, S, 4) float64 — successor order; 0 on missing frames.
+    c4_loss, c4_log_proba : (T, S, 4) float64 — successor order; 0 on missing frames;
+        None when only the C64 was asked for (HMM decoders need nothing else).
     c64_loss, c64_log_proba : (T, S) float64 or None (a bank without C64).
     class_log_prior : (S,) float64
     missing : (T,) bool
@@ -43,8 +44,8 @@ class ScoreArrays:
     c64_learners : int or None — binary learners of the C64.
     """
 
-    c4_loss: np.ndarray
-    c4_log_proba: np.ndarray
+    c4_loss: np.ndarray | None
+    c4_log_proba: np.ndarray | None
     c64_loss: np.ndarray | None
     c64_log_proba: np.ndarray | None
     class_log_prior: np.ndarray
@@ -155,15 +156,18 @@ def _featurise(fn, images: np.ndarray) -> np.ndarray:
     return got
 
 
-def _score_rows(bank, feats: np.ndarray, present: np.ndarray) -> dict:
+def _score_rows(bank, feats: np.ndarray, present: np.ndarray, c4: bool = True) -> dict:
     """Score rows of one chunk (the same bank calls as ``precompute_scores``)."""
     n, S = present.size, bank.state_space.n_states
     idx = np.flatnonzero(present)
-    rows = {"c4_loss": np.zeros((n, S, 4)), "c4_log_proba": np.zeros((n, S, 4))}
+    rows = {}
+    if c4:
+        rows = {"c4_loss": np.zeros((n, S, 4)), "c4_log_proba": np.zeros((n, S, 4))}
     if bank.has_c64:
         rows["c64_loss"], rows["c64_log_proba"] = np.zeros((n, S)), np.zeros((n, S))
     if idx.size:
-        rows["c4_loss"][idx], rows["c4_log_proba"][idx] = bank.c4_scores(feats)
+        if c4:
+            rows["c4_loss"][idx], rows["c4_log_proba"][idx] = bank.c4_scores(feats)
         if bank.has_c64:
             rows["c64_loss"][idx], rows["c64_log_proba"][idx] = bank.c64_scores(feats)
     return rows
@@ -273,7 +277,7 @@ def _segmented(src, params, homography, features, workers: int, batch: int):
 def score_frames(source, bank, params: SegmentParams = SegmentParams(), homography=None,
                  features="hog", chunk: int = 256, workers: int = 1, progress: bool = True,
                  skip_bad_frames: bool = False, keep_images="last",
-                 blas_threads: int | None = 1) -> ScoredVideo:
+                 blas_threads: int | None = 1, c4: bool = True) -> ScoredVideo:
     """Score every frame of ``source`` with ``bank`` without keeping features.
 
     Parameters
@@ -288,6 +292,8 @@ def score_frames(source, bank, params: SegmentParams = SegmentParams(), homograp
         featurise frames; 1 does everything in this process.
     skip_bad_frames : bool — unreadable frames become missing observations.
     keep_images : "last", "all" or None — which HOG input images to keep.
+    c4 : bool — also score the 64 C4s (False: the C64 only, enough for the
+        HMM decoders and ``c64``; refused for a bank without C64).
     blas_threads : int or None
         BLAS threads for the bank's matrix products (None: the library's
         default).  One by default: on a busy 2-core machine multi-threaded
@@ -305,6 +311,8 @@ def score_frames(source, bank, params: SegmentParams = SegmentParams(), homograp
         raise ValueError(f"workers must be ≥ 1, got {workers}")
     if int(chunk) < 1:
         raise ValueError(f"chunk must be ≥ 1, got {chunk}")
+    if not c4 and not bank.has_c64:
+        raise ValueError("this bank has no C64: its C4s must be scored (c4=True)")
     src = open_frames(source, skip_bad_frames=skip_bad_frames)
     try:
         total = len(src)
@@ -320,11 +328,11 @@ def score_frames(source, bank, params: SegmentParams = SegmentParams(), homograp
              else threadpool_limits(limits=int(blas_threads), user_api="blas"))
     with limit:
         return _score_loop(src, source, bank, params, homography, features, chunk, workers,
-                           progress, skip_bad_frames, keep_images, total, fn)
+                           progress, skip_bad_frames, keep_images, total, fn, c4)
 
 
 def _score_loop(src, source, bank, params, homography, features, chunk, workers, progress,
-                skip_bad_frames, keep_images, total, fn) -> ScoredVideo:
+                skip_bad_frames, keep_images, total, fn, c4=True) -> ScoredVideo:
     from hmmgait.errors import FrameError
 
     D = bank.n_features
@@ -347,7 +355,7 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
         if feats.shape[0] and feats.shape[1] != D:
             raise ValueError(f"the features have {feats.shape[1]} values per frame but the "
                              f"classifiers expect {D}")
-        rows = _score_rows(bank, feats, present)
+        rows = _score_rows(bank, feats, present, c4=c4)
         rows["missing"] = ~present
         acc.add(rows, present.size)
         pend_imgs.clear(), pend_feats.clear(), pend_present.clear()
@@ -408,6 +416,12 @@ def _params_dict(params: SegmentParams) -> dict:
     from dataclasses import asdict
     d = asdict(params)
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+
+def needs_c4(decoder: str) -> bool:
+    """Whether a registered decoder may ask for C4 scores (only ``c64`` and
+    the ``hmm-*`` decoders are known to need nothing but the C64)."""
+    return not (decoder == "c64" or decoder.startswith("hmm-"))
 
 
 def scored_from_feature_set(fs, bank) -> ScoredVideo:

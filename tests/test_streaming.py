@@ -184,3 +184,20 @@ def test_scenario_scored_while_streaming_gives_the_in_memory_records(bank, tmp_p
     _write_outputs(tmp_path, streamed, d_str, t_str)
     back = load_scores(tmp_path / "s2-h10-scores.npz", bank=bank)
     np.testing.assert_array_equal(back.arrays.c4_loss, streamed.scored.arrays.c4_loss)
+
+
+def test_c64_only_scoring_keeps_no_c4_and_decodes_hmms_alike(bank, folder, tmp_path):
+    from hmmgait.scorefile import load_scores, save_scores
+    from hmmgait.streaming import needs_c4
+
+    full = score_frames(folder, bank, progress=False)
+    lean = score_frames(folder, bank, progress=False, c4=False)
+    assert lean.arrays.c4_loss is None and lean.arrays.c4_log_proba is None
+    np.testing.assert_array_equal(lean.arrays.c64_log_proba, full.arrays.c64_log_proba)
+    assert not needs_c4("hmm-smooth") and needs_c4("dcs") and needs_c4("cond-viterbi")
+    a = decode_scored(full, "hmm-smooth").decoding
+    b = decode_scored(load_scores(save_scores(tmp_path / "c64.npz", lean, bank)),
+                      "hmm-smooth").decoding
+    np.testing.assert_array_equal(a.states, b.states)
+    with pytest.raises(ValueError, match="no C4"):
+        decode_scored(lean, "cond-viterbi")

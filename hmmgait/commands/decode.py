@@ -198,9 +198,13 @@ def run(args) -> int:
         H = _homography(args, source)
         try:
             # streaming: features are dropped once scored (memory flat in the frames)
+            from hmmgait.streaming import needs_c4
+
+            # an HMM decoder needs only the C64: the C4s are neither run nor kept
             scored = score_frames(source, bank, params, homography=H, workers=args.workers,
                                   progress=not args.quiet,
-                                  skip_bad_frames=args.skip_bad_frames)
+                                  skip_bad_frames=args.skip_bad_frames,
+                                  c4=needs_c4(args.decoder) or not getattr(bank, "has_c64", False))
         except FrameError as exc:
             if args.skip_bad_frames:
                 raise
