@@ -46,7 +46,8 @@ def _warn_if_tiny(masks, height) -> None:
 
     if masks is None or not len(masks):
         return
-    area = float(np.median(np.asarray(masks).reshape(len(masks), -1).sum(1)))
+    # per-frame areas without a full-frame (T, H, W) copy (masks are CroppedMasks)
+    area = float(np.median(masks.sum(axis=(1, 2))))
     need = SegmentParams().min_person_pixels
     if area < need:
         print(f"hmmgait synth: warning: the walker covers only {area:.0f} pixels per frame "
