@@ -42,7 +42,7 @@ from hmmgait.synth.body import BodyShape
 from hmmgait.synth.groundtruth import graph_violation_rate, labels_table, transition_summary
 from hmmgait.synth.render import Renderer
 from hmmgait.synth.io import FrameWriter
-from hmmgait.synth.result import FrameStack, SynthResult
+from hmmgait.synth.result import CroppedMasks, FrameStack, SynthResult
 from hmmgait.synth.walker import Motion, Subject, draw_subject, walk_path
 
 FPS = 30.0
@@ -154,7 +154,7 @@ def _render(setup: _Setup, *, seed: int, rgb: bool, out, progress: bool, desc: s
     w, h = camera.image_size
     r = Renderer(camera, _shape(setup.subject), seed=seed, markers_xy=setup.markers,
                  texture_seed=texture_seed)
-    masks = np.zeros((T, h, w), bool)
+    masks = CroppedMasks(T, (h, w))          # person boxes + crops, not (T, H, W)
     # in memory: one preallocated array (no list + stack doubling the peak)
     frames = np.empty((T, h, w, 3), np.uint8) if (rgb and out is None) else None
     written = []
@@ -271,7 +271,7 @@ def _train(seed: int, height: float, n_select, rgb: bool, out, progress: bool) -
     labels["frame"] = np.arange(1, T + 1)
     camera = cam.hovering((0.0, 0.0), height, 30.0, T)
     w, h = camera.image_size
-    masks = np.zeros((T, h, w), bool)
+    masks = CroppedMasks(T, (h, w))          # person boxes + crops, not (T, H, W)
     frames = np.empty((T, h, w, 3), np.uint8) if (rgb and out is None) else None
     written = []
     renderers = {}
