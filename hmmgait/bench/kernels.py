@@ -65,7 +65,7 @@ def run(quick: bool = False) -> dict:
     from hmmgait.decode import kernels_jax as KJ
 
     T = 1652
-    repeat = 3 if quick else 10
+    repeat = 2 if quick else 10
     ss, tr, emit = _problem(T)
     succ, lt = ss.successors, tr.log_probs(ss)
     li = np.full(64, -np.log(64))
@@ -113,7 +113,7 @@ def run(quick: bool = False) -> dict:
         out["viterbi.speedup_vs_dynamax"] = out["forward_backward.speedup_vs_dynamax"] = None
         out["dynamax.reason"] = f"dynamax not installed ({exc})"
 
-    videos = 32 if quick else 256
+    videos = 16 if quick else 256
     rng = np.random.default_rng(1)
     lengths = rng.integers(T // 2, T + 1, size=videos)
     lengths[0] = T

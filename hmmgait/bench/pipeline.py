@@ -29,7 +29,7 @@ def run(quick: bool = False) -> dict:
     from hmmgait.decode.registry import decode
     from hmmgait.vision.segment import SegmentParams
 
-    n = 96 if quick else 400
+    n = 48 if quick else 400
     files, roi = reference_frames()
     bank = random_bank()
     out = {}

@@ -16,7 +16,7 @@ def run(quick: bool = False) -> dict:
     from hmmgait.pipeline import features_from_masks
     from hmmgait.synth.scenarios import generate
 
-    n = 192 if quick else None
+    n = 128 if quick else None
     t0 = time.perf_counter()
     data = generate("train", seed=0, frames=n, rgb=False, progress=False)
     fs = features_from_masks(data.masks, progress=False)
