@@ -7,8 +7,10 @@ a ground path (:mod:`hmmgait.synth.paths`) by the curvilinear map
 planted on the ground (its u does not change while the pelvis moves on at
 speed v = step length × cadence), on straight lines and on curves alike.
 
-Kinematics (phase φ ∈ [0, 1): right-foot strike at 0, left strike at 0.5,
-DESIGN.md):
+Kinematics (phase φ ∈ [0, 1): **left**-foot strike at 0, right strike at
+0.5, DESIGN.md — P1 = left heel strike).  The body is built on the
+internal right-strike cycle c = φ + ½, so the couplings below are stated
+for the right strike:
 
 * feet: stance (fraction β ≈ 0.6 of the cycle) planted, then the heel
   rises and the ankle rolls forward over the forefoot; swing moves the
@@ -40,6 +42,7 @@ JOINT_NAMES = ("left_foot", "right_foot", "left_knee", "right_knee", "left_hip",
                "left_shoulder", "right_shoulder", "head")
 N_JOINTS = 13
 GRAVITY = 9.81
+TURN_LEAN_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -72,6 +75,12 @@ class Subject:
     lateral_sway_m: float = 0.02
     trunk_lean_deg: float = 3.0
     clearance_m: float = 0.05
+    step_width_frac: float = 0.8    # feet's lateral offset from the midline / hip half-width
+    elbow_flex_deg: float = 20.0    # resting elbow flexion (more when walking fast)
+    arm_centre_deg: float = 0.0     # mean forward angle of the upper arm (negative: held back)
+    arm_lead: float = 0.0           # cycles by which the arm swing leads the opposite leg
+    swing_skew: float = 1.0         # < 1: the swing foot moves forward early, lands slowly
+    leg_extension: float = 0.985    # pelvis height / full leg reach in stance (knee flexion)
 
     @property
     def speed(self) -> float:
@@ -124,6 +133,49 @@ def draw_subject(rng: np.random.Generator, *, cadence_range=(100.0, 120.0)) -> S
     )
 
 
+def draw_walker(rng: np.random.Generator, *, speed_range=(0.7, 2.2)) -> Subject:
+    """A random adult walking at a random speed, with gait parameters that follow it.
+
+    Real walkers reach higher speeds with both longer steps and a higher
+    cadence (step length ∝ v^0.7 at a given stature, from ≈ 0.26 × height
+    at 0.7 m/s to ≈ 0.55 × height at 2.2 m/s; cadence ≈ 90–135 steps/min,
+    as measured on the figure-8 capture: 0.58 × height at 123), and at higher
+    speed spend less of the cycle in stance, swing the arms wider with the
+    elbows more bent, lean the trunk further and rotate the pelvis more.
+    Body proportions, build and clothing are drawn as in
+    :func:`draw_subject`, over wider ranges (slim to broad, tight to loose),
+    and so are the step width and each person's deviations from the trends.
+    """
+    base = draw_subject(rng)
+    v = float(rng.uniform(*speed_range))
+    x = (v - 0.7) / 1.5                                   # 0 slow … 1 fast
+    # a 1.75 m adult's comfortable 1.35 m/s; taller people reach a speed with longer steps
+    v_rel = v / (1.35 * base.height / 1.75)
+    step = 0.41 * base.height * v_rel ** 0.7 * float(rng.uniform(0.92, 1.08))
+    sc = base.height / 1.75
+    return replace(
+        base,
+        hip_half_width=float(rng.uniform(0.08, 0.11)) * sc,
+        shoulder_half_width=float(rng.uniform(0.17, 0.23)) * sc,
+        thickness=float(rng.uniform(0.85, 1.35)),
+        looseness=float(rng.uniform(0.0, 0.4)),
+        cadence=60.0 * v / step,
+        step_length=float(step),
+        stance_fraction=float(np.clip(0.64 - 0.06 * x + rng.normal(0, 0.01), 0.55, 0.67)),
+        arm_swing_deg=float(np.clip(12 + 20 * x + rng.normal(0, 5), 5, 40)),
+        elbow_flex_deg=float(np.clip(15 + 35 * x + rng.normal(0, 12), 5, 80)),
+        arm_centre_deg=float(rng.uniform(-15.0, 5.0)),
+        arm_lead=float(rng.uniform(0.0, 0.15)),
+        swing_skew=float(rng.uniform(0.6, 1.0)),
+        leg_extension=float(rng.uniform(0.965, 0.985)),
+        pelvis_rotation_deg=float(np.clip(3 + 6 * x + rng.normal(0, 1.5), 1, 12)),
+        trunk_lean_deg=float(np.clip(2 + 5 * x + rng.normal(0, 1.5), 0, 10)),
+        lateral_sway_m=float(rng.uniform(0.01, 0.035)),
+        clearance_m=float(rng.uniform(0.03, 0.08)),
+        step_width_frac=float(rng.uniform(0.5, 1.3)),
+    )
+
+
 def _minimum_jerk(x):
     x = np.clip(x, 0.0, 1.0)
     return x ** 3 * (10 - 15 * x + 6 * x ** 2)
@@ -144,13 +196,27 @@ def _foot_local(c, subj: Subject):
     stance = c < beta
     u01 = (c - beta) / (1 - beta)
     rolled = roll * _minimum_jerk((c - 0.3) / (beta - 0.3))
+    # swing: real feet move forward early in swing (knee flexed, heel up)
+    # and decelerate through terminal swing; ``swing_skew`` < 1 does that
+    progress = _minimum_jerk(np.clip(u01, 0.0, 1.0) ** subj.swing_skew)
     du = np.where(stance, a - 2 * s * c + rolled,
-                  a - 2 * s * beta + roll + (2 * s - roll) * _minimum_jerk(u01) - 2 * s * (c - beta))
+                  a - 2 * s * beta + roll + (2 * s - roll) * progress - 2 * s * (c - beta))
     heel = heel_lift * _minimum_jerk((c - 0.35) / (beta - 0.35))
     swing_z = heel_lift * (1 - np.clip(u01, 0, 1)) ** 2 + \
         subj.clearance_m * np.sin(np.pi * np.clip(u01, 0, 1) ** 0.75)
     dz = ankle + np.where(stance, heel, swing_z)
     return du, dz
+
+
+def strike_offset(subj: Subject) -> float:
+    """Cycle position (in (−0.5, 0.5]) of the foot's furthest-ahead instant, from its landing.
+
+    :func:`_foot_local` lands the foot at ``c = 0``; the coordinate-based
+    heel strike (furthest ahead of the pelvis) comes slightly earlier.
+    """
+    c = np.linspace(-0.25, 0.25, 2001)
+    du, _ = _foot_local(c, subj)
+    return float(c[int(np.argmax(du))])
 
 
 def _rot_z(angle):
@@ -191,7 +257,14 @@ def local_walk(phase, subj: Subject, curvature=None):
     (T, 13, 3) float64 joints as (du, w, z): forward offset from the pelvis,
     left offset from the path, height.
     """
-    phase = np.asarray(phase, dtype=np.float64)
+    # DESIGN.md: φ = 0 is the LEFT heel strike, taken (as on recorded
+    # motion) where the foot is furthest ahead of the pelvis.  The
+    # kinematics below are written for a right foot landing at 0, so run
+    # them half a cycle on, and shift by the instant the landing foot is
+    # furthest ahead (a little before it lands: the pelvis moves on while
+    # the foot decelerates), so that walker and motion capture share one
+    # definition of the event.
+    phase = np.asarray(phase, dtype=np.float64) + 0.5 + strike_offset(subj)
     T = phase.shape[0]
     kappa = np.zeros(T) if curvature is None else np.asarray(curvature, float)
     H, sc = subj.height, subj.scale
@@ -199,10 +272,10 @@ def local_walk(phase, subj: Subject, curvature=None):
     thigh = (subj.hip_frac - subj.knee_frac) * H
     shank = (subj.knee_frac - subj.ankle_frac) * H
 
-    # feet: right strikes at φ = 0, left at φ = 0.5
+    # feet (internal cycle): right strikes at 0, left at 0.5
     du_r, z_r = _foot_local(phase, subj)
     du_l, z_l = _foot_local(phase + 0.5, subj)
-    foot_w = 0.8 * subj.hip_half_width
+    foot_w = subj.step_width_frac * subj.hip_half_width
     right_foot = np.stack([du_r, np.full(T, -foot_w), z_r], -1)
     left_foot = np.stack([du_l, np.full(T, foot_w), z_l], -1)
 
@@ -214,7 +287,7 @@ def local_walk(phase, subj: Subject, curvature=None):
     hip_off_l = Rz @ np.array([0.0, subj.hip_half_width, 0.0])
     hip_off_r = Rz @ np.array([0.0, -subj.hip_half_width, 0.0])
     leg = thigh + shank
-    z_nominal = subj.ankle_frac * H + 0.985 * leg
+    z_nominal = subj.ankle_frac * H + subj.leg_extension * leg
     # the pelvis may rise only as far as the loaded leg(s) reach — from the
     # foot's strike to the other foot's strike: the walking bob.  In
     # pre-swing the foot rolls onto its toe instead (its ankle rises).
@@ -253,9 +326,11 @@ def local_walk(phase, subj: Subject, curvature=None):
     # arms: left forward at the right strike; elbows flex more when forward
     amp = np.deg2rad(subj.arm_swing_deg)
     arms = []
+    centre = np.deg2rad(subj.arm_centre_deg)
+    arm_phase = 2 * np.pi * (phase + subj.arm_lead)
     for side, sh in ((1.0, left_sh), (-1.0, right_sh)):
-        swing = side * amp * np.cos(two_pi_phi)
-        flex = np.deg2rad(20.0) + np.deg2rad(15.0) * np.maximum(0.0, np.sin(swing))
+        swing = centre + side * amp * np.cos(arm_phase)
+        flex = np.deg2rad(subj.elbow_flex_deg) + np.deg2rad(15.0) * np.maximum(0.0, np.sin(swing))
         abd = np.deg2rad(9.0)
         upper = np.stack([np.sin(swing), np.full(T, side * np.sin(abd)), -np.cos(swing)], -1)
         fore = np.stack([np.sin(swing + flex), np.full(T, side * np.sin(abd)),
@@ -271,8 +346,12 @@ def local_walk(phase, subj: Subject, curvature=None):
 
     joints = np.stack([left_foot, right_foot, left_knee, right_knee, left_hip, right_hip,
                        l_hand, r_hand, l_elbow, r_elbow, left_sh, right_sh, head], 1)
-    # lean into turns about the ground contact: w += z · tan(lean)
-    turn_lean = np.arctan(subj.speed ** 2 * kappa / GRAVITY)
+    # lean into turns about the ground contact: w += z · tan(lean).  Walkers
+    # meet the centripetal demand v²κ mostly by where they put their feet;
+    # the body leans by about half the angle a rigid pendulum would
+    # (tight turns at 2 m/s would otherwise tip it by 20°)
+    turn_lean = np.clip(TURN_LEAN_SHARE * np.arctan(subj.speed ** 2 * kappa / GRAVITY),
+                        -np.deg2rad(10.0), np.deg2rad(10.0))
     joints[..., 1] += joints[..., 2] * np.tan(turn_lean)[:, None]
     return joints
 
@@ -306,7 +385,7 @@ class Motion:
 
 def walk_path(path, subj: Subject, n_frames: int, fps: float = 30.0, *,
               phase0: float = 0.0, start: float = 0.0, in_place: bool = False) -> Motion:
-    """The walker following ``path`` for ``n_frames`` frames.
+    """The walker following ``path`` for ``n_frames`` frames at its own cadence and speed.
 
     Parameters
     ----------
@@ -327,9 +406,28 @@ def walk_path(path, subj: Subject, n_frames: int, fps: float = 30.0, *,
     t = np.arange(n_frames) / float(fps)
     phase = phase0 + subj.cycle_rate * t
     s_pelvis = np.full(n_frames, float(start)) if in_place else start + subj.speed * t
+    return walk_track(path, subj, phase, s_pelvis, fps, in_place=in_place)
+
+
+def walk_track(path, subj: Subject, phase, s_pelvis, fps: float = 30.0, *,
+               in_place: bool = False) -> Motion:
+    """The walker on ``path`` with a given timing: phase (T,) cycles and pelvis arc length (T,) m.
+
+    :func:`walk_path` is the constant-cadence, constant-speed case.  With a
+    recorded timing (phase from a capture's heel strikes, arc length along
+    its pelvis path) the stance foot slides by as much as the recorded
+    stride differs from ``2 × subj.step_length``.
+    """
+    phase = np.asarray(phase, float)
+    s_pelvis = np.asarray(s_pelvis, float)
+    n_frames = phase.shape[0]
+    if n_frames < 1 or s_pelvis.shape != phase.shape:
+        raise ValueError(f"phase and s_pelvis must be (T ≥ 1,) arrays of one length, got "
+                         f"{phase.shape} and {s_pelvis.shape}")
     kappa = np.zeros(n_frames) if in_place else path.curvature(s_pelvis)
     local = local_walk(phase, subj, kappa)
     if in_place:
+        start = float(s_pelvis[0])
         origin = path.point(np.array([start]))[0]
         ang = float(path.heading(np.array([start]))[0])
         fwd = np.array([np.cos(ang), np.sin(ang)])
@@ -363,8 +461,8 @@ def canonical_pose_skeletons(n_poses: int = 8, subject: Subject | None = None) -
     Returns
     -------
     (n_poses, 13, 3) float64 joint positions in metres (DESIGN.md joint
-    order, z up, ground z = 0).  Pose 1 is double support with the right
-    foot in front, pose 5 with the left foot in front.
+    order, z up, ground z = 0).  Pose 1 is double support with the left
+    foot in front (left heel strike), pose 5 with the right foot in front.
     """
     if int(n_poses) < 1:
         raise ValueError(f"n_poses must be ≥ 1, got {n_poses}")
