@@ -29,9 +29,10 @@ class PreparedScenario:
     perspective: str
     features_name: str
     labels: dict
-    feature_set: object            # hmmgait.pipeline.FeatureSet
+    feature_set: object            # hmmgait.pipeline.FeatureSet, or None when scored
     camera: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    scored: object = None          # hmmgait.streaming.ScoredVideo (features not kept)
 
     @property
     def true_states(self) -> np.ndarray:
@@ -39,7 +40,8 @@ class PreparedScenario:
 
     @property
     def missing(self) -> np.ndarray:
-        return np.asarray(self.feature_set.missing, dtype=bool)
+        src = self.scored if self.scored is not None else self.feature_set
+        return np.asarray(src.missing, dtype=bool)
 
 
 #: Elevation of the built-in training preset's camera (h = 10 m, d = 30 m).
@@ -63,9 +65,18 @@ def scenario_homography(camera: dict, target_elevation_deg: float = TRAIN_ELEVAT
 
 def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None = None,
                      perspective: str = "off", features: str = "hog", segment_params=None,
-                     progress: bool = True) -> PreparedScenario:
+                     progress: bool = True, bank=None, workers: int = 1) -> PreparedScenario:
     """Render scenario ``name`` and extract its per-frame features
-    (``features``: "hog" or a CNN extractor, :func:`hmmgait.pipeline.extract_features`)."""
+    (``features``: "hog" or a CNN extractor, :func:`hmmgait.pipeline.extract_features`).
+
+    With ``bank``, the frames are rendered to a temporary folder (not held in
+    memory) and scored in chunks by :func:`hmmgait.streaming.score_frames`:
+    the result holds ``scored`` (scores, no features) instead of
+    ``feature_set``, and memory stays flat in the number of frames.
+    """
+    if bank is not None:
+        return _prepare_scored(name, height, seed, frames, perspective, features,
+                               segment_params, progress, bank, workers)
     from hmmgait.pipeline import extract_features
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.frames import ArraySource
@@ -81,6 +92,35 @@ def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None =
                             features_name=getattr(features, "name", features),
                             labels=result.labels, feature_set=fs,
                             camera=result.camera, info=dict(getattr(result, "info", {}) or {}))
+
+
+def _prepare_scored(name, height, seed, frames, perspective, features, segment_params,
+                    progress, bank, workers) -> PreparedScenario:
+    import tempfile
+
+    from hmmgait.streaming import score_frames
+    from hmmgait.synth.scenarios import generate
+    from hmmgait.vision.segment import SegmentParams
+
+    if perspective not in ("on", "off"):
+        raise ValueError(f"perspective must be 'on' or 'off', got {perspective!r}")
+    with tempfile.TemporaryDirectory(prefix="hmmgait-scenario-") as tmp:
+        result = generate(name, height=height, seed=seed, frames=frames, rgb=True,
+                          progress=progress, out=tmp)
+        H = scenario_homography(result.camera) if perspective == "on" else None
+        scored = score_frames(tmp, bank, segment_params or SegmentParams(),
+                              homography=H, features=features, progress=progress,
+                              workers=workers)
+        from hmmgait.scorefile import bank_fingerprint
+
+        scored.info.update(bank=bank_fingerprint(bank), source=f"scenario {name}",
+                           height=height, seed=int(seed))
+        labels, camera = result.labels, result.camera
+        info = dict(getattr(result, "info", {}) or {})
+        del result
+    return PreparedScenario(scenario=name, height=height, seed=seed, perspective=perspective,
+                            features_name=features, labels=labels, feature_set=None,
+                            camera=camera, info=info, scored=scored)
 
 
 def prepare_motion(path, height: float = 10.0, distance: float = 30.0, seed: int = 0,
@@ -138,17 +178,24 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
     if bank.state_space != state_space:
         raise HmmgaitError(f"{getattr(bank, 'source_', None) or 'the bank'} classifies "
                            f"{bank.state_space} states, the ground truth uses {state_space}")
-    check_bank_features(bank, prepared.features_name, fs.features.shape[1])
+    # what was scored: the streamed scores or the in-memory features
+    src = prepared.scored if prepared.scored is not None else fs
+    if prepared.scored is None:
+        check_bank_features(bank, prepared.features_name, fs.features.shape[1])
     t0 = time.perf_counter()
-    scores = precompute_scores(bank, fs.features, fs.missing)
+    if prepared.scored is not None:        # scored while streaming (same arrays)
+        scores = prepared.scored.scores(state_space)
+        scoring_seconds = float(prepared.scored.info.get("scoring_seconds", 0.0))
+    else:
+        scores = precompute_scores(bank, fs.features, fs.missing)
+        scoring_seconds = time.perf_counter() - t0
     if motion_cue > 0:
         from hmmgait.decode.evidence import WithViewEvidence
         from hmmgait.vision.motion_cue import view_log_evidence
         elev = float(np.mean(prepared.camera.get("elevation_deg", TRAIN_ELEVATION_DEG)))
         scores = WithViewEvidence(scores, view_log_evidence(
-            fs.bboxes, fs.missing, fs.fps or 30.0, n_views=state_space.n_views,
+            src.bboxes, src.missing, src.fps or 30.0, n_views=state_space.n_views,
             elevation_deg=elev, kappa_max=float(motion_cue)))
-    scoring_seconds = time.perf_counter() - t0
     if scores.state_space != state_space:
         raise ValueError(f"the bank uses {scores.state_space}, evaluation was given "
                          f"{state_space}")
@@ -159,7 +206,7 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
     records, decodings, trajectories = [], {}, {}
     for name in decoders:
         run = run_decoder(scores, name, options=decoder_options.get(name, {}),
-                          init_state=init_state, seed=seed, fps=fs.fps, step=step, truth=truth)
+                          init_state=init_state, seed=seed, fps=src.fps, step=step, truth=truth)
         rec = {"scenario": prepared.scenario, "height": prepared.height, "seed": prepared.seed,
                "features": prepared.features_name, "perspective": prepared.perspective,
                "decoder": name}

@@ -17,7 +17,8 @@ import numpy as np
 
 from hmmgait.progress import progress as progress_bar
 from hmmgait.vision.hog import hog_length, hog_matlab
-from hmmgait.vision.segment import Segmentation, SegmentParams, segment_frame, segment_mask
+from hmmgait.vision.segment import (Segmentation, SegmentParams, _segment_mask, segment_frame,
+                                    segment_mask, segment_video)
 
 
 @dataclass(frozen=True)
@@ -84,8 +85,11 @@ def _assemble(segs, numbers, params: SegmentParams, features) -> FeatureSet:
         if got.ndim != 2 or got.shape[0] != present.size:
             raise ValueError(f"feature extractor returned shape {got.shape} for "
                              f"{present.size} silhouettes")
-        feats = np.zeros((T, got.shape[1]))
-        feats[present] = got
+        if present.size == T:          # nothing missing: no second (T, D) copy
+            feats = got
+        else:
+            feats = np.zeros((T, got.shape[1]))
+            feats[present] = got
     else:                       # nothing observed: keep the feature width where known
         feats = np.zeros((T, hog_length(shape) if features == "hog" else 0))
     return FeatureSet(features=feats, missing=missing, silhouettes=images >= 128,
@@ -123,21 +127,31 @@ def extract_features(source, params: SegmentParams = SegmentParams(), homography
         total = len(src)
     except TypeError:
         total = None
-    segs, numbers = [], []
-    # extractors of the person's RGB crop (CNN): crop each frame as it is read,
-    # from the frame the box was found in, so no full frame is kept
+    numbers, errors = [], []
+    # extractors of the person's RGB crop (CNN): crop each frame as it is
+    # segmented, from the frame the box was found in, so no full frame is kept
     crop = getattr(features, "crop_rgb", None)
     crops = []
-    for number, rgb, error in progress_bar(src, total, "segmenting", progress):
-        numbers.append(number)
-        if rgb is None:
-            segs.append(Segmentation(None, reason=error or "unreadable frame"))
-            continue
-        if homography is not None:
-            rgb = warp_image(rgb, homography)
-        segs.append(segment_frame(rgb, params))
-        if crop is not None and segs[-1].silhouette is not None:
-            crops.append(crop(rgb, segs[-1].bbox))
+    current = [None]                      # the frame segment_video is looking at
+
+    def frames():
+        for number, rgb, error in progress_bar(src, total, "segmenting", progress):
+            numbers.append(number)
+            errors.append(error)
+            rgb = None if rgb is None else (rgb if homography is None
+                                            else warp_image(rgb, homography))
+            current[0] = rgb
+            yield rgb
+
+    # each frame is searched near the previous one's box (whole frame on
+    # keyframes); segment_video takes one frame and yields its segmentation
+    segs = []
+    for t, seg in enumerate(segment_video(frames(), params)):
+        if seg is None:
+            seg = Segmentation(None, reason=errors[t] or "unreadable frame")
+        elif crop is not None and seg.silhouette is not None:
+            crops.append(crop(current[0], seg.bbox))
+        segs.append(seg)
     if not segs:
         raise ValueError(f"{source}: no frames")
     if crop is not None:        # the extractor sees the crops of the frames with a person
@@ -155,16 +169,27 @@ def features_from_masks(masks, params: SegmentParams = SegmentParams(), features
     """FeatureSet from full-frame ground-truth person masks (T, H, W) bool
     (training on the synthetic benchmark); same steps as for frames after
     thresholding."""
+    from hmmgait.synth.result import CroppedMasks
     from hmmgait.vision.perspective import warp_mask
 
     if getattr(features, "crop_rgb", None) is not None:
         raise ValueError("CNN features need the RGB frames, not masks only: use "
                          "hmmgait.cnn_workflow.crops_from_synth")
-    m = np.asarray(masks)
+    if isinstance(masks, CroppedMasks) and homography is None and params.roi is None:
+        # the person's box with room for the smoothing margin: outside it the
+        # mask is all False, so segmenting it gives the whole frame's result
+        pad = int(params.margin) + 2
+        segs = []
+        for t in progress_bar(range(len(masks)), len(masks), "silhouettes", progress):
+            sub, r0, c0 = masks.region(t, pad)
+            segs.append(_segment_mask(sub, params, r0, c0))
+        return _assemble(segs, np.arange(1, len(segs) + 1), params, features)
+    m = masks if isinstance(masks, CroppedMasks) else np.asarray(masks)
     if m.ndim != 3:
         raise ValueError(f"masks must be (T, H, W), got shape {m.shape}")
     segs = [segment_mask(warp_mask(mk, homography) if homography is not None else mk, params)
-            for mk in progress_bar(m.astype(bool), len(m), "silhouettes", progress)]
+            for mk in progress_bar(iter(m) if isinstance(m, CroppedMasks) else m.astype(bool),
+                                   len(m), "silhouettes", progress)]
     return _assemble(segs, np.arange(1, len(segs) + 1), params, features)
 
 
