@@ -452,27 +452,16 @@ class ScoredRun:
 
 def decode_scored(scored: ScoredVideo, decoder: str = "dcs", state_space=None, init_state=None,
                   options: dict | None = None, step: float = 1.0) -> ScoredRun:
-    """Run a registered decoder on a scored video and integrate its path."""
-    from hmmgait.decode.registry import decode
-    from hmmgait.pipeline import _accepts, _check_options
+    """Run a decoder (name or configuration) on a scored video and integrate its
+    path, through the one run path (:func:`hmmgait.run.run_decoder`: options
+    checked by the decoder's configuration, the video's frame rate passed on)."""
+    from hmmgait.run import run_decoder
     from hmmgait.states import DEFAULT_STATE_SPACE
-    from hmmgait.trajectory import integrate_states
 
     state_space = state_space or DEFAULT_STATE_SPACE
-    _check_options(decoder, dict(options or {}))
     scores = scored.scores(state_space)
-    opts = dict(options or {})
-    if init_state is not None:
-        opts["init_state"] = int(init_state)
-    if scored.fps is not None and "fps" not in opts and _accepts(decoder, "fps"):
-        opts["fps"] = scored.fps
-    try:
-        dec = decode(decoder, scores, state_space=state_space, **opts)
-    except TypeError as exc:
-        if "argument" not in str(exc):
-            raise
-        raise ValueError(f"decoder {decoder!r} does not accept the options "
-                         f"{sorted(opts)}: {exc}") from None
-    traj = integrate_states(dec.states, step=step, state_space=state_space,
-                            heading_deg=dec.heading_deg)
+    run = run_decoder(scores, decoder, options=dict(options or {}),
+                      init_state=None if init_state is None else int(init_state),
+                      fps=scored.fps, step=step)
+    dec, traj = run.decoding, run.trajectory
     return ScoredRun(feature_set=scored, decoding=dec, trajectory=traj, scores=scores)
