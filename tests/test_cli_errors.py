@@ -64,7 +64,7 @@ def no_decode_work(monkeypatch):
 def stub_bank(monkeypatch):
     """A stand-in bank (only its state space is looked at before decoding)."""
     monkeypatch.setattr("hmmgait.commands.decode._load_bank",
-                        lambda args: types.SimpleNamespace(state_space=SS))
+                        lambda args: types.SimpleNamespace(state_space=SS, n_features=32292))
     monkeypatch.setattr("hmmgait.pipeline.decode_frames", _tripwire)
     monkeypatch.setattr("hmmgait.streaming.score_frames", _tripwire)
 

@@ -76,7 +76,7 @@ def test_streaming_scores_equal_in_memory_scores_and_decodings(bank, folder):
     np.testing.assert_allclose(sv.arrays.c4_log_proba[ok], base.conditional_log_probs()[ok],
                                rtol=1e-10, atol=1e-12)
     for name in ("hmm-smooth", "hmm-viterbi", "dcs", "cond-viterbi"):
-        a = decode(name, base.fresh_copy(), state_space=SS)
+        a = decode(name, base, state_space=SS)
         b = decode_scored(sv, name, state_space=SS).decoding
         np.testing.assert_array_equal(a.states, b.states)
         np.testing.assert_array_equal(a.binary_evaluations, b.binary_evaluations)

@@ -196,22 +196,38 @@ def run(args) -> int:
             check_label(args.init_label, n=bank.state_space.n_states)
             init_state = args.init_label - 1
         H = _homography(args, source)
+        cnn = getattr(bank, "cnn_extractor_", None)
         try:
-            # streaming: features are dropped once scored (memory flat in the frames)
-            from hmmgait.streaming import needs_c4
+            if cnn is not None:
+                # the CNN reads the person's RGB crops: the in-memory path
+                # (streaming covers HOG banks)
+                from hmmgait.pipeline import decode_frames
+                run_ = _CnnRun(decode_frames(source, bank, args.decoder, params,
+                                             init_state=init_state, homography=H,
+                                             options=options, step=args.step,
+                                             progress=not args.quiet,
+                                             skip_bad_frames=args.skip_bad_frames))
+            else:
+                from hmmgait.pipeline import check_bank_features
+                from hmmgait.streaming import needs_c4
+                from hmmgait.vision.hog import hog_length
 
-            # an HMM decoder needs only the C64: the C4s are neither run nor kept
-            scored = score_frames(source, bank, params, homography=H, workers=args.workers,
-                                  progress=not args.quiet,
-                                  skip_bad_frames=args.skip_bad_frames,
-                                  c4=needs_c4(args.decoder) or not getattr(bank, "has_c64", False))
+                check_bank_features(bank, "hog", hog_length(params.out_shape))
+                # streaming: features are dropped once scored (memory flat in the
+                # frames); an HMM decoder needs only the C64: the C4s are neither
+                # run nor kept
+                scored = score_frames(source, bank, params, homography=H,
+                                      workers=args.workers, progress=not args.quiet,
+                                      skip_bad_frames=args.skip_bad_frames,
+                                      c4=needs_c4(args.decoder)
+                                      or not getattr(bank, "has_c64", False))
+                run_ = decode_scored(scored, args.decoder, state_space=bank.state_space,
+                                     init_state=init_state, options=options, step=args.step)
         except FrameError as exc:
             if args.skip_bad_frames:
                 raise
             raise FrameError(f"{exc} (--skip-bad-frames turns it into a missing frame)",
                              frame=exc.frame, path=exc.path) from None
-        run_ = decode_scored(scored, args.decoder, state_space=bank.state_space,
-                             init_state=init_state, options=options, step=args.step)
     dec, traj, fs = run_.decoding, run_.trajectory, run_.feature_set
     if args.out:
         from hmmgait.outputs import write_decode_csv
@@ -259,3 +275,22 @@ def run(args) -> int:
           f"({int(evals.sum())} in total), decoder {dec.decoder}"
           + (f", CSV {args.out}" if args.out else "") + (f", plot {args.plot}" if args.plot else ""))
     return 0
+
+
+class _CnnRun:
+    """A :class:`~hmmgait.pipeline.DecodeRun` seen through the fields decode uses."""
+
+    def __init__(self, run):
+        self.decoding, self.trajectory = run.decoding, run.trajectory
+        self.feature_set = _FeatureView(run.feature_set)
+
+
+class _FeatureView:
+    def __init__(self, fs):
+        self._fs = fs
+
+    def __getattr__(self, name):
+        return getattr(self._fs, name)
+
+    def image(self, t: int):
+        return self._fs.silhouettes[t]

@@ -64,7 +64,12 @@ def read_image(path) -> np.ndarray:
         except OSError:
             data = b""
         if _complete(data, suffix):
-            bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+            try:
+                bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+            except cv2.error:
+                # e.g. a header declaring more pixels than OpenCV's limit: PIL
+                # below refuses it with a FrameError naming the file
+                bgr = None
             if bgr is not None and bgr.ndim == 3:
                 return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
     return _read_image_pil(path)
