@@ -157,7 +157,8 @@ def test_truncated_video_keeps_a_row_for_every_announced_frame(tmp_path):
 def test_frame_rate_reaches_decoders_that_take_it(tmp_path):
     """A 60 fps video must not be decoded with pf-heading's 30 fps cadence prior."""
     import cv2
-    from hmmgait.pipeline import _accepts, extract_features
+    from hmmgait.pipeline import extract_features
+    from hmmgait.run import decoder_config
     path = tmp_path / "walk60.avi"
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 60, (64, 48))
     for _ in range(3):
@@ -165,4 +166,8 @@ def test_frame_rate_reaches_decoders_that_take_it(tmp_path):
     writer.release()
     fs = extract_features(path, progress=False)
     assert fs.fps == pytest.approx(60.0)
-    assert _accepts("pf-heading", "fps") and not _accepts("dcs", "fps")
+    assert decoder_config("pf-heading", fps=fs.fps).fps == pytest.approx(60.0)
+    assert decoder_config("pf-heading", {"fps": 25}, fps=fs.fps).fps == 25   # an option wins
+    # the HMM's stay probability follows the frame rate: 8 poses at 1 Hz, 60 fps
+    assert decoder_config("hmm-viterbi", fps=fs.fps).prior().p_stay == pytest.approx(1 - 8 / 60)
+    assert not hasattr(decoder_config("dcs", fps=fs.fps), "fps")

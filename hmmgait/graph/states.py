@@ -57,6 +57,16 @@ def _out(arr: np.ndarray, scalar: bool):
     return int(arr) if scalar else arr
 
 
+def _circular_distance(a, b, n: int, what: str):
+    """Circular distance between 1-based indices on 1…n (0…n // 2)."""
+    xa, sa = _as_int_array(a, f"{what} a")
+    xb, sb = _as_int_array(b, f"{what} b")
+    _check_range(xa, 1, n, f"{what} a")
+    _check_range(xb, 1, n, f"{what} b")
+    d = np.abs(xa - xb) % n
+    return _out(np.minimum(d, n - d), sa and sb)
+
+
 @dataclass(frozen=True)
 class StateSpace:
     """Poses × viewpoints, the successor table and the transitional-error metric.
@@ -149,21 +159,11 @@ class StateSpace:
 
     def pose_distance(self, a, b):
         """Circular distance between 1-based poses (0…n_poses // 2)."""
-        pa, sa = _as_int_array(a, "pose a")
-        pb, sb = _as_int_array(b, "pose b")
-        _check_range(pa, 1, self.n_poses, "pose a")
-        _check_range(pb, 1, self.n_poses, "pose b")
-        d = np.abs(pa - pb) % self.n_poses
-        return _out(np.minimum(d, self.n_poses - d), sa and sb)
+        return _circular_distance(a, b, self.n_poses, "pose")
 
     def view_distance(self, a, b):
         """Circular distance between 1-based views (0…n_views // 2)."""
-        va, sa = _as_int_array(a, "view a")
-        vb, sb = _as_int_array(b, "view b")
-        _check_range(va, 1, self.n_views, "view a")
-        _check_range(vb, 1, self.n_views, "view b")
-        d = np.abs(va - vb) % self.n_views
-        return _out(np.minimum(d, self.n_views - d), sa and sb)
+        return _circular_distance(a, b, self.n_views, "view")
 
     def pose_advance(self, pose_from, pose_to):
         """Forward pose steps from ``pose_from`` to ``pose_to`` (0…n_poses−1)."""
