@@ -51,14 +51,14 @@ so the discrete path never leaves the graph.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import NamedTuple
 
 import numpy as np
 
-from hmmgait.decode.particle._common import (check_fraction, check_init_state, check_positive_int,
-                                     check_resampler, check_scores, effective_sample_size,
-                                     log_normalise, resample_indices)
+from hmmgait.decode.particle._common import (check_init_state, check_resampler,
+                                             check_scores, effective_sample_size,
+                                             log_normalise, resample_indices)
 from hmmgait.decode.base import (DecoderConfig, choice, fraction, non_negative,
                                  non_negative_int, positive_int)
 from hmmgait.decode.registry import register
@@ -132,14 +132,9 @@ def _circ_mean(w, angle_rad):
     return np.arctan2(np.dot(w, np.sin(angle_rad)), np.dot(w, np.cos(angle_rad)))
 
 
-def heading_filter(log_evidence, observed=None, *, state_space: StateSpace = DEFAULT_STATE_SPACE,
-                   init_state=None, seed: int = 0, n_particles: int = 1000, fps: float = DEFAULT_FPS,
-                   cadence_range=(0.75, 1.25), cadence_init=(0.9, 1.1), cadence_sd: float = 0.01,
-                   phase_sd: float = 0.01, heading_sd: float = 10.0, turn_sd: float = 0.0,
-                   reset_prob: float = 0.0, init_spread: float = 0.1,
-                   evidence_weight: float = 0.5, view_interpolation: str = "cubic",
-                   resampler: str = "systematic",
-                   ess_threshold: float = 0.5) -> HeadingFilterResult:
+def heading_filter(log_evidence, observed=None, config: "HeadingFilter | None" = None, *,
+                   state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
+                   **fields) -> HeadingFilterResult:
     """Continuous (phase, heading, cadence) particle filter (pure function).
 
     Parameters
@@ -148,43 +143,14 @@ def heading_filter(log_evidence, observed=None, *, state_space: StateSpace = DEF
         Per-state log evidence (C64 emission or C4 vote); rows of missing
         frames are ignored (may be NaN).
     observed : (T,) bool or None — False marks a missing frame.
+    config : HeadingFilter or None — the filter's parameters (documented on
+        :class:`HeadingFilter`, checked there); ``**fields`` build one, or
+        override fields of ``config``.
     state_space : StateSpace
     init_state : int or None — 0-based state *before* frame 1 (as ``dcs``):
         phase and heading drawn uniformly inside its bins (all but
         ``init_spread`` of the particles), then one frame of dynamics; None:
         uniform over phase and heading at frame 1.
-    init_spread : float — share of the particles drawn uniformly even when
-        ``init_state`` is given (default 0.1), so that a wrong initial label
-        is outvoted by the evidence.  Measured on s2 (h = 10 m) from label 1
-        (opposite view, two poses off): with 0 the filter never recovers
-        (98.5 % pose error), with 0.1 it recovers (see the report).
-    seed : int
-    n_particles : int
-    fps : float — frames per second.
-    cadence_range : (lo, hi) Hz — hard bounds of the cadence random walk
-        (adult walking: roughly 0.75–1.25 gait cycles per second).
-    cadence_init : (lo, hi) Hz — uniform initial cadence.
-    cadence_sd : float — Hz per frame, random-walk step of the cadence.
-    phase_sd : float — cycles per frame, noise on the phase increment.
-    heading_sd : float — degrees per √(pose step) of heading diffusion.
-    turn_sd : float — degrees per cycle per √(pose step): drift of the turn
-        rate; 0 (default) drops the turn-rate state (a pure heading random
-        walk).  A turn rate removes the lag on a steady circle (scripted
-        turn: 2° against 5.6° RMS) but overshoots where a figure-8 reverses
-        (s3: heading RMS 56° against 14.5°), so it is off unless asked for.
-    evidence_weight : float — exponent on the likelihood.  0.5 by default:
-        consecutive frames are nearly the same image, so their classifier
-        errors are correlated and a product of per-frame calibrated
-        likelihoods is overconfident.  Measured on the synthetic figure-8
-        (s3, seeds 0–2, heading RMS): with 1.0 the default works (13–15°)
-        but heading_sd 5, 14 or 20 lets the cloud follow a front/back-
-        mirrored branch for ~12 % of the frames on most runs (55–60°), and
-        more particles do not help; with 0.5 all of those track (13–18°).
-    reset_prob : float — per-frame probability that a particle forgets its
-        phase and heading (redrawn uniformly), a "kidnapped walker" escape.
-        0 by default: on s3 it made the mirrored branch *more* likely.
-    view_interpolation : {"cubic", "linear"} — see the module docstring.
-    resampler, ess_threshold : as for the discrete filter.
     """
     E = np.asarray(log_evidence, dtype=float)
     S, n_p, n_v = state_space.n_states, state_space.n_poses, state_space.n_views
@@ -197,28 +163,22 @@ def heading_filter(log_evidence, observed=None, *, state_space: StateSpace = DEF
     if np.isnan(E[obs]).any():
         raise HmmgaitError(f"log_evidence has NaN on observed frame "
                            f"{int(np.flatnonzero(np.isnan(E[obs]).any(1))[0]) + 1}")
-    N = check_positive_int(n_particles, "n_particles")
-    fps = float(fps)
-    if not np.isfinite(fps) or fps <= 0:
-        raise HmmgaitError(f"fps must be a positive number, got {fps!r}")
-    lo, hi = (float(v) for v in cadence_range)
-    ilo, ihi = (float(v) for v in cadence_init)
-    if not 0 < lo <= hi or not lo <= ilo <= ihi <= hi:
-        raise HmmgaitError(f"need 0 < cadence_range[0] ≤ cadence_init ≤ cadence_range[1], got "
-                           f"cadence_range={cadence_range}, cadence_init={cadence_init}")
-    for name, v in (("cadence_sd", cadence_sd), ("phase_sd", phase_sd), ("turn_sd", turn_sd),
-                    ("heading_sd", heading_sd), ("evidence_weight", evidence_weight)):
-        if not np.isfinite(v) or v < 0:
-            raise HmmgaitError(f"{name} must be a non-negative number, got {v!r}")
-    ess_threshold = check_fraction(ess_threshold, "ess_threshold")
-    reset_prob = check_fraction(reset_prob, "reset_prob")
-    init_spread = check_fraction(init_spread, "init_spread")
-    resample_fn = check_resampler(resampler)
+    unknown = sorted(set(fields) - set(HeadingFilter.field_names()))
+    if unknown:
+        raise HmmgaitError(f"heading_filter got unknown option(s) {unknown}; its options are "
+                           f"{HeadingFilter.field_names()}")
+    cfg = (HeadingFilter(**fields) if config is None
+           else replace(config, **fields) if fields else config)
+    seed, N = cfg.seed, cfg.n_particles
+    fps = DEFAULT_FPS if cfg.fps is None else cfg.fps
+    (lo, hi), (ilo, ihi) = cfg.cadence_range, cfg.cadence_init
+    cadence_sd, phase_sd, heading_sd, turn_sd = (cfg.cadence_sd, cfg.phase_sd, cfg.heading_sd,
+                                                 cfg.turn_sd)
+    reset_prob, init_spread, evidence_weight = cfg.reset_prob, cfg.init_spread, cfg.evidence_weight
+    ess_threshold = cfg.ess_threshold
+    resample_fn = check_resampler(cfg.resampler)
     init_state = check_init_state(init_state, state_space)
-    if view_interpolation not in ("cubic", "linear"):
-        raise HmmgaitError(f"view_interpolation must be 'cubic' or 'linear', got "
-                           f"{view_interpolation!r}")
-    cubic = view_interpolation == "cubic"
+    cubic = cfg.view_interpolation == "cubic"
 
     vw = 360.0 / n_v                  # degrees per view bin
     half = n_v // 2
@@ -333,13 +293,46 @@ def heading_filter(log_evidence, observed=None, *, state_space: StateSpace = DEF
 
 @dataclass(frozen=True)
 class HeadingFilter(DecoderConfig):
-    """Continuous-heading particle filter as a decoder (registry name ``pf-heading``).
+    """Continuous-heading particle filter (registry name ``pf-heading``) and the
+    parameters of :func:`heading_filter`.
 
-    Fields are those of :func:`heading_filter` (see there for units and the
-    measurements behind the defaults), plus ``evidence``
-    ({"auto", "c64", "c4"}: "auto" = C64 emissions if the scores have a C64,
-    else the C4 vote, :func:`c4_vote_log_evidence`).  ``fps`` None: the
-    source's frame rate, else :data:`~hmmgait.graph.transitions.DEFAULT_FPS`.
+    Parameters
+    ----------
+    seed : int
+    n_particles : int
+    evidence : {"auto", "c64", "c4"} — "auto": C64 emissions if the scores
+        have a C64, else the C4 vote (:func:`c4_vote_log_evidence`).
+    fps : float or None — frames per second; None: the source's frame rate,
+        else :data:`~hmmgait.graph.transitions.DEFAULT_FPS`.
+    init_spread : float — share of the particles drawn uniformly even when
+        ``init_state`` is given (default 0.1), so that a wrong initial label
+        is outvoted by the evidence.  Measured on s2 (h = 10 m) from label 1
+        (opposite view, two poses off): with 0 the filter never recovers
+        (98.5 % pose error), with 0.1 it recovers (see the report).
+    cadence_range : (lo, hi) Hz — hard bounds of the cadence random walk
+        (adult walking: roughly 0.75–1.25 gait cycles per second).
+    cadence_init : (lo, hi) Hz — uniform initial cadence.
+    cadence_sd : float — Hz per frame, random-walk step of the cadence.
+    phase_sd : float — cycles per frame, noise on the phase increment.
+    heading_sd : float — degrees per √(pose step) of heading diffusion.
+    turn_sd : float — degrees per cycle per √(pose step): drift of the turn
+        rate; 0 (default) drops the turn-rate state (a pure heading random
+        walk).  A turn rate removes the lag on a steady circle (scripted
+        turn: 2° against 5.6° RMS) but overshoots where a figure-8 reverses
+        (s3: heading RMS 56° against 14.5°), so it is off unless asked for.
+    evidence_weight : float — exponent on the likelihood.  0.5 by default:
+        consecutive frames are nearly the same image, so their classifier
+        errors are correlated and a product of per-frame calibrated
+        likelihoods is overconfident.  Measured on the synthetic figure-8
+        (s3, seeds 0–2, heading RMS): with 1.0 the default works (13–15°)
+        but heading_sd 5, 14 or 20 lets the cloud follow a front/back-
+        mirrored branch for ~12 % of the frames on most runs (55–60°), and
+        more particles do not help; with 0.5 all of those track (13–18°).
+    reset_prob : float — per-frame probability that a particle forgets its
+        phase and heading (redrawn uniformly), a "kidnapped walker" escape.
+        0 by default: on s3 it made the mirrored branch *more* likely.
+    view_interpolation : {"cubic", "linear"} — see the module docstring.
+    resampler, ess_threshold : as for the discrete filter.
 
     ``decode`` returns a Decoding with ``heading_deg`` (T,) continuous,
     ``states`` the discrete path (pose from phase, view from heading),
@@ -419,8 +412,7 @@ class HeadingFilter(DecoderConfig):
         observed = ~np.asarray(scores.missing, dtype=bool)
         opts = self.filter_options()
         t0 = time.perf_counter()
-        res = heading_filter(E, observed, state_space=state_space, init_state=init_state,
-                             **opts)
+        res = heading_filter(E, observed, self, state_space=state_space, init_state=init_state)
         seconds = time.perf_counter() - t0
         T = res.states.shape[0]
         extra = {k: (list(v) if isinstance(v, tuple) else v) for k, v in opts.items()
