@@ -196,7 +196,7 @@ def run(frames=1652, videos=256, repeat=20, seed=0, batch_repeat=3):
         res["batch"][f"{task}_seconds"] = s
         res["batch"][f"{task}_frames_per_second"] = total / s
     # the same videos one at a time through the numpy-backend kernel (a few, extrapolated)
-    n_probe = 8
+    n_probe = min(8, videos)
     t0 = time.perf_counter()
     for b in range(n_probe):
         K.viterbi(succ, lt, batch_emit[b, :lengths[b]], None, li)
