@@ -111,21 +111,9 @@ def run(frames=1652, videos=256, repeat=20, seed=0, batch_repeat=3):
     res = {"frames": frames, "states": 64, "repeat": repeat, "seconds": {}, "agreement": {}}
     sec = res["seconds"]
 
-    # ---- hmmlearn (both of its implementations)
-    for impl in ("log", "scaling"):
-        m = hmmlearn_model(emit, A, pi, impl)
-        sec[f"hmmlearn_{impl}_viterbi"], (h_lp, h_path) = _best_time(
-            lambda: m.decode(X, algorithm="viterbi"), repeat)
-        sec[f"hmmlearn_{impl}_forward_backward"], (h_ll, h_post) = _best_time(
-            lambda: m.score_samples(X), repeat)
-    # ---- numpy-backend kernels (first call compiles the loops, or loads them)
-    K.viterbi(succ, lt, emit, None, li)
-    K.marginals(succ, lt, emit, None, li)
-    sec["numpy_viterbi"], (n_path, n_lp) = _best_time(
-        lambda: K.viterbi(succ, lt, emit, None, li), repeat)
-    sec["numpy_forward_backward"], (n_post, n_ll) = _best_time(
-        lambda: K.marginals(succ, lt, emit, None, li), repeat)
-    # ---- dynamax (dense 64×64, jit; compile once first)
+    # ---- hmmlearn (both implementations), our numpy-backend kernels and dynamax,
+    # timed round-robin (one run of each per round, best over the rounds) so that
+    # load from other work on a shared machine hits every contender alike
     from dynamax.hidden_markov_model import hmm_posterior_mode, hmm_smoother
     import jax.numpy as jnp
     dyn_vit = jax.jit(hmm_posterior_mode)
@@ -136,11 +124,30 @@ def run(frames=1652, videos=256, repeat=20, seed=0, batch_repeat=3):
                                                                  compute_trans_probs=False))
     d_args = (jnp.asarray(pi, jnp.float32), jnp.asarray(A, jnp.float32),
               jnp.asarray(emit, jnp.float32))
-    _block(dyn_vit(*d_args))
-    _block(dyn_fb(*d_args).smoothed_probs)
-    sec["dynamax_viterbi"], d_path = _best_time(lambda: _block(dyn_vit(*d_args)), repeat)
-    sec["dynamax_forward_backward"], d_post = _best_time(
-        lambda: _block(dyn_fb(*d_args).smoothed_probs), repeat)
+    models = {impl: hmmlearn_model(emit, A, pi, impl) for impl in ("log", "scaling")}
+    contenders = {
+        "hmmlearn_log_viterbi": lambda: models["log"].decode(X, algorithm="viterbi"),
+        "hmmlearn_log_forward_backward": lambda: models["log"].score_samples(X),
+        "hmmlearn_scaling_viterbi": lambda: models["scaling"].decode(X, algorithm="viterbi"),
+        "hmmlearn_scaling_forward_backward": lambda: models["scaling"].score_samples(X),
+        "numpy_viterbi": lambda: K.viterbi(succ, lt, emit, None, li),
+        "numpy_forward_backward": lambda: K.marginals(succ, lt, emit, None, li),
+        "dynamax_viterbi": lambda: _block(dyn_vit(*d_args)),
+        "dynamax_forward_backward": lambda: _block(dyn_fb(*d_args).smoothed_probs),
+    }
+    outs = {name: fn() for name, fn in contenders.items()}   # compile / load / warm up
+    best = {name: np.inf for name in contenders}
+    for _ in range(repeat):
+        for name, fn in contenders.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    sec.update({k: float(v) for k, v in best.items()})
+    h_lp, h_path = outs["hmmlearn_log_viterbi"]
+    h_ll, h_post = outs["hmmlearn_log_forward_backward"]
+    n_path, n_lp = outs["numpy_viterbi"]
+    n_post, n_ll = outs["numpy_forward_backward"]
+    d_path, d_post = outs["dynamax_viterbi"], outs["dynamax_forward_backward"]
     res["agreement"]["dynamax_viterbi_path_equals_hmmlearn"] = bool(
         np.array_equal(np.asarray(d_path), h_path))
     res["agreement"]["dynamax_max_marginal_diff_vs_hmmlearn"] = float(
