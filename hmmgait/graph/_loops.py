@@ -118,3 +118,85 @@ def backward_scaled(succ, p_out, tv, E, beta):  # pragma: no cover - compiled
         for i in range(S):
             beta[t - 1, i] *= inv
     return True
+
+
+@njit(cache=True, nogil=True)
+def marginals_scaled(src, p_in, succ, p_out, tv, emit, init, gamma):  # pragma: no cover
+    """Smoothed marginals in one compiled pass: the scaled forward pass into
+    ``gamma`` (T, S), then the backward pass with one row of β at a time,
+    turning each row of ``gamma`` into α·β normalised.  ``emit`` (T, S) is
+    log-space; each row is shifted by its max and exponentiated here.
+    Returns log P(y) (NaN on underflow: the caller falls back to log space)."""
+    T, S = emit.shape
+    D = src.shape[1]
+    K = succ.shape[1]
+    E = np.empty((T, S))
+    shift = 0.0
+    for t in range(T):
+        m = -np.inf
+        for j in range(S):
+            if emit[t, j] > m:
+                m = emit[t, j]
+        if not (m > -np.inf and m < np.inf):
+            return np.nan
+        shift += m
+        for j in range(S):
+            E[t, j] = np.exp(emit[t, j] - m)
+    loglik = shift
+    c = 0.0
+    for j in range(S):
+        v = init[j] * E[0, j]
+        gamma[0, j] = v
+        c += v
+    if not (c > 0.0 and c < np.inf):
+        return np.nan
+    for j in range(S):
+        gamma[0, j] /= c
+    loglik += np.log(c)
+    for t in range(1, T):
+        r = t * tv
+        c = 0.0
+        for j in range(S):
+            acc = 0.0
+            for q in range(D):
+                acc += gamma[t - 1, src[j, q]] * p_in[r, j, q]
+            v = acc * E[t, j]
+            gamma[t, j] = v
+            c += v
+        if not (c > 0.0 and c < np.inf):
+            return np.nan
+        inv = 1.0 / c
+        for j in range(S):
+            gamma[t, j] *= inv
+        loglik += np.log(c)
+    beta = np.full(S, 1.0 / S)
+    w = np.empty(S)
+    nb = np.empty(S)
+    for t in range(T - 1, -1, -1):
+        if t < T - 1:
+            r = (t + 1) * tv
+            for j in range(S):
+                w[j] = E[t + 1, j] * beta[j]
+            c = 0.0
+            for i in range(S):
+                acc = 0.0
+                for k in range(K):
+                    acc += p_out[r, i, k] * w[succ[i, k]]
+                nb[i] = acc
+                c += acc
+            if not (c > 0.0 and c < np.inf):
+                return np.nan
+            inv = 1.0 / c
+            for i in range(S):
+                beta[i] = nb[i] * inv
+        c = 0.0
+        for j in range(S):
+            g = gamma[t, j] * beta[j]
+            gamma[t, j] = g
+            c += g
+        if not (c > 0.0):
+            return np.nan
+        inv = 1.0 / c
+        for j in range(S):
+            gamma[t, j] *= inv
+    return loglik

@@ -395,11 +395,14 @@ def marginals(successors, log_trans, log_emit, observed=None, log_init=None):
     log_likelihood : float
     """
     p = prepare(successors, log_trans, log_emit, observed, log_init)
-    fast = _passes_scaled(p)
-    if fast is not None:
-        alpha, beta, ll = fast[:3]
-        g = alpha * beta
-        return MarginalPosterior(g / g.sum(axis=1, keepdims=True), ll)
+    gamma = np.empty(p.emit.shape)
+    mi = float(np.max(p.log_init))
+    with np.errstate(under="ignore"):
+        p_in, p_out = np.exp(p.lt_in), np.exp(p.lt_out)
+        ll = _loops.marginals_scaled(p.pred.src, p_in, p.succ, p_out, p.tv, p.emit,
+                                     np.exp(p.log_init - mi), gamma)
+    if np.isfinite(ll):
+        return MarginalPosterior(gamma, float(ll + mi))
     la, ll = _forward_log(p)
     g = la + _backward_log(p)
     return MarginalPosterior(np.exp(g - _lse(g, -1)[:, None]), ll)
