@@ -128,7 +128,6 @@ def marginals_scaled(src, p_in, succ, p_out, tv, emit, init, gamma):  # pragma: 
     log-space; each row is shifted by its max and exponentiated here.
     Returns log P(y) (NaN on underflow: the caller falls back to log space)."""
     T, S = emit.shape
-    D = src.shape[1]
     K = succ.shape[1]
     E = np.empty((T, S))
     shift = 0.0
@@ -142,33 +141,12 @@ def marginals_scaled(src, p_in, succ, p_out, tv, emit, init, gamma):  # pragma: 
         shift += m
         for j in range(S):
             E[t, j] = np.exp(emit[t, j] - m)
-    loglik = shift
-    c = 0.0
-    for j in range(S):
-        v = init[j] * E[0, j]
-        gamma[0, j] = v
-        c += v
-    if not (c > 0.0 and c < np.inf):
+    scale = np.empty(T)
+    if not forward_scaled(src, p_in, tv, E, init, gamma, scale):
         return np.nan
-    for j in range(S):
-        gamma[0, j] /= c
-    loglik += np.log(c)
-    for t in range(1, T):
-        r = t * tv
-        c = 0.0
-        for j in range(S):
-            acc = 0.0
-            for q in range(D):
-                acc += gamma[t - 1, src[j, q]] * p_in[r, j, q]
-            v = acc * E[t, j]
-            gamma[t, j] = v
-            c += v
-        if not (c > 0.0 and c < np.inf):
-            return np.nan
-        inv = 1.0 / c
-        for j in range(S):
-            gamma[t, j] *= inv
-        loglik += np.log(c)
+    loglik = shift
+    for t in range(T):
+        loglik += np.log(scale[t])
     beta = np.full(S, 1.0 / S)
     w = np.empty(S)
     nb = np.empty(S)
