@@ -78,7 +78,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from hmmgait.decode.scores import BankScores
-    from hmmgait.reference import reference_dir
+    from hmmgait.util.reference import reference_dir
     from hmmgait.vision.frames import read_image
     from hmmgait.vision.hog import hog_matlab
     from hmmgait.vision.segment import SegmentParams, segment_frame

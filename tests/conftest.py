@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from hmmgait.reference import reference_dir
+from hmmgait.util.reference import reference_dir
 
 
 @pytest.fixture(scope="session")

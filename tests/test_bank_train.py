@@ -42,7 +42,7 @@ def test_train_command_writes_a_loadable_bank(tmp_path, capsys):
     assert json.loads((out / "bank.json").read_text())["storage"] == "dual"
     assert report["model_bytes"] < 2016 * 32292 * 4 / 5
     # the saved bank recognises most of its own training silhouettes
-    from hmmgait.pipeline import features_from_masks
+    from hmmgait.run.pipeline import features_from_masks
     s = read_synth(data)
     fs = features_from_masks(s.masks[:64])
     keep = ~fs.missing

@@ -141,7 +141,7 @@ def test_bad_calibration_input():
 def test_unsupervised_c4_temperature_on_the_authors_frames(uav_h10):
     from hmmgait.classify.bank import DEFAULT_TEMPERATURE
     from hmmgait.classify.matlab import load_matlab_bank
-    from hmmgait.pipeline import extract_features
+    from hmmgait.run.pipeline import extract_features
     from hmmgait.vision.segment import SegmentParams
     fs = extract_features(uav_h10 / "frames", SegmentParams(roi=(100, 50, 950, 660)),
                           progress=False)

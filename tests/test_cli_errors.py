@@ -56,7 +56,7 @@ def afile(tmp_path):
 def no_decode_work(monkeypatch):
     """decode must fail before loading a bank or touching the frames."""
     monkeypatch.setattr("hmmgait.commands.decode._load_bank", _tripwire)
-    monkeypatch.setattr("hmmgait.pipeline.decode_frames", _tripwire)
+    monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", _tripwire)
 
 
 @pytest.fixture
@@ -64,7 +64,7 @@ def stub_bank(monkeypatch):
     """A stand-in bank (only its state space is looked at before decoding)."""
     monkeypatch.setattr("hmmgait.commands.decode._load_bank",
                         lambda args: types.SimpleNamespace(state_space=SS))
-    monkeypatch.setattr("hmmgait.pipeline.decode_frames", _tripwire)
+    monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", _tripwire)
 
 
 # ------------------------------------------------------------------ decode
@@ -128,7 +128,7 @@ def test_decode_output_parent_not_writable(frames, tmp_path, monkeypatch, no_dec
 
 
 def test_decode_models_missing_or_a_file(frames, tmp_path, afile, monkeypatch, capsys):
-    monkeypatch.setattr("hmmgait.pipeline.decode_frames", _tripwire)
+    monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", _tripwire)
     rc, err = run_cli(["decode", str(frames), "--models", str(tmp_path / "nope")], capsys)
     assert_one_line_error(rc, err, "decode", "--models", "folder not found", "hmmgait train")
     rc, err = run_cli(["decode", str(frames), "--matlab-models", str(afile)], capsys)
@@ -136,7 +136,7 @@ def test_decode_models_missing_or_a_file(frames, tmp_path, afile, monkeypatch, c
 
 
 def test_decode_matlab_models_without_classifiers(frames, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr("hmmgait.pipeline.decode_frames", _tripwire)
+    monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", _tripwire)
     d = tmp_path / "notmodels"
     d.mkdir()
     (d / "readme.txt").write_text("x")
@@ -163,7 +163,7 @@ def test_oserror_deep_down_is_one_line(monkeypatch, capsys):
 @pytest.fixture
 def no_eval_work(monkeypatch):
     monkeypatch.setattr("hmmgait.commands.evaluate._load_models", _tripwire)
-    monkeypatch.setattr("hmmgait.evaluation.prepare_scenario", _tripwire)
+    monkeypatch.setattr("hmmgait.evaluation.scenarios.prepare_scenario", _tripwire)
 
 
 @pytest.mark.parametrize("extra, needles", [
@@ -279,7 +279,7 @@ def test_decode_corrupt_frame_without_reference(tmp_path, stub_bank, monkeypatch
     def decode_frames(source, *a, **k):
         for _ in source:
             pass
-    monkeypatch.setattr("hmmgait.pipeline.decode_frames", decode_frames)
+    monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", decode_frames)
     rc, err = run_cli(["decode", str(d), "--models", "m"], capsys)
     assert_one_line_error(rc, err, "decode", "frame 2", "a2.png", "--skip-bad-frames")
 
@@ -325,7 +325,7 @@ def test_bench_json_checked_before_running(afile, monkeypatch, capsys):
 
 
 def test_demo_out_checked_before_training(afile, monkeypatch, capsys):
-    monkeypatch.setattr("hmmgait.workflow.train_bank_on_preset", _tripwire)
+    monkeypatch.setattr("hmmgait.run.workflow.train_bank_on_preset", _tripwire)
     rc, err = run_cli(["demo", "--out", str(afile), "--quick"], capsys)
     assert_one_line_error(rc, err, "demo", f"--out {afile}", "not a folder")
     rc, err = run_cli(["demo", "--out", str(afile / "sub"), "--quick"], capsys)

@@ -21,7 +21,7 @@ LABEL_37 = SS.from_label(37)
 def scores(uav_h10):
     from hmmgait.classify.matlab import load_matlab_bank
     from hmmgait.decode.scores import precompute_scores
-    from hmmgait.pipeline import extract_features
+    from hmmgait.run.pipeline import extract_features
     from hmmgait.vision.segment import SegmentParams
 
     fs = extract_features(uav_h10 / "frames", SegmentParams(roi=(100, 50, 950, 660)),

@@ -7,7 +7,7 @@ from PIL import Image
 from hmmgait.classify.bank import ClassifierBank
 from hmmgait.classify.ecoc import ECOCClassifier
 from hmmgait.cli import main
-from hmmgait.outputs import COLUMNS, read_decode_csv, write_decode_csv
+from hmmgait.report.decode_csv import COLUMNS, read_decode_csv, write_decode_csv
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
 OVO4 = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],
@@ -104,7 +104,7 @@ def test_bad_arguments_are_one_line_errors(tmp_path, scripted_bank, capsys):
 
 def test_csv_round_trip_with_confidence(tmp_path):
     from hmmgait.decode.result import Decoding
-    from hmmgait.trajectory import integrate_states
+    from hmmgait.path.trajectory import integrate_states
 
     states = np.array([36, 37, 37, 38])
     dec = Decoding("hmm-smooth", states, np.array([0, 0, 1, 0], bool),
@@ -157,7 +157,7 @@ def test_published_result_on_the_authors_frames(uav_h10, tmp_path, capsys):
 
     # the same features with a y-down orientation convention (bins mirrored,
     # θ → 180° − θ) make DCS stall: this test can tell right from wrong HOG
-    from hmmgait.pipeline import extract_features
+    from hmmgait.run.pipeline import extract_features
     from hmmgait.vision.segment import SegmentParams
 
     fs = extract_features(uav_h10 / "frames", SegmentParams(roi=(100, 50, 950, 660)),

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from hmmgait.commands.evaluate import parse_decoder_options, parse_list
-from hmmgait.evaluation import (TRAIN_ELEVATION_DEG, format_table, recovery_frames,
+from hmmgait.evaluation.scenarios import (TRAIN_ELEVATION_DEG, format_table, recovery_frames,
                                 scenario_homography)
 from hmmgait.graph.states import StateSpace
 
@@ -55,7 +55,7 @@ def test_format_table_shows_missing_values_as_dashes():
 
 
 def test_cache_key_changes_with_the_code(tmp_path, monkeypatch):
-    from hmmgait import workflow
+    from hmmgait.run import workflow
     a = workflow.code_fingerprint()
     assert a == workflow.code_fingerprint() and len(a) == 10
     fake = tmp_path / "hmmgait"
@@ -67,7 +67,7 @@ def test_cache_key_changes_with_the_code(tmp_path, monkeypatch):
         else:
             p.mkdir(parents=True, exist_ok=True)
             (p / "m.py").write_text("y = 2\n")
-    monkeypatch.setattr(workflow, "__file__", str(fake / "workflow.py"))
+    monkeypatch.setattr(workflow, "__file__", str(fake / "run" / "workflow.py"))
     b = workflow.code_fingerprint()
     (fake / "vision" / "m.py").write_text("y = 3\n")
     assert workflow.code_fingerprint() != b

@@ -203,7 +203,7 @@ def test_authors_frames_agree_with_dcs_within_one_pose(uav_h10):
     the circle."""
     from hmmgait.classify.matlab import load_matlab_bank
     from hmmgait.decode.scores import BankScores
-    from hmmgait.pipeline import extract_features
+    from hmmgait.run.pipeline import extract_features
     from hmmgait.vision.segment import SegmentParams
 
     bank = load_matlab_bank(uav_h10 / "c4")
@@ -241,7 +241,7 @@ def test_continuous_heading_gives_a_smoother_closer_path():
     With the turn-rate state: a heading random walk trails a steady turn by a
     few degrees, a bias that adds up along the path, whereas the bins'
     quantisation error averages out (measured: 1.06× the polygon's error)."""
-    from hmmgait.trajectory import integrate
+    from hmmgait.path.trajectory import integrate
     phase, heading = walk()
     d = registry.decode("pf-heading", ArrayScores(c64_log_proba=scripted_log_proba(phase, heading)),
                         turn_sd=10.0)

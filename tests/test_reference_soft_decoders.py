@@ -7,7 +7,7 @@ import pytest
 from hmmgait.classify.matlab import load_matlab_bank
 from hmmgait.decode.registry import decode
 from hmmgait.decode.scores import BankScores
-from hmmgait.pipeline import extract_features
+from hmmgait.run.pipeline import extract_features
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 from hmmgait.vision.segment import SegmentParams
 

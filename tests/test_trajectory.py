@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from hmmgait.graph.states import StateSpace
-from hmmgait.trajectory import (align_similarity, heading_to_view, integrate, integrate_states,
+from hmmgait.path.trajectory import (align_similarity, heading_to_view, integrate, integrate_states,
                                 place_skeleton, view_heading_deg)
 
 SS = StateSpace()

@@ -7,7 +7,7 @@ import pytest
 from PIL import Image
 
 from hmmgait.errors import FrameError
-from hmmgait.pipeline import extract_features
+from hmmgait.run.pipeline import extract_features
 from hmmgait.vision.frames import (ArraySource, FolderSource, SynthFolderSource, VideoSource,
                                    natural_key, open_frames)
 
@@ -157,8 +157,8 @@ def test_truncated_video_keeps_a_row_for_every_announced_frame(tmp_path):
 def test_frame_rate_reaches_decoders_that_take_it(tmp_path):
     """A 60 fps video must not be decoded with pf-heading's 30 fps cadence prior."""
     import cv2
-    from hmmgait.pipeline import extract_features
-    from hmmgait.run import decoder_config
+    from hmmgait.run.pipeline import extract_features
+    from hmmgait.run.decoder import decoder_config
     path = tmp_path / "walk60.avi"
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 60, (64, 48))
     for _ in range(3):

@@ -47,7 +47,7 @@ from sklearn.base import BaseEstimator
 from hmmgait.classify.ecoc import (DEFAULT_TEMPERATURE, ECOCClassifier, coding_onevsone,
                                    decoding_weights, ecoc_losses, is_one_vs_one, make_coding)
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
-from hmmgait.progress import progress_bar
+from hmmgait.util.progress import progress_bar
 
 # DEFAULT_TEMPERATURE (from ecoc: the loss scale of hinge loss-weighted
 # decoding) is used when nothing was fitted.  It is far too flat for real

@@ -111,7 +111,7 @@ def _check_roi(roi, source) -> None:
 
 
 def run(args) -> int:
-    from hmmgait.pipeline import decode_frames
+    from hmmgait.run.pipeline import decode_frames
     from hmmgait.vision.frames import open_frames
     from hmmgait.vision.segment import SegmentParams
 
@@ -168,11 +168,11 @@ def run(args) -> int:
                          frame=exc.frame, path=exc.path) from None
     dec, traj, fs = run_.decoding, run_.trajectory, run_.feature_set
     if args.out:
-        from hmmgait.outputs import write_decode_csv
+        from hmmgait.report.decode_csv import write_decode_csv
 
         write_decode_csv(args.out, dec, traj, frame_numbers=fs.frame_numbers)
     if args.plot:
-        from hmmgait.plots import plot_decode
+        from hmmgait.report.decode_figure import plot_decode
         from hmmgait.vision.frames import open_frames as _open
 
         t = dec.n_frames - 1

@@ -28,8 +28,8 @@ def add_arguments(p):
 def run(args) -> int:
     from hmmgait.commands.evaluate import _write_outputs, parse_list
     from hmmgait.decode import registry
-    from hmmgait.evaluation import decode_and_score, format_table, prepare_scenario
-    from hmmgait.workflow import train_bank_on_preset
+    from hmmgait.evaluation.scenarios import decode_and_score, format_table, prepare_scenario
+    from hmmgait.run.workflow import train_bank_on_preset
 
     t0 = time.perf_counter()
     from hmmgait.commands._checks import output_folder

@@ -60,7 +60,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     from hmmgait.decode import registry
-    from hmmgait.evaluation import decode_and_score, format_table, prepare_scenario
+    from hmmgait.evaluation.scenarios import decode_and_score, format_table, prepare_scenario
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
     scenarios = parse_list(args.scenario, "--scenario")
@@ -123,7 +123,7 @@ def _check_scenarios(scenarios, heights, frames) -> None:
 
 
 def _load_models(models, progress):
-    from hmmgait.workflow import default_bank
+    from hmmgait.run.workflow import default_bank
     if models is None:
         return default_bank(progress=progress)
     from hmmgait.classify.store import load_bank
@@ -133,9 +133,9 @@ def _load_models(models, progress):
 def _write_outputs(out: Path, prepared, decodings, trajectories):
     import numpy as np
 
-    from hmmgait import metrics
-    from hmmgait.evaluation_plots import plot_comparison, plot_confusions
-    from hmmgait.outputs import write_decode_csv
+    from hmmgait.evaluation import metrics
+    from hmmgait.evaluation.plots import plot_comparison, plot_confusions
+    from hmmgait.report.decode_csv import write_decode_csv
 
     tag = prepared.scenario + ("" if prepared.height is None else f"-h{prepared.height:g}")
     out.mkdir(parents=True, exist_ok=True)

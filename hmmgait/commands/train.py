@@ -6,7 +6,7 @@
 
 Reads one or more synth folders (``hmmgait synth``: ``silhouettes.npz`` and
 ``labels.csv``), turns every mask into features through
-:func:`hmmgait.pipeline.features_from_masks` (the same segmentation → HOG
+:func:`hmmgait.run.pipeline.features_from_masks` (the same segmentation → HOG
 chain a video goes through), fits and calibrates the bank
 (:meth:`ClassifierBank.fit`), saves it (:func:`hmmgait.classify.store.save_bank`)
 and writes ``MODEL_DIR/training_report.json``: sample counts, absent
@@ -55,7 +55,7 @@ def add_arguments(parser) -> None:
 
 def load_training_data(dirs, features: str = "hog", progress: bool = True, log=print):
     """(X (n, D), states (n,), per-folder counts) from synth folders; missing frames dropped."""
-    from hmmgait.pipeline import features_from_masks
+    from hmmgait.run.pipeline import features_from_masks
     from hmmgait.synth.io import read_synth
     from hmmgait.vision.segment import SegmentParams
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from hmmgait.graph.heading import heading_to_view as view_from_heading  # noqa: F401 (one conversion)
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 
 def pose_from_phase(phase, n_poses: int = 8) -> np.ndarray:

@@ -33,9 +33,9 @@ import zlib
 
 import numpy as np
 
-from hmmgait.progress import progress as progress_bar
+from hmmgait.util.progress import progress as progress_bar
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import DEFAULT_STATE_SPACE
+from hmmgait.graph.states import DEFAULT_STATE_SPACE
 from hmmgait.synth import camera as cam
 from hmmgait.synth import paths
 from hmmgait.synth.body import BodyShape

@@ -1,7 +1,7 @@
 """The one run path: scores → decoder → trajectory (→ metrics).
 
-``hmmgait decode`` (through :func:`hmmgait.pipeline.decode_frames`),
-``evaluate`` and ``demo`` (through :func:`hmmgait.evaluation.decode_and_score`)
+``hmmgait decode`` (through :func:`hmmgait.run.pipeline.decode_frames`),
+``evaluate`` and ``demo`` (through :func:`hmmgait.evaluation.scenarios.decode_and_score`)
 and the sweeps all call :func:`run_decoder`, so the frame rate, the start
 state, the seed and the decoder options reach every decoder the same way.
 """
@@ -11,11 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hmmgait import metrics
+from hmmgait.evaluation import metrics
 from hmmgait.decode import registry
 from hmmgait.decode.base import DecoderConfig
 from hmmgait.graph.heading import wrap_deg
-from hmmgait.trajectory import Trajectory, integrate_states
+from hmmgait.path.trajectory import Trajectory, integrate_states
 
 __all__ = ["GroundTruth", "Run", "decoder_config", "run_decoder", "score_run"]
 

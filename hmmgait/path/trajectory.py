@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hmmgait.graph.heading import heading_to_view, view_heading_deg, wrap_deg  # noqa: F401
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 
 def _check_heading(heading_deg, name):

@@ -100,7 +100,7 @@ def plot_decode(path, decoding, trajectory, frame=None, silhouette=None, bbox=No
     ax = fig.add_subplot(gs[0, 3])
     if sks is not None:
         # seen from the camera: the view's heading turns the walker about z
-        from hmmgait.trajectory import place_skeleton, view_heading_deg
+        from hmmgait.path.trajectory import place_skeleton, view_heading_deg
 
         sk = place_skeleton(sks[poses[t] - 1], (0.0, 0.0), view_heading_deg(views[t]))
         _draw_skeleton(ax, sk, proj=lambda p: (p[0], p[2]))
@@ -126,7 +126,7 @@ def plot_decode(path, decoding, trajectory, frame=None, silhouette=None, bbox=No
                 label="left foot strike (P5)")
     span = max(float(np.ptp(xy[:, 0])), float(np.ptp(xy[:, 1])), 1.0)
     if sks is not None and len(sxy):
-        from hmmgait.trajectory import place_skeleton
+        from hmmgait.path.trajectory import place_skeleton
 
         scale = 0.12 * span / 1.75
         idx = np.unique(np.linspace(0, len(sxy) - 1, min(max_skeletons, len(sxy))).astype(int))

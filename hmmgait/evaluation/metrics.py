@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
-from hmmgait.trajectory import align_similarity, wrap_deg
+from hmmgait.path.trajectory import align_similarity, wrap_deg
 
 
 def _pair(true, pred, names=("true_states", "pred_states"), state_space=DEFAULT_STATE_SPACE):

@@ -15,7 +15,7 @@ from typing import Callable
 
 import numpy as np
 
-from hmmgait.progress import progress as progress_bar
+from hmmgait.util.progress import progress as progress_bar
 from hmmgait.vision.hog import hog_length, hog_matlab
 from hmmgait.vision.segment import Segmentation, SegmentParams, segment_frame, segment_mask
 
@@ -166,7 +166,7 @@ class DecodeRun:
 
     feature_set: FeatureSet
     decoding: object          # hmmgait.decode.result.Decoding
-    trajectory: object        # hmmgait.trajectory.Trajectory
+    trajectory: object        # hmmgait.path.trajectory.Trajectory
     scores: object            # the score source
 
 
@@ -187,7 +187,7 @@ def decode_frames(frames, bank, decoder: str = "dcs", params: SegmentParams = Se
     step : trajectory step length
     """
     from hmmgait.decode.scores import BankScores
-    from hmmgait.run import decoder_config, run_decoder
+    from hmmgait.run.decoder import decoder_config, run_decoder
 
     # options are checked by the decoder's configuration before the (slow) features
     cfg = decoder_config(decoder, options)

@@ -15,8 +15,8 @@ import numpy as np
 
 from hmmgait.decode.scores import precompute_scores
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
-from hmmgait.metrics import recovery_frames  # noqa: F401 (re-export)
-from hmmgait.run import GroundTruth, run_decoder
+from hmmgait.evaluation.metrics import recovery_frames  # noqa: F401 (re-export)
+from hmmgait.run.decoder import GroundTruth, run_decoder
 
 
 @dataclass(frozen=True)
@@ -29,7 +29,7 @@ class PreparedScenario:
     perspective: str
     features_name: str
     labels: dict
-    feature_set: object            # hmmgait.pipeline.FeatureSet
+    feature_set: object            # hmmgait.run.pipeline.FeatureSet
     camera: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
 
@@ -65,7 +65,7 @@ def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None =
                      perspective: str = "off", features: str = "hog", segment_params=None,
                      progress: bool = True) -> PreparedScenario:
     """Render scenario ``name`` and extract its per-frame features."""
-    from hmmgait.pipeline import extract_features
+    from hmmgait.run.pipeline import extract_features
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.frames import ArraySource
     from hmmgait.vision.segment import SegmentParams
@@ -85,7 +85,7 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
                      init_state=None, seed: int = 0, step: float = 1.0,
                      state_space: StateSpace = DEFAULT_STATE_SPACE):
     """Run every decoder on the prepared scenario (through
-    :func:`hmmgait.run.run_decoder`, on one scoring pass).
+    :func:`hmmgait.run.decoder.run_decoder`, on one scoring pass).
 
     Returns ``(records, decodings, trajectories)``; records are DESIGN.md
     report records, decodings/trajectories are keyed by decoder name.

@@ -19,7 +19,7 @@ def plot_comparison(path, true_states, true_xy, decodings: dict, trajectories: d
                     title: str = "", state_space=DEFAULT_STATE_SPACE):
     """Pose and view over time for each decoder against the truth, and the
     paths aligned (similarity) onto the true path."""
-    from hmmgait.trajectory import align_similarity
+    from hmmgait.path.trajectory import align_similarity
     plt = _plt()
     names = list(decodings)
     fig = plt.figure(figsize=(14, 2.2 + 1.3 * len(names)))

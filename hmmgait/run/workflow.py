@@ -12,7 +12,7 @@ import time
 # the code that decides what the default bank is: its hash names the cache
 # entry, so a cached bank is never reused after the renderer, segmentation,
 # HOG or training code changed
-_BANK_SOURCES = ("synth", "vision", "classify", "pipeline.py", "states.py")
+_BANK_SOURCES = ("synth", "vision", "classify", "run/pipeline.py", "graph/states.py")
 
 
 def default_cache_dir() -> Path:
@@ -27,7 +27,7 @@ def train_bank_on_preset(out_dir, seed: int = 0, frames: int | None = None, feat
     save a bank to ``out_dir``.  Returns ``(bank, report dict)``."""
     from hmmgait.classify.bank import ClassifierBank
     from hmmgait.classify.store import describe_features, save_bank
-    from hmmgait.pipeline import features_from_masks
+    from hmmgait.run.pipeline import features_from_masks
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.segment import SegmentParams
 
@@ -55,7 +55,7 @@ def train_bank_on_preset(out_dir, seed: int = 0, frames: int | None = None, feat
 
 def code_fingerprint() -> str:
     """Short hash of the source files that determine the default bank."""
-    root = Path(__file__).resolve().parent
+    root = Path(__file__).resolve().parent.parent          # hmmgait/
     h = hashlib.sha1()
     for name in _BANK_SOURCES:
         p = root / name

@@ -1,0 +1,1 @@
+"""Evaluating decoders against ground truth: metrics, synthetic scenarios, comparison plots."""

@@ -1,0 +1,1 @@
+"""Small helpers shared by the commands: progress bars, locating the authors' reference data."""
