@@ -38,12 +38,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from hmmgait import metrics                                    # noqa: E402
-from hmmgait.atomic import write_text                          # noqa: E402
+from hmmgait.evaluation import metrics                                    # noqa: E402
+from hmmgait.util.atomic import write_text                          # noqa: E402
 from hmmgait.decode import registry                            # noqa: E402
 from hmmgait.decode.scores import precompute_scores            # noqa: E402
-from hmmgait.evaluation import recovery_frames                 # noqa: E402
-from hmmgait.pipeline import extract_features                  # noqa: E402
+from hmmgait.evaluation.scenarios import recovery_frames                 # noqa: E402
+from hmmgait.run.pipeline import extract_features                  # noqa: E402
 from hmmgait.synth import occlusion                            # noqa: E402
 
 DECODERS = ("dcs", "c64", "hmm-viterbi", "hmm-smooth", "hmm-filter", "hmm-lag",
@@ -144,7 +144,7 @@ def main(argv=None) -> int:
         from hmmgait.classify.store import load_bank
         bank = load_bank(args.models)
     else:
-        from hmmgait.workflow import default_bank
+        from hmmgait.run.workflow import default_bank
         bank = default_bank(progress=False)
     result = generate("s2", height=10, seed=args.seed, frames=args.frames, rgb=True,
                       progress=False)

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 import hmmgait
-from hmmgait import atomic
-from hmmgait.outputs import read_decode_csv
+from hmmgait.util import atomic
+from hmmgait.report.decode_csv import read_decode_csv
 
 ROOT = Path(hmmgait.__file__).resolve().parent.parent
 
@@ -90,7 +90,7 @@ CHILD = textwrap.dedent("""
     import sys, numpy as np
     what, out, plain = sys.argv[1], sys.argv[2], sys.argv[3] == "plain"
     if plain:       # control: the writers without atomicity
-        import builtins, contextlib, hmmgait.atomic as A
+        import builtins, contextlib, hmmgait.util.atomic as A
         @contextlib.contextmanager
         def _open(path, mode="w", **kw):
             with builtins.open(path, mode, **kw) as fh:
@@ -98,7 +98,7 @@ CHILD = textwrap.dedent("""
         A.atomic_open = _open
     if what == "csv":
         from hmmgait.decode.result import Decoding
-        from hmmgait.outputs import write_decode_csv
+        from hmmgait.report.decode_csv import write_decode_csv
         from types import SimpleNamespace
         T = int(sys.argv[4])
         rng = np.random.default_rng(T)
@@ -156,7 +156,7 @@ def _growing(folder, pattern, min_bytes):
 def _write_csv(out, T):
     from types import SimpleNamespace
     from hmmgait.decode.result import Decoding
-    from hmmgait.outputs import write_decode_csv
+    from hmmgait.report.decode_csv import write_decode_csv
     rng = np.random.default_rng(T)
     write_decode_csv(out, Decoding("dcs", rng.integers(0, 64, T), np.zeros(T, bool)),
                      SimpleNamespace(xy=rng.normal(size=(T, 2))))
@@ -189,7 +189,7 @@ def random_bank(seed, D=4000):
     saving takes long enough to be killed in the middle."""
     from hmmgait.classify.bank import ClassifierBank
     from hmmgait.classify.ecoc import ECOCClassifier
-    from hmmgait.states import DEFAULT_STATE_SPACE as SPACE
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE as SPACE
 
     rng = np.random.default_rng(seed)
     ovo4 = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],

@@ -1,12 +1,12 @@
 """The small CNN hmmgait trains itself, the crop-as-you-go pipeline and the
-CNN model folder (hmmgait.vision.cnn_small, hmmgait.cnn_workflow)."""
+CNN model folder (hmmgait.vision.cnn_small, hmmgait.run.cnn_workflow)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from hmmgait.errors import ModelFileError
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 from hmmgait.vision import cnn
 from hmmgait.vision.cnn_small import ARCH, INPUT, small_extractor, small_shapes, train_small_cnn
 
@@ -44,7 +44,7 @@ def test_pipeline_crops_each_frame_around_the_segmentation_box():
     """extract_features with a CNN extractor: each present frame's features are
     the network's on the crop of that frame at its segmentation box; repeated
     runs give the same numbers."""
-    from hmmgait.pipeline import extract_features
+    from hmmgait.run.pipeline import extract_features
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.frames import ArraySource
     from hmmgait.vision.segment import segment_frame
@@ -63,7 +63,7 @@ def test_pipeline_crops_each_frame_around_the_segmentation_box():
     again = extract_features(ArraySource(frames), features=ext, progress=False)
     np.testing.assert_array_equal(again.features, fs.features)
     with pytest.raises(ValueError, match="RGB frames"):
-        from hmmgait.pipeline import features_from_masks
+        from hmmgait.run.pipeline import features_from_masks
         features_from_masks(data.masks, features=ext, progress=False)
 
 
@@ -110,7 +110,7 @@ def test_trained_cnn_features_separate_viewpoints_of_heldout_subjects():
     steps cannot show that gain within a test's budget.  The "it did train"
     check below only asserts the weights moved.  Training twice with one seed gives the same
     weights."""
-    from hmmgait.cnn_workflow import preset_crops
+    from hmmgait.run.cnn_workflow import preset_crops
     from hmmgait.vision.cnn_small import SMALL_LAYERS
 
     crop = lambda rgb, box: cnn.person_crop(rgb, box, INPUT)          # noqa: E731
@@ -139,7 +139,7 @@ def test_train_decode_evaluate_with_a_cnn_model_folder(tmp_path, capsys):
     import json
 
     from hmmgait.cli import main
-    from hmmgait.cnn_workflow import load_cnn_models
+    from hmmgait.run.cnn_workflow import load_cnn_models
     from hmmgait.synth.scenarios import generate
 
     generate("s2", frames=48, out=tmp_path / "data", progress=False)

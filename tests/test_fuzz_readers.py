@@ -79,7 +79,7 @@ def _bank(d, D=8):
     from hmmgait.classify.bank import ClassifierBank
     from hmmgait.classify.ecoc import ECOCClassifier
     from hmmgait.classify.store import save_bank
-    from hmmgait.states import DEFAULT_STATE_SPACE as SPACE
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE as SPACE
     rng = np.random.default_rng(3)
     ovo4 = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],
                      [0, 0, -1, 0, -1, -1]])

@@ -16,7 +16,7 @@ from hmmgait.classify.store import load_bank, save_bank
 from hmmgait.decode import registry
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import FrameError, HmmgaitError
-from hmmgait.states import DEFAULT_STATE_SPACE, StateSpace
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 from hmmgait.vision.frames import ArraySource, FolderSource, VideoSource
 from hmmgait.vision.hog import hog_length
 
@@ -49,7 +49,7 @@ def test_decode_refuses_a_bank_trained_on_other_features(tmp_path, capsys, name,
     from hmmgait.cli import main
     d = save_bank(_bank(D=D), tmp_path / "model", {"name": name})
     frames = _frames(tmp_path / "frames", [(64, 48)] * 3)
-    from hmmgait.pipeline import decode_frames
+    from hmmgait.run.pipeline import decode_frames
     with pytest.raises(HmmgaitError, match=expect) as exc:
         decode_frames(frames, load_bank(d), decoder="dcs", init_state=0, progress=False)
     assert str(d) in str(exc.value)
@@ -61,7 +61,7 @@ def test_decode_refuses_a_bank_trained_on_other_features(tmp_path, capsys, name,
 
 
 def test_a_bank_of_the_right_features_passes_the_check():
-    from hmmgait.pipeline import check_bank_features
+    from hmmgait.run.pipeline import check_bank_features
     bank = _bank(D=hog_length((160, 96)))
     bank.feature_info_ = {"name": "hog"}
     check_bank_features(bank, "hog", hog_length((160, 96)))      # no error
@@ -72,7 +72,7 @@ def test_a_bank_of_the_right_features_passes_the_check():
 
 def test_evaluate_refuses_a_bank_over_another_state_space():
     from types import SimpleNamespace
-    from hmmgait.evaluation import decode_and_score
+    from hmmgait.evaluation.scenarios import decode_and_score
     small = StateSpace(n_poses=6, n_views=8)
     bank = _bank(small)
     prepared = SimpleNamespace(feature_set=SimpleNamespace(features=np.zeros((3, 8)),

@@ -28,7 +28,7 @@ from scipy.special import log_softmax
 from hmmgait.decode import registry
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import HmmgaitError
-from hmmgait.states import DEFAULT_STATE_SPACE as SPACE
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SPACE
 
 S = SPACE.n_states
 SUCC = SPACE.successors

@@ -10,7 +10,7 @@ from hmmgait.classify.matlab import load_matlab_bank
 from hmmgait.decode.registry import decode
 from hmmgait.decode.scores import BankScores, precompute_scores
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
-from hmmgait.pipeline import extract_features
+from hmmgait.run.pipeline import extract_features
 from hmmgait.vision.segment import SegmentParams
 
 pytestmark = [pytest.mark.reference, pytest.mark.slow]
@@ -18,7 +18,7 @@ pytestmark = [pytest.mark.reference, pytest.mark.slow]
 
 @pytest.fixture(scope="module")
 def runs(uav_h10):
-    from hmmgait.workflow import default_bank
+    from hmmgait.run.workflow import default_bank
     fs = extract_features(uav_h10 / "frames", SegmentParams(roi=(100, 50, 950, 660)),
                           progress=False)
     published = decode("dcs", BankScores(load_matlab_bank(uav_h10 / "c4"), fs.features,

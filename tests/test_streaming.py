@@ -11,9 +11,9 @@ from hmmgait.classify.ecoc import ECOCClassifier
 from hmmgait.cli import main
 from hmmgait.decode.registry import decode
 from hmmgait.decode.scores import precompute_scores
-from hmmgait.pipeline import extract_features
-from hmmgait.states import DEFAULT_STATE_SPACE as SS
-from hmmgait.streaming import decode_scored, score_frames
+from hmmgait.run.pipeline import extract_features
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.run.streaming import decode_scored, score_frames
 
 D = 32292
 OVO4 = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],
@@ -96,8 +96,8 @@ def test_worker_processes_give_the_same_scores_in_order(bank, folder):
 
 def test_score_file_round_trips_and_is_refused_for_another_bank_or_code(bank, folder,
                                                                        tmp_path, monkeypatch):
-    from hmmgait import scorefile
-    from hmmgait.scorefile import ScoreFileError, bank_fingerprint, load_scores, save_scores
+    from hmmgait.run import scorefile
+    from hmmgait.run.scorefile import ScoreFileError, bank_fingerprint, load_scores, save_scores
 
     sv = score_frames(folder, bank, progress=False)
     p = save_scores(tmp_path / "s.npz", sv, bank)
@@ -129,7 +129,7 @@ def test_score_file_round_trips_and_is_refused_for_another_bank_or_code(bank, fo
 
 def test_score_then_decode_scores_equals_decode_frames(bank, folder, tmp_path, capsys):
     from hmmgait.classify.store import describe_features, save_bank
-    from hmmgait.outputs import read_decode_csv
+    from hmmgait.report.decode_csv import read_decode_csv
     from hmmgait.vision.segment import SegmentParams
 
     models = save_bank(bank, tmp_path / "m", describe_features("hog", SegmentParams()),
@@ -163,8 +163,8 @@ def test_score_then_decode_scores_equals_decode_frames(bank, folder, tmp_path, c
 @pytest.mark.slow
 def test_scenario_scored_while_streaming_gives_the_in_memory_records(bank, tmp_path):
     from hmmgait.commands.evaluate import _write_outputs
-    from hmmgait.evaluation import decode_and_score, prepare_scenario
-    from hmmgait.scorefile import load_scores
+    from hmmgait.evaluation.scenarios import decode_and_score, prepare_scenario
+    from hmmgait.run.scorefile import load_scores
 
     mem = prepare_scenario("s2", height=10, seed=5, frames=12, progress=False)
     streamed = prepare_scenario("s2", height=10, seed=5, frames=12, progress=False, bank=bank)
@@ -187,8 +187,8 @@ def test_scenario_scored_while_streaming_gives_the_in_memory_records(bank, tmp_p
 
 
 def test_c64_only_scoring_keeps_no_c4_and_decodes_hmms_alike(bank, folder, tmp_path):
-    from hmmgait.scorefile import load_scores, save_scores
-    from hmmgait.streaming import needs_c4
+    from hmmgait.run.scorefile import load_scores, save_scores
+    from hmmgait.run.streaming import needs_c4
 
     full = score_frames(folder, bank, progress=False)
     lean = score_frames(folder, bank, progress=False, c4=False)

@@ -213,7 +213,7 @@ def test_masks_in_the_earlier_full_frame_format_are_still_read(tmp_path):
 
 
 def test_training_features_from_cropped_masks_equal_full_frame_ones():
-    from hmmgait.pipeline import features_from_masks
+    from hmmgait.run.pipeline import features_from_masks
     from hmmgait.synth.result import CroppedMasks
 
     m = _blobs()

@@ -17,7 +17,7 @@ def best_of(fn, repeat: int):
 
 def reference_frames():
     """The authors' 1280×720 JPEGs and their ROI, or (None, None) when absent."""
-    from hmmgait.reference import reference_dir
+    from hmmgait.util.reference import reference_dir
 
     ref = reference_dir()
     if ref is not None and (ref / "uav-circle-h10" / "frames").is_dir():
@@ -57,7 +57,7 @@ def random_bank(seed: int = 0, dtype="float32"):
 
     from hmmgait.classify.bank import ClassifierBank
     from hmmgait.classify.ecoc import ECOCClassifier, coding_onevsone
-    from hmmgait.states import DEFAULT_STATE_SPACE as SS
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
     from hmmgait.vision.hog import hog_length
 
     D = hog_length()

@@ -10,7 +10,7 @@ video: Scenario 3), against hmmlearn and dynamax on the same scores.
 * ``pf_heading.particles_1000.frames_per_s``: the continuous particle filter.
 
 Every time is the best of N runs; a ratio > 1 means hmmgait is faster.
-Kernel names follow hmmgait.decode.kernels_jax as of this writing.
+Kernel names follow hmmgait.graph.kernels_jax as of this writing.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from hmmgait.bench._timing import best_of
 
 def _problem(T: int, seed: int = 0):
     from hmmgait.decode.hmm import GraphTransitions
-    from hmmgait.states import StateSpace
+    from hmmgait.graph.states import StateSpace
 
     ss = StateSpace()
     rng = np.random.default_rng(seed)

@@ -68,7 +68,7 @@ def run(quick: bool = False) -> dict:
     import cv2
 
     from hmmgait.bench._timing import synthetic_jpegs
-    from hmmgait.workflow import default_bank, default_cache_dir, code_fingerprint
+    from hmmgait.run.workflow import default_bank, default_cache_dir, code_fingerprint
 
     default_bank(progress=False, log=lambda *a: None)       # trained once, cached
     models = default_cache_dir() / f"bank-hog-seed0-{code_fingerprint()}"

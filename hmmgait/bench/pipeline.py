@@ -17,7 +17,7 @@ from hmmgait.bench._timing import random_bank, reference_frames, synthetic_jpegs
 
 
 def _decode_once(folder, bank, params, workers):
-    from hmmgait.streaming import decode_scored, score_frames
+    from hmmgait.run.streaming import decode_scored, score_frames
 
     t0 = time.perf_counter()
     scored = score_frames(folder, bank, params, workers=workers, progress=False)

@@ -13,7 +13,7 @@ import numpy as np
 
 def run(quick: bool = False) -> dict:
     from hmmgait.classify.bank import ClassifierBank
-    from hmmgait.pipeline import features_from_masks
+    from hmmgait.run.pipeline import features_from_masks
     from hmmgait.synth.scenarios import generate
 
     n = 128 if quick else None

@@ -187,7 +187,7 @@ def save_bank(bank: ClassifierBank, directory, feature_info: dict | None = None,
     }
     d.mkdir(parents=True, exist_ok=True)
     # each file atomically; the JSON (which declares the arrays' shapes) last
-    from hmmgait.atomic import atomic_path, write_text
+    from hmmgait.util.atomic import atomic_path, write_text
     with atomic_path(d / NPZ_NAME) as tmp:
         np.savez(tmp, **arrays)
     write_text(d / JSON_NAME, json.dumps(meta, indent=1))

@@ -87,7 +87,7 @@ def run(args) -> int:
         from pathlib import Path
 
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        from hmmgait.atomic import write_text
+        from hmmgait.util.atomic import write_text
         write_text(args.json, text + "\n")
         print(f"[bench] figures: {args.json}")
     else:

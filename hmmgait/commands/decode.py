@@ -76,7 +76,7 @@ def _load_bank(args):
     from hmmgait.classify.store import load_bank
     bank = load_bank(args.models)
     if (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
-        from hmmgait.cnn_workflow import load_cnn_models
+        from hmmgait.run.cnn_workflow import load_cnn_models
         bank = load_cnn_models(args.models)[0]       # carries its CNN as bank.cnn_extractor_
     return bank
 
@@ -122,9 +122,9 @@ def _check_roi(roi, source) -> None:
 
 def _decode_score_file(args, options):
     """``--scores``: decode a score file (checked against the bank when one is named)."""
-    from hmmgait.scorefile import load_scores
-    from hmmgait.states import DEFAULT_STATE_SPACE
-    from hmmgait.streaming import decode_scored
+    from hmmgait.run.scorefile import load_scores
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE
+    from hmmgait.run.streaming import decode_scored
 
     bank = _load_bank(args) if (args.models or args.matlab_models) else None
     scored = load_scores(args.scores, bank=bank)
@@ -180,7 +180,7 @@ def run(args) -> int:
     if args.threshold is not None:
         kw["threshold"] = args.threshold
     params = SegmentParams(**kw)
-    from hmmgait.streaming import decode_scored, score_frames
+    from hmmgait.run.streaming import decode_scored, score_frames
 
     if args.scores is not None:
         run_, source = _decode_score_file(args, options), None
@@ -201,15 +201,15 @@ def run(args) -> int:
             if cnn is not None:
                 # the CNN reads the person's RGB crops: the in-memory path
                 # (streaming covers HOG banks)
-                from hmmgait.pipeline import decode_frames
+                from hmmgait.run.pipeline import decode_frames
                 run_ = _CnnRun(decode_frames(source, bank, args.decoder, params,
                                              init_state=init_state, homography=H,
                                              options=options, step=args.step,
                                              progress=not args.quiet,
                                              skip_bad_frames=args.skip_bad_frames))
             else:
-                from hmmgait.pipeline import check_bank_features
-                from hmmgait.streaming import needs_c4
+                from hmmgait.run.pipeline import check_bank_features
+                from hmmgait.run.streaming import needs_c4
                 from hmmgait.vision.hog import hog_length
 
                 check_bank_features(bank, "hog", hog_length(params.out_shape))
@@ -230,11 +230,11 @@ def run(args) -> int:
                              frame=exc.frame, path=exc.path) from None
     dec, traj, fs = run_.decoding, run_.trajectory, run_.feature_set
     if args.out:
-        from hmmgait.outputs import write_decode_csv
+        from hmmgait.report.decode_csv import write_decode_csv
 
         write_decode_csv(args.out, dec, traj, frame_numbers=fs.frame_numbers)
     if args.plot:
-        from hmmgait.plots import plot_decode
+        from hmmgait.report.decode_figure import plot_decode
         from hmmgait.vision.frames import open_frames as _open
 
         t = dec.n_frames - 1
@@ -278,7 +278,7 @@ def run(args) -> int:
 
 
 class _CnnRun:
-    """A :class:`~hmmgait.pipeline.DecodeRun` seen through the fields decode uses."""
+    """A :class:`~hmmgait.run.pipeline.DecodeRun` seen through the fields decode uses."""
 
     def __init__(self, run):
         self.decoding, self.trajectory = run.decoding, run.trajectory

@@ -28,8 +28,8 @@ def add_arguments(p):
 def run(args) -> int:
     from hmmgait.commands.evaluate import _write_outputs, parse_list
     from hmmgait.decode import registry
-    from hmmgait.evaluation import decode_and_score, format_table, prepare_scenario
-    from hmmgait.workflow import train_bank_on_preset
+    from hmmgait.evaluation.scenarios import decode_and_score, format_table, prepare_scenario
+    from hmmgait.run.workflow import train_bank_on_preset
 
     t0 = time.perf_counter()
     from hmmgait.commands._checks import output_folder
@@ -56,7 +56,7 @@ def run(args) -> int:
         _write_outputs(out, prepared, decs, trajs)
     report = {"results": records, "training": train_report,
               "seconds": time.perf_counter() - t0}
-    from hmmgait.atomic import write_text
+    from hmmgait.util.atomic import write_text
     write_text(out / "report.json", json.dumps(report, indent=1))
     print(format_table(records))
     print(f"[demo] done in {report['seconds']:.0f} s: report {out / 'report.json'}, "

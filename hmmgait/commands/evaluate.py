@@ -74,7 +74,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     from hmmgait.decode import registry
-    from hmmgait.evaluation import decode_and_score, format_table, prepare_motion, prepare_scenario
+    from hmmgait.evaluation.scenarios import decode_and_score, format_table, prepare_motion, prepare_scenario
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
     scenarios = parse_list(args.scenario, "--scenario") or []
@@ -115,7 +115,7 @@ def run(args) -> int:
     progress = not args.no_progress
     features = getattr(args, "features", "hog")
     if features == "cnn":
-        from hmmgait.cnn_workflow import default_cnn_models, load_cnn_models
+        from hmmgait.run.cnn_workflow import default_cnn_models, load_cnn_models
         bank, features = (load_cnn_models(args.models) if args.models is not None
                           else default_cnn_models(progress=progress))
     else:
@@ -154,7 +154,7 @@ def run(args) -> int:
     print(format_table(records))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        from hmmgait.atomic import write_text
+        from hmmgait.util.atomic import write_text
         write_text(args.json, json.dumps({"results": records}, indent=1))
         print(f"report: {args.json}")
     return 0
@@ -185,7 +185,7 @@ def _check_motion(path) -> None:
 
 
 def _load_models(models, progress):
-    from hmmgait.workflow import default_bank
+    from hmmgait.run.workflow import default_bank
     if models is None:
         return default_bank(progress=progress)
     from hmmgait.classify.store import load_bank
@@ -195,9 +195,9 @@ def _load_models(models, progress):
 def _write_outputs(out: Path, prepared, decodings, trajectories):
     import numpy as np
 
-    from hmmgait import metrics
-    from hmmgait.evaluation_plots import plot_comparison, plot_confusions
-    from hmmgait.outputs import write_decode_csv
+    from hmmgait.evaluation.scenarios import metrics
+    from hmmgait.evaluation.plots import plot_comparison, plot_confusions
+    from hmmgait.report.decode_csv import write_decode_csv
 
     tag = prepared.scenario.replace(":", "-") + ("" if prepared.height is None
                                                  else f"-h{prepared.height:g}")
@@ -205,7 +205,7 @@ def _write_outputs(out: Path, prepared, decodings, trajectories):
     for name, dec in decodings.items():
         write_decode_csv(out / f"{tag}-{name}.csv", dec, trajectories[name])
     if getattr(prepared, "scored", None) is not None:     # the score cache's format
-        from hmmgait.scorefile import save_scores
+        from hmmgait.run.scorefile import save_scores
 
         save_scores(out / f"{tag}-scores.npz", prepared.scored,
                     bank_id=prepared.scored.info["bank"])

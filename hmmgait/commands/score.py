@@ -35,8 +35,8 @@ def run(args) -> int:
     import numpy as np
 
     from hmmgait.commands.decode import _check_roi, _homography, _load_bank
-    from hmmgait.scorefile import bank_fingerprint, save_scores
-    from hmmgait.streaming import score_frames
+    from hmmgait.run.scorefile import bank_fingerprint, save_scores
+    from hmmgait.run.streaming import score_frames
     from hmmgait.vision.frames import open_frames
     from hmmgait.vision.segment import SegmentParams
 

@@ -6,7 +6,7 @@
 
 Reads one or more synth folders (``hmmgait synth``: ``silhouettes.npz`` and
 ``labels.csv``), turns every mask into features through
-:func:`hmmgait.pipeline.features_from_masks` (the same segmentation → HOG
+:func:`hmmgait.run.pipeline.features_from_masks` (the same segmentation → HOG
 chain a video goes through), fits and calibrates the bank
 (:meth:`ClassifierBank.fit`), saves it (:func:`hmmgait.classify.store.save_bank`)
 and writes ``MODEL_DIR/training_report.json``: sample counts, absent
@@ -59,7 +59,7 @@ def add_arguments(parser) -> None:
 
 def load_training_data(dirs, features: str = "hog", progress: bool = True, log=print):
     """(X (n, D), states (n,), per-folder counts) from synth folders; missing frames dropped."""
-    from hmmgait.pipeline import features_from_masks
+    from hmmgait.run.pipeline import features_from_masks
     from hmmgait.synth.io import read_synth
     from hmmgait.vision.segment import SegmentParams
 
@@ -110,7 +110,7 @@ def run(args) -> int:
     t0 = time.perf_counter()
     extractor = None
     if args.features == "cnn":          # the RGB crop through a fixed CNN (cnn_workflow)
-        from hmmgait.cnn_workflow import resolve_extractor, synth_training_data
+        from hmmgait.run.cnn_workflow import resolve_extractor, synth_training_data
         extractor = resolve_extractor(cnn_weights, seed=args.seed, progress=progress, log=log)
         t0 = time.perf_counter()
         X, y, per, params = synth_training_data(args.data, extractor, progress, log)
@@ -133,13 +133,13 @@ def run(args) -> int:
     if extractor is None:
         save_bank(bank, out, describe_features(args.features, params))
     else:
-        from hmmgait.cnn_workflow import CNN_FILE, feature_info
+        from hmmgait.run.cnn_workflow import CNN_FILE, feature_info
         from hmmgait.vision.cnn import save_extractor
         save_bank(bank, out, feature_info(extractor, params))
         save_extractor(extractor, out / CNN_FILE)
     report = {"data": per, "features": args.features, "coding": coding, "seed": args.seed,
               "seconds_features": t_feat, "model_bytes": _dir_size(out), **rep}
-    from hmmgait.atomic import write_text
+    from hmmgait.util.atomic import write_text
     write_text(out / REPORT_NAME, json.dumps(report, indent=1))
 
     if rep["absent_states"]:

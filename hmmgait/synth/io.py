@@ -104,7 +104,7 @@ def write_masks(path, masks) -> None:
     import io as _io
     import zipfile
 
-    from hmmgait.atomic import atomic_open
+    from hmmgait.util.atomic import atomic_open
     from hmmgait.synth.result import CroppedMasks
 
     if not isinstance(masks, CroppedMasks):
@@ -189,7 +189,7 @@ def write_labels(path, labels: dict) -> None:
     if missing:
         raise HmmgaitError(f"labels lack columns {missing}")
     cols = [np.asarray(labels[c]) for c in LABEL_COLUMNS]
-    from hmmgait.atomic import atomic_open
+    from hmmgait.util.atomic import atomic_open
     with atomic_open(path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(LABEL_COLUMNS)
@@ -243,7 +243,7 @@ def write_synth(directory, result: SynthResult, *, preview: bool = True) -> Path
     T = len(result)
     write_masks(d / "silhouettes.npz", result.masks)
     write_labels(d / "labels.csv", result.labels)
-    from hmmgait.atomic import write_text
+    from hmmgait.util.atomic import write_text
     write_text(d / "camera.json", json.dumps(_jsonable(result.camera), indent=1))
     meta = {"fps": float(result.fps), "n_frames": T, **_jsonable(result.info)}
     frames = result.frames

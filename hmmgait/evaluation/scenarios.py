@@ -15,8 +15,8 @@ import numpy as np
 
 from hmmgait.decode.scores import precompute_scores
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
-from hmmgait.metrics import recovery_frames  # noqa: F401 (re-export)
-from hmmgait.run import GroundTruth, run_decoder
+from hmmgait.evaluation.metrics import recovery_frames  # noqa: F401 (re-export)
+from hmmgait.run.decoder import GroundTruth, run_decoder
 
 
 @dataclass(frozen=True)
@@ -29,10 +29,14 @@ class PreparedScenario:
     perspective: str
     features_name: str
     labels: dict
-    feature_set: object            # hmmgait.pipeline.FeatureSet, or None when scored
+<<<<<<< HEAD:hmmgait/evaluation.py
+    feature_set: object            # hmmgait.run.pipeline.FeatureSet, or None when scored
+=======
+    feature_set: object            # hmmgait.run.pipeline.FeatureSet
+>>>>>>> issue-10:hmmgait/evaluation/scenarios.py
     camera: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
-    scored: object = None          # hmmgait.streaming.ScoredVideo (features not kept)
+    scored: object = None          # hmmgait.run.streaming.ScoredVideo (features not kept)
 
     @property
     def true_states(self) -> np.ndarray:
@@ -65,19 +69,25 @@ def scenario_homography(camera: dict, target_elevation_deg: float = TRAIN_ELEVAT
 
 def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None = None,
                      perspective: str = "off", features: str = "hog", segment_params=None,
+<<<<<<< HEAD:hmmgait/evaluation.py
                      progress: bool = True, bank=None, workers: int = 1) -> PreparedScenario:
     """Render scenario ``name`` and extract its per-frame features
-    (``features``: "hog" or a CNN extractor, :func:`hmmgait.pipeline.extract_features`).
+    (``features``: "hog" or a CNN extractor, :func:`hmmgait.run.pipeline.extract_features`).
 
     With ``bank``, the frames are rendered to a temporary folder (not held in
-    memory) and scored in chunks by :func:`hmmgait.streaming.score_frames`:
+    memory) and scored in chunks by :func:`hmmgait.run.streaming.score_frames`:
     the result holds ``scored`` (scores, no features) instead of
     ``feature_set``, and memory stays flat in the number of frames.
     """
     if bank is not None:
         return _prepare_scored(name, height, seed, frames, perspective, features,
                                segment_params, progress, bank, workers)
-    from hmmgait.pipeline import extract_features
+    from hmmgait.run.pipeline import extract_features
+=======
+                     progress: bool = True) -> PreparedScenario:
+    """Render scenario ``name`` and extract its per-frame features."""
+    from hmmgait.run.pipeline import extract_features
+>>>>>>> issue-10:hmmgait/evaluation/scenarios.py
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.frames import ArraySource
     from hmmgait.vision.segment import SegmentParams
@@ -98,7 +108,7 @@ def _prepare_scored(name, height, seed, frames, perspective, features, segment_p
                     progress, bank, workers) -> PreparedScenario:
     import tempfile
 
-    from hmmgait.streaming import score_frames
+    from hmmgait.run.streaming import score_frames
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.segment import SegmentParams
 
@@ -111,7 +121,7 @@ def _prepare_scored(name, height, seed, frames, perspective, features, segment_p
         scored = score_frames(tmp, bank, segment_params or SegmentParams(),
                               homography=H, features=features, progress=progress,
                               workers=workers)
-        from hmmgait.scorefile import bank_fingerprint
+        from hmmgait.run.scorefile import bank_fingerprint
 
         scored.info.update(bank=bank_fingerprint(bank), source=f"scenario {name}",
                            height=height, seed=int(seed))
@@ -135,7 +145,7 @@ def prepare_motion(path, height: float = 10.0, distance: float = 30.0, seed: int
     """
     from pathlib import Path as _P
 
-    from hmmgait.pipeline import extract_features
+    from hmmgait.run.pipeline import extract_features
     from hmmgait.synth.motion import load_motion
     from hmmgait.synth.scenarios import generate_motion
     from hmmgait.vision.frames import ArraySource
@@ -161,7 +171,7 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
                      init_state=None, seed: int = 0, step: float = 1.0,
                      state_space: StateSpace = DEFAULT_STATE_SPACE, motion_cue: float = 0.0):
     """Run every decoder on the prepared scenario (through
-    :func:`hmmgait.run.run_decoder`, on one scoring pass).
+    :func:`hmmgait.run.decoder.run_decoder`, on one scoring pass).
 
     ``motion_cue`` > 0 adds the image-motion view evidence of
     :mod:`hmmgait.vision.motion_cue` (its ``kappa_max``) to what the
@@ -174,7 +184,7 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
     decoder_options = decoder_options or {}
     fs = prepared.feature_set
     from hmmgait.errors import HmmgaitError
-    from hmmgait.pipeline import check_bank_features
+    from hmmgait.run.pipeline import check_bank_features
     if bank.state_space != state_space:
         raise HmmgaitError(f"{getattr(bank, 'source_', None) or 'the bank'} classifies "
                            f"{bank.state_space} states, the ground truth uses {state_space}")

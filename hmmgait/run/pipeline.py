@@ -15,7 +15,7 @@ from typing import Callable
 
 import numpy as np
 
-from hmmgait.progress import progress as progress_bar
+from hmmgait.util.progress import progress as progress_bar
 from hmmgait.vision.hog import hog_length, hog_matlab
 from hmmgait.vision.segment import (Segmentation, SegmentParams, _segment_mask, segment_frame,
                                     segment_mask, segment_video)
@@ -62,7 +62,7 @@ def _featuriser(features) -> Callable[[np.ndarray], np.ndarray]:
     if features == "cnn":
         raise ValueError("features 'cnn' need a CNN extractor of the RGB crop, not a name: "
                          "pass hmmgait.vision.cnn.load_extractor(FILE) (or the one a CNN model "
-                         "folder holds, hmmgait.cnn_workflow.load_cnn_models)")
+                         "folder holds, hmmgait.run.cnn_workflow.load_cnn_models)")
     raise ValueError(f"features must be 'hog', 'cnn' or a callable, got {features!r}")
 
 
@@ -174,7 +174,7 @@ def features_from_masks(masks, params: SegmentParams = SegmentParams(), features
 
     if getattr(features, "crop_rgb", None) is not None:
         raise ValueError("CNN features need the RGB frames, not masks only: use "
-                         "hmmgait.cnn_workflow.crops_from_synth")
+                         "hmmgait.run.cnn_workflow.crops_from_synth")
     if isinstance(masks, CroppedMasks) and homography is None and params.roi is None:
         # the person's box with room for the smoothing margin: outside it the
         # mask is all False, so segmenting it gives the whole frame's result
@@ -199,7 +199,7 @@ class DecodeRun:
 
     feature_set: FeatureSet
     decoding: object          # hmmgait.decode.result.Decoding
-    trajectory: object        # hmmgait.trajectory.Trajectory
+    trajectory: object        # hmmgait.path.trajectory.Trajectory
     scores: object            # the score source
 
 
@@ -239,11 +239,11 @@ def decode_frames(frames, bank, decoder: str = "dcs", params: SegmentParams = Se
     options : extra keyword options for the decoder
     step : trajectory step length
     features : "hog", a CNN extractor, or None: the bank's own CNN
-        (``bank.cnn_extractor_``, set by :func:`hmmgait.cnn_workflow.load_cnn_models`)
+        (``bank.cnn_extractor_``, set by :func:`hmmgait.run.cnn_workflow.load_cnn_models`)
         when it has one, else HOG
     """
     from hmmgait.decode.scores import BankScores
-    from hmmgait.run import decoder_config, run_decoder
+    from hmmgait.run.decoder import decoder_config, run_decoder
 
     # options are checked by the decoder's configuration before the (slow) features
     cfg = decoder_config(decoder, options)

@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from hmmgait.errors import HmmgaitError, ModelFileError
-from hmmgait.progress import progress as progress_bar
+from hmmgait.util.progress import progress as progress_bar
 
 CNN_FILE = "cnn.npz"
 
@@ -82,7 +82,7 @@ def preset_crops(crop, seed: int = 0, frames: int | None = None, progress: bool 
 
 
 def builtin_cnn_dir(seed: int = 0) -> Path:
-    from hmmgait.workflow import code_fingerprint, default_cache_dir
+    from hmmgait.run.workflow import code_fingerprint, default_cache_dir
     return default_cache_dir() / f"cnn-small-seed{seed}-{code_fingerprint()}"
 
 
@@ -217,7 +217,7 @@ def load_cnn_models(model_dir):
 
 def default_cnn_models(seed: int = 0, progress: bool = True, log=print):
     """``(bank, extractor)``: the CNN-feature bank on the ``train`` preset, cached."""
-    from hmmgait.workflow import code_fingerprint, default_cache_dir
+    from hmmgait.run.workflow import code_fingerprint, default_cache_dir
 
     import fcntl
 

@@ -8,7 +8,7 @@
 posteriors — about 5 KB a frame — plus the frame number, missing flag,
 reason and the person's box), so memory grows with the number of frames
 by those few KB only, whatever the video's resolution.  The result is the
-same as :func:`hmmgait.pipeline.extract_features` followed by
+same as :func:`hmmgait.run.pipeline.extract_features` followed by
 :func:`hmmgait.decode.scores.precompute_scores` (same segmentation, same
 features, same bank calls).
 
@@ -16,7 +16,7 @@ features, same bank calls).
 processes, in order; batches start on the segmentation's whole-frame
 keyframes, so the result does not depend on the number of workers.
 :func:`decode_scored` runs a decoder on the scores and integrates the path
-(what :func:`hmmgait.pipeline.decode_frames` does after its features).
+(what :func:`hmmgait.run.pipeline.decode_frames` does after its features).
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from hmmgait.progress import progress as progress_bar
+from hmmgait.util.progress import progress as progress_bar
 from hmmgait.vision.segment import KEYFRAME_INTERVAL, Segmentation, SegmentParams
 
 
@@ -60,7 +60,7 @@ class ScoreArrays:
     def to_scores(self, state_space=None):
         """A fresh :class:`~hmmgait.decode.scores.ArrayScores` (zeroed counters)."""
         from hmmgait.decode.scores import ArrayScores
-        from hmmgait.states import DEFAULT_STATE_SPACE
+        from hmmgait.graph.states import DEFAULT_STATE_SPACE
 
         kw = {}
         if self.c64_log_proba is not None:
@@ -304,7 +304,7 @@ def score_frames(source, bank, params: SegmentParams = SegmentParams(), homograp
     -------
     ScoredVideo
     """
-    from hmmgait.pipeline import _featuriser
+    from hmmgait.run.pipeline import _featuriser
     from hmmgait.vision.frames import open_frames
 
     if int(workers) < 1:
@@ -442,7 +442,7 @@ def scored_from_feature_set(fs, bank) -> ScoredVideo:
 
 @dataclass(frozen=True)
 class ScoredRun:
-    """What :func:`decode_scored` produced (fields as :class:`~hmmgait.pipeline.DecodeRun`)."""
+    """What :func:`decode_scored` produced (fields as :class:`~hmmgait.run.pipeline.DecodeRun`)."""
 
     feature_set: ScoredVideo       # frame numbers, missing, reasons, boxes, kept images
     decoding: object
@@ -453,10 +453,10 @@ class ScoredRun:
 def decode_scored(scored: ScoredVideo, decoder: str = "dcs", state_space=None, init_state=None,
                   options: dict | None = None, step: float = 1.0) -> ScoredRun:
     """Run a decoder (name or configuration) on a scored video and integrate its
-    path, through the one run path (:func:`hmmgait.run.run_decoder`: options
+    path, through the one run path (:func:`hmmgait.run.decoder.run_decoder`: options
     checked by the decoder's configuration, the video's frame rate passed on)."""
-    from hmmgait.run import run_decoder
-    from hmmgait.states import DEFAULT_STATE_SPACE
+    from hmmgait.run.decoder import run_decoder
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE
 
     state_space = state_space or DEFAULT_STATE_SPACE
     scores = scored.scores(state_space)

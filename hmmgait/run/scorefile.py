@@ -3,7 +3,7 @@
 ``hmmgait score FRAMES --models … --out scores.npz`` writes it;
 ``hmmgait decode --scores scores.npz --decoder …`` reads it; ``evaluate``
 and ``demo`` write the same file for every scenario they score.  Features
-are never stored: the file holds what :class:`~hmmgait.streaming.ScoreArrays`
+are never stored: the file holds what :class:`~hmmgait.run.streaming.ScoreArrays`
 holds (C4 and C64 losses and log-probabilities, the class prior, the
 missing flags) plus the frame numbers, the person's boxes and why frames
 are missing — about 5 KB a frame.
@@ -33,8 +33,8 @@ FORMAT = "hmmgait-scores"
 FORMAT_VERSION = 1
 
 # the code that decides what a frame's scores are (not the decoders)
-_SCORING_SOURCES = ("vision", "classify", "pipeline.py", "streaming.py", "scorefile.py",
-                    "states.py")
+_SCORING_SOURCES = ("vision", "classify", "run/pipeline.py", "run/streaming.py",
+                    "run/scorefile.py", "graph/states.py")
 
 
 class ScoreFileError(ValueError):
@@ -45,11 +45,11 @@ def scoring_code_version() -> str:
     """``<package version>+<hash>`` of the source files that produce scores."""
     import hmmgait
 
-    root = Path(__file__).resolve().parent
+    root = Path(__file__).resolve().parent.parent          # hmmgait/
     h = hashlib.sha1()
     for name in _SCORING_SOURCES:
         p = root / name
-        files = sorted(p.rglob("*.py")) if p.is_dir() else ([p] if p.is_file() else [])
+        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]      # a moved file fails here
         for f in files:
             h.update(f.relative_to(root).as_posix().encode())
             h.update(f.read_bytes())
@@ -89,7 +89,7 @@ def bank_fingerprint(bank) -> str:
 
 
 def save_scores(path, scored, bank=None, bank_id: str | None = None, info: dict | None = None):
-    """Write a :class:`~hmmgait.streaming.ScoredVideo` to ``path`` (.npz).
+    """Write a :class:`~hmmgait.run.streaming.ScoredVideo` to ``path`` (.npz).
 
     ``bank`` (or its precomputed ``bank_id`` fingerprint) names the bank
     that scored it.  Written to a temporary file and renamed, so a crash
@@ -163,7 +163,7 @@ def read_meta(path) -> dict:
 
 
 def load_scores(path, bank=None, bank_id: str | None = None, check_code: bool = True):
-    """Read a score file as a :class:`~hmmgait.streaming.ScoredVideo`.
+    """Read a score file as a :class:`~hmmgait.run.streaming.ScoredVideo`.
 
     Parameters
     ----------
@@ -176,7 +176,7 @@ def load_scores(path, bank=None, bank_id: str | None = None, check_code: bool = 
     ------
     ScoreFileError (a ValueError) naming the file and what does not match.
     """
-    from hmmgait.streaming import ScoreArrays, ScoredVideo
+    from hmmgait.run.streaming import ScoreArrays, ScoredVideo
 
     path = Path(path)
     meta = read_meta(path)

@@ -12,7 +12,8 @@ import time
 # the code that decides what the default bank is: its hash names the cache
 # entry, so a cached bank is never reused after the renderer, segmentation,
 # HOG or training code changed
-_BANK_SOURCES = ("synth", "vision", "classify", "pipeline.py", "states.py", "cnn_workflow.py")
+_BANK_SOURCES = ("synth", "vision", "classify", "run/pipeline.py", "graph/states.py",
+                 "run/cnn_workflow.py")
 
 
 def default_cache_dir() -> Path:
@@ -27,7 +28,7 @@ def train_bank_on_preset(out_dir, seed: int = 0, frames: int | None = None, feat
     save a bank to ``out_dir``.  Returns ``(bank, report dict)``."""
     from hmmgait.classify.bank import ClassifierBank
     from hmmgait.classify.store import describe_features, save_bank
-    from hmmgait.pipeline import features_from_masks
+    from hmmgait.run.pipeline import features_from_masks
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.segment import SegmentParams
 
@@ -62,7 +63,7 @@ def train_bank_on_preset(out_dir, seed: int = 0, frames: int | None = None, feat
 
 def code_fingerprint() -> str:
     """Short hash of the source files that determine the default bank."""
-    root = Path(__file__).resolve().parent
+    root = Path(__file__).resolve().parent.parent          # hmmgait/
     h = hashlib.sha1()
     for name in _BANK_SOURCES:
         p = root / name
@@ -92,7 +93,7 @@ def default_bank(seed: int = 0, progress: bool = True, log=print):
                     log(f"[train] cached model at {d} is unusable ({exc}); retraining")
                     import shutil
                     shutil.rmtree(d, ignore_errors=True)   # else the new entry could not take its name
-            from hmmgait.atomic import atomic_directory
+            from hmmgait.util.atomic import atomic_directory
             # built under a temporary name and renamed in one step: an interrupted
             # training never leaves a half-written cache entry that looks complete
             with atomic_directory(d) as tmp:
