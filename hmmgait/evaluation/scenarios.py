@@ -29,11 +29,7 @@ class PreparedScenario:
     perspective: str
     features_name: str
     labels: dict
-<<<<<<< HEAD:hmmgait/evaluation.py
     feature_set: object            # hmmgait.run.pipeline.FeatureSet, or None when scored
-=======
-    feature_set: object            # hmmgait.run.pipeline.FeatureSet
->>>>>>> issue-10:hmmgait/evaluation/scenarios.py
     camera: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
     scored: object = None          # hmmgait.run.streaming.ScoredVideo (features not kept)
@@ -69,7 +65,6 @@ def scenario_homography(camera: dict, target_elevation_deg: float = TRAIN_ELEVAT
 
 def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None = None,
                      perspective: str = "off", features: str = "hog", segment_params=None,
-<<<<<<< HEAD:hmmgait/evaluation.py
                      progress: bool = True, bank=None, workers: int = 1) -> PreparedScenario:
     """Render scenario ``name`` and extract its per-frame features
     (``features``: "hog" or a CNN extractor, :func:`hmmgait.run.pipeline.extract_features`).
@@ -83,11 +78,6 @@ def prepare_scenario(name: str, height=None, seed: int = 0, frames: int | None =
         return _prepare_scored(name, height, seed, frames, perspective, features,
                                segment_params, progress, bank, workers)
     from hmmgait.run.pipeline import extract_features
-=======
-                     progress: bool = True) -> PreparedScenario:
-    """Render scenario ``name`` and extract its per-frame features."""
-    from hmmgait.run.pipeline import extract_features
->>>>>>> issue-10:hmmgait/evaluation/scenarios.py
     from hmmgait.synth.scenarios import generate
     from hmmgait.vision.frames import ArraySource
     from hmmgait.vision.segment import SegmentParams
