@@ -55,7 +55,7 @@ def test_format_table_shows_missing_values_as_dashes():
 
 
 def test_cache_key_changes_with_the_code(tmp_path, monkeypatch):
-    from hmmgait.run.decoder import workflow
+    from hmmgait.run import workflow
     a = workflow.code_fingerprint()
     assert a == workflow.code_fingerprint() and len(a) == 10
     fake = tmp_path / "hmmgait"

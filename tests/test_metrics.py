@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from hmmgait.evaluation.scenarios import metrics
+from hmmgait.evaluation import metrics
 from hmmgait.graph.states import StateSpace
 
 SS = StateSpace()

@@ -195,7 +195,7 @@ def _load_models(models, progress):
 def _write_outputs(out: Path, prepared, decodings, trajectories):
     import numpy as np
 
-    from hmmgait.evaluation.scenarios import metrics
+    from hmmgait.evaluation import metrics
     from hmmgait.evaluation.plots import plot_comparison, plot_confusions
     from hmmgait.report.decode_csv import write_decode_csv
 

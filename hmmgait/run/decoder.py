@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hmmgait.evaluation.scenarios import metrics
+from hmmgait.evaluation import metrics
 from hmmgait.decode import registry
 from hmmgait.decode.base import DecoderConfig
 from hmmgait.graph.heading import wrap_deg
