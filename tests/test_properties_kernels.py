@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.special import logsumexp
 
-from hmmgait.decode import kernels as K
+from hmmgait.graph import kernels as K
 from hmmgait.errors import HmmgaitError
 
 SETTINGS = settings(max_examples=60, deadline=None, derandomize=True,
@@ -180,7 +180,7 @@ def test_jax_agrees_with_numpy(args):
     # one shape and one lag: each JAX kernel compiles once, the examples vary the values
     lag = 2
     jax = pytest.importorskip("jax")
-    from hmmgait.decode import kernels_jax as KJ
+    from hmmgait.graph import kernels_jax as KJ
     succ, lt, emit, observed, log_init = args
     feasible = np.isfinite(max(path_scores(*args).values()))
     with jax.enable_x64(True):
@@ -205,7 +205,7 @@ def test_jax_agrees_with_numpy(args):
 
 KERNELS = [K.forward_filter, K.backward, K.smooth, K.marginals, K.viterbi, K.fixed_lag_smooth]
 try:        # the JAX kernels validate in numpy before jit: nothing compiles here
-    from hmmgait.decode import kernels_jax as KJ
+    from hmmgait.graph import kernels_jax as KJ
     KERNELS += [KJ.forward_filter, KJ.backward, KJ.smooth, KJ.marginals, KJ.viterbi,
                 KJ.fixed_lag_smooth]
 except ImportError:

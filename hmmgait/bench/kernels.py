@@ -62,7 +62,7 @@ def _hmmlearn(emit, A, pi, implementation):
 def run(quick: bool = False) -> dict:
     import jax
 
-    from hmmgait.decode import kernels_jax as KJ
+    from hmmgait.graph import kernels_jax as KJ
 
     T = 1652
     repeat = 2 if quick else 10
@@ -73,11 +73,20 @@ def run(quick: bool = False) -> dict:
     out = {"kernels.frames": T, "kernels.states": 64}
     block = jax.block_until_ready
 
+    from hmmgait.graph import kernels as K
+
+    # one video: the fastest backend (numpy with compiled loops over the 4
+    # predecessors); JAX is timed beside it and runs the batches below
+    K.viterbi(succ, lt, emit, None, li)
+    K.marginals(succ, lt, emit, None, li)
     block(KJ.viterbi(succ, lt, emit, None, li))
     block(KJ.marginals(succ, lt, emit, None, li))
-    t_vit, (path, _) = best_of(lambda: block(KJ.viterbi(succ, lt, emit, None, li)), repeat)
-    t_fb, (post, _) = best_of(lambda: block(KJ.marginals(succ, lt, emit, None, li)), repeat)
+    t_vit, (path, _) = best_of(lambda: K.viterbi(succ, lt, emit, None, li), repeat)
+    t_fb, (post, _) = best_of(lambda: K.marginals(succ, lt, emit, None, li), repeat)
+    t_vit_j, _ = best_of(lambda: block(KJ.viterbi(succ, lt, emit, None, li)), repeat)
+    t_fb_j, _ = best_of(lambda: block(KJ.marginals(succ, lt, emit, None, li)), repeat)
     out["viterbi.ms"], out["forward_backward.ms"] = 1e3 * t_vit, 1e3 * t_fb
+    out["viterbi.jax_ms"], out["forward_backward.jax_ms"] = 1e3 * t_vit_j, 1e3 * t_fb_j
 
     try:
         X = np.arange(T)[:, None]
@@ -125,7 +134,7 @@ def run(quick: bool = False) -> dict:
     out["batch.videos"] = videos
     out["batch.frames_per_s"] = float(lengths.sum() / tb)
 
-    from hmmgait.decode.particle_heading import heading_filter
+    from hmmgait.decode.particle.heading import heading_filter
     from hmmgait.decode.scores import ArrayScores
 
     from scipy.special import log_softmax
