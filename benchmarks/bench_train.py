@@ -134,7 +134,7 @@ def main(argv=None) -> int:
     res["fit"] = []
     for nj in [int(v) for v in args.n_jobs.split(",")]:
         t = time.perf_counter()
-        b = ClassifierBank().fit(X, y, seed=args.seed, progress=False, n_jobs=nj)
+        b = ClassifierBank(seed=args.seed, n_jobs=nj).fit(X, y, progress=False)
         res["fit"].append({"n_jobs": nj, "seconds_fit": b.fit_report_["seconds_fit"],
                            "seconds_total_with_calibration": time.perf_counter() - t})
         bank = bank or b

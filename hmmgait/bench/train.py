@@ -26,7 +26,7 @@ def run(quick: bool = False) -> dict:
     X = fs.features[keep].astype(np.float32)
     t_feat = time.perf_counter() - t0
     t1 = time.perf_counter()
-    ClassifierBank().fit(X, states, seed=0, progress=False)
+    ClassifierBank(seed=0).fit(X, states, progress=False)
     fit = time.perf_counter() - t1
     return {"bank.train_s": fit, "bank.train_samples": int(keep.sum()),
             "bank.train_samples_per_s": float(keep.sum() / fit),

@@ -180,8 +180,8 @@ def train_cnn_bank_on_preset(out_dir, seed: int = 0, extractor=None, progress: b
     t_feat = time.perf_counter() - t1
     log(f"[cnn] {len(X)} crops → {X.shape[1]} features in {t_feat:.1f} s "
         f"({len(X) / max(t_feat, 1e-9):.0f} /s); fitting C64 + 64 C4 (one-versus-all)…")
-    bank = ClassifierBank().fit(X, states, seed=seed, progress=progress,
-                                c64_coding="onevsall", c4_coding="onevsall")
+    bank = ClassifierBank(seed=seed, c64_coding="onevsall",
+                          c4_coding="onevsall").fit(X, states, progress=progress)
     out = Path(out_dir)
     save_bank(bank, out, feature_info(extractor, SegmentParams()))
     save_extractor(extractor, out / CNN_FILE)
