@@ -206,9 +206,13 @@ def hmm_start(scores, prior, state_space, n_frames: int = HMM_START_FRAMES) -> n
     """
     from hmmgait.graph import kernels
     T = min(int(n_frames), scores.n_frames)
-    emit = np.asarray(scores.emission_log_probs()[:T], float)
     observed = ~np.asarray(scores.missing[:T], bool)
-    emit = np.where(observed[:, None], emit, 0.0)
+    # frame by frame, so a counting source charges these T frames' C64 only;
+    # the posteriors stand for likelihoods (the train preset's classes are
+    # balanced: the prior is flat)
+    emit = np.zeros((T, state_space.n_states))
+    for t in np.flatnonzero(observed):
+        emit[t] = scores.c64_log_proba_one(int(t))
     lt = prior.log_probs(state_space)
     post = kernels.smooth(state_space.successors, lt, emit, observed).marginals[0]
     return np.log(np.maximum(post, 1e-300))
