@@ -57,44 +57,7 @@ def _block(x):
     return jax.block_until_ready(x)
 
 
-def make_problem(T, seed=0):
-    from hmmgait.graph.states import StateSpace
-    from hmmgait.graph.transitions import Transitions
-    ss = StateSpace()
-    rng = np.random.default_rng(seed)
-    # emissions shaped like calibrated C64 scores: a noisy walk along the graph
-    tr = Transitions()
-    s = [int(rng.integers(64))]
-    row = tr.row()
-    for _ in range(T - 1):
-        s.append(int(ss.successors[s[-1], rng.choice(4, p=row)]))
-    emit = rng.normal(scale=1.0, size=(T, 64))
-    emit[np.arange(T), s] += 2.0
-    emit -= np.log(np.exp(emit).sum(1, keepdims=True))
-    return ss, tr, emit
-
-
-def hmmlearn_model(emit, A, pi, implementation):
-    from hmmlearn.base import BaseHMM
-
-    class FixedEmissionHMM(BaseHMM):
-        """Per-frame log-likelihoods given: the observation of frame t is t."""
-
-        def _compute_log_likelihood(self, X):
-            return emit[X[:, 0].astype(int)]
-
-        def _get_n_fit_scalars_per_param(self):
-            return {}
-
-        def _init(self, X, lengths=None):
-            pass
-
-        def _check(self):
-            pass
-
-    m = FixedEmissionHMM(n_components=A.shape[0], implementation=implementation)
-    m.startprob_, m.transmat_ = pi, A
-    return m
+from hmmgait.bench.kernels import hmmlearn_model, make_problem  # noqa: E402  (one home)
 
 
 def run(frames=1652, videos=256, repeat=20, seed=0, batch_repeat=3):

@@ -19,16 +19,19 @@ import numpy as np
 from hmmgait.bench._timing import best_of
 
 
-def _problem(T: int, seed: int = 0):
-    from hmmgait.decode.hmm import GraphTransitions
+def make_problem(T: int, seed: int = 0):
+    """(StateSpace, Transitions, (T, 64) log-emissions): emissions shaped like
+    calibrated C64 scores along a noisy walk on the graph (shared with
+    ``benchmarks/bench_decoders.py``)."""
     from hmmgait.graph.states import StateSpace
+    from hmmgait.graph.transitions import Transitions
 
     ss = StateSpace()
     rng = np.random.default_rng(seed)
-    tr = GraphTransitions()
+    tr = Transitions()
     s = [int(rng.integers(64))]
     row = tr.row()
-    for _ in range(T - 1):          # a noisy walk along the graph, like calibrated C64 scores
+    for _ in range(T - 1):
         s.append(int(ss.successors[s[-1], rng.choice(4, p=row)]))
     emit = rng.normal(size=(T, 64))
     emit[np.arange(T), s] += 2.0
@@ -36,12 +39,11 @@ def _problem(T: int, seed: int = 0):
     return ss, tr, emit
 
 
-def _hmmlearn(emit, A, pi, implementation):
+def hmmlearn_model(emit, A, pi, implementation):
+    """hmmlearn's HMM with fixed per-frame log-likelihoods: observation t is frame t."""
     from hmmlearn.base import BaseHMM
 
     class FixedEmissionHMM(BaseHMM):
-        """Per-frame log-likelihoods given: observation t is frame t."""
-
         def _compute_log_likelihood(self, X):
             return emit[X[:, 0].astype(int)]
 
@@ -66,7 +68,7 @@ def run(quick: bool = False) -> dict:
 
     T = 1652
     repeat = 2 if quick else 10
-    ss, tr, emit = _problem(T)
+    ss, tr, emit = make_problem(T)
     succ, lt = ss.successors, tr.log_probs(ss)
     li = np.full(64, -np.log(64))
     A, pi = tr.matrix(ss), np.exp(li)
@@ -92,7 +94,7 @@ def run(quick: bool = False) -> dict:
         X = np.arange(T)[:, None]
         best_v = best_f = np.inf
         for impl in ("log", "scaling"):
-            m = _hmmlearn(emit, A, pi, impl)
+            m = hmmlearn_model(emit, A, pi, impl)
             tv, (_, h_path) = best_of(lambda: m.decode(X, algorithm="viterbi"), repeat)
             tf, (_, h_post) = best_of(lambda: m.score_samples(X), repeat)
             best_v, best_f = min(best_v, tv), min(best_f, tf)
@@ -126,7 +128,7 @@ def run(quick: bool = False) -> dict:
     rng = np.random.default_rng(1)
     lengths = rng.integers(T // 2, T + 1, size=videos)
     lengths[0] = T
-    e = np.stack([_problem(T, 2 + b)[2] for b in range(4)])
+    e = np.stack([make_problem(T, 2 + b)[2] for b in range(4)])
     batch = e[np.arange(videos) % 4]
     block(KJ.viterbi_batch(succ, lt, batch, None, li, lengths))
     tb, _ = best_of(lambda: block(KJ.viterbi_batch(succ, lt, batch, None, li, lengths)),
