@@ -153,8 +153,9 @@ def test_train_sequences_are_the_selections_sources(tmp_path):
         i = s["source_frame"][k]
         np.testing.assert_array_equal(sel.masks[k], first.masks[i])
         assert sel.labels["state"][k] == first.labels["state"][i]
-    from hmmgait.synth.scenarios import TRAIN_SUBJECTS, TRAIN_VARIED
-    assert sum(1 for _ in seqs) == 2 * TRAIN_SUBJECTS + TRAIN_VARIED - 1   # all sequences
+    from hmmgait.synth.scenarios import TRAIN_SUBJECTS, TRAIN_VARIED, _train_groups
+    seqs.close()                 # rendering all 72 sources takes over a minute: count them
+    assert len(_train_groups(0, 10.0)) == 2 * TRAIN_SUBJECTS + TRAIN_VARIED
 
 
 def test_in_memory_camera_equals_the_read_back_one(s2_small):

@@ -105,3 +105,20 @@ def test_train_preset_holds_varied_walks():
     for g in groups:
         counts += np.bincount(g.labels["state"], minlength=64)
     assert counts.min() >= 100
+
+
+def test_evaluate_motion_arguments_are_checked_before_any_work(tmp_path, capsys, monkeypatch):
+    from hmmgait.cli import main
+
+    def tripwire(*a, **k):
+        raise AssertionError("slow work reached before the argument check")
+    monkeypatch.setattr("hmmgait.run.workflow.default_bank", tripwire)
+    cases = [(["--scenario", "s2", "--control"], "--control needs --motion"),
+             (["--motion", str(tmp_path / "nope.npz")], "no such file"),
+             (["--motion", str(tmp_path / "nope.npz"), "--distance", "-3"], "--distance"),
+             (["--scenario", "s2", "--motion-cue", "-1"], "--motion-cue"),
+             ([], "--scenario NAME")]
+    for extra, needle in cases:
+        assert main(["evaluate", *extra]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and needle in err[0], (extra, err)

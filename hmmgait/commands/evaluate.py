@@ -123,34 +123,31 @@ def run(args) -> int:
         if (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
             raise HmmgaitError(f"--models {args.models}: the bank was trained on CNN features; "
                                f"add --features cnn")
+    def prepared_runs():
+        for scen in scenarios:
+            for h in heights:
+                yield prepare_scenario(scen, height=h, seed=args.seed, frames=args.frames,
+                                       perspective=args.perspective, features=features,
+                                       # HOG scenarios are scored while streaming
+                                       # (flat memory); CNN crops go in memory
+                                       bank=bank if features == "hog" else None,
+                                       progress=progress)
+        for m in motions:
+            for h in heights:
+                for control in ((False, True) if args.control else (False,)):
+                    yield prepare_motion(m, height=10.0 if h is None else h,
+                                         distance=args.distance, seed=args.seed,
+                                         control=control, perspective=args.perspective,
+                                         features=features, progress=progress)
+
     records = []
-    for scen in scenarios:
-        for h in heights:
-            prepared = prepare_scenario(scen, height=h, seed=args.seed, frames=args.frames,
-                                        perspective=args.perspective, features=features,
-                                        # HOG scenarios are scored while streaming
-                                        # (flat memory); CNN crops go in memory
-                                        bank=bank if features == "hog" else None,
-                                        progress=progress)
-            recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
-                                                 init_state=init_state, seed=args.seed,
-                                                 motion_cue=args.motion_cue)
-            records += recs
-            if args.out:
-                _write_outputs(Path(args.out), prepared, decs, trajs)
-    for m in motions:
-        for h in heights:
-            for control in ((False, True) if args.control else (False,)):
-                prepared = prepare_motion(m, height=10.0 if h is None else h,
-                                          distance=args.distance, seed=args.seed,
-                                          control=control, perspective=args.perspective,
-                                          features=features, progress=progress)
-                recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
-                                                     init_state=init_state, seed=args.seed,
-                                                     motion_cue=args.motion_cue)
-                records += recs
-                if args.out:
-                    _write_outputs(Path(args.out), prepared, decs, trajs)
+    for prepared in prepared_runs():
+        recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
+                                             init_state=init_state, seed=args.seed,
+                                             motion_cue=args.motion_cue)
+        records += recs
+        if args.out:
+            _write_outputs(Path(args.out), prepared, decs, trajs)
     print(format_table(records))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
