@@ -113,3 +113,15 @@ def decoder_options(decoder: str, options: dict, flag: str = "--decoder-option")
         return config(decoder, **options)
     except HmmgaitError as exc:
         raise HmmgaitError(f"{flag} for {decoder}: {exc}") from None
+
+
+def segment_params(args):
+    """:class:`~hmmgait.vision.segment.SegmentParams` from ``--roi`` / ``--threshold``
+    (the authors' defaults for what is not given)."""
+    from hmmgait.vision.segment import SegmentParams
+    kw = {}
+    if args.roi is not None:
+        kw["roi"] = args.roi
+    if args.threshold is not None:
+        kw["threshold"] = args.threshold
+    return SegmentParams(**kw)

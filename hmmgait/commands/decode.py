@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from hmmgait.commands._checks import (check_label, decoder_options, input_folder, label_arg,
-                                      output_file, roi_arg)
+                                      output_file, roi_arg, segment_params)
 from hmmgait.errors import FrameError, HmmgaitError
 
 
@@ -138,7 +138,6 @@ def _decode_score_file(args, options):
 
 def run(args) -> int:
     from hmmgait.vision.frames import open_frames
-    from hmmgait.vision.segment import SegmentParams
 
     # ffmpeg (inside OpenCV) otherwise prints its own "[mov @ 0x…] moov atom not found"
     # lines around our one-line error; unreadable frames are reported by us.  Read when
@@ -174,12 +173,7 @@ def run(args) -> int:
         raise HmmgaitError(f"--decoder: {exc}") from None
     options = dict(args.decoder_option)
     decoder_options(args.decoder, options)
-    kw = {}
-    if args.roi is not None:
-        kw["roi"] = args.roi
-    if args.threshold is not None:
-        kw["threshold"] = args.threshold
-    params = SegmentParams(**kw)
+    params = segment_params(args)
     from hmmgait.run.streaming import decode_scored, score_frames
 
     if args.scores is not None:
@@ -202,11 +196,10 @@ def run(args) -> int:
                 # the CNN reads the person's RGB crops: the in-memory path
                 # (streaming covers HOG banks)
                 from hmmgait.run.pipeline import decode_frames
-                run_ = _CnnRun(decode_frames(source, bank, args.decoder, params,
-                                             init_state=init_state, homography=H,
-                                             options=options, step=args.step,
-                                             progress=not args.quiet,
-                                             skip_bad_frames=args.skip_bad_frames))
+                run_ = decode_frames(source, bank, args.decoder, params,
+                                     init_state=init_state, homography=H, options=options,
+                                     step=args.step, progress=not args.quiet,
+                                     skip_bad_frames=args.skip_bad_frames)
             else:
                 from hmmgait.run.pipeline import check_bank_features
                 from hmmgait.run.streaming import needs_c4
@@ -276,21 +269,3 @@ def run(args) -> int:
           + (f", CSV {args.out}" if args.out else "") + (f", plot {args.plot}" if args.plot else ""))
     return 0
 
-
-class _CnnRun:
-    """A :class:`~hmmgait.run.pipeline.DecodeRun` seen through the fields decode uses."""
-
-    def __init__(self, run):
-        self.decoding, self.trajectory = run.decoding, run.trajectory
-        self.feature_set = _FeatureView(run.feature_set)
-
-
-class _FeatureView:
-    def __init__(self, fs):
-        self._fs = fs
-
-    def __getattr__(self, name):
-        return getattr(self._fs, name)
-
-    def image(self, t: int):
-        return self._fs.silhouettes[t]

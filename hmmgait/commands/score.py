@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import os
 
-from hmmgait.commands._checks import output_file, roi_arg
+from hmmgait.commands._checks import output_file, roi_arg, segment_params
 from hmmgait.errors import FrameError, HmmgaitError
 
 
@@ -38,7 +38,6 @@ def run(args) -> int:
     from hmmgait.run.scorefile import bank_fingerprint, save_scores
     from hmmgait.run.streaming import score_frames
     from hmmgait.vision.frames import open_frames
-    from hmmgait.vision.segment import SegmentParams
 
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "8")
     output_file(args.out, "--out")
@@ -50,12 +49,7 @@ def run(args) -> int:
                            f"{args.elevation:g}")
     if args.workers < 1:
         raise HmmgaitError(f"--workers must be ≥ 1, got {args.workers}")
-    kw = {}
-    if args.roi is not None:
-        kw["roi"] = args.roi
-    if args.threshold is not None:
-        kw["threshold"] = args.threshold
-    params = SegmentParams(**kw)
+    params = segment_params(args)
     source = open_frames(args.frames, skip_bad_frames=args.skip_bad_frames)
     if args.roi is not None:
         _check_roi(args.roi, source)

@@ -217,23 +217,10 @@ def load_cnn_models(model_dir):
 
 def default_cnn_models(seed: int = 0, progress: bool = True, log=print):
     """``(bank, extractor)``: the CNN-feature bank on the ``train`` preset, cached."""
-    from hmmgait.run.workflow import code_fingerprint, default_cache_dir
-
-    import fcntl
+    from hmmgait.run.workflow import cached_model, code_fingerprint, default_cache_dir
 
     d = default_cache_dir() / f"bank-cnn-seed{seed}-{code_fingerprint()}"
-    d.parent.mkdir(parents=True, exist_ok=True)
-    # one trainer per cache entry: parallel jobs wait for the first, then load
-    with open(d.parent / f"{d.name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        try:
-            if (d / "bank.json").is_file() and (d / CNN_FILE).is_file():
-                log(f"[train] using the cached CNN-feature bank {d}")
-                try:
-                    return load_cnn_models(d)
-                except ValueError as exc:
-                    log(f"[train] cached model at {d} is unusable ({exc}); retraining")
-            bank, ext, _ = train_cnn_bank_on_preset(d, seed=seed, progress=progress, log=log)
-            return bank, ext
-        finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
+    return cached_model(d, load_cnn_models,
+                        lambda tmp: train_cnn_bank_on_preset(tmp, seed=seed, progress=progress,
+                                                             log=log),
+                        log, "CNN-feature bank")

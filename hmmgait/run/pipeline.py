@@ -50,6 +50,12 @@ class FeatureSet:
     def n_frames(self) -> int:
         return int(self.missing.shape[0])
 
+    def image(self, t: int):
+        """The (160, 96) image the features were computed from at frame index
+        ``t`` (the silhouette where no grey-level image was kept); the same
+        accessor as a streamed :class:`~hmmgait.run.streaming.ScoredVideo`'s."""
+        return self.silhouettes[int(t)] if self.images is None else self.images[int(t)]
+
 
 
 

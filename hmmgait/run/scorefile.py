@@ -44,16 +44,10 @@ class ScoreFileError(ValueError):
 def scoring_code_version() -> str:
     """``<package version>+<hash>`` of the source files that produce scores."""
     import hmmgait
+    from hmmgait.util.fingerprint import source_hash
 
-    root = Path(__file__).resolve().parent.parent          # hmmgait/
-    h = hashlib.sha1()
-    for name in _SCORING_SOURCES:
-        p = root / name
-        files = sorted(p.rglob("*.py")) if p.is_dir() else [p]      # a moved file fails here
-        for f in files:
-            h.update(f.relative_to(root).as_posix().encode())
-            h.update(f.read_bytes())
-    return f"{getattr(hmmgait, '__version__', '0')}+{h.hexdigest()[:12]}"
+    digest = source_hash(Path(__file__).resolve().parent.parent, _SCORING_SOURCES)
+    return f"{getattr(hmmgait, '__version__', '0')}+{digest[:12]}"
 
 
 def _hash_array(h, a) -> None:

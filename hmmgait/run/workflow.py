@@ -4,7 +4,6 @@ training the default bank on the synthetic ``train`` preset, and finding
 """
 from __future__ import annotations
 
-import hashlib
 import os
 from pathlib import Path
 import time
@@ -63,41 +62,48 @@ def train_bank_on_preset(out_dir, seed: int = 0, frames: int | None = None, feat
 
 def code_fingerprint() -> str:
     """Short hash of the source files that determine the default bank."""
-    root = Path(__file__).resolve().parent.parent          # hmmgait/
-    h = hashlib.sha1()
-    for name in _BANK_SOURCES:
-        p = root / name
-        for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
-            h.update(f.relative_to(root).as_posix().encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()[:10]
+    from hmmgait.util.fingerprint import source_hash
+    return source_hash(Path(__file__).resolve().parent.parent, _BANK_SOURCES)[:10]
+
+
+def cached_model(d, load, train, log=print, what: str = "model"):
+    """The model folder ``d`` loaded, or built by ``train(folder)`` and then loaded.
+
+    One builder at a time per folder (a file lock: parallel jobs such as
+    ``pytest -n`` or sweeps wait for the first and then load its result),
+    and the folder is built under a temporary name and renamed in one step,
+    so an interrupted training never leaves an entry that looks complete.
+    A cached folder that no longer loads (``ValueError``: an older schema)
+    is rebuilt.
+    """
+    import fcntl
+    import shutil
+
+    from hmmgait.util.atomic import atomic_directory
+    d = Path(d)
+    d.parent.mkdir(parents=True, exist_ok=True)
+    with open(d.parent / f"{d.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if (d / "bank.json").is_file():
+                log(f"[train] using the cached {what} {d}")
+                try:
+                    return load(d)
+                except ValueError as exc:
+                    log(f"[train] cached {what} at {d} is unusable ({exc}); retraining")
+                    shutil.rmtree(d, ignore_errors=True)   # else the new one could not take its name
+            with atomic_directory(d) as tmp:
+                train(tmp)
+            return load(d)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def default_bank(seed: int = 0, progress: bool = True, log=print):
     """The bank trained on the ``train`` preset, from the cache or trained now."""
-    import fcntl
-
     from hmmgait.classify.store import load_bank
     d = default_cache_dir() / f"bank-hog-seed{seed}-{code_fingerprint()}"
-    d.parent.mkdir(parents=True, exist_ok=True)
-    # one trainer at a time per cache entry: parallel jobs (pytest -n, sweeps)
-    # wait for the first to finish and then load its bank
-    with open(d.parent / f"{d.name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        try:
-            if (d / "bank.json").exists():
-                log(f"[train] using the cached default bank {d}")
-                try:
-                    return load_bank(d)
-                except ValueError as exc:   # stale schema: retrain rather than fail
-                    log(f"[train] cached model at {d} is unusable ({exc}); retraining")
-                    import shutil
-                    shutil.rmtree(d, ignore_errors=True)   # else the new entry could not take its name
-            from hmmgait.util.atomic import atomic_directory
-            # built under a temporary name and renamed in one step: an interrupted
-            # training never leaves a half-written cache entry that looks complete
-            with atomic_directory(d) as tmp:
-                bank, _ = train_bank_on_preset(tmp, seed=seed, progress=progress, log=log)
-            return bank
-        finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
+    return cached_model(d, load_bank,
+                        lambda tmp: train_bank_on_preset(tmp, seed=seed, progress=progress,
+                                                         log=log),
+                        log, "default bank")
