@@ -1,0 +1,147 @@
+"""Scored scenarios, cached: render + segment + features + bank scores once, decode many times.
+
+Sweeps decode the same rendered scenario under many decoder settings
+(beam widths, stay probabilities, noise levels …).  :func:`scored_scenario`
+renders and scores a scenario with the default bank once and keeps the
+result in ``<cache>/scored/<key>.npz`` (the score-file format of
+:mod:`hmmgait.run.scorefile`) plus ``<key>-truth.npz`` (ground-truth
+labels) and ``<key>.json`` (camera and scenario info); later calls, in any
+process, load it.  The key hashes the arguments and the code version of
+the whole package, so a cached entry never outlives the code that made it.
+Building is under a file lock: parallel workers asking for the same
+scenario wait for the first builder.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+# the code that decides a scored scenario (renderer, segmentation, features,
+# classifiers, the default bank's training): not the decoders, so sweeps over
+# decoder code reuse the scores
+_SCORED_SOURCES = ("synth", "vision", "classify", "run/pipeline.py", "run/streaming.py",
+                   "run/scorefile.py", "run/workflow.py", "run/cnn_workflow.py",
+                   "graph/states.py", "evaluation/scenarios.py", "sweep/scored.py")
+
+__all__ = ["scored_scenario", "default_models"]
+
+
+@lru_cache(maxsize=2)
+def default_models(features: str = "hog"):
+    """``(bank, features)``: the default bank (HOG) or CNN bank and its extractor,
+    loaded once per process (trained into the model cache if absent)."""
+    quiet = lambda *_: None                              # noqa: E731 - workers stay quiet
+    if features == "hog":
+        from hmmgait.run.workflow import default_bank
+        return default_bank(progress=False, log=quiet), "hog"
+    if features == "cnn":
+        from hmmgait.run.cnn_workflow import default_cnn_models
+        return default_cnn_models(progress=False, log=quiet)
+    raise ValueError(f"features must be 'hog' or 'cnn', got {features!r}")
+
+
+@lru_cache(maxsize=1)
+def scored_code_version() -> str:
+    """Hash of the source files in ``_SCORED_SOURCES``."""
+    from hmmgait.util.fingerprint import source_hash
+    return source_hash(Path(__file__).resolve().parent.parent, _SCORED_SOURCES)[:16]
+
+
+def _key(**kw) -> str:
+    text = json.dumps({**kw, "code": scored_code_version()}, sort_keys=True)
+    return hashlib.sha1(text.encode()).hexdigest()[:20]
+
+
+def _jsonable(v):
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    if isinstance(v, tuple):
+        return list(v)
+    return v
+
+
+def scored_scenario(scenario: str, height=None, seed: int = 0, frames: int | None = None,
+                    perspective: str = "off", features: str = "hog", cache_dir=None):
+    """The scenario rendered and scored by the default bank (``features``), cached.
+
+    Returns a :class:`~hmmgait.evaluation.scenarios.PreparedScenario` with
+    ``scored`` set (no features), ready for
+    :func:`~hmmgait.evaluation.scenarios.decode_and_score`.
+    """
+    import fcntl
+
+    from hmmgait.evaluation.scenarios import PreparedScenario
+    from hmmgait.run.scorefile import load_scores
+
+    root = Path(cache_dir) if cache_dir is not None else _default_root()
+    root.mkdir(parents=True, exist_ok=True)
+    key = _key(scenario=scenario, height=height, seed=int(seed), frames=frames,
+               perspective=perspective, features=features)
+    stem = root / key
+    with open(root / f"{key}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if not (stem.with_suffix(".json")).is_file():
+                _build(stem, scenario, height, seed, frames, perspective, features)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+    meta = json.loads(stem.with_suffix(".json").read_text())
+    scored = load_scores(stem.with_suffix(".npz"))
+    with np.load(f"{stem}-truth.npz", allow_pickle=False) as d:
+        labels = {k: d[k] for k in d.files}
+    camera = {k: (np.asarray(v) if isinstance(v, list) else v) for k, v in meta["camera"].items()}
+    return PreparedScenario(scenario=scenario, height=height, seed=int(seed),
+                            perspective=perspective, features_name=features, labels=labels,
+                            feature_set=None, camera=camera, info=meta["info"], scored=scored)
+
+
+def _default_root() -> Path:
+    from hmmgait.run.workflow import default_cache_dir
+    return default_cache_dir() / "scored"
+
+
+def _build(stem: Path, scenario, height, seed, frames, perspective, features) -> None:
+    from hmmgait.evaluation.scenarios import prepare_scenario
+    from hmmgait.run.scorefile import bank_fingerprint, save_scores
+    from hmmgait.util.atomic import atomic_path, write_text
+
+    bank, extractor = default_models(features)
+    if features == "hog":                 # streamed: flat memory in the number of frames
+        prep = prepare_scenario(scenario, height=height, seed=seed, frames=frames,
+                                perspective=perspective, features="hog", bank=bank,
+                                progress=False)
+        scored = prep.scored
+    else:                                 # CNN crops in memory, then one scoring pass
+        prep = prepare_scenario(scenario, height=height, seed=seed, frames=frames,
+                                perspective=perspective, features=extractor, progress=False)
+        scored = _scored_from_features(prep.feature_set, bank)
+    save_scores(stem.with_suffix(".npz"), scored, bank_id=bank_fingerprint(bank))
+    with atomic_path(f"{stem}-truth.npz") as tmp:
+        np.savez(tmp, **{k: np.asarray(v) for k, v in prep.labels.items()})
+    # the JSON last: its presence marks a complete entry
+    write_text(stem.with_suffix(".json"), json.dumps(
+        {"camera": {k: _jsonable(v) for k, v in prep.camera.items()},
+         "info": json.loads(json.dumps(prep.info, default=_jsonable))}))
+
+
+def _scored_from_features(fs, bank):
+    from hmmgait.decode.scores import precompute_scores
+    from hmmgait.run.streaming import ScoreArrays, ScoredVideo
+
+    s = precompute_scores(bank, fs.features, fs.missing)
+    arrays = ScoreArrays(c4_loss=s._c4_loss, c4_log_proba=s._c4_lp,
+                         c64_loss=getattr(s, "_c64_loss", None),
+                         c64_log_proba=getattr(s, "_c64_lp", None),
+                         class_log_prior=np.asarray(bank.class_log_prior_, float),
+                         missing=np.asarray(fs.missing, bool), c4_learners=max(bank.c4_n_learners(k) for k in range(bank.state_space.n_states)),
+                         c64_learners=bank.c64_n_learners if bank.has_c64 else None)
+    return ScoredVideo(arrays=arrays, frame_numbers=np.asarray(fs.frame_numbers),
+                       reasons=list(fs.reasons), bboxes=list(fs.bboxes), fps=fs.fps,
+                       info={"features": "cnn"})
