@@ -1,0 +1,1 @@
+"""One runnable script per question (see each file's header); shared parts in _common."""

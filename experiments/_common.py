@@ -1,0 +1,124 @@
+"""What every experiment script shares: its arguments, the standard test bed, its outputs.
+
+Each script in ``experiments/`` answers one question.  It runs its grid
+through :func:`hmmgait.sweep.run_sweep` (so ``--workers`` / ``--dask`` and
+the per-task cache apply), then writes ``<out>/<name>.json`` (the rows and
+the set-up), ``<out>/<name>.md`` (the table and the answer) and
+``<out>/<name>.png`` (a plot).
+
+The standard bed is scenario 2 (circle r = 5 m, h = 10 m) with Table 3's
+frame count (787) over seeds 0, 1, 2: the same ``scored_scenario`` keys as
+``hmmgait repro``'s Table 3 row at 10 m, so the frames are rendered and
+scored once for both.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+import sys
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+#: (scenario, height m, frames) of the standard bed, and its seeds
+BED = ("s2", 10.0, 787)
+SEEDS = (0, 1, 2)
+DEFAULT_OUT = ROOT / "docs" / "results" / "experiments"
+
+
+def parser(doc: str) -> argparse.ArgumentParser:
+    """The common arguments: --seeds, --frames, --workers, --dask, --out, --quick, --no-progress."""
+    p = argparse.ArgumentParser(description=doc.strip().splitlines()[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=doc)
+    p.add_argument("--seeds", default=",".join(map(str, SEEDS)),
+                   help="comma-separated scenario seeds (default 0,1,2)")
+    p.add_argument("--frames", type=int, default=None,
+                   help=f"frames per scenario (default: the bed's {BED[2]})")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="run the tasks on a Dask cluster ('local' starts a LocalCluster)")
+    p.add_argument("--out", default=str(DEFAULT_OUT), help="output folder")
+    p.add_argument("--quick", action="store_true", help="one seed, 120 frames: a smoke run")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def bed_args(args) -> dict:
+    """``seeds`` and ``frames`` after --quick: what the script's grid runs over."""
+    try:
+        seeds = [int(s) for s in str(args.seeds).split(",") if s.strip()]
+    except ValueError:
+        raise SystemExit(f"--seeds must be comma-separated integers, got {args.seeds!r}")
+    if not seeds:
+        raise SystemExit("--seeds is empty")
+    frames = args.frames if args.frames is not None else BED[2]
+    if args.quick:
+        seeds, frames = seeds[:1], min(frames, 120)
+    if frames < 1:
+        raise SystemExit(f"--frames must be ≥ 1, got {frames}")
+    return {"seeds": seeds, "frames": frames}
+
+
+def mean_spread(values) -> dict:
+    """``{"mean", "sd", "n"}`` of the finite values (sd over seeds, ddof = 1; 0 for one)."""
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], float)
+    if v.size == 0:
+        return {"mean": None, "sd": None, "n": 0}
+    return {"mean": float(v.mean()), "sd": float(v.std(ddof=1)) if v.size > 1 else 0.0,
+            "n": int(v.size)}
+
+
+def markdown_table(rows, columns, headers=None) -> str:
+    """A Markdown table of ``rows`` (dicts) over ``columns``; floats to 1 decimal,
+    ``{"mean", "sd"}`` cells as ``mean ± sd``."""
+    def cell(v):
+        if isinstance(v, dict) and "mean" in v:
+            if v["mean"] is None:
+                return "–"
+            return f"{v['mean']:.1f} ± {v['sd']:.1f}" if v.get("n", 1) > 1 else f"{v['mean']:.1f}"
+        if v is None:
+            return "–"
+        if isinstance(v, float):
+            return f"{v:.1f}" if abs(v) >= 1 or v == 0 else f"{v:.3g}"
+        return str(v)
+    headers = headers or columns
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(cell(r.get(c)) for c in columns) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def write_outputs(out, name: str, *, question: str, setup: str, answer: str, rows,
+                  columns, headers=None, figure=None, extra: dict | None = None) -> dict:
+    """Write ``<out>/<name>.json``, ``.md`` and (given a matplotlib ``figure``) ``.png``.
+
+    Returns the paths written.
+    """
+    from hmmgait.util.atomic import atomic_path, write_text
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"json": out / f"{name}.json", "md": out / f"{name}.md"}
+    write_text(paths["json"], json.dumps({"experiment": name, "question": question,
+                                          "setup": setup, "answer": answer, "rows": rows,
+                                          **(extra or {})}, indent=1, default=_json))
+    md = [f"# {name}", "", f"**Question.** {question}", "", f"**Set-up.** {setup}", "",
+          markdown_table(rows, columns, headers), "", f"**Answer.** {answer}", ""]
+    if figure is not None:
+        paths["png"] = out / f"{name}.png"
+        with atomic_path(paths["png"]) as tmp:
+            figure.savefig(tmp, dpi=110, bbox_inches="tight")
+        md.insert(-1, f"![{name}]({name}.png)\n")
+    write_text(paths["md"], "\n".join(md))
+    return paths
+
+
+def _json(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON: {type(o).__name__}")
