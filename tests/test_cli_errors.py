@@ -164,7 +164,7 @@ def test_oserror_deep_down_is_one_line(monkeypatch, capsys):
 # ---------------------------------------------------------------- evaluate
 @pytest.fixture
 def no_eval_work(monkeypatch):
-    monkeypatch.setattr("hmmgait.commands.evaluate._load_models", _tripwire)
+    monkeypatch.setattr("hmmgait.sweep.scored.default_models", _tripwire)
     monkeypatch.setattr("hmmgait.evaluation.scenarios.prepare_scenario", _tripwire)
 
 

@@ -54,6 +54,14 @@ def add_arguments(p):
                    "timing), to separate the cost of real motion from the cost of the path")
     p.add_argument("--height", help="camera height(s) in m, comma-separated (s2: 10,20,30,40)")
     p.add_argument("--seed", type=int, default=0, help="scenario seed (default 0)")
+    p.add_argument("--seeds", help="several scenario seeds, comma-separated (e.g. 0,1,2; "
+                   "overrides --seed): one run per scenario × height × seed")
+    p.add_argument("--workers", type=int, default=1, help="processes for the scenario runs "
+                   "(default 1)")
+    p.add_argument("--dask", metavar="ADDRESS", help="run the scenario runs on a Dask cluster "
+                   "(a scheduler address, or 'local' for a LocalCluster of --workers processes)")
+    p.add_argument("--no-cache", action="store_true", help="run every scenario again instead "
+                   "of reusing the cached results of an identical earlier run")
     p.add_argument("--frames", type=int, help="render only the first N frames (quick runs)")
     p.add_argument("--models", help="model folder from `hmmgait train` (default: the bank "
                    "trained on the built-in train preset, cached)")
@@ -74,7 +82,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     from hmmgait.decode import registry
-    from hmmgait.evaluation.scenarios import decode_and_score, format_table, prepare_motion, prepare_scenario
+    from hmmgait.evaluation.scenarios import decode_and_score, format_table, prepare_motion
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
     scenarios = parse_list(args.scenario, "--scenario") or []
@@ -111,43 +119,35 @@ def run(args) -> int:
         output_folder(args.out, "--out")
     if args.models is not None:
         input_folder(args.models, "--models", "a bank saved by `hmmgait train`")
+    seeds = parse_list(args.seeds, "--seeds", int) or [args.seed]
+    if args.workers < 1:
+        raise HmmgaitError(f"--workers must be ≥ 1, got {args.workers}")
+    if args.dask is not None and motions and not scenarios:
+        raise HmmgaitError("--dask runs scenario runs; --motion runs in this process")
     init_state = None if args.init_label is None else SS.from_label(args.init_label)
     progress = not args.no_progress
-    features = getattr(args, "features", "hog")
-    if features == "cnn":
-        from hmmgait.run.cnn_workflow import default_cnn_models, load_cnn_models
-        bank, features = (load_cnn_models(args.models) if args.models is not None
-                          else default_cnn_models(progress=progress))
-    else:
-        bank = _load_models(args.models, progress)
-        if (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
-            raise HmmgaitError(f"--models {args.models}: the bank was trained on CNN features; "
-                               f"add --features cnn")
-    def prepared_runs():
-        for scen in scenarios:
-            for h in heights:
-                yield prepare_scenario(scen, height=h, seed=args.seed, frames=args.frames,
-                                       perspective=args.perspective, features=features,
-                                       # HOG scenarios are scored while streaming
-                                       # (flat memory); CNN crops go in memory
-                                       bank=bank if features == "hog" else None,
-                                       progress=progress)
-        for m in motions:
-            for h in heights:
-                for control in ((False, True) if args.control else (False,)):
-                    yield prepare_motion(m, height=10.0 if h is None else h,
-                                         distance=args.distance, seed=args.seed,
-                                         control=control, perspective=args.perspective,
-                                         features=features, progress=progress)
-
-    records = []
-    for prepared in prepared_runs():
-        recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
-                                             init_state=init_state, seed=args.seed,
-                                             motion_cue=args.motion_cue)
-        records += recs
-        if args.out:
-            _write_outputs(Path(args.out), prepared, decs, trajs)
+    feats = getattr(args, "features", "hog")
+    models = None if args.models is None else str(Path(args.models).resolve())
+    from hmmgait.sweep.scored import default_models
+    bank, features = default_models(feats, models, progress=progress, log=print)
+    if feats == "hog" and (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
+        raise HmmgaitError(f"--models {args.models}: the bank was trained on CNN features; "
+                           f"add --features cnn")
+    records = _scenario_records(args, scenarios, heights, seeds, decoders, options, feats,
+                                models, init_state, progress)
+    for m in motions:
+        for h in heights:
+            for control in ((False, True) if args.control else (False,)):
+                prepared = prepare_motion(m, height=10.0 if h is None else h,
+                                          distance=args.distance, seed=seeds[0],
+                                          control=control, perspective=args.perspective,
+                                          features=features, progress=progress)
+                recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
+                                                     init_state=init_state, seed=seeds[0],
+                                                     motion_cue=args.motion_cue)
+                records += recs
+                if args.out:
+                    _write_outputs(Path(args.out), prepared, decs, trajs)
     print(format_table(records))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -181,15 +181,7 @@ def _check_motion(path) -> None:
     load_motion(path)
 
 
-def _load_models(models, progress):
-    from hmmgait.run.workflow import default_bank
-    if models is None:
-        return default_bank(progress=progress)
-    from hmmgait.classify.store import load_bank
-    return load_bank(models)
-
-
-def _write_outputs(out: Path, prepared, decodings, trajectories):
+def _write_outputs(out: Path, prepared, decodings, trajectories, with_seed: bool = False):
     import numpy as np
 
     from hmmgait.evaluation import metrics
@@ -198,6 +190,8 @@ def _write_outputs(out: Path, prepared, decodings, trajectories):
 
     tag = prepared.scenario.replace(":", "-") + ("" if prepared.height is None
                                                  else f"-h{prepared.height:g}")
+    if with_seed:                     # several seeds: one set of files each
+        tag += f"-seed{prepared.seed}"
     out.mkdir(parents=True, exist_ok=True)
     for name, dec in decodings.items():
         write_decode_csv(out / f"{tag}-{name}.csv", dec, trajectories[name])
@@ -215,3 +209,46 @@ def _write_outputs(out: Path, prepared, decodings, trajectories):
                         metrics.pose_confusion(true, dec.states, missing=dec.missing),
                         metrics.view_confusion(true, dec.states, missing=dec.missing),
                         title=f"{tag} {name}")
+
+
+def _scenario_records(args, scenarios, heights, seeds, decoders, options, feats, models,
+                      init_state, progress):
+    """The scenario × height × seed runs, through the sweep runner (cached per run).
+
+    Serially (one worker, no Dask) each scenario is first scored here with
+    frame progress bars; the tasks then find it in the score cache.
+    """
+    from hmmgait.sweep import run_sweep
+    from hmmgait.sweep.scored import scored_scenario
+    from hmmgait.sweep.tasks import evaluate_tasks
+
+    if not scenarios:
+        return []
+    common = dict(frames=args.frames, perspective=args.perspective, features=feats,
+                  decoders=list(decoders), decoder_options=options,
+                  init_label=args.init_label, motion_cue=float(args.motion_cue),
+                  models=models)
+    tasks = evaluate_tasks(scenarios, heights, seeds, **common)
+    if args.workers == 1 and args.dask is None:
+        for t in tasks:
+            k = t.kwargs
+            scored_scenario(k["scenario"], height=k["height"], seed=k["seed"], frames=k["frames"],
+                            perspective=k["perspective"], features=feats, models=models,
+                            progress=progress)
+    results = run_sweep(tasks, workers=args.workers, dask=args.dask, progress=progress,
+                        desc="evaluate", resume=not args.no_cache)
+    records = [r for rs in results for r in rs]
+    if args.out:
+        from hmmgait.evaluation.scenarios import decode_and_score
+        from hmmgait.sweep.scored import default_models
+        bank, _ = default_models(feats, models)
+        for t in tasks:
+            k = t.kwargs
+            prepared = scored_scenario(k["scenario"], height=k["height"], seed=k["seed"],
+                                       frames=k["frames"], perspective=k["perspective"],
+                                       features=feats, models=models)
+            _, decs, trajs = decode_and_score(prepared, bank, decoders, options,
+                                              init_state=init_state, seed=0,
+                                              motion_cue=args.motion_cue)
+            _write_outputs(Path(args.out), prepared, decs, trajs, with_seed=len(seeds) > 1)
+    return records

@@ -115,12 +115,12 @@ def execute(fn: str, kwargs: dict, blas_threads: int | None = 1,
     """Run one task (in a worker): ``{"ok": result}`` or ``{"error": text}``.
 
     Errors are returned, not raised, so one failed task does not cancel
-    the sweep; ``path`` is the parent's ``sys.path`` head (scripts outside
-    the package import their own module in the worker).
+    the sweep; ``path`` lists the import roots of the tasks' modules (a
+    script outside the package imports in a worker started elsewhere).
     """
-    for p in reversed(path or []):
+    for p in path or []:
         if p not in sys.path:
-            sys.path.insert(0, p)
+            sys.path.append(p)
     try:
         module, _, name = fn.partition(":")
         func = getattr(importlib.import_module(module), name)
@@ -135,6 +135,20 @@ def execute(fn: str, kwargs: dict, blas_threads: int | None = 1,
     except Exception as exc:                    # noqa: BLE001 - reported per task
         return {"error": f"{type(exc).__name__}: {exc}",
                 "traceback": traceback.format_exc(limit=8)}
+
+
+def _import_root(fn: str):
+    """The sys.path entry from which ``fn``'s module imports (None: not found)."""
+    module = fn.partition(":")[0]
+    spec = importlib.util.find_spec(module)
+    if spec is None or spec.origin is None:
+        raise HmmgaitError(f"task module {module!r} cannot be imported (is it on sys.path?)")
+    root = Path(spec.origin).resolve().parent
+    if Path(spec.origin).name == "__init__.py":
+        root = root.parent
+    for _ in range(module.count(".")):
+        root = root.parent
+    return str(root)
 
 
 def _cached(path: Path):
@@ -197,7 +211,8 @@ def run_sweep(tasks, *, cache_dir=None, workers: int = 1, dask: str | None = Non
                  "result": out["ok"]}, default=float))
         bar.update(1)
 
-    path_head = [p for p in sys.path[:4] if p]
+    # workers must import each task's module: its import root goes with the task
+    path_head = sorted({_import_root(t.fn) for t in tasks} - {None})
     try:
         if not todo:
             pass
@@ -213,10 +228,15 @@ def run_sweep(tasks, *, cache_dir=None, workers: int = 1, dask: str | None = Non
     finally:
         bar.close()
     if failures:
-        lines = [f"  {t.name}: {out['error']}" for t, out in failures]
-        raise SweepError(f"{len(failures)} of {len(tasks)} tasks failed ({len(tasks) - len(failures)}"
-                         f" finished and cached; run again to retry the failed ones):\n"
-                         + "\n".join(lines) + f"\nfirst traceback:\n{failures[0][1].get('traceback', '')}")
+        # the first traceback goes to the log; the error itself stays short
+        log(f"[sweep] first failed task, {failures[0][0].name}:\n"
+            f"{failures[0][1].get('traceback', '')}")
+        lines = [f"{t.name}: {out['error']}" for t, out in failures]
+        err = SweepError(f"{len(failures)} of {len(tasks)} tasks failed "
+                         f"({len(tasks) - len(failures)} finished and cached; run again to "
+                         f"retry the failed ones): " + "; ".join(lines))
+        err.tracebacks = [out.get("traceback") for _, out in failures]
+        raise err
     return results
 
 
@@ -254,7 +274,7 @@ def _run_dask(tasks, todo, address, workers, finish, path_head):
         client = Client(cluster)
     else:
         try:
-            client = Client(address, timeout=10)
+            client = Client(address, timeout="5s")
         except (OSError, TimeoutError) as exc:
             raise HmmgaitError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
     try:

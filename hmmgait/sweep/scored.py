@@ -31,18 +31,38 @@ _SCORED_SOURCES = ("synth", "vision", "classify", "run/pipeline.py", "run/stream
 __all__ = ["scored_scenario", "default_models"]
 
 
-@lru_cache(maxsize=2)
-def default_models(features: str = "hog"):
-    """``(bank, features)``: the default bank (HOG) or CNN bank and its extractor,
-    loaded once per process (trained into the model cache if absent)."""
-    quiet = lambda *_: None                              # noqa: E731 - workers stay quiet
-    if features == "hog":
+_MODELS: dict = {}
+
+
+def default_models(features: str = "hog", models: str | None = None, progress: bool = False,
+                   log=None):
+    """``(bank, features)``: the bank and what to featurise with, loaded once per process.
+
+    ``models`` None: the default bank (HOG) or CNN bank and its extractor,
+    trained into the model cache if absent (``progress``/``log`` show that
+    training; quiet by default, as in workers); else the folder written by
+    ``hmmgait train`` (HOG) or by the CNN workflow (``features="cnn"``).
+    """
+    if features not in ("hog", "cnn"):
+        raise ValueError(f"features must be 'hog' or 'cnn', got {features!r}")
+    key = (features, None if models is None else str(models))
+    if key in _MODELS:
+        return _MODELS[key]
+    log = log or (lambda *_: None)
+    if models is not None and features == "cnn":
+        from hmmgait.run.cnn_workflow import load_cnn_models
+        got = load_cnn_models(models)
+    elif models is not None:
+        from hmmgait.classify.store import load_bank
+        got = load_bank(models), "hog"
+    elif features == "hog":
         from hmmgait.run.workflow import default_bank
-        return default_bank(progress=False, log=quiet), "hog"
-    if features == "cnn":
+        got = default_bank(progress=progress, log=log), "hog"
+    else:
         from hmmgait.run.cnn_workflow import default_cnn_models
-        return default_cnn_models(progress=False, log=quiet)
-    raise ValueError(f"features must be 'hog' or 'cnn', got {features!r}")
+        got = default_cnn_models(progress=progress, log=log)
+    _MODELS[key] = got
+    return got
 
 
 @lru_cache(maxsize=1)
@@ -68,8 +88,13 @@ def _jsonable(v):
 
 
 def scored_scenario(scenario: str, height=None, seed: int = 0, frames: int | None = None,
-                    perspective: str = "off", features: str = "hog", cache_dir=None):
+                    perspective: str = "off", features: str = "hog", cache_dir=None,
+                    models: str | None = None, progress: bool = False):
     """The scenario rendered and scored by the default bank (``features``), cached.
+
+    ``models`` names another bank folder (:func:`default_models`); the key
+    then holds that bank's fingerprint.  ``progress`` shows frame bars
+    while building (not part of the key).
 
     Returns a :class:`~hmmgait.evaluation.scenarios.PreparedScenario` with
     ``scored`` set (no features), ready for
@@ -83,13 +108,15 @@ def scored_scenario(scenario: str, height=None, seed: int = 0, frames: int | Non
     root = Path(cache_dir) if cache_dir is not None else _default_root()
     root.mkdir(parents=True, exist_ok=True)
     key = _key(scenario=scenario, height=height, seed=int(seed), frames=frames,
-               perspective=perspective, features=features)
+               perspective=perspective, features=features,
+               bank=None if models is None else _bank_id(features, str(models)))
     stem = root / key
     with open(root / f"{key}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         try:
             if not (stem.with_suffix(".json")).is_file():
-                _build(stem, scenario, height, seed, frames, perspective, features)
+                _build(stem, scenario, height, seed, frames, perspective, features, models,
+                       progress)
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
     meta = json.loads(stem.with_suffix(".json").read_text())
@@ -107,20 +134,27 @@ def _default_root() -> Path:
     return default_cache_dir() / "scored"
 
 
-def _build(stem: Path, scenario, height, seed, frames, perspective, features) -> None:
+@lru_cache(maxsize=4)
+def _bank_id(features: str, models: str) -> str:
+    from hmmgait.run.scorefile import bank_fingerprint
+    return bank_fingerprint(default_models(features, models)[0])
+
+
+def _build(stem: Path, scenario, height, seed, frames, perspective, features, models,
+           progress) -> None:
     from hmmgait.evaluation.scenarios import prepare_scenario
     from hmmgait.run.scorefile import bank_fingerprint, save_scores
     from hmmgait.util.atomic import atomic_path, write_text
 
-    bank, extractor = default_models(features)
+    bank, extractor = default_models(features, None if models is None else str(models))
     if features == "hog":                 # streamed: flat memory in the number of frames
         prep = prepare_scenario(scenario, height=height, seed=seed, frames=frames,
                                 perspective=perspective, features="hog", bank=bank,
-                                progress=False)
+                                progress=progress)
         scored = prep.scored
     else:                                 # CNN crops in memory, then one scoring pass
         prep = prepare_scenario(scenario, height=height, seed=seed, frames=frames,
-                                perspective=perspective, features=extractor, progress=False)
+                                perspective=perspective, features=extractor, progress=progress)
         scored = _scored_from_features(prep.feature_set, bank)
     save_scores(stem.with_suffix(".npz"), scored, bank_id=bank_fingerprint(bank))
     with atomic_path(f"{stem}-truth.npz") as tmp:

@@ -13,12 +13,13 @@ __all__ = ["evaluate_task", "evaluate_tasks"]
 def evaluate_task(scenario: str, height=None, seed: int = 0, frames=None,
                   perspective: str = "off", features: str = "hog", decoders=None,
                   decoder_options=None, init_label=None, motion_cue: float = 0.0,
-                  decoder_seed: int = 0) -> list:
+                  decoder_seed: int = 0, models: str | None = None) -> list:
     """Report records (one per decoder) of one scored scenario.
 
     ``decoders`` defaults to every registered decoder; ``decoder_options``
     is ``{decoder: {option: value}}``; ``init_label`` a 1-based MATLAB label
-    every decoder starts from (None: each decoder's own start).
+    every decoder starts from (None: each decoder's own start); ``models``
+    a bank folder instead of the default bank.
     """
     from hmmgait.decode import registry
     from hmmgait.evaluation.scenarios import decode_and_score
@@ -26,8 +27,8 @@ def evaluate_task(scenario: str, height=None, seed: int = 0, frames=None,
     from hmmgait.sweep.scored import default_models, scored_scenario
 
     prepared = scored_scenario(scenario, height=height, seed=seed, frames=frames,
-                               perspective=perspective, features=features)
-    bank, _ = default_models(features)
+                               perspective=perspective, features=features, models=models)
+    bank, _ = default_models(features, models)
     init_state = None if init_label is None else DEFAULT_STATE_SPACE.from_label(int(init_label))
     records, _, _ = decode_and_score(prepared, bank, list(decoders or registry.available()),
                                      decoder_options or {}, init_state=init_state,
