@@ -183,7 +183,7 @@ def test_runs_on_c4_only_scores():
     ({"n_particles": -1}, "n_particles"), ({"fps": 0}, "fps"),
     ({"cadence_range": (1.5, 1.0)}, "cadence_range"), ({"heading_sd": -1}, "heading_sd"),
     ({"view_interpolation": "spline"}, "view_interpolation"), ({"evidence": "c64"}, "C64"),
-    ({"bogus": 1}, "bogus"), ({"resampler": "x"}, "resampler")])
+    ({"bogus": 1}, "bogus"), ({"resampler": "x"}, "resampler"), ({"lag": -1}, "lag")])
 def test_bad_options_raise_named_errors(opts, needle):
     sc = ArrayScores(c4_loss=np.zeros((4, SS.n_states, 4)))
     with pytest.raises(HmmgaitError, match=needle):
@@ -290,3 +290,50 @@ def test_recovers_from_a_wrong_initial_state():
     assert rms(circ_deg(d.heading_deg, heading)[BURN_IN:]) < QUANTISED_RMS / 2
     trapped = registry.decode("pf-heading", sc, init_state=wrong, init_spread=0.0)
     assert np.median(np.abs(circ_deg(trapped.heading_deg, twin))) < 22.5
+
+
+# ------------------------------------------------------- fixed-lag smoothing
+def test_fixed_lag_removes_the_filter_lag_on_a_fast_turn():
+    """The same 36°/s turn the plain filter trails: reported `lag` frames late,
+    from the particles' ancestors, the heading is no longer behind."""
+    phase, heading = walk(rate_deg_per_frame=1.2)
+    sc = ArrayScores(c64_log_proba=scripted_log_proba(phase, heading))
+    filt = circ_deg(registry.decode("pf-heading", sc).heading_deg, heading)[BURN_IN:]
+    smooth = circ_deg(registry.decode("pf-heading", sc, lag=20).heading_deg, heading)[BURN_IN:]
+    assert np.mean(filt) < -3.0 and abs(np.mean(smooth)) < 1.5
+    assert rms(smooth) < 0.5 * rms(filt)
+
+
+def test_fixed_lag_uses_exactly_lag_frames_of_look_ahead():
+    """Frame t of a lag-L run depends on frames ≤ t + L only; the last frame is
+    the filter's own (no look-ahead left), particle for particle."""
+    phase, heading = walk(T=120)
+    lp = scripted_log_proba(phase, heading)
+    L = 12
+    full = heading_filter(lp, n_particles=300, seed=4, lag=L)
+    part = heading_filter(lp[:70], n_particles=300, seed=4, lag=L)
+    np.testing.assert_array_equal(part.states[:70 - L], full.states[:70 - L])
+    np.testing.assert_allclose(part.heading_deg[:70 - L], full.heading_deg[:70 - L])
+    assert not np.allclose(part.heading_deg[70 - L:70], full.heading_deg[70 - L:70])
+    filt = heading_filter(lp, n_particles=300, seed=4)
+    assert full.heading_deg[-1] == pytest.approx(filt.heading_deg[-1], abs=1e-9)
+    np.testing.assert_allclose(full.marginals[-1], filt.marginals[-1])
+    np.testing.assert_allclose(full.marginals.sum(1), 1.0)
+    assert SS.path_violations(full.states).size == 0
+    assert np.all(np.diff(full.cycles) >= 0)
+
+
+def test_fixed_lag_recovers_the_unseen_start_from_later_frames():
+    """Frames 1–20 have no person: the filter can only guess there (uniform
+    heading); with 30 frames of look-ahead the surviving particles' ancestors
+    say where the walker was heading."""
+    phase, heading = walk(rate_deg_per_frame=0.0, heading0=10.0)
+    missing = np.zeros(300, bool)
+    missing[:20] = True
+    lp = scripted_log_proba(phase, heading)
+    lp[missing] = np.nan
+    sc = ArrayScores(c64_log_proba=lp, missing=missing)
+    filt = np.abs(circ_deg(registry.decode("pf-heading", sc).heading_deg, heading))
+    smooth = np.abs(circ_deg(registry.decode("pf-heading", sc, lag=30).heading_deg, heading))
+    assert np.median(filt[5:20]) > 30.0
+    assert np.median(smooth[5:20]) < 15.0

@@ -36,7 +36,8 @@ SETTINGS = settings(max_examples=12, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
 ON_GRAPH = ("dcs", "beam", "hmm-viterbi", "cond-viterbi", "pf")
 # small particle counts: the properties do not depend on accuracy
-FAST = {"pf": {"n_particles": 64}, "pf-heading": {"n_particles": 64}}
+FAST = {"pf": {"n_particles": 64}, "pf-heading": {"n_particles": 64},
+        "pf-heading-lag": {"n_particles": 64}}
 
 
 @st.composite

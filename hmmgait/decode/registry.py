@@ -13,7 +13,7 @@ import dataclasses
 from hmmgait.errors import HmmgaitError
 
 DECODER_NAMES = ("c64", "dcs", "hmm-viterbi", "hmm-smooth", "hmm-filter", "hmm-lag",
-                 "cond-viterbi", "cond-smooth", "beam", "pf", "pf-heading")
+                 "cond-viterbi", "cond-smooth", "beam", "pf", "pf-heading", "pf-heading-lag")
 
 _REGISTRY: dict[str, tuple[type, dict]] = {}
 

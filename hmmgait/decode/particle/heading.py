@@ -40,6 +40,10 @@ otherwise each state j gets the mean probability the C4s of its
 predecessors give it (the C4 "vote" for j, :func:`c4_vote_log_evidence`).
 Missing frames only predict.
 
+With ``lag`` L > 0 each frame is reported L frames late, from the cloud of
+frame t + L traced back along the resampling ancestry to frame t (a
+fixed-lag smoother on the particles' genealogy, memory L + 1 frames).
+
 Outputs per frame: the weighted circular mean of heading (``heading_deg``,
 continuous), and the weighted circular mean of phase turned into a report
 that never goes backwards: it advances by the cloud's forward movement,
@@ -69,7 +73,8 @@ from hmmgait.graph.transitions import DEFAULT_FPS
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
-__all__ = ["HeadingFilterResult", "heading_filter", "c4_vote_log_evidence", "HeadingFilter"]
+__all__ = ["HeadingFilterResult", "heading_filter", "c4_vote_log_evidence", "HeadingFilter",
+           "HeadingSmoother"]
 
 
 class HeadingFilterResult(NamedTuple):
@@ -133,6 +138,29 @@ def _catmull_rom(e, pidx, v0, f, n_p, n_v):
 
 def _circ_mean(w, angle_rad):
     return np.arctan2(np.dot(w, np.sin(angle_rad)), np.dot(w, np.cos(angle_rad)))
+
+
+def _report(t, w, phase, heading, cadence, cyc, out_phase, out_cycles, out_heading,
+            out_cadence, n_p, n_v, S):
+    """Write frame ``t``'s reported phase/heading/cadence from weighted particles;
+    returns (the frame's state marginals (S,), the unwrapped reported cycles)."""
+    two_pi = 2 * np.pi
+    pidx = np.rint(phase * n_p).astype(np.int64) % n_p
+    state = n_p * heading_bin(heading, n_v) + pidx
+    marg = np.bincount(state, weights=w, minlength=S)
+    mean_phase = (_circ_mean(w, two_pi * phase) / two_pi) % 1.0
+    if t == 0:
+        cyc = mean_phase
+    else:
+        # forward-only report: the cloud's move, within [0, one pose step]
+        d = (mean_phase - cyc + 0.5) % 1.0 - 0.5
+        cyc += min(max(d, 0.0), 1.0 / n_p)
+    out_cycles[t] = cyc
+    out_phase[t] = cyc % 1.0
+    mean_heading = np.degrees(_circ_mean(w, np.radians(heading)))
+    out_heading[t] = (mean_heading + 180.0) % 360.0 - 180.0
+    out_cadence[t] = float(np.dot(w, cadence))
+    return marg, cyc
 
 
 def heading_filter(log_evidence, observed=None, config: "HeadingFilter | None" = None, *,
@@ -213,6 +241,23 @@ def heading_filter(log_evidence, observed=None, config: "HeadingFilter | None" =
     log_lik = 0.0
     two_pi = 2 * np.pi
     cyc = 0.0
+    lag = min(cfg.lag, max(T - 1, 0))
+    B = lag + 1
+    if lag > 0:
+        # ring buffers over the last lag + 1 frames (memory flat in T): the
+        # particles after each frame's update and the resampling's ancestor
+        # map (particle j of frame u + 1 descends from particle anc[u][j] of u)
+        h_phase, h_heading, h_cadence = np.zeros((B, N)), np.zeros((B, N)), np.zeros((B, N))
+        anc = np.tile(np.arange(N), (B, 1))
+
+    def report_lagged(r, t, w):
+        # frame r from the particles of frame t ≥ r, weighted as at t and
+        # traced back to their ancestors at r
+        a = np.arange(N)
+        for u in range(t - 1, r - 1, -1):
+            a = anc[u % B][a]
+        return _report(r, w, h_phase[r % B][a], h_heading[r % B][a], h_cadence[r % B][a],
+                       cyc, out_phase, out_cycles, out_heading, out_cadence, n_p, n_v, S)
     # resampling draws from its own stream, derived from the seed
     resample_rng = np.random.default_rng(int(rng.integers(2 ** 32)))
     for t in range(T):
@@ -258,26 +303,29 @@ def heading_filter(log_evidence, observed=None, config: "HeadingFilter | None" =
             log_lik += lse + evidence_weight * e_max
         w = np.exp(log_w)
         w /= w.sum()
-        state = n_p * heading_bin(heading, n_v) + pidx
-        marginals[t] = np.bincount(state, weights=w, minlength=S)
-        mean_phase = (_circ_mean(w, two_pi * phase) / two_pi) % 1.0
-        if t == 0:
-            cyc = mean_phase
+        if lag > 0:
+            h_phase[t % B], h_heading[t % B], h_cadence[t % B] = phase, heading, cadence
+            anc[t % B] = np.arange(N)
+            if t >= lag:
+                marginals[t - lag], cyc = report_lagged(t - lag, t, w)
         else:
-            # forward-only report: the cloud's move, within [0, one pose step]
-            d = (mean_phase - cyc + 0.5) % 1.0 - 0.5
-            cyc += min(max(d, 0.0), 1.0 / n_p)
-        out_cycles[t] = cyc
-        out_phase[t] = cyc % 1.0
-        mean_heading = np.degrees(_circ_mean(w, np.radians(heading)))
-        out_heading[t] = (mean_heading + 180.0) % 360.0 - 180.0
-        out_cadence[t] = float(np.dot(w, cadence))
+            marginals[t], cyc = _report(t, w, phase, heading, cadence, cyc, out_phase,
+                                        out_cycles, out_heading, out_cadence, n_p, n_v, S)
         ess[t] = effective_sample_size(w)
         if ess[t] < ess_threshold * N and t < T - 1:
             idx = resample_indices(resample_fn, w, resample_rng)
             phase, heading, cadence, turn = phase[idx], heading[idx], cadence[idx], turn[idx]
             log_w = np.full(N, -np.log(N))
             resampled[t] = True
+            if lag > 0:
+                anc[t % B] = idx
+    if lag > 0:
+        # fixed-lag smoothing: each frame was reported from the particles
+        # `lag` frames later (what the filter believes about it once it has
+        # seen them: no lag behind a turn or a cadence change); the last
+        # frames from the final particles
+        for r in range(T - lag, T):
+            marginals[r], cyc = report_lagged(r, T - 1, w)
 
     poses0 = np.rint(out_cycles * n_p).astype(np.int64) % n_p
     target_views = heading_bin(out_heading, n_v)
@@ -336,6 +384,10 @@ class HeadingFilter(DecoderConfig):
         0 by default: on s3 it made the mirrored branch *more* likely.
     view_interpolation : {"cubic", "linear"} — see the module docstring.
     resampler, ess_threshold : as for the discrete filter.
+    lag : int — frames of look-ahead: 0 (default) reports each frame as it is
+        filtered; L > 0 reports frame t from the particles of frame t + L
+        traced back to their ancestors (fixed-lag smoothing; ``pf-heading-lag``,
+        :class:`HeadingSmoother`).  The filter's draws do not depend on it.
 
     ``decode`` returns a Decoding with ``heading_deg`` (T,) continuous,
     ``states`` the discrete path (pose from phase, view from heading),
@@ -359,6 +411,7 @@ class HeadingFilter(DecoderConfig):
     view_interpolation: str = "cubic"
     resampler: str = "systematic"
     ess_threshold: float = 0.5
+    lag: int = 0
 
     name = "pf-heading"
 
@@ -390,6 +443,7 @@ class HeadingFilter(DecoderConfig):
             self._set(name, fraction(getattr(self, name), name))
         choice(self.view_interpolation, "view_interpolation", ("cubic", "linear"))
         check_resampler(self.resampler)
+        self._set("lag", non_negative_int(self.lag, "lag"))
 
     def filter_options(self) -> dict:
         """The keyword arguments of :func:`heading_filter` this configuration sets."""
@@ -421,7 +475,7 @@ class HeadingFilter(DecoderConfig):
         extra = {k: (list(v) if isinstance(v, tuple) else v) for k, v in opts.items()
                  if k not in ("seed", "n_particles", "fps")}
         return Decoding(
-            decoder="pf-heading", states=res.states, missing=~observed,
+            decoder=self.name, states=res.states, missing=~observed,
             confidence=res.marginals[np.arange(T), res.states], marginals=res.marginals,
             log_prob=res.log_likelihood, binary_evaluations=scores.binary_evaluations,
             kernel_seconds=seconds, heading_deg=res.heading_deg, state_space=state_space,
@@ -432,4 +486,25 @@ class HeadingFilter(DecoderConfig):
                   "mean_ess": float(res.ess.mean()), "seed": self.seed, **extra})
 
 
+@dataclass(frozen=True)
+class HeadingSmoother(HeadingFilter):
+    """``pf-heading-lag``: :class:`HeadingFilter` reported ``lag`` frames late.
+
+    The same filter, run forward with the same draws; frame t is reported
+    from the particles of frame t + ``lag``, weighted as there and traced
+    back to their ancestors at t (fixed-lag smoothing along the particles'
+    genealogy).  On a turn the filter's heading trails the walker and its
+    phase trails a change of cadence; what the cloud believes about frame t
+    once it has seen ``lag`` more frames does not.  ``lag`` = 20 frames (⅔ s
+    at 30 fps, under one gait cycle) by default: the memory is ``lag + 1``
+    frames of particles, flat in the video's length; the latency is ``lag``
+    frames.
+    """
+
+    lag: int = 20
+
+    name = "pf-heading-lag"
+
+
 register("pf-heading", HeadingFilter)
+register("pf-heading-lag", HeadingSmoother)
