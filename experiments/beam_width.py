@@ -15,7 +15,20 @@ frames).  ``differs_from_dcs`` / ``differs_from_cond_viterbi_c64``: frames
 where the decoded state differs (summed over seeds).  Figures: e_pose /
 e_view in % with transitional errors (TE), mean ± sd over seeds.
 
-Answer: ANSWER (filled in from the run).
+Answer (run on the full bed, 787 frames × 3 seeds): a wider beam does
+not help here — it converges to the exact MAP path of the conditional
+model, which is worse than the greedy path.  e_pose / e_view TE %
+(SVMs/frame): dcs 21.1 ± 7.5 / 9.0 ± 2.6 (8.6); beam B = 1 16.8 ± 1.2 / 7.2
+± 0.8 (8.6); B = 2 18.8 ± 1.2 / 7.1 ± 1.4 (14.5); B = 4, 8, 16, 64 20.6 ±
+0.4 / 7.4 ± 1.2 (26.5, 50.5, 98.4, 386.1); cond-viterbi (C64 start) 20.6 /
+7.4 (386.6); cond-viterbi (default start) 20.6 / 7.3 (499.3).  B = 64
+equals cond-viterbi from the same start on all 2361 frames, and already
+B = 4 does.  B = 1 does NOT equal dcs on the bed: it differs on 117 of 2361
+frames, all on seed 1, where frame 1's C64 loss arg-min (DCS's start, P8V5)
+and its calibrated log-probability arg-max (beam's start, P4V5 = the
+truth) disagree; the two disagree on 14.2 % of all frames with the default
+bank's "coupling" C64 calibration.  Given the same start (init_state = the
+true state), beam B = 1 and dcs agree on every frame.
 
     python experiments/beam_width.py [--workers N] [--dask ADDRESS] [--quick]
 """
@@ -35,7 +48,6 @@ from experiments import _common as C                                   # noqa: E
 
 NAME = "beam_width"
 WIDTHS = (1, 2, 4, 8, 16, 64)
-ANSWER = "(not run yet)"
 KEEP = ("e_pose_te", "e_pose_no_te", "e_view_te", "e_view_no_te", "recovery_frames",
         "binary_evaluations_per_frame", "kernel_seconds")
 
@@ -85,6 +97,22 @@ def task(seed: int, frames: int, widths=WIDTHS) -> list:
         paths[f"B{b}"] = decs["beam"].states
         out.append({"config": f"beam B={b}", "width": int(b), **{k: r.get(k) for k in KEEP},
                     "max_hypotheses": decs["beam"].info["max_hypotheses"]})
+    # the same check from a given start (the true state of frame 1 as the
+    # state before it): both decoders then skip their C64 start
+    init = int(prepared.true_states[0])
+    _, d0, _ = decode_and_score(prepared, bank, ["dcs"], {}, init_state=init, seed=int(seed))
+    _, b0, _ = decode_and_score(prepared, bank, ["beam"], {"beam": {"width": 1}},
+                                init_state=init, seed=int(seed))
+    a = prepared.scored.arrays
+    c64_disagree = float(np.mean(np.argmin(a.c64_loss, 1)[~a.missing]
+                                 != np.argmax(a.c64_log_proba, 1)[~a.missing]))
+    first = ~a.missing
+    t1 = int(np.flatnonzero(first)[0]) if first.any() else 0
+    for row in out:
+        row["b1_vs_dcs_given_start"] = differing_frames(b0["beam"].states, d0["dcs"].states)
+        row["c64_loss_vs_proba_disagree"] = c64_disagree
+        row["frame1_loss_vs_proba_differ"] = bool(np.argmin(a.c64_loss[t1])
+                                                  != np.argmax(a.c64_log_proba[t1]))
     for row in out:
         key = {"dcs": "dcs", "cond-viterbi": "cond-viterbi",
                "cond-viterbi (C64 start)": "cv64"}.get(row["config"], f"B{row['width']}")
@@ -107,6 +135,13 @@ def summarise(results) -> list:
         row["differs_from_cond_viterbi_c64"] = sum(r["differs_from_cond_viterbi_c64"]
                                                    for r in rs)
         out.append(row)
+    for row in out:
+        row["_checks"] = {"b1_vs_dcs_given_start": sum(
+            r["b1_vs_dcs_given_start"] for r in groups[row["config"]]),
+            "c64_loss_vs_proba_disagree": C.mean_spread(
+                [r["c64_loss_vs_proba_disagree"] for r in groups[row["config"]]]),
+            "seeds_frame1_differ": [r["seed"] for r in groups[row["config"]]
+                                    if r["frame1_loss_vs_proba_differ"]]}
     order = ["dcs"] + [f"beam B={b}" for b in WIDTHS] + ["cond-viterbi (C64 start)",
                                                          "cond-viterbi"]
     out.sort(key=lambda r: order.index(r["config"]) if r["config"] in order else 99)
@@ -151,7 +186,14 @@ def answer_text(rows, n_frames_total) -> str:
     top = max((r for r in rows if r["width"] is not None), key=lambda r: r["width"])
     lim = (f"; beam B={top['width']} differs from cond-viterbi (C64 start) on "
            f"{top['differs_from_cond_viterbi_c64']} of {n_frames_total} frames")
-    return f"e_pose/e_view TE % — {cells}. {same}{lim}."
+    ch = rows[0]["_checks"]
+    why = (f" From the true start (init_state) beam B=1 differs from dcs on "
+           f"{ch['b1_vs_dcs_given_start']} frames. Without it, DCS starts from frame 1's C64 "
+           f"loss arg-min and beam from its calibrated log-probability arg-max, which disagree "
+           f"on {100 * ch['c64_loss_vs_proba_disagree']['mean']:.1f} % of frames with the "
+           f"default bank's C64 calibration ('coupling'); they disagree at frame 1 on seed(s) "
+           f"{ch['seeds_frame1_differ'] or 'none'}.")
+    return f"e_pose/e_view TE % — {cells}. {same}{lim}.{why}"
 
 
 def main(argv=None) -> int:

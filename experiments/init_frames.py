@@ -14,7 +14,19 @@ Figures: e_pose / e_view in % with transitional errors (TE), mean ± sd
 over seeds; ``recovery_frames``: the first frame from which 15 consecutive
 frames are right up to a TE; binary SVM evaluations per frame.
 
-Answer: ANSWER (filled in from the run).
+Answer (run on the full bed, 787 frames × 3 seeds): q only decides which
+single frame's C64 starts the C4 chain (frames 1…q are classified
+independently and the chain starts from frame q's arg-min), so its effect
+is luck, not pooling.  e_pose / e_view TE %: q = 1 21.1 ± 7.5 / 9.0 ± 2.6
+(seed 1's frame-1 C64 is half a cycle off, P±4: that run needs 115 frames
+to get on track and scores 29.7 %); q = 2, 5, 10, 20: 16.8–16.9 ± 1.2 / 7.2
+± 0.8 (all starts within P±1); q = 45: 18.6 ± 2.2 / 7.4 (now seed 2's
+frame-45 C64 is P±4 off: 21.1 % on that seed).  Cost grows with q: 8.6,
+11.1, 18.8, 31.5, 57.1, 120.9 binary SVMs per frame.  The soft decoders,
+which need no hard start, are on track within 0–3 frames on every seed:
+hmm-smooth 14.3 ± 0.7 / 5.6 ± 0.7, hmm-filter 15.0 ± 1.8 / 4.0 ± 0.7,
+pf-heading 8.0 ± 0.5 / 4.5 ± 1.2; cond-viterbi 20.6 ± 0.4 / 7.3 ± 1.2 and
+beam 20.6 / 7.4 (their HMM-smoothed or C64 start was right on these seeds).
 
     python experiments/init_frames.py [--workers N] [--dask ADDRESS] [--quick]
 """
@@ -23,8 +35,6 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
@@ -35,7 +45,6 @@ from experiments import _common as C                                   # noqa: E
 NAME = "init_frames"
 QS = (1, 2, 5, 10, 20, 45)
 SOFT = ("hmm-smooth", "hmm-filter", "cond-viterbi", "beam", "pf-heading")
-ANSWER = "(not run yet)"
 KEEP = ("e_pose_te", "e_pose_no_te", "e_view_te", "e_view_no_te", "recovery_frames",
         "binary_evaluations_per_frame", "trajectory_error")
 METRICS = ("e_pose_te", "e_view_te", "e_pose_no_te", "e_view_no_te", "recovery_frames",

@@ -23,7 +23,21 @@ moves that are not graph moves (the truth's own rate is given too: the
 synthetic walker occasionally turns without advancing the pose).  Figures:
 e_pose / e_view in % with transitional errors (TE), mean ± sd over seeds.
 
-Answer: ANSWER (filled in from the run).
+Answer (run on the full bed, 787 frames × 3 seeds): the graph mask helps
+but a small leak costs nothing.  e_pose / e_view TE % (decoded moves off
+the graph): hmm-smooth hard 14.3 / 5.6 (0.25 % — per-frame marginals can
+step off the graph even under a hard mask), leak 1e-6 … 1e-2 14.3 /
+5.6–5.7,
+0.1 14.7 / 5.6 (0.4 %), 0.5 15.7 / 5.3 (1.2 %), no mask (60/64) 17.2 / 6.4
+(4.9 %), uniform 18.0 / 8.2 (10.0 %); hmm-viterbi hard 14.7 / 5.2 (0 %),
+up to 1e-2 the same, 0.1 15.0 / 5.5 (0.2 %), 0.5 15.7 / 5.6 (0.6 %), no
+mask 17.7 / 5.9 (3.5 %), uniform 18.0 / 8.2 (10.0 %); cond-viterbi hard
+20.6 / 7.3 (0 %), identical up to leak 0.1, 0.5 21.6 / 8.5 (0.1 %), no
+mask 47.9 / 18.8 (3.8 %) — without the mask the conditional model has no
+evidence at all about off-graph moves, so it needs the mask far more than
+the HMM, whose C64 emissions score every state.  The true paths leave the
+graph on 0.81 % of moves (turns without a pose change).  The leak-0 dense
+construction equals cond-viterbi on every frame.
 
     python experiments/mask.py [--workers N] [--dask ADDRESS] [--quick]
 """
@@ -45,7 +59,6 @@ NAME = "mask"
 NO_MASK = 60.0 / 64.0
 LEAKS = (0.0, 1e-6, 1e-3, 1e-2, 0.1, 0.5, NO_MASK, "uniform")
 HMM_DECODERS = ("hmm-smooth", "hmm-viterbi")
-ANSWER = "(not run yet)"
 
 
 def off_graph_fraction(path, state_space=None) -> float:
@@ -176,6 +189,8 @@ def summarise(results) -> list:
         if "differs_from_cond_viterbi" in rs[0]:
             row["differs_from_cond_viterbi"] = sum(r["differs_from_cond_viterbi"] for r in rs)
         out.append(row)
+    order = list(HMM_DECODERS) + ["cond-viterbi"]
+    out.sort(key=lambda r: order.index(r["decoder"]) if r["decoder"] in order else 99)
     return out
 
 
