@@ -92,6 +92,7 @@ def summarise(results) -> list:
         row = {"config": cfg, "q": rs[0]["q"]}
         row.update({k: C.mean_spread([r[k] for r in rs]) for k in METRICS})
         row["never_recovered"] = sum(r["recovery_frames"] is None for r in rs)
+        row["recovery_per_seed"] = [r["recovery_frames"] for r in rs]
         if "start_pose_off" in rs[0]:
             row["start_off"] = ", ".join(f"P±{r['start_pose_off']}V±{r['start_view_off']}"
                                          for r in rs)
@@ -109,10 +110,17 @@ def figure(rows):
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     for ax, metric, label in ((axes[0], "e_pose_te", "e_pose TE (%)"),
                               (axes[1], "e_view_te", "e_view TE (%)"),
-                              (axes[2], "recovery_frames", "frames to get on track")):
+                              (axes[2], "recovery_frames", "frames to get on track (× = one seed)")):
         q = [r["q"] for r in dcs]
-        ax.errorbar(q, [r[metric]["mean"] for r in dcs], yerr=[r[metric]["sd"] for r in dcs],
-                    fmt="k-o", capsize=3, lw=2, label="dcs")
+        if metric == "recovery_frames":
+            # a few seeds with very different values: show each, not a spread
+            ax.plot(q, [r[metric]["mean"] for r in dcs], "k-o", lw=2, label="dcs (mean)")
+            for r in dcs:
+                v = [x for x in r["recovery_per_seed"] if x is not None]
+                ax.plot([r["q"]] * len(v), v, "kx", ms=6, alpha=0.6)
+        else:
+            ax.errorbar(q, [r[metric]["mean"] for r in dcs], yerr=[r[metric]["sd"] for r in dcs],
+                        fmt="k-o", capsize=3, lw=2, label="dcs")
         for i, r in enumerate(soft):
             if r[metric]["mean"] is not None:
                 ax.axhline(r[metric]["mean"], ls="--", lw=1, color=f"C{i}", label=r["config"])
