@@ -159,6 +159,23 @@ def test_beam_width_one_from_c64_matches_dcs_start():
         np.testing.assert_array_equal(b.states, d.states)
 
 
+def test_beam_width_one_is_dcs_when_the_calibration_reorders_the_c64():
+    """A calibration not monotone in the loss (the default bank's coupling)
+    puts another state on top of the posterior than the lowest loss; beam 1
+    must still start where DCS starts (the lowest loss) and so stay DCS."""
+    rng = np.random.default_rng(6)
+    T = 40
+    c4 = rng.normal(size=(T, 64, 4))
+    c64_loss = rng.normal(size=(T, 64))
+    c64_lp = log_softmax(rng.normal(size=(T, 64)) * 3, axis=1)
+    c64_lp[0, np.argmin(c64_loss[0])] = -50.0          # the lowest loss is improbable
+    sc = ArrayScores(c4_loss=c4, c64_loss=c64_loss, c64_log_proba=c64_lp)
+    b = registry.decode("beam", sc, state_space=SS, width=1)
+    s0 = int(np.argmin(c64_loss[0]))
+    assert b.states[0] == s0 and "DCS" in b.info["start"]
+    np.testing.assert_array_equal(b.states[1:], greedy_dcs(c4[1:], s0, SS))
+
+
 def test_wide_beam_is_exact_viterbi():
     rng = np.random.default_rng(3)
     T = 60

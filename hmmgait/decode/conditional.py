@@ -431,7 +431,7 @@ class Beam(_ConditionalFields):
     """Beam search of width ``width`` over the conditional model (``beam``).
 
     B = 1 reproduces ``dcs`` frame for frame (same start: ``init_state`` is the
-    state before frame 1, or the C64 arg-max of frame 1); B ≥ 64 gives
+    state before frame 1, or the lowest C64 loss of frame 1, as DCS); B ≥ 64 gives
     ``cond-viterbi``'s path on videos without missing frames (beam holds the
     state on a missing frame, as DCS does; cond-viterbi uses the prior row).
     Other fields as :class:`Conditional` (``evidence_weight`` must be a number).
@@ -452,7 +452,17 @@ class Beam(_ConditionalFields):
         ss = check_scores(scores)
         init_state = check_init_state(init_state, ss)
         meter = CostMeter(scores)
-        log_init, how = _start(meter, init_state, self.start, ss.n_states)
+        if (init_state is None and self.start in ("auto", "c64") and meter.has_c64
+                and not meter.missing[0]):
+            # DCS's own start: the C64 *loss* ranking (MATLAB's predict), not
+            # the calibrated posterior — a calibration that is not monotone in
+            # the loss (the default bank's coupling) puts a different state on
+            # top on some videos, and B = 1 must stay DCS
+            loss = np.asarray(meter.c64_loss_one(0), float)
+            log_init = -loss - np.logaddexp.reduce(-loss)
+            how = "C64 losses of frame 1 (DCS's start)"
+        else:
+            log_init, how = _start(meter, init_state, self.start, ss.n_states)
         t0 = time.perf_counter()
         path, lp, sizes = beam_search(meter, self.width, ss, log_init,
                                       self.prior().log_probs(ss), self.combine,
