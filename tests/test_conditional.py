@@ -272,3 +272,78 @@ def test_beam_from_a_uniform_start_is_not_biased_to_low_states():
     np.testing.assert_array_equal(vit.states, path)
     np.testing.assert_array_equal(b.states, path)
     assert b.binary_evaluations[1] == 64 * 6 and (b.binary_evaluations[2:] <= 2 * 6).all()
+
+
+# ------------------------------------------------------------ C64 evidence
+def _brute_force_best(lt, emit, log_init):
+    """Best path of log_init[s1] + emit[1, s1] + Σ_t (lt[t, s_{t-1}, k] + emit[t, s_t])
+    over every path on the graph (tiny T only)."""
+    import itertools
+    T = lt.shape[0]
+    best, arg = -np.inf, None
+    for s1 in range(64):
+        for ks in itertools.product(range(4), repeat=T - 1):
+            s, total, path = s1, log_init[s1] + emit[0, s1], [s1]
+            for t, k in enumerate(ks, start=1):
+                total += lt[t, s, k]
+                s = int(SS.successors[s, k])
+                total += emit[t, s]
+                path.append(s)
+            if total > best:
+                best, arg = total, path
+    return best, arg
+
+
+def test_c64_weight_adds_the_tempered_c64_likelihood_brute_force():
+    """cond-viterbi with c64_weight β is the best path of C4 moves plus β ×
+    the C64's scaled likelihood per frame: checked over all 64·4³ paths."""
+    from hmmgait.decode.conditional import conditional_inputs
+    rng = np.random.default_rng(11)
+    T = 4
+    c4_lp = log_softmax(rng.normal(size=(T, 64, 4)) * 2, axis=2)
+    c64_lp = log_softmax(rng.normal(size=(T, 64)) * 2, axis=1)
+    sc = ArrayScores(c4_log_proba=c4_lp, c64_log_proba=c64_lp)
+    beta = 0.7
+    d = registry.decode("cond-viterbi", sc, state_space=SS, c64_weight=beta, start="uniform")
+    emit = beta * (c64_lp - np.log(1 / 64))            # uniform class prior
+    best, path = _brute_force_best(c4_lp, emit, np.full(64, -np.log(64)))
+    np.testing.assert_array_equal(d.states, path)
+    assert d.log_prob == pytest.approx(best, abs=1e-9)
+    # and β = 0 is the bare conditional model
+    d0 = registry.decode("cond-viterbi", sc, state_space=SS, start="uniform")
+    best0, path0 = _brute_force_best(c4_lp, np.zeros((T, 64)), np.full(64, -np.log(64)))
+    np.testing.assert_array_equal(d0.states, path0)
+    *_, info = conditional_inputs(sc, SS, None, registry.config("cond-viterbi", c64_weight=0.5))
+    assert info["c64_weight"] == 0.5
+
+
+def test_c64_weight_lets_a_path_leave_the_mirrored_view():
+    """Walking away (V7) but started on the front view (V3), with C4s that
+    always prefer to keep the view: the bare conditional model stays on V3
+    for the whole walk; with the C64 (which prefers V7) it gets there."""
+    T = 120
+    pose = np.arange(T) // 4 % 8                     # a pose step every 4 frames
+    c4 = np.full((T, 64, 4), -3.0)
+    c4[:, :, 0] = -0.2                              # stay
+    for t in range(T):                              # advancing is right at pose changes
+        if t and pose[t] != pose[t - 1]:
+            c4[t, :, 1] = 0.0
+    c4 = log_softmax(c4, axis=2)
+    c64 = np.full((T, 64), -4.0)
+    c64[np.arange(T), 8 * 6 + pose] = 0.0           # V7, the true pose
+    c64 = log_softmax(c64, axis=1)
+    sc = ArrayScores(c4_log_proba=c4, c64_log_proba=c64)
+    start = 8 * 2 + 0                               # V3 P1 before frame 1
+    bare = registry.decode("cond-viterbi", sc, state_space=SS, init_state=start)
+    assert (SS.view(bare.states) == 3).all()
+    withc64 = registry.decode("cond-viterbi", sc, state_space=SS, init_state=start, c64_weight=1.0)
+    assert (SS.view(withc64.states[T // 2:]) == 7).all()
+    assert SS.path_violations(withc64.states).size == 0
+
+
+def test_c64_weight_needs_a_c64():
+    sc = ArrayScores(c4_loss=np.zeros((5, 64, 4)))
+    with pytest.raises(HmmgaitError, match="c64_weight.*C64"):
+        registry.decode("cond-viterbi", sc, state_space=SS, c64_weight=1.0, start="uniform")
+    with pytest.raises(HmmgaitError, match="c64_weight"):
+        registry.decode("cond-viterbi", sc, state_space=SS, c64_weight=-1.0)

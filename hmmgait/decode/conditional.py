@@ -76,7 +76,7 @@ import numpy as np
 from scipy.special import log_softmax
 
 from hmmgait.decode.base import (TransitionFields, check_init_state, check_scores, choice,
-                                 positive_int)
+                                 non_negative, positive_int)
 from hmmgait.decode.hmm import after_state, kernel_decoding, kernel_module
 from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
@@ -276,7 +276,20 @@ def conditional_inputs(scores, state_space, init_state, cfg, backend="numpy"):
     info.update({"combine": combine, "evidence_weight": alpha, "prior_weight": w, "start": how,
                  "prior": {"p_stay": prior.p_stay, "p_turn_minus": prior.p_turn_minus,
                            "p_turn_plus": prior.p_turn_plus}})
-    return state_space.successors, lt, np.zeros((T, S)), ~missing, log_init, info
+    emit = np.zeros((T, S))
+    beta = getattr(cfg, "c64_weight", 0.0)
+    if beta > 0:
+        if not scores.has_c64:
+            raise HmmgaitError(f"c64_weight={beta:g} needs scores with a C64 (the authors' "
+                               "release has none): use c64_weight=0")
+        if not missing.all():
+            # the C64's scaled likelihood of each state, tempered: evidence about
+            # where the walker *is*, which the C4s (asked only about moves) never
+            # give — a path on the mirrored view can then be outvoted
+            e = scores.emission_log_probs()
+            emit = np.where(missing[:, None], 0.0, beta * np.nan_to_num(e, nan=0.0))
+        info["c64_weight"] = beta
+    return state_space.successors, lt, emit, ~missing, log_init, info
 
 
 @dataclass(frozen=True)
@@ -314,15 +327,23 @@ class Conditional(_ConditionalFields):
     transitions, p_stay, p_turn_minus, p_turn_plus, fps, cadence_hz : the
         graph prior G (no leak).
     backend : {"numpy", "jax"}
+    c64_weight : float ≥ 0 — β: each frame's state also scores β · (log
+        P_C64(s | x_t) − log prior(s)), the C64's tempered scaled likelihood
+        (0, default: the bare conditional model DCS decodes; the C64 is then
+        read only for the start).  The C4s only ever compare a state's
+        successors, so a path that has settled on the mirrored view (front
+        for back, end-on walks) is never told it is wrong; the C64 tells it.
     """
 
     mode: str = "viterbi"
     backend: str = "numpy"
+    c64_weight: float = 0.0
 
     def __post_init__(self):
         super().__post_init__()
         choice(self.mode, "mode", ("viterbi", "smooth"))
         choice(self.backend, "backend", ("numpy", "jax"))
+        self._set("c64_weight", non_negative(self.c64_weight, "c64_weight"))
 
     @property
     def name(self) -> str:
@@ -334,7 +355,7 @@ class Conditional(_ConditionalFields):
         meter = CostMeter(scores)
         succ, lt, emit, observed, log_init, info = conditional_inputs(meter, ss, init_state,
                                                                       self, self.backend)
-        if info["combine"] == "conditional":
+        if info["combine"] == "conditional" and not info.get("c64_weight"):
             info["note"] = ("locally normalised transitions: the smoothed marginals equal the "
                             "filtered ones")
         info["log_prob"] = ("log P(path | scores)" if self.mode == "viterbi" else
