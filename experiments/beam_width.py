@@ -54,12 +54,14 @@ KEEP = ("e_pose_te", "e_pose_no_te", "e_view_te", "e_view_no_te", "recovery_fram
 
 def decode_grid(scores, widths=WIDTHS, init_state=None) -> dict:
     """``{config: Decoding}`` of dcs, beam at each width and cond-viterbi
-    (C64 start and default start) on one score source."""
+    (the bare model from the C64 start, and the default: HMM start, C64
+    evidence) on one score source."""
     from hmmgait.run.decoder import run_decoder
 
     runs = {"dcs": ("dcs", {})}
     runs.update({f"beam B={b}": ("beam", {"width": int(b)}) for b in widths})
-    runs["cond-viterbi (C64 start)"] = ("cond-viterbi", {"start": "c64"})
+    # the model beam searches: the bare conditional model (no per-frame C64)
+    runs["cond-viterbi (C64 start)"] = ("cond-viterbi", {"start": "c64", "c64_weight": 0})
     runs["cond-viterbi"] = ("cond-viterbi", {})
     return {k: run_decoder(scores, n, options=o, init_state=init_state).decoding
             for k, (n, o) in runs.items()}

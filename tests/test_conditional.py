@@ -310,7 +310,7 @@ def test_c64_weight_adds_the_tempered_c64_likelihood_brute_force():
     np.testing.assert_array_equal(d.states, path)
     assert d.log_prob == pytest.approx(best, abs=1e-9)
     # and β = 0 is the bare conditional model
-    d0 = registry.decode("cond-viterbi", sc, state_space=SS, start="uniform")
+    d0 = registry.decode("cond-viterbi", sc, state_space=SS, start="uniform", c64_weight=0)
     best0, path0 = _brute_force_best(c4_lp, np.zeros((T, 64)), np.full(64, -np.log(64)))
     np.testing.assert_array_equal(d0.states, path0)
     *_, info = conditional_inputs(sc, SS, None, registry.config("cond-viterbi", c64_weight=0.5))
@@ -334,7 +334,7 @@ def test_c64_weight_lets_a_path_leave_the_mirrored_view():
     c64 = log_softmax(c64, axis=1)
     sc = ArrayScores(c4_log_proba=c4, c64_log_proba=c64)
     start = 8 * 2 + 0                               # V3 P1 before frame 1
-    bare = registry.decode("cond-viterbi", sc, state_space=SS, init_state=start)
+    bare = registry.decode("cond-viterbi", sc, state_space=SS, init_state=start, c64_weight=0)
     assert (SS.view(bare.states) == 3).all()
     withc64 = registry.decode("cond-viterbi", sc, state_space=SS, init_state=start, c64_weight=1.0)
     assert (SS.view(withc64.states[T // 2:]) == 7).all()
@@ -347,3 +347,15 @@ def test_c64_weight_needs_a_c64():
         registry.decode("cond-viterbi", sc, state_space=SS, c64_weight=1.0, start="uniform")
     with pytest.raises(HmmgaitError, match="c64_weight"):
         registry.decode("cond-viterbi", sc, state_space=SS, c64_weight=-1.0)
+
+
+def test_c64_weight_auto_is_half_with_a_c64_and_zero_without():
+    from hmmgait.decode.conditional import C64_WEIGHT, conditional_inputs
+    rng = np.random.default_rng(2)
+    c4 = rng.normal(size=(6, 64, 4))
+    cfg = registry.config("cond-viterbi")
+    *_, info = conditional_inputs(ArrayScores(c4_loss=c4, c64_loss=rng.normal(size=(6, 64))),
+                                  SS, None, cfg)
+    assert info["c64_weight"] == C64_WEIGHT == 0.5
+    *_, info = conditional_inputs(ArrayScores(c4_loss=c4), SS, 3, cfg)
+    assert "c64_weight" not in info            # the authors' release: the bare model

@@ -166,7 +166,7 @@ def test_beam_of_width_one_is_dcs(args, init):
 def test_wide_beam_reaches_cond_viterbi(args, init):
     kw, _ = args
     kw["missing"] = np.zeros_like(kw["missing"])      # beam holds on missing frames, viterbi not
-    vit = run("cond-viterbi", kw, init)
+    vit = run("cond-viterbi", kw, init, c64_weight=0)      # the model beam searches
     beam = run("beam", kw, init, width=S)
     assert beam.log_prob == pytest.approx(vit.log_prob, abs=1e-6)
     assert is_on_graph(beam.states, init) and is_on_graph(vit.states, init)

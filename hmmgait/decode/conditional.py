@@ -48,6 +48,20 @@ How the defaults were chosen (measured, DESIGN.md pitfall):
   reaches V6, where DCS and the default ``conditional`` model follow the
   authors' run (about three cycles, V5 then V6).
 
+The C64 evidence (``c64_weight`` β, default 0.5 where the scores have a
+C64; the default bank, h = 10 m, e_pose / e_view with TE, mean over seeds,
+β = 0 / 0.25 / 0.5 / 1):
+
+* ``s2`` seeds 0–2: cond-viterbi 20.6/7.5, 16.0/6.2, 15.1/5.9, 14.7/5.8;
+* ``s3`` seeds 0–2: cond-viterbi 28.6/8.5, 18.1/6.8, 17.1/6.6, 16.6/6.3;
+* end-on walks away from the camera (V7), seeds 0–3: cond-viterbi
+  77.7/73.8 (two seeds on the front view V3 for the whole walk, 98–99 %),
+  45.8/0, 44.2/0, 42.6/0.
+
+β = 0.25–1 is a flat optimum; 0.5 tempers the C64 as ``pf-heading``
+tempers its evidence (consecutive frames' errors are correlated).  It
+costs the C64 on every frame (2016 binary SVMs) besides the C4s.
+
 So ``conditional`` with w = 0, α = 1 is the default (it is also the model
 DCS decodes greedily); ``hybrid`` is the better smoother on a calibrated
 bank.  In ``"conditional"`` mode the rows are locally normalised, so
@@ -244,6 +258,10 @@ def _start(scores, init_state, start, S, prior=None, state_space=None):
     return np.full(S, -np.log(S)), "uniform"
 
 
+#: β of ``c64_weight="auto"`` where the scores have a C64 (module docstring)
+C64_WEIGHT = 0.5
+
+
 def conditional_inputs(scores, state_space, init_state, cfg, backend="numpy"):
     """(successors, log_trans (T,S,4), log_emit zeros, observed, log_init, info)
     for a :class:`Conditional` configuration ``cfg``."""
@@ -278,6 +296,8 @@ def conditional_inputs(scores, state_space, init_state, cfg, backend="numpy"):
                            "p_turn_plus": prior.p_turn_plus}})
     emit = np.zeros((T, S))
     beta = getattr(cfg, "c64_weight", 0.0)
+    if beta == "auto":
+        beta = C64_WEIGHT if scores.has_c64 else 0.0
     if beta > 0:
         if not scores.has_c64:
             raise HmmgaitError(f"c64_weight={beta:g} needs scores with a C64 (the authors' "
@@ -327,23 +347,26 @@ class Conditional(_ConditionalFields):
     transitions, p_stay, p_turn_minus, p_turn_plus, fps, cadence_hz : the
         graph prior G (no leak).
     backend : {"numpy", "jax"}
-    c64_weight : float ≥ 0 — β: each frame's state also scores β · (log
-        P_C64(s | x_t) − log prior(s)), the C64's tempered scaled likelihood
-        (0, default: the bare conditional model DCS decodes; the C64 is then
-        read only for the start).  The C4s only ever compare a state's
-        successors, so a path that has settled on the mirrored view (front
-        for back, end-on walks) is never told it is wrong; the C64 tells it.
+    c64_weight : float ≥ 0 or "auto" — β: each frame's state also scores
+        β · (log P_C64(s | x_t) − log prior(s)), the C64's tempered scaled
+        likelihood.  0: the bare conditional model DCS decodes (the C64 is
+        read only for the start).  "auto" (default): :data:`C64_WEIGHT`
+        (0.5) where the scores have a C64, else 0 (the authors' release).
+        The C4s only ever compare a state's successors, so a path that has
+        settled on the mirrored view (front for back, end-on walks) is never
+        told it is wrong; the C64 tells it (measured in the module docstring).
     """
 
     mode: str = "viterbi"
     backend: str = "numpy"
-    c64_weight: float = 0.0
+    c64_weight: float | str = "auto"
 
     def __post_init__(self):
         super().__post_init__()
         choice(self.mode, "mode", ("viterbi", "smooth"))
         choice(self.backend, "backend", ("numpy", "jax"))
-        self._set("c64_weight", non_negative(self.c64_weight, "c64_weight"))
+        if self.c64_weight != "auto":
+            self._set("c64_weight", non_negative(self.c64_weight, "c64_weight"))
 
     @property
     def name(self) -> str:
