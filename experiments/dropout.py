@@ -1,16 +1,22 @@
-"""How each decoder degrades when the person disappears or is partly hidden.
+"""Frame dropout and occlusion 0–50 %: how each decoder degrades when the person disappears or is partly hidden.
 
 Question: on scenario 2 (circle, h = 10 m) with the default bank, what
 happens to e_pose / e_view when 10 %, 30 % or 50 % of the frames have no
 silhouette — scattered at random, or in bursts of 1–3 s — and when a light
-bar (fence rail) or tree trunk hides the legs on 10–50 % of the frames (in
+bar (fence rail) or tree trunk hides the legs on 30 % of the frames (in
 bursts)?  Do the soft decoders recover after a burst, and what does DCS do?
 
-Every condition is applied to the rendered RGB frames
-(:mod:`hmmgait.synth.occlusion`) and goes through the real segmentation and
-HOG, so a dropped frame is missing because the segmenter found no person,
-not because we said so.  Frames are independent in the pipeline, so only
-the damaged frames are re-segmented; the rest reuse the clean features.
+Set-up: the standard bed's scenario (s2 h = 10 m, 787 frames), scenario
+seed 0 and damage seed 0 only (one run per condition: this experiment
+re-renders RGB and re-segments every damaged frame, so it is kept small;
+``--seeds`` / ``--damage-seeds`` widen it).  Every condition is applied to
+the rendered RGB frames (:mod:`hmmgait.synth.occlusion`) and goes through
+the real segmentation and HOG, so a dropped frame is missing because the
+segmenter found no person, not because we said so.  Frames are independent
+in the pipeline, so only the damaged frames are re-segmented; the rest
+reuse the clean features.  Every registered decoder runs, plus
+``dcs+reinit30`` (DCS re-initialised by C64 every 30 frames, the paper's
+proposed fix).
 
 Figures (percentages, as the paper): ``e_*`` over the frames that still had
 an observation, ``missing_e_*`` over the dropped frames (what the decoder
@@ -21,14 +27,12 @@ are right up to a transitional error (pose and view each within one);
 frames (1 s); a burst after which the clean run itself was not on track
 within 1 s is not counted.
 
-    python3 experiments/dropout.py [--models DIR] [--seed 100] [--frames N]
-        [--json docs/results/dropout-s2-h10.json] [--md docs/results/dropout-s2-h10.md]
+Answer: see ``docs/results/experiments/dropout.md`` (filled in from the run
+below).
 """
 from __future__ import annotations
 
-import argparse
 from dataclasses import replace
-import json
 from pathlib import Path
 import sys
 import time
@@ -36,16 +40,17 @@ import time
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
 
+from experiments._common import BED, bed_args, mean_spread, parser, write_outputs  # noqa: E402
 from hmmgait.evaluation import metrics                                    # noqa: E402
-from hmmgait.util.atomic import write_text                          # noqa: E402
-from hmmgait.decode import registry                            # noqa: E402
-from hmmgait.decode.scores import precompute_scores            # noqa: E402
-from hmmgait.evaluation.scenarios import recovery_frames                 # noqa: E402
-from hmmgait.run.pipeline import extract_features                  # noqa: E402
-from hmmgait.synth import occlusion                            # noqa: E402
+from hmmgait.decode import registry                                       # noqa: E402
+from hmmgait.decode.scores import precompute_scores                       # noqa: E402
+from hmmgait.evaluation.scenarios import recovery_frames                  # noqa: E402
+from hmmgait.synth import occlusion                                       # noqa: E402
 
+NAME = "dropout"
 DECODERS = ("dcs", "c64", "hmm-viterbi", "hmm-smooth", "hmm-filter", "hmm-lag",
             "cond-viterbi", "cond-smooth", "beam", "pf", "pf-heading")
 # DCS with the paper's proposed fix: re-initialise by C64 every 30 frames
@@ -54,8 +59,7 @@ RATES = (0.1, 0.3, 0.5)
 CONDITIONS = ([("clean", None, 0.0)]
               + [(f"random {int(r * 100)}%", "random", r) for r in RATES]
               + [(f"burst {int(r * 100)}%", "burst", r) for r in RATES]
-              + [(f"bar {int(r * 100)}%", "bar", r) for r in RATES]
-              + [(f"tree {int(r * 100)}%", "tree", r) for r in RATES])
+              + [("bar 30%", "bar", 0.3), ("tree 30%", "tree", 0.3)])
 ON_TRACK = 30          # frames: "recovered within 1 s" at 30 fps
 
 
@@ -76,6 +80,8 @@ def damaged(result, kind, rate, seed):
 
 def condition_features(clean, result, kind, rate, seed):
     """FeatureSet of the damaged video (only affected frames re-segmented)."""
+    from hmmgait.run.pipeline import extract_features
+
     if kind is None:
         return clean, np.zeros(clean.n_frames, bool)
     hit, make = damaged(result, kind, rate, seed)
@@ -127,59 +133,44 @@ def score(true, states, missing, hit, kind, clean_states) -> dict:
     return rec
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--models", help="bank folder (default: the default bank, trained if needed)")
-    ap.add_argument("--seed", type=int, default=100, help="scenario seed (demo's test seed)")
-    ap.add_argument("--damage-seeds", default="0,1,2",
-                    help="seeds of the damage (which frames, trunk offsets); figures are "
-                         "averaged over them, recoveries pooled")
-    ap.add_argument("--frames", type=int, default=None, help="first N frames only (quick)")
-    ap.add_argument("--json", default=str(ROOT / "docs/results/dropout-s2-h10.json"))
-    ap.add_argument("--md", default=str(ROOT / "docs/results/dropout-s2-h10.md"))
-    args = ap.parse_args(argv)
-    t0 = time.perf_counter()
+def task(seed: int, frames: int, damage_seed: int, conditions) -> list:
+    """Every condition × decoder on one scenario seed and one damage seed.
+
+    ``conditions``: ``[[label, kind or None, rate], …]``.  Renders the
+    scenario with RGB (the damage is painted into the frames), extracts the
+    clean features once and re-segments only the damaged frames.
+    """
+    from hmmgait.run.pipeline import extract_features
+    from hmmgait.sweep.scored import default_models
     from hmmgait.synth.scenarios import generate
-    if args.models:
-        from hmmgait.classify.store import load_bank
-        bank = load_bank(args.models)
-    else:
-        from hmmgait.run.workflow import default_bank
-        bank = default_bank(progress=False)
-    result = generate("s2", height=10, seed=args.seed, frames=args.frames, rgb=True,
+
+    t0 = time.perf_counter()
+    bank, _ = default_models("hog")
+    scenario, height, _ = BED
+    result = generate(scenario, height=height, seed=int(seed), frames=int(frames), rgb=True,
                       progress=False)
     result.frames = np.asarray(result.frames)
     true = np.asarray(result.labels["state"], np.int64)
     clean = extract_features(result.frames, progress=False)
-    print(f"[dropout] s2 h=10 seed {args.seed}: {len(result)} frames, "
-          f"{int(clean.missing.sum())} missing when clean ({time.perf_counter() - t0:.0f} s)")
-    seeds = [int(v) for v in str(args.damage_seeds).split(",")]
     clean_pred = None
     records = []
-    for label, kind, rate in CONDITIONS:
-        for dseed in (seeds[:1] if kind is None else seeds):
-            fs, hit = condition_features(clean, result, kind, rate, dseed)
-            preds = run_decoders(bank, fs, args.seed)
-            if clean_pred is None:
-                clean_pred = preds
-            recs = [score(true, states, fs.missing, hit, kind, clean_pred[name])
-                    for name, states in preds.items()]
-            for name, rec in zip(preds, recs):
-                rec.update(condition=label, damage=kind or "none", rate=rate,
-                           damage_seed=dseed, decoder=name)
-            records += recs
-            print(f"[dropout] {label} (damage seed {dseed}): {int(fs.missing.sum())} missing "
-                  f"({int(hit.sum())} damaged) — " + ", ".join(
-                      f"{r['decoder']} {r['all_e_pose_te']:.1f}/{r['all_e_view_te']:.1f}"
-                      for r in recs), flush=True)
-    meta = {"scenario": "s2", "height": 10, "seed": args.seed, "damage_seeds": seeds,
-            "frames": len(result), "bank": args.models or "default bank",
-            "command": "python3 experiments/dropout.py " + " ".join(argv or sys.argv[1:]),
-            "seconds": time.perf_counter() - t0}
-    write_text(args.json, json.dumps({"meta": meta, "results": records}, indent=1))
-    write_text(args.md, markdown(records, meta))
-    print(f"[dropout] done in {meta['seconds']:.0f} s → {args.json}, {args.md}")
-    return 0
+    for label, kind, rate in conditions:
+        if kind is None and clean_pred is not None:
+            continue
+        fs, hit = condition_features(clean, result, kind, rate, int(damage_seed))
+        preds = run_decoders(bank, fs, int(seed))
+        if kind is None:
+            clean_pred = preds
+        if clean_pred is None:                 # the recoveries compare with the clean run
+            clean_pred = run_decoders(bank, clean, int(seed))
+        for name, states in preds.items():
+            rec = score(true, states, fs.missing, hit, kind, clean_pred[name])
+            rec.update(condition=label, damage=kind or "none", rate=float(rate),
+                       damage_seed=int(damage_seed), seed=int(seed), decoder=name)
+            records.append(rec)
+    records.append({"condition": "_timing", "seconds": time.perf_counter() - t0,
+                    "seed": int(seed), "damage_seed": int(damage_seed)})
+    return records
 
 
 def _f(v, nd=1):
@@ -193,7 +184,9 @@ def aggregate(records):
         groups.setdefault((r["condition"], r["decoder"]), []).append(r)
     out = {}
     for key, rs in groups.items():
-        agg = {"n_seeds": len(rs), "missing": float(np.mean([r["missing"] for r in rs]))}
+        agg = {"n_runs": len(rs), "missing": float(np.mean([r["missing"] for r in rs]))}
+        for k in ("all_e_pose_te", "all_e_view_te"):
+            agg[f"{k}_spread"] = mean_spread([r[k] for r in rs])
         for k in rs[0]:
             if k.startswith(("e_", "all_e_", "missing_e_")):
                 vals = [r[k] for r in rs if r[k] is not None]
@@ -214,10 +207,10 @@ def markdown(records, meta) -> str:
     by = aggregate(records)
     conds = list(dict.fromkeys(r["condition"] for r in records))
     decs = list(dict.fromkeys(r["decoder"] for r in records))
-    lines = [f"# Dropout and occlusion: s2 (circle), h = {meta['height']} m, scenario seed "
-             f"{meta['seed']}, {meta['frames']} frames, {meta['bank']}", "",
-             f"Produced by `{meta['command'].strip()}` ({meta['seconds']:.0f} s); every figure "
-             f"is the mean over damage seeds {meta['damage_seeds']} (the clean run once).", "",
+    lines = ["## Details", "",
+             f"Scenario seeds {meta['seeds']}, damage seeds {meta['damage_seeds']}: every "
+             "figure is the mean over the runs (the clean run once per scenario seed), "
+             "recoveries pooled.", "",
              "e_pose / e_view in %, transitional errors counted (TE, the strict figure) and, "
              "in brackets, forgiven (no TE). *random*: frames with no silhouette scattered at "
              "random; *burst*: in runs of 1–3 s; *bar* / *tree*: a light rail across the "
@@ -266,6 +259,132 @@ def markdown(records, meta) -> str:
     lines += ["", "Missing frames per condition (the segmenter's verdict, mean over seeds): "
               + ", ".join(f"{c}: {by[(c, decs[0])]['missing']:.0f}" for c in conds), ""]
     return "\n".join(lines)
+
+
+def table_rows(by, conds, decs) -> list:
+    """The headline table: one row per condition × decoder."""
+    rows = []
+    for c in conds:
+        for d in decs:
+            r = by[(c, d)]
+            rows.append({"condition": c, "decoder": d, "missing": r["missing"],
+                         "all_e_pose_te": r["all_e_pose_te_spread"],
+                         "all_e_view_te": r["all_e_view_te_spread"],
+                         "e_pose_te": r["e_pose_te"], "e_view_te": r["e_view_te"],
+                         "missing_e_pose_te": r.get("missing_e_pose_te"),
+                         "recovered_1s": (None if r.get("recovered_1s") is None
+                                          else 100.0 * r["recovered_1s"]),
+                         "recovery_median": r.get("recovery_median")})
+    return rows
+
+
+def figure(by, conds, decs):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    shown = [d for d in ("dcs", "dcs+reinit30", "c64", "hmm-viterbi", "hmm-smooth",
+                         "cond-smooth", "pf", "pf-heading") if d in decs]
+    for ax, kind in ((axes[0], "random"), (axes[1], "burst")):
+        cs = ["clean"] + [c for c in conds if c.startswith(kind)]
+        x = [0.0] + [float(c.split()[1].rstrip("%")) for c in cs[1:]]
+        for d in shown:
+            ax.plot(x, [by[(c, d)]["all_e_pose_te"] for c in cs], marker="o", label=d)
+        ax.set_title(f"{kind} dropout: e_pose (TE) over all frames")
+        ax.set_xlabel("frames without a person (%)")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("e_pose TE % (every frame)")
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def answer_text(by, conds, decs) -> str:
+    parts = []
+    for d in ("dcs", "dcs+reinit30", "c64", "hmm-viterbi", "hmm-smooth", "cond-smooth", "pf",
+              "pf-heading"):
+        if d not in decs:
+            continue
+        cells = [f"{c} {by[(c, d)]['all_e_pose_te']:.1f}/{by[(c, d)]['all_e_view_te']:.1f}"
+                 for c in conds if c in ("clean", "random 50%", "burst 30%", "burst 50%",
+                                         "bar 30%", "tree 30%")]
+        rec = by.get(("burst 50%", d), {}).get("recovered_1s")
+        if rec is not None:
+            cells.append(f"back on track within 1 s after {100 * rec:.0f} % of the 50 % bursts")
+        parts.append(f"{d}: " + ", ".join(cells))
+    return "e_pose/e_view TE % over every frame: " + "; ".join(parts) + "."
+
+
+def header_answer(doc: str) -> str:
+    return " ".join(doc.split("Answer:", 1)[1].split())
+
+
+def main(argv=None) -> int:
+    from hmmgait.sweep import Task, run_sweep
+    from hmmgait.util.atomic import write_text
+
+    p = parser(__doc__)
+    p.set_defaults(seeds="0")
+    p.add_argument("--damage-seeds", default="0",
+                   help="seeds of the damage (which frames, trunk offsets); figures are "
+                        "averaged over them, recoveries pooled (default 0)")
+    args = p.parse_args(argv)
+    bed = bed_args(args)
+    try:
+        dseeds = [int(v) for v in str(args.damage_seeds).split(",") if v.strip()]
+    except ValueError:
+        raise SystemExit(f"--damage-seeds must be comma-separated integers, got "
+                         f"{args.damage_seeds!r}")
+    if not dseeds:
+        raise SystemExit("--damage-seeds is empty")
+    conditions = CONDITIONS
+    if args.quick:
+        dseeds = dseeds[:1]
+        conditions = [c for c in CONDITIONS if c[0] in ("clean", "random 30%", "burst 30%")]
+    t0 = time.perf_counter()
+    tasks = [Task(f"experiments.{NAME}:task", {"seed": s, "frames": bed["frames"],
+                                               "damage_seed": ds,
+                                               "conditions": [list(c) for c in conditions]},
+                  label=f"seed {s} damage {ds}")
+             for s in bed["seeds"] for ds in dseeds]
+    out = [r for rs in run_sweep(tasks, workers=args.workers, dask=args.dask,
+                                 progress=not args.no_progress, desc=NAME) for r in rs]
+    timing = [r for r in out if r["condition"] == "_timing"]
+    records = [r for r in out if r["condition"] != "_timing"]
+    by = aggregate(records)
+    conds = list(dict.fromkeys(r["condition"] for r in records))
+    decs = list(dict.fromkeys(r["decoder"] for r in records))
+    seconds = time.perf_counter() - t0
+    meta = {"scenario": BED[0], "height": BED[1], "seeds": bed["seeds"],
+            "damage_seeds": dseeds, "frames": bed["frames"], "bank": "default bank",
+            "task_seconds": [t["seconds"] for t in timing], "seconds": seconds}
+    measured = answer_text(by, conds, decs)
+    setup = (f"{BED[0]} h = {BED[1]:g} m, {bed['frames']} frames, scenario seeds "
+             f"{bed['seeds']}, damage seeds {dseeds} (mean over the runs; with one run, no "
+             "spread); default HOG bank. *all*: every frame, dropped ones scored on what the "
+             "decoder inferred; *obs*: frames that kept an observation; *dropped*: the "
+             "dropped frames only; *on track ≤ 1 s*: % of bursts after which the decoder "
+             "was back on track within 30 frames; *median*: frames to get there.")
+    paths = write_outputs(
+        args.out, NAME + ("-quick" if args.quick else ""),
+        question=__doc__.split("Question:", 1)[1].split("Set-up:")[0].strip(), setup=setup,
+        answer=header_answer(__doc__) + " Measured: " + measured,
+        rows=table_rows(by, conds, decs),
+        columns=["condition", "decoder", "missing", "all_e_pose_te", "all_e_view_te",
+                 "e_pose_te", "e_view_te", "missing_e_pose_te", "recovered_1s",
+                 "recovery_median"],
+        headers=["condition", "decoder", "missing frames", "e_pose all", "e_view all",
+                 "e_pose obs", "e_view obs", "e_pose dropped", "on track ≤ 1 s %", "median"],
+        figure=figure(by, conds, decs),
+        extra={"meta": meta, "results": records,
+               "command": "python experiments/dropout.py "
+                          + " ".join(argv if argv is not None else sys.argv[1:])})
+    # the detailed tables (TE and no TE, observed / dropped frames, recoveries)
+    write_text(paths["md"], paths["md"].read_text() + "\n" + markdown(records, meta))
+    print(measured)
+    print(f"[{NAME}] {seconds:.0f} s")
+    return 0
 
 
 if __name__ == "__main__":
