@@ -93,11 +93,14 @@ def condition_features(clean, result, kind, rate, seed):
 
 
 def run_decoders(bank, fs, seed):
+    """{decoder: (T,) states}: every decoder on one scoring pass (a score source
+    is never modified by a decoder, so one serves them all)."""
     base = precompute_scores(bank, fs.features, fs.missing)
     out = {}
     runs = [(n, n, {}) for n in DECODERS] + [(k, n, o) for k, (n, o) in VARIANTS.items()]
     for key, name, opts in runs:
-        dec = registry.decode(name, base.fresh_copy(), seed=seed, **opts)
+        # the source's frame rate, as decode_and_score gives it (the HMM prior uses it)
+        dec = registry.decode(name, base, seed=seed, fps=fs.fps, **opts)
         out[key] = dec.states
     return out
 
@@ -317,18 +320,22 @@ def answer_text(by, conds, decs) -> str:
 
 
 def header_answer(doc: str) -> str:
-    return " ".join(doc.split("Answer:", 1)[1].split())
+    """The ``Answer`` paragraph of the module header (written from the run), one line."""
+    import re
+    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
 
 
 def main(argv=None) -> int:
     from hmmgait.sweep import Task, run_sweep
-    from hmmgait.util.atomic import write_text
 
     p = parser(__doc__)
     p.set_defaults(seeds="0")
     p.add_argument("--damage-seeds", default="0",
                    help="seeds of the damage (which frames, trunk offsets); figures are "
                         "averaged over them, recoveries pooled (default 0)")
+    p.add_argument("--from-json", metavar="FILE", default=None,
+                   help="rewrite the outputs from a previous run's JSON (its records and "
+                        "set-up) without running anything: for an edited header")
     args = p.parse_args(argv)
     bed = bed_args(args)
     try:
@@ -338,6 +345,8 @@ def main(argv=None) -> int:
                          f"{args.damage_seeds!r}")
     if not dseeds:
         raise SystemExit("--damage-seeds is empty")
+    if args.from_json:
+        return rewrite(args, Path(args.from_json))
     conditions = CONDITIONS
     if args.quick:
         dseeds = dseeds[:1]
@@ -352,23 +361,44 @@ def main(argv=None) -> int:
                                  progress=not args.no_progress, desc=NAME) for r in rs]
     timing = [r for r in out if r["condition"] == "_timing"]
     records = [r for r in out if r["condition"] != "_timing"]
+    meta = {"scenario": BED[0], "height": BED[1], "seeds": bed["seeds"],
+            "damage_seeds": dseeds, "frames": bed["frames"], "bank": "default bank",
+            "task_seconds": [t["seconds"] for t in timing],
+            "seconds": time.perf_counter() - t0,
+            "command": "python experiments/dropout.py "
+                       + " ".join(argv if argv is not None else sys.argv[1:])}
+    return write_all(args.out, NAME + ("-quick" if args.quick else ""), records, meta)
+
+
+def rewrite(args, path: Path) -> int:
+    """Outputs from a saved run (``--from-json``): the same records and set-up."""
+    import json
+
+    saved = json.loads(path.read_text())
+    if "results" not in saved or "meta" not in saved:
+        raise SystemExit(f"--from-json {path}: not a dropout.py output (no results/meta)")
+    meta = {"command": saved.get("command", ""), **saved["meta"]}
+    return write_all(args.out, saved["experiment"], saved["results"], meta)
+
+
+def write_all(out_dir, name, records, meta) -> int:
+    """Aggregate ``records`` and write JSON + Markdown + PNG (returns 0)."""
+    from hmmgait.util.atomic import write_text
+
     by = aggregate(records)
     conds = list(dict.fromkeys(r["condition"] for r in records))
     decs = list(dict.fromkeys(r["decoder"] for r in records))
-    seconds = time.perf_counter() - t0
-    meta = {"scenario": BED[0], "height": BED[1], "seeds": bed["seeds"],
-            "damage_seeds": dseeds, "frames": bed["frames"], "bank": "default bank",
-            "task_seconds": [t["seconds"] for t in timing], "seconds": seconds}
     measured = answer_text(by, conds, decs)
-    setup = (f"{BED[0]} h = {BED[1]:g} m, {bed['frames']} frames, scenario seeds "
-             f"{bed['seeds']}, damage seeds {dseeds} (mean over the runs; with one run, no "
-             "spread); default HOG bank. *all*: every frame, dropped ones scored on what the "
+    setup = (f"{meta['scenario']} h = {meta['height']:g} m, {meta['frames']} frames, scenario "
+             f"seeds {meta['seeds']}, damage seeds {meta['damage_seeds']} (mean over the runs; "
+             "with one run, no spread); default HOG bank. *all*: every frame, dropped ones scored on what the "
              "decoder inferred; *obs*: frames that kept an observation; *dropped*: the "
              "dropped frames only; *on track ≤ 1 s*: % of bursts after which the decoder "
              "was back on track within 30 frames; *median*: frames to get there.")
     paths = write_outputs(
-        args.out, NAME + ("-quick" if args.quick else ""),
-        question=__doc__.split("Question:", 1)[1].split("Set-up:")[0].strip(), setup=setup,
+        out_dir, name,
+        question=" ".join(__doc__.split("Question:", 1)[1].split("Set-up:")[0].split()),
+        setup=setup,
         answer=header_answer(__doc__) + " Measured: " + measured,
         rows=table_rows(by, conds, decs),
         columns=["condition", "decoder", "missing", "all_e_pose_te", "all_e_view_te",
@@ -377,13 +407,11 @@ def main(argv=None) -> int:
         headers=["condition", "decoder", "missing frames", "e_pose all", "e_view all",
                  "e_pose obs", "e_view obs", "e_pose dropped", "on track ≤ 1 s %", "median"],
         figure=figure(by, conds, decs),
-        extra={"meta": meta, "results": records,
-               "command": "python experiments/dropout.py "
-                          + " ".join(argv if argv is not None else sys.argv[1:])})
+        extra={"meta": meta, "results": records, "command": meta["command"]})
     # the detailed tables (TE and no TE, observed / dropped frames, recoveries)
     write_text(paths["md"], paths["md"].read_text() + "\n" + markdown(records, meta))
     print(measured)
-    print(f"[{NAME}] {seconds:.0f} s")
+    print(f"[{NAME}] {meta['seconds']:.0f} s (run)")
     return 0
 
 

@@ -135,7 +135,9 @@ def answer_text(agg, timing) -> str:
 
 
 def header_answer(doc: str) -> str:
-    return " ".join(doc.split("Answer:", 1)[1].split())
+    """The ``Answer`` paragraph of the module header (written from the run), one line."""
+    import re
+    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
 
 
 def main(argv=None) -> int:
@@ -176,7 +178,7 @@ def main(argv=None) -> int:
                "learners evaluated per frame; scenario s = render + score (or cache load) "
                "per scenario.")
     write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=__doc__.split("Question:", 1)[1].split("Set-up:")[0].strip(),
+                  question=" ".join(__doc__.split("Question:", 1)[1].split("Set-up:")[0].split()),
                   setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
                   rows=agg,
                   columns=["scenario", "decoder", "features", "e_pose_te", "e_pose_no_te",

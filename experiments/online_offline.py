@@ -18,8 +18,22 @@ scenario's frame rate; an offline decoder's latency is the video's length
 scores of frame u and find the earliest frame whose output changes).
 ``kernel_ms_per_frame`` is the decoder's own compute per frame.
 
-Answer: see ``docs/results/experiments/online_offline.md`` (filled in from
-the run below).
+Answer (run of 2026-12-16, 3 seeds, e_pose / e_view with TE, %, mean ± sd):
+almost nothing is lost online.  ``hmm-filter`` (latency 0) gives
+15.0 ± 1.8 / 4.0 ± 0.7 against ``hmm-smooth`` 14.3 ± 0.7 / 5.6 ± 0.7 and
+``hmm-viterbi`` 14.7 ± 1.0 / 5.2 ± 1.0: 0.7 points of e_pose, and the filter
+is 1.6 points *better* on e_view.  ``hmm-lag`` closes the e_pose gap by
+L = 10 frames (0.33 s: 14.3 ± 0.7 / 5.5 ± 1.0) and is identical to the
+smoother from L = 20 on; L = 2 (0.07 s) already gives 14.8 / 4.2.  The
+best decoder of all is online: ``pf-heading`` 8.0 ± 0.5 / 4.5 ± 1.2 at
+latency 0; ``pf`` 15.5 / 4.0 and ``dcs`` 21.1 ± 7.5 / 9.0 ± 2.6.  The
+conditional model's smoother gains nothing from being offline:
+``cond-smooth`` 21.5 ± 0.3 / 7.9 ± 1.3, and its measured look-ahead is only
+its start (frame 1 from the HMM-smoothed C64s of frames 1–45; otherwise its
+locally normalised rows make the smoothed marginals the filtered ones);
+the ``hybrid`` smoother, which does look ahead, 20.2 ± 2.2 / 5.3 ± 1.4.
+The remaining HMM errors are transitional (e_pose without TE ≤ 0.2 %).
+Cost: hmm-lag grows with L (2.4 ms/frame at L = 40), the filter 0.4.
 """
 from __future__ import annotations
 
@@ -228,9 +242,9 @@ def answer_text(agg) -> str:
 
 
 def header_answer(doc: str) -> str:
-    """The ``Answer:`` paragraph of the module header (as written from the run)."""
-    text = doc.split("Answer:", 1)[1].strip()
-    return " ".join(text.split())
+    """The ``Answer`` paragraph of the module header (written from the run), one line."""
+    import re
+    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
 
 
 def main(argv=None) -> int:
@@ -258,7 +272,7 @@ def main(argv=None) -> int:
              f"seeds {bed['seeds']}, default HOG bank; figures in % (mean ± sd over seeds). "
              f"Offline latency = frames − 1. {measured_note}.")
     write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=__doc__.split("Question:", 1)[1].split("Set-up:")[0].strip(),
+                  question=" ".join(__doc__.split("Question:", 1)[1].split("Set-up:")[0].split()),
                   setup=setup,
                   answer=header_answer(__doc__) + " Measured: " + measured_answer,
                   rows=agg,

@@ -140,7 +140,9 @@ def answer_text(agg) -> str:
 
 
 def header_answer(doc: str) -> str:
-    return " ".join(doc.split("Answer:", 1)[1].split())
+    """The ``Answer`` paragraph of the module header (written from the run), one line."""
+    import re
+    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
 
 
 def main(argv=None) -> int:
@@ -169,7 +171,7 @@ def main(argv=None) -> int:
                "above 10 m; e_* in %, mean ± sd over seeds; traj. error = RMS distance / path "
                "length after similarity alignment, in %.")
     write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=__doc__.split("Question:", 1)[1].split("Set-up:")[0].strip(),
+                  question=" ".join(__doc__.split("Question:", 1)[1].split("Set-up:")[0].split()),
                   setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
                   rows=agg,
                   columns=["height", "perspective", "decoder", "frames", "e_pose_te",

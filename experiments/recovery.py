@@ -18,8 +18,24 @@ to a transitional error (:func:`hmmgait.evaluation.metrics.recovery_frames`;
 "never" when that does not happen in the video); e_pose / e_view (TE, %)
 over frames 1–60 and over frames 61–787.
 
-Answer: see ``docs/results/experiments/recovery.md`` (filled in from the
-run below).
+Answer (run of 2026-12-16, 3 seeds; frames to recover, mean over seeds;
+e_pose / e_view with TE, %): a wrong start costs the soft decoders a few
+frames and DCS a few seconds.  The generative HMM decoders (viterbi,
+smooth, lag) are back on track 8 frames after the opposite view and 3 after
+half a cycle or both (hmm-filter 10 / 6 / 5), and their figures after
+frame 60 are exactly those of their own start (hmm-viterbi 14.7 / 5.5);
+pf-heading 9 / 5 / 12, cond-viterbi 15 / 8 / 3, cond-smooth 22 / 17 / 15,
+beam 25 / 8 / 11, pf 33 / 12 / 22.  DCS needs 97 ± 91 (opposite view),
+83 ± 35 (half cycle) and 142 ± 49 (both) frames, is 79–96 % wrong in pose
+over frames 1–60, and still pays after frame 60 (both: 25.8 / 16.2 against
+16.8 / 7.8 from the true start): it reads only C4 of its own previous
+state, so it cannot see that it is lost.  c64 ignores the start (it only
+uses it before the first observation).  Given the true start, the soft
+decoders gain little over their own start (frames 1–60, e_pose:
+hmm-viterbi 13.9 vs 14.4, cond-smooth 18.9 vs 19.4, pf-heading 11.7 vs
+15.6), while DCS gains much: 16.1 ± 7.7 vs 46.1 ± 47.3 — its own C64 start
+went wrong on one seed (recovery 38 ± 66 frames).  No decoder failed to
+recover within the 787 frames.
 """
 from __future__ import annotations
 
@@ -180,7 +196,9 @@ def answer_text(agg) -> str:
 
 
 def header_answer(doc: str) -> str:
-    return " ".join(doc.split("Answer:", 1)[1].split())
+    """The ``Answer`` paragraph of the module header (written from the run), one line."""
+    import re
+    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
 
 
 def main(argv=None) -> int:
@@ -201,7 +219,7 @@ def main(argv=None) -> int:
              f"HOG bank; e_* in % (TE), mean ± sd over seeds; recovery in frames (mean ± sd "
              f"over the seeds that recovered; 'never' counts the others).")
     write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=__doc__.split("Question:", 1)[1].split("Set-up:")[0].strip(),
+                  question=" ".join(__doc__.split("Question:", 1)[1].split("Set-up:")[0].split()),
                   setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
                   rows=agg,
                   columns=["decoder", "start", "recovery", "never", "first_e_pose_te",
