@@ -161,6 +161,32 @@ def test_header_answers_are_written():
         assert re.search(r"\d+\.\d", answer), name
 
 
+# ------------------------------------------------------------------- dropout
+def test_dropout_recovery_after_each_burst_hand_computed():
+    from experiments import dropout
+
+    T = 120
+    true = np.zeros(T, int)                      # P1 V1 throughout
+    hit = np.zeros(T, bool)
+    hit[20:30] = True                            # burst 1: ends at frame 30
+    hit[60:70] = True                            # burst 2: ends at frame 70
+    missing = hit.copy()
+    states = true.copy()
+    states[20:40] = 36                           # P5 V5: lost until frame 40 (10 after burst 1)
+    clean = true.copy()
+    clean[70:] = 36                              # the clean run itself is lost after burst 2
+    rec = dropout.score(true, states, missing, hit, "burst", clean)
+    assert rec["bursts"] == 2
+    assert rec["recoveries"] == [10]             # burst 2 not counted: clean run not on track
+    assert rec["damaged"] == 20 and rec["missing"] == 20
+    assert rec["all_e_pose_te"] == pytest.approx(100 * 20 / T)
+    assert rec["missing_e_pose_te"] == pytest.approx(50.0)   # frames 20–29 of the 20 dropped
+    assert rec["e_pose_te"] == pytest.approx(100 * 10 / 100)  # frames 30–39 of 100 observed
+    agg = dropout.aggregate([{**rec, "condition": "burst", "decoder": "dcs"}])
+    assert agg[("burst", "dcs")]["recovered_1s"] == 1.0
+    assert agg[("burst", "dcs")]["recovery_median"] == 10.0
+
+
 # ---------------------------------------------------------------- smoke run
 @pytest.mark.slow
 def test_online_offline_quick_run(tmp_path):
