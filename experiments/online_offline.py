@@ -33,7 +33,9 @@ its start (frame 1 from the HMM-smoothed C64s of frames 1–45; otherwise its
 locally normalised rows make the smoothed marginals the filtered ones);
 the ``hybrid`` smoother, which does look ahead, 20.2 ± 2.2 / 5.3 ± 1.4.
 The remaining HMM errors are transitional (e_pose without TE ≤ 0.2 %).
-Cost: hmm-lag grows with L (2.4 ms/frame at L = 40), the filter 0.4.
+Cost: hmm-lag's compute grows linearly with L — at L = 40 about 6–8 times
+the filter's per frame (wall time on the shared machine, which varies
+between runs: 2.4 and 4.6 ms/frame in two runs).
 """
 from __future__ import annotations
 
