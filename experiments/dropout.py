@@ -27,8 +27,33 @@ are right up to a transitional error (pose and view each within one);
 frames (1 s); a burst after which the clean run itself was not on track
 within 1 s is not counted.
 
-Answer: see ``docs/results/experiments/dropout.md`` (filled in from the run
-below).
+Answer (run of 2026-12-16 on scenario seed 0, damage seeds 0 and 1 — two
+runs per condition, so no spread is given; e_pose / e_view with TE, %,
+over every frame): the smoothers and the particle filters degrade
+gracefully, DCS and hmm-viterbi do not.  Clean: dcs 18.0 / 8.1,
+hmm-smooth 14.7 / 6.1, pf-heading 8.1 / 5.3.  With 50 % of the frames
+dropped in 1–3 s bursts: dcs 60.5 / 18.4, c64 55.0 / 17.7, hmm-viterbi
+51.1 / 22.5, against hmm-smooth 23.8 / 18.5, hmm-filter 25.7 / 16.4,
+cond-smooth 31.6 / 18.2, pf 37.8 / 15.1 and pf-heading 17.3 / 19.6.  The
+difference is what a decoder infers inside a burst: e_pose on the dropped
+frames is 88 % for dcs (it holds its last state) and 87 % for hmm-viterbi
+(the MAP path stays put where nothing is observed) but 34 % for
+hmm-smooth and 26 % for pf-heading, which keep walking.  On the frames
+that still have an observation the soft decoders stay at their clean
+figures (burst 50 %: hmm-smooth 14.1, hmm-viterbi 14.8, pf-heading 8.5),
+DCS does not (33.1: lost after some bursts).  Random (scattered) 50 %
+dropout costs little: hmm-smooth 17.7 / 5.5, pf-heading 10.9 / 8.3, dcs
+35.8 / 7.4.  After a burst, the soft decoders are back on track within
+1 s after 100 % of the bursts (hmm-viterbi 93 %), dcs after 73 %.  The
+partial occluders are worse than dropping the frame: a bar across the
+shins on 30 % of the frames (only 44 frames end up missing, the rest are
+damaged silhouettes) gives dcs 58.1 / 48.2, hmm-smooth 34.4 / 27.2,
+pf-heading 19.6 / 22.4; a trunk (30 %) dcs 45.7 / 25.6, hmm-smooth
+23.0 / 9.1, pf-heading 11.1 / 6.7.  The paper's fix, dcs re-initialised
+by C64 every 30 frames, helps against occluders (bar 45.2 / 33.3, tree
+36.8 / 19.6) but not against dropout (random 50 %: 40.1 / 10.2, worse
+than plain dcs; burst 50 %: 59.9 / 22.5).  One scenario seed only: the
+run re-renders and re-segments the frames (155–193 s per damage seed).
 """
 from __future__ import annotations
 
