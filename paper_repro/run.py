@@ -1,0 +1,172 @@
+"""The whole reproduction: Tables 1–3 through one sweep, then figures, findings, Markdown.
+
+``hmmgait repro`` calls :func:`run_repro`; ``python -m paper_repro.run``
+does the same with the same arguments.  Output folder:
+
+* ``repro.json`` — ``rows`` (one per paper table row: ``paper`` beside
+  ``ours``), ``view_confusions``, ``gains`` (best soft decoder vs DCS),
+  ``findings`` (yes/no), ``authors`` and the set-up (seeds, frames, workers,
+  wall time);
+* ``repro.md`` — the same as Markdown tables;
+* ``figures/*.png`` — trajectories, skeletons, view confusions, per-pose
+  and per-view errors.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+import sys
+import time
+
+from hmmgait.errors import HmmgaitError
+
+from paper_repro import cells as C
+
+__all__ = ["run_repro", "cnn_status", "best_soft", "gains", "main"]
+
+#: the scenarios of the figures (the paper's straight walk, circle, figure 8)
+FIGURE_SCENARIOS = ("s1", "s2", "s3")
+
+
+def cnn_status(quick: bool) -> str | None:
+    """None when the CNN column runs; else why it is absent.
+
+    A full run trains the CNN bank on first use (cached).  ``--quick`` is a
+    smoke run that must stay within CI's budget, and training the CNN bank
+    takes minutes, so ``--quick`` uses the CNN bank only when it is already
+    cached.
+    """
+    if not quick:
+        return None
+    from hmmgait.run.workflow import code_fingerprint, default_cache_dir
+    d = default_cache_dir() / f"bank-cnn-seed0-{code_fingerprint()}"
+    if (d / "bank.json").is_file():
+        return None
+    return (f"--quick does not train the CNN bank (minutes of training, beyond a smoke run's "
+            f"budget) and none is cached at {d}; run without --quick, or "
+            f"`hmmgait evaluate --scenario s1 --features cnn` once, to train it")
+
+
+def best_soft(row, names=None) -> str | None:
+    """The soft decoder with the lowest mean e_pose_te + e_view_te in a Table 1/3 row."""
+    best, score = None, None
+    for d in C.soft_decoders(names or list(row["ours"])):
+        m = row["ours"].get(d, {})
+        p, v = (m.get("e_pose_te") or {}).get("mean"), (m.get("e_view_te") or {}).get("mean")
+        if p is None or v is None:
+            continue
+        if score is None or p + v < score:
+            best, score = d, p + v
+    return best
+
+
+def gains(rows) -> list:
+    """Per Table 1/3 row: the best soft decoder and its gain over DCS
+    (DCS's error minus its, percentage points: positive = the soft decoder is better)."""
+    out = []
+    for r in rows:
+        if r["table"] == C.TABLES[1]:
+            continue
+        b = best_soft(r)
+        if b is None:
+            continue
+        g = {"table": r["table"], "row": C.row_name(r), "best_soft": b}
+        for f in ("e_pose_te", "e_view_te"):
+            d, s = r["ours"]["dcs"][f]["mean"], r["ours"][b][f]["mean"]
+            g[f] = {"dcs": d, b: s, "gain": None if d is None or s is None else d - s}
+        out.append(g)
+    return out
+
+
+def _ensure_banks(cnn: bool, log) -> None:
+    """Train (or load) the default banks here once, so the workers only load them."""
+    from hmmgait.sweep.scored import default_models
+    t0 = time.perf_counter()
+    default_models("hog")
+    if cnn:
+        log("[repro] CNN bank: loading, or training it into the cache (first use only)")
+        default_models("cnn")
+    log(f"[repro] banks ready ({time.perf_counter() - t0:.0f} s)")
+
+
+def run_repro(out, quick: bool = False, seeds=C.DEFAULT_SEEDS, workers: int = 1,
+              dask: str | None = None, progress: bool = True, figures: bool = True,
+              authors: bool = True, cache_dir=None, log=None) -> dict:
+    """Run the reproduction and write ``out/repro.json``, ``repro.md`` and figures.
+
+    ``seeds``: scenario seeds (subjects); ``--quick`` keeps the first only
+    and :data:`~paper_repro.cells.QUICK_FRAMES` frames per cell.
+    ``cache_dir``: the sweep's per-task cache (default
+    ``$HMMGAIT_CACHE/sweeps``).  Returns the JSON document.
+    """
+    from hmmgait.sweep.runner import run_sweep
+    from hmmgait.util.atomic import write_text
+
+    log = log or (lambda m: print(m, file=sys.stderr))
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise HmmgaitError("--seeds: give at least one seed")
+    if quick:
+        seeds = seeds[:1]
+    out = Path(out)
+    t_start = time.perf_counter()
+    names = C.decoders()
+    cnn_absent = cnn_status(quick)
+    absent = {} if cnn_absent is None else {"cnn": cnn_absent}
+    if cnn_absent:
+        log(f"[repro] CNN column absent: {cnn_absent}")
+    _ensure_banks(cnn_absent is None, log)
+    cells = C.all_cells(quick=quick, cnn=cnn_absent is None)
+    tasks = C.tasks_for(cells, seeds, names)
+    log(f"[repro] {len(cells)} cells × {len(seeds)} seeds = {len(tasks)} tasks, "
+        f"{len(names)} decoders each ({'dask ' + dask if dask else f'{workers} worker(s)'})")
+    t0 = time.perf_counter()
+    results = run_sweep(tasks, cache_dir=cache_dir, workers=workers, dask=dask,
+                        progress=progress, desc="repro")
+    sweep_seconds = time.perf_counter() - t0
+    index = C.index_results(tasks, results)
+    rows = [r for t in C.TABLES for r in C.assemble_rows(t, index, seeds, names, quick, absent)]
+    doc = {"what": "hmmgait repro: the paper's Tables 1-3 on hmmgait's synthetic scenarios",
+           "quick": bool(quick), "seeds": seeds, "decoders": names,
+           "soft_decoders": C.soft_decoders(names),
+           "frames_note": f"s2 at 10 m uses {C.S2_H10_FRAMES} frames in every table "
+                          f"(the paper's Table 1 says 784, Tables 2 and 3 say 787)",
+           "runner": {"workers": int(workers), "dask": dask, "tasks": len(tasks),
+                      "sweep_seconds": sweep_seconds},
+           "rows": rows, "absent": absent, "gains": gains(rows)}
+    # re-decoded in this process (cheap: scored and cached by the sweep); the
+    # view confusions feed finding 5 whether or not the figures are drawn
+    from paper_repro import figures as F
+    decoded = F.decode_figure_cells(rows, seeds, quick)
+    doc["view_confusions"] = F.confusions_of(decoded)
+    doc["per_class_errors"] = F.class_errors_of(decoded)
+    doc["figure_decoders"] = {s: v["names"] for s, v in decoded.items()}
+    fig_paths = F.draw_all(decoded, out / "figures") if figures else []
+    if authors and quick:
+        # segmenting the authors' 100 full-HD frames costs ~30 s, beyond a smoke run
+        doc["authors"] = {"present": False, "reason": "--quick skips the authors' frames "
+                          "(run without --quick, or `python -m paper_repro.authors`)"}
+    elif authors:
+        from paper_repro.authors import authors_rows
+        doc["authors"] = authors_rows()
+    from paper_repro.findings import evaluate_findings
+    doc["findings"] = evaluate_findings(rows, doc["view_confusions"])
+    doc["runner"]["total_seconds"] = time.perf_counter() - t_start
+    doc["figures"] = [str(p.relative_to(out)) for p in fig_paths]
+    out.mkdir(parents=True, exist_ok=True)
+    write_text(out / "repro.json", json.dumps(doc, indent=1))
+    from paper_repro.markdown import repro_markdown
+    write_text(out / "repro.md", repro_markdown(doc))
+    log(f"[repro] wrote {out / 'repro.json'} and {out / 'repro.md'} "
+        f"(sweep {sweep_seconds:.0f} s, total {doc['runner']['total_seconds']:.0f} s)")
+    return doc
+
+
+def main(argv=None) -> int:
+    """``python -m paper_repro.run`` = ``hmmgait repro``."""
+    from hmmgait.cli import main as cli_main
+    return cli_main(["repro", *(sys.argv[1:] if argv is None else argv)])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
