@@ -89,6 +89,43 @@ def _ensure_banks(cnn: bool, log) -> None:
     log(f"[repro] banks ready ({time.perf_counter() - t0:.0f} s)")
 
 
+def sweep_rows(tables, quick: bool = False, seeds=C.DEFAULT_SEEDS, workers: int = 1,
+               dask: str | None = None, progress: bool = True, cache_dir=None, log=None):
+    """Run the cells of ``tables`` through the sweep; ``(rows, absent, runner info)``.
+
+    ``absent`` names a features column that did not run and why
+    (:func:`cnn_status`); ``runner`` holds the seeds used, the task count
+    and the sweep's wall time.
+    """
+    from hmmgait.sweep.runner import run_sweep
+
+    log = log or (lambda m: print(m, file=sys.stderr))
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise HmmgaitError("--seeds: give at least one seed")
+    if quick:
+        seeds = seeds[:1]
+    names = C.decoders()
+    wants_cnn = C.TABLES[1] in tables
+    cnn_absent = cnn_status(quick) if wants_cnn else None
+    absent = {} if cnn_absent is None else {"cnn": cnn_absent}
+    if cnn_absent:
+        log(f"[repro] CNN column absent: {cnn_absent}")
+    _ensure_banks(wants_cnn and cnn_absent is None, log)
+    cells = C.all_cells(tables, quick=quick, cnn=cnn_absent is None)
+    tasks = C.tasks_for(cells, seeds, names)
+    log(f"[repro] {len(cells)} cells × {len(seeds)} seeds = {len(tasks)} tasks, "
+        f"{len(names)} decoders each ({'dask ' + dask if dask else f'{workers} worker(s)'})")
+    t0 = time.perf_counter()
+    results = run_sweep(tasks, cache_dir=cache_dir, workers=workers, dask=dask,
+                        progress=progress, desc="repro")
+    sweep_seconds = time.perf_counter() - t0
+    index = C.index_results(tasks, results)
+    rows = [r for t in tables for r in C.assemble_rows(t, index, seeds, names, quick, absent)]
+    return rows, absent, {"workers": int(workers), "dask": dask, "tasks": len(tasks),
+                          "sweep_seconds": sweep_seconds, "seeds": seeds}
+
+
 def run_repro(out, quick: bool = False, seeds=C.DEFAULT_SEEDS, workers: int = 1,
               dask: str | None = None, progress: bool = True, figures: bool = True,
               authors: bool = True, cache_dir=None, log=None) -> dict:
@@ -99,40 +136,21 @@ def run_repro(out, quick: bool = False, seeds=C.DEFAULT_SEEDS, workers: int = 1,
     ``cache_dir``: the sweep's per-task cache (default
     ``$HMMGAIT_CACHE/sweeps``).  Returns the JSON document.
     """
-    from hmmgait.sweep.runner import run_sweep
     from hmmgait.util.atomic import write_text
 
     log = log or (lambda m: print(m, file=sys.stderr))
-    seeds = [int(s) for s in seeds]
-    if not seeds:
-        raise HmmgaitError("--seeds: give at least one seed")
-    if quick:
-        seeds = seeds[:1]
     out = Path(out)
     t_start = time.perf_counter()
-    names = C.decoders()
-    cnn_absent = cnn_status(quick)
-    absent = {} if cnn_absent is None else {"cnn": cnn_absent}
-    if cnn_absent:
-        log(f"[repro] CNN column absent: {cnn_absent}")
-    _ensure_banks(cnn_absent is None, log)
-    cells = C.all_cells(quick=quick, cnn=cnn_absent is None)
-    tasks = C.tasks_for(cells, seeds, names)
-    log(f"[repro] {len(cells)} cells × {len(seeds)} seeds = {len(tasks)} tasks, "
-        f"{len(names)} decoders each ({'dask ' + dask if dask else f'{workers} worker(s)'})")
-    t0 = time.perf_counter()
-    results = run_sweep(tasks, cache_dir=cache_dir, workers=workers, dask=dask,
-                        progress=progress, desc="repro")
-    sweep_seconds = time.perf_counter() - t0
-    index = C.index_results(tasks, results)
-    rows = [r for t in C.TABLES for r in C.assemble_rows(t, index, seeds, names, quick, absent)]
+    rows, absent, runner = sweep_rows(C.TABLES, quick=quick, seeds=seeds, workers=workers,
+                                      dask=dask, progress=progress, cache_dir=cache_dir, log=log)
+    seeds, names = runner.pop("seeds"), C.decoders()
+    sweep_seconds = runner["sweep_seconds"]
     doc = {"what": "hmmgait repro: the paper's Tables 1-3 on hmmgait's synthetic scenarios",
            "quick": bool(quick), "seeds": seeds, "decoders": names,
            "soft_decoders": C.soft_decoders(names),
            "frames_note": f"s2 at 10 m uses {C.S2_H10_FRAMES} frames in every table "
                           f"(the paper's Table 1 says 784, Tables 2 and 3 say 787)",
-           "runner": {"workers": int(workers), "dask": dask, "tasks": len(tasks),
-                      "sweep_seconds": sweep_seconds},
+           "runner": runner,
            "rows": rows, "absent": absent, "gains": gains(rows)}
     # re-decoded in this process (cheap: scored and cached by the sweep); the
     # view confusions feed finding 5 whether or not the figures are drawn

@@ -248,3 +248,25 @@ def test_quick_repro_writes_every_row_and_decoder(isolated_cache, tmp_path, caps
         assert (out / f).stat().st_size > 10_000
     md = (out / "repro.md").read_text()
     assert "Table 3" in md and "QUICK RUN" in md
+
+
+@pytest.mark.parametrize("module", ["table1", "table2", "table3", "fig_trajectories",
+                                    "fig_skeletons", "fig_confusions", "fig_errors", "authors",
+                                    "run", "markdown"])
+def test_every_script_imports_and_has_a_main(module):
+    import importlib
+    mod = importlib.import_module(f"paper_repro.{module}")
+    assert callable(mod.main) and mod.__doc__
+
+
+def test_figure_script_without_a_run_says_what_to_do(tmp_path):
+    from paper_repro import fig_confusions
+    with pytest.raises(SystemExit, match="run `hmmgait repro` first"):
+        fig_confusions.main(["--from", str(tmp_path / "none.json")])
+
+
+def test_authors_rows_say_why_when_the_data_is_absent(tmp_path, monkeypatch):
+    from paper_repro.authors import authors_rows
+    monkeypatch.setenv("HMMGAIT_REFERENCE", str(tmp_path))       # exists, but holds no data
+    a = authors_rows()
+    assert a["present"] is False and "lacks c4/ or frames/" in a["reason"]
