@@ -9,6 +9,7 @@ the run's seeds with ± sd error bars (transitional errors included).
 from __future__ import annotations
 
 import sys
+import warnings
 
 import numpy as np
 
@@ -30,8 +31,8 @@ def draw(decoded, path):
             ax = axes[i, j]
             for k, name in enumerate(names):
                 e = per_class_errors(decoded[s]["decoded"], name, kind)
-                with np.errstate(invalid="ignore"), np.testing.suppress_warnings() as sup:
-                    sup.filter(RuntimeWarning)
+                with warnings.catch_warnings():   # a class absent from every seed: NaN
+                    warnings.simplefilter("ignore", RuntimeWarning)
                     mean = np.nanmean(e, 0)
                     sd = np.nanstd(e, 0, ddof=1) if e.shape[0] > 1 else np.zeros(e.shape[1])
                 x = np.arange(8) + (k - (len(names) - 1) / 2) * w

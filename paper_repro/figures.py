@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+import warnings
 
 import numpy as np
 
@@ -79,10 +80,10 @@ def class_errors_of(decoded) -> dict:
             out[s][n] = {}
             for kind in ("pose", "view"):
                 e = per_class_errors(v["decoded"], n, kind)
-                with np.errstate(invalid="ignore"):
-                    mean = np.nanmean(e, 0) if np.isfinite(e).any() else np.full(e.shape[1], np.nan)
-                    sd = (np.nanstd(e, 0, ddof=1) if e.shape[0] > 1
-                          else np.zeros(e.shape[1]))
+                with warnings.catch_warnings():    # a class absent from every seed: NaN
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    mean = np.nanmean(e, 0)
+                    sd = np.nanstd(e, 0, ddof=1) if e.shape[0] > 1 else np.zeros(e.shape[1])
                 out[s][n][kind] = {"mean": [None if not np.isfinite(x) else float(x) for x in mean],
                                    "sd": [None if not np.isfinite(x) else float(x) for x in sd]}
     return out
