@@ -179,7 +179,10 @@ def assemble_rows(table: str, index: dict, seeds, names=None, quick: bool = Fals
     rows = []
     for prow, cols in table_cells(table, quick):
         row = {"table": table, "paper": prow, "seeds": [int(s) for s in seeds],
-               "cells": {f: asdict(c) for f, c in cols.items()}}
+               "cells": {f: asdict(c) for f, c in cols.items()},
+               # the seeds each column has records of (all of them unless a run was cut short)
+               "seeds_run": {f: [int(s) for s in seeds if c.key(s) in index]
+                             for f, c in cols.items() if f not in absent}}
         if table == "table2_hog_vs_cnn_dcs":
             suffix = "_te" if prow["te"] else "_no_te"
             ours = {d: {"e_pose": {}, "e_view": {}} for d in names}

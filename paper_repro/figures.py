@@ -58,8 +58,9 @@ def decode_figure_cells(rows, seeds, quick: bool = False) -> dict:
         best = best_soft(row)
         names = ["c64", "dcs"] + ([best] if best else [])
         cell = Cell(**row["cells"]["hog"])
+        run = row.get("seeds_run", {}).get("hog", seeds)     # only the seeds the sweep ran
         out[s] = {"names": names, "cell": cell,
-                  "decoded": [decode_cell(cell, seed, names) for seed in seeds]}
+                  "decoded": [decode_cell(cell, seed, names) for seed in seeds if seed in run]}
     return out
 
 

@@ -18,11 +18,19 @@ BEGIN, END = "<!-- repro:begin -->", "<!-- repro:end -->"
 __all__ = ["repro_markdown", "table_markdown", "findings_markdown", "fmt"]
 
 
+#: how many seeds a full cell has (set by repro_markdown): cells with fewer say so
+_EXPECTED = {"n": None}
+
+
 def fmt(v) -> str:
-    """``{"mean", "sd", "n"}`` → ``"23.4 ± 1.2"`` (``"23.4"`` for n = 1, ``"–"`` when absent)."""
+    """``{"mean", "sd", "n"}`` → ``"23.4 ± 1.2"`` (``"23.4"`` for n = 1, ``"–"`` when absent),
+    with ``" (n=2)"`` when the cell has fewer seeds than the run asked for."""
     if v is None or v.get("mean") is None:
         return "–"
-    return f"{v['mean']:.1f} ± {v['sd']:.1f}" if v.get("n", 1) > 1 else f"{v['mean']:.1f}"
+    text = f"{v['mean']:.1f} ± {v['sd']:.1f}" if v.get("n", 1) > 1 else f"{v['mean']:.1f}"
+    if _EXPECTED["n"] is not None and v.get("n") != _EXPECTED["n"]:
+        text += f" (n={v.get('n')})"
+    return text
 
 
 def _num(v) -> str:
@@ -120,8 +128,11 @@ def repro_markdown(doc) -> str:
     """The whole results Markdown of one ``repro.json`` document."""
     soft = doc.get("soft_decoders", [])
     seeds = doc.get("seeds", [])
+    _EXPECTED["n"] = len(seeds)
+    short = (" A cell marked (n=k) has only k of them: the run was cut short "
+             "(`--from-cache`)." if doc.get("runner", {}).get("cached_only") else "")
     parts = [f"Seeds {', '.join(map(str, seeds))} (n = {len(seeds)} subjects per cell; "
-             f"ours = mean ± sd over the seeds, sd with ddof 1){' — QUICK RUN' if doc.get('quick') else ''}. "
+             f"ours = mean ± sd over the seeds, sd with ddof 1){' — QUICK RUN' if doc.get('quick') else ''}.{short} "
              f"Errors in percent. {doc.get('frames_note', '')}."]
     for i, t in enumerate(TABLES, 1):
         parts += [f"### Table {i}: {PAPER[t]['caption']}", table_markdown(doc["rows"], t, soft)]

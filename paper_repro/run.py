@@ -89,13 +89,29 @@ def _ensure_banks(cnn: bool, log) -> None:
     log(f"[repro] banks ready ({time.perf_counter() - t0:.0f} s)")
 
 
+def cached_results(tasks, cache_dir=None) -> list:
+    """The sweep's cached result of each task, or None where it has none (nothing runs)."""
+    from hmmgait.sweep.runner import default_sweep_cache, task_key
+    cache = Path(cache_dir) if cache_dir is not None else default_sweep_cache()
+    out = []
+    for t in tasks:
+        f = cache / f"{task_key(t)}.json"
+        try:
+            out.append(json.loads(f.read_text())["result"])
+        except (OSError, ValueError, KeyError):
+            out.append(None)
+    return out
+
+
 def sweep_rows(tables, quick: bool = False, seeds=C.DEFAULT_SEEDS, workers: int = 1,
-               dask: str | None = None, progress: bool = True, cache_dir=None, log=None):
+               dask: str | None = None, progress: bool = True, cache_dir=None, log=None,
+               cached_only: bool = False):
     """Run the cells of ``tables`` through the sweep; ``(rows, absent, runner info)``.
 
     ``absent`` names a features column that did not run and why
     (:func:`cnn_status`); ``runner`` holds the seeds used, the task count
-    and the sweep's wall time.
+    and the sweep's wall time.  ``cached_only``: run nothing, assemble the
+    tasks the sweep cache holds (a cell's ``n`` then says how many seeds it has).
     """
     from hmmgait.sweep.runner import run_sweep
 
@@ -111,24 +127,33 @@ def sweep_rows(tables, quick: bool = False, seeds=C.DEFAULT_SEEDS, workers: int 
     absent = {} if cnn_absent is None else {"cnn": cnn_absent}
     if cnn_absent:
         log(f"[repro] CNN column absent: {cnn_absent}")
-    _ensure_banks(wants_cnn and cnn_absent is None, log)
+    if not cached_only:
+        _ensure_banks(wants_cnn and cnn_absent is None, log)
     cells = C.all_cells(tables, quick=quick, cnn=cnn_absent is None)
     tasks = C.tasks_for(cells, seeds, names)
     log(f"[repro] {len(cells)} cells × {len(seeds)} seeds = {len(tasks)} tasks, "
         f"{len(names)} decoders each ({'dask ' + dask if dask else f'{workers} worker(s)'})")
     t0 = time.perf_counter()
-    results = run_sweep(tasks, cache_dir=cache_dir, workers=workers, dask=dask,
-                        progress=progress, desc="repro")
+    if cached_only:
+        results = cached_results(tasks, cache_dir)
+        log(f"[repro] --from-cache: {sum(r is not None for r in results)} of {len(tasks)} "
+            f"tasks cached, the others left out")
+        tasks = [t for t, r in zip(tasks, results) if r is not None]
+        results = [r for r in results if r is not None]
+    else:
+        results = run_sweep(tasks, cache_dir=cache_dir, workers=workers, dask=dask,
+                            progress=progress, desc="repro")
     sweep_seconds = time.perf_counter() - t0
     index = C.index_results(tasks, results)
     rows = [r for t in tables for r in C.assemble_rows(t, index, seeds, names, quick, absent)]
     return rows, absent, {"workers": int(workers), "dask": dask, "tasks": len(tasks),
-                          "sweep_seconds": sweep_seconds, "seeds": seeds}
+                          "sweep_seconds": sweep_seconds, "seeds": seeds,
+                          "cached_only": bool(cached_only)}
 
 
 def run_repro(out, quick: bool = False, seeds=C.DEFAULT_SEEDS, workers: int = 1,
               dask: str | None = None, progress: bool = True, figures: bool = True,
-              authors: bool = True, cache_dir=None, log=None) -> dict:
+              authors: bool = True, cache_dir=None, log=None, cached_only: bool = False) -> dict:
     """Run the reproduction and write ``out/repro.json``, ``repro.md`` and figures.
 
     ``seeds``: scenario seeds (subjects); ``--quick`` keeps the first only
@@ -142,7 +167,8 @@ def run_repro(out, quick: bool = False, seeds=C.DEFAULT_SEEDS, workers: int = 1,
     out = Path(out)
     t_start = time.perf_counter()
     rows, absent, runner = sweep_rows(C.TABLES, quick=quick, seeds=seeds, workers=workers,
-                                      dask=dask, progress=progress, cache_dir=cache_dir, log=log)
+                                      dask=dask, progress=progress, cache_dir=cache_dir, log=log,
+                                      cached_only=cached_only)
     seeds, names = runner.pop("seeds"), C.decoders()
     sweep_seconds = runner["sweep_seconds"]
     doc = {"what": "hmmgait repro: the paper's Tables 1-3 on hmmgait's synthetic scenarios",
@@ -181,9 +207,23 @@ def run_repro(out, quick: bool = False, seeds=C.DEFAULT_SEEDS, workers: int = 1,
 
 
 def main(argv=None) -> int:
-    """``python -m paper_repro.run`` = ``hmmgait repro``."""
+    """``python -m paper_repro.run`` = ``hmmgait repro``; with ``--from-cache`` first,
+    nothing runs: the rows are assembled from the tasks the sweep cache holds
+    (for a run that was stopped), the figures and findings drawn from them."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["--from-cache"]:
+        import argparse
+
+        from hmmgait.commands.repro import add_arguments, parse_seeds
+        p = argparse.ArgumentParser(prog="python -m paper_repro.run --from-cache")
+        add_arguments(p)
+        a = p.parse_args(argv[1:])
+        run_repro(a.out, quick=a.quick, seeds=parse_seeds(a.seeds), workers=a.workers or 1,
+                  dask=a.dask, progress=not a.no_progress, figures=not a.no_figures,
+                  cached_only=True)
+        return 0
     from hmmgait.cli import main as cli_main
-    return cli_main(["repro", *(sys.argv[1:] if argv is None else argv)])
+    return cli_main(["repro", *argv])
 
 
 if __name__ == "__main__":
