@@ -61,6 +61,8 @@ def draw(decoded, path):
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zticks([0, 2])
+        ax.locator_params(axis="x", nbins=6)
+        ax.locator_params(axis="y", nbins=4)
         ax.set_title(f"{TITLES[s]} — {name}")
         if j == 0:
             ax.legend(fontsize=7, loc="upper left")
