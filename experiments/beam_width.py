@@ -15,20 +15,31 @@ frames).  ``differs_from_dcs`` / ``differs_from_cond_viterbi_c64``: frames
 where the decoded state differs (summed over seeds).  Figures: e_pose /
 e_view in % with transitional errors (TE), mean ± sd over seeds.
 
-Answer (run on the full bed, 787 frames × 3 seeds): a wider beam does
-not help here — it converges to the exact MAP path of the conditional
-model, which is worse than the greedy path.  e_pose / e_view TE %
-(SVMs/frame): dcs 21.1 ± 7.5 / 9.0 ± 2.6 (8.6); beam B = 1 16.8 ± 1.2 / 7.2
-± 0.8 (8.6); B = 2 18.8 ± 1.2 / 7.1 ± 1.4 (14.5); B = 4, 8, 16, 64 20.6 ±
-0.4 / 7.4 ± 1.2 (26.5, 50.5, 98.4, 386.1); cond-viterbi (C64 start) 20.6 /
-7.4 (386.6); cond-viterbi (default start) 20.6 / 7.3 (499.3).  B = 64
-equals cond-viterbi from the same start on all 2361 frames, and already
-B = 4 does.  B = 1 does NOT equal dcs on the bed: it differs on 117 of 2361
-frames, all on seed 1, where frame 1's C64 loss arg-min (DCS's start, P8V5)
-and its calibrated log-probability arg-max (beam's start, P4V5 = the
-truth) disagree; the two disagree on 14.2 % of all frames with the default
-bank's "coupling" C64 calibration.  Given the same start (init_state = the
-true state), beam B = 1 and dcs agree on every frame.
+Answer (run on the full bed, 787 frames × 3 seeds): a wider beam does not
+help here, and no beam reaches cond-viterbi, which now also reads each
+frame's C64.  e_pose / e_view TE % (SVMs/frame): dcs 21.1 ± 7.5 / 9.0 ± 2.6
+(8.6); beam B = 1 21.1 ± 7.5 / 9.0 ± 2.6 (8.6); B = 2 18.8 ± 1.2 / 7.1 ±
+1.4 (14.5); B = 4 20.6 ± 0.4 / 7.4 ± 1.2 (26.5); B = 8, 16 20.8 ± 0.6 / 7.4
+± 1.2 (50.5, 98.4); B = 64 20.9 ± 0.6 / 7.4 ± 1.2 (386.1); cond-viterbi
+(C64 start) 15.2 ± 1.3 / 5.9 ± 1.1 (2402.6); cond-viterbi (default start)
+15.2 ± 1.3 / 5.9 ± 1.1 (2515.3).  B = 1 equals dcs on all 2361 frames (and,
+from the true start, on every frame too): beam now starts from frame 1's
+lowest C64 loss, as DCS does.  Before that fix it started from the C64's
+calibrated log-probability arg-max, which disagrees with the loss arg-min
+on 14.2 % of frames with the default bank's "coupling" calibration and did
+at frame 1 on seed 1 (P8V5 against P4V5 = the truth), so B = 1 differed
+from dcs on 117 frames there.  B = 64 no longer equals cond-viterbi: it
+differs from the C64-start row on 259 of 2361 frames (B = 2: 208, B = 4:
+252, B = 8 and 16: 259; dcs: 330), and the two cond-viterbi rows decode the
+same path on every frame.  The beam searches the bare conditional model
+(C4s only); both cond-viterbi rows read the per-frame C64 (c64_weight
+"auto" = 0.5: one C64, 2016 SVMs, more per frame: 2402.6 = the bare model's
+386.6 + 2016) and are 5.7 points of e_pose below B = 64.  ``task`` runs the
+"cond-viterbi (C64 start)" row with ``start="c64"`` only; the
+``c64_weight=0`` of the bare model is set in ``decode_grid`` (the tests),
+not on the bed, so this run has no full-width bare-model reference (in the
+previous run, before the C64 evidence, B = 4 … 64 equalled it on all 2361
+frames).
 
     python experiments/beam_width.py [--workers N] [--dask ADDRESS] [--quick]
 """
@@ -190,10 +201,11 @@ def answer_text(rows, n_frames_total) -> str:
            f"{top['differs_from_cond_viterbi_c64']} of {n_frames_total} frames")
     ch = rows[0]["_checks"]
     why = (f" From the true start (init_state) beam B=1 differs from dcs on "
-           f"{ch['b1_vs_dcs_given_start']} frames. Without it, DCS starts from frame 1's C64 "
-           f"loss arg-min and beam from its calibrated log-probability arg-max, which disagree "
-           f"on {100 * ch['c64_loss_vs_proba_disagree']['mean']:.1f} % of frames with the "
-           f"default bank's C64 calibration ('coupling'); they disagree at frame 1 on seed(s) "
+           f"{ch['b1_vs_dcs_given_start']} frames. Without it, both start from frame 1's C64 "
+           f"loss arg-min; the C64's calibrated log-probability arg-max (beam's start before "
+           f"the fix) disagrees with it on "
+           f"{100 * ch['c64_loss_vs_proba_disagree']['mean']:.1f} % of frames with the "
+           f"default bank's C64 calibration ('coupling'), and at frame 1 on seed(s) "
            f"{ch['seeds_frame1_differ'] or 'none'}.")
     return f"e_pose/e_view TE % — {cells}. {same}{lim}.{why}"
 

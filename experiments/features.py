@@ -18,32 +18,37 @@ CNN bank's training time is measured before the sweep (``cnn_bank_seconds``;
 any wait on another process training it); ``scenario_seconds`` is the time
 to render and score a scenario (or load it from the cache).
 
-Answer (run of 2026-12-16, s1 and s2 only, 3 seeds each; e_pose / e_view
-with TE, %, mean ± sd): HOG has the lower e_pose for every decoder on both
-scenarios, and the lower or equal e_view.  s1:
-dcs HOG 6.3 ± 2.2 / 0.0 vs CNN 14.8 ± 2.0 / 10.1 ± 4.2, hmm-viterbi 6.5 /
-0.0 vs 23.9 / 0.4, pf-heading 4.0 / 0.0 vs 13.7 / 0.0, c64 8.9 / 0.0 vs
-51.9 / 20.4.  s2: dcs 21.1 ± 7.5 / 9.0 ± 2.6 vs 32.1 ± 4.4 / 14.7 ± 3.9,
-hmm-smooth 14.3 / 5.6 vs 24.9 / 7.5, pf-heading 8.0 / 4.5 vs 11.7 / 5.8.
-Forgiving transitional errors, most of the CNN's extra pose errors vanish
-for the soft decoders (s1 hmm-viterbi no-TE 0.1 %, s2 2.3 %) but not for
-c64 (34.0 / 14.3 %): the CNN bank is off by one pose, not lost.  The soft
-decoders' gain over DCS survives the feature change on s2 (CNN: hmm-smooth
-−7.2, pf-heading −20.4 points of e_pose; e_view 14.7 → 7.5 / 5.8), while on
-s1 DCS beats the HMMs in e_pose with CNN (14.8 vs 23.9) and loses in e_view
-(10.1 vs 0.4).  The conditional decoders break on s2 with CNN
-(cond-viterbi 58.8 / 49.3, beam 44.2 / 27.0; not investigated — likely
-the one-versus-all C4s' probabilities make poor transition rows).  The paper's CNN
-column is not ours: it used AlexNet/ImageNet features, ours is the small
-built-in CNN.  Cost: the CNN bank (hmmgait's CNN trained on the ``train``
-preset, then the SVMs) was trained by another process into the shared
-model cache between 08:00:07 and 08:14:37 UTC (the cache folder's lock
-and bank files), 14.5 min wall on the shared, loaded machine; loading it
-took 5 s.  Scoring s2 (787 frames, render included) took 43–86 s with CNN;
-the CNN bank runs far fewer binary SVMs (c64 64, dcs 4.1 per frame vs
-2016 and 8.6 with HOG).  s3 (1652 frames × 3 seeds × 2 features, about
-10 000 more frames to render and score) was left out to keep within the
-machine-time budget: ``--scenarios s1,s2,s3`` runs it.
+Answer (run of 2026-12-16, s1, s2 and s3, 3 seeds each; e_pose / e_view
+with TE, %, mean ± sd): HOG has the lower e_pose for every decoder on all
+three scenarios, and the lower or equal e_view.  s1: dcs HOG 6.3 ± 2.2 /
+0.0 vs CNN 14.8 ± 2.0 / 10.1 ± 4.2, hmm-viterbi 6.5 / 0.0 vs 23.9 / 0.4,
+pf-heading 4.0 / 0.0 vs 13.7 / 0.0, c64 8.9 / 0.0 vs 51.9 / 20.4.  s2: dcs
+21.1 ± 7.5 / 9.0 ± 2.6 vs 32.1 ± 4.4 / 14.7 ± 3.9, hmm-smooth 14.3 / 5.6 vs
+24.9 / 7.5, pf-heading 8.0 / 4.5 vs 11.7 / 5.8.  s3: dcs 19.5 ± 2.5 / 8.6 ±
+2.4 vs 38.6 ± 11.8 / 19.6 ± 12.2, hmm-smooth 15.7 / 5.3 vs 26.9 / 8.8,
+pf-heading 8.6 / 4.9 vs 11.3 / 7.7.  Forgiving transitional errors, most of
+the CNN's extra pose errors vanish for the soft decoders (hmm-viterbi
+no-TE: s1 0.1 %, s2 2.3 %, s3 3.6 %) but not for c64 (s1 34.0, s2 14.3, s3
+18.7 %): the CNN bank is off by one pose, not lost.  The soft decoders'
+gain over DCS survives the feature change on s2 and s3 (CNN: hmm-smooth
+−7.2 and −11.7, pf-heading −20.3 and −27.3 points of e_pose; e_view s2 14.7
+→ 7.5 / 5.8, s3 19.6 → 8.8 / 7.7), while on s1 DCS beats the HMMs in e_pose
+with CNN (14.8 vs 23.9) and loses in e_view (10.1 vs 0.4).  Now that they
+read each frame's C64, cond-viterbi and cond-smooth no longer break with
+CNN (s2 22.6 / 8.0 and 22.0 / 8.1, previously 58.8 / 49.3 and 35.7 / 11.0;
+s3 27.1 / 10.0 and 26.1 / 9.7): cond-smooth is the best CNN decoder after
+pf-heading on s2 and s3.  The C4-only beam still breaks with CNN (s2 46.3 /
+29.1, s3 60.1 / 44.3; not investigated — likely the one-versus-all C4s'
+probabilities make poor transition rows).  The paper's CNN column is not
+ours: it used AlexNet/ImageNet features, ours is the small built-in CNN.
+Cost: the CNN bank (hmmgait's CNN trained on the ``train`` preset, then the
+SVMs) was trained by another process into the shared model cache between
+08:00:07 and 08:14:37 UTC (the cache folder's lock and bank files), 14.5
+min wall on the shared, loaded machine; loading it took 7 s in this run.
+s1 and s2 came from the score cache; rendering and scoring s3 (1652 frames)
+took 184 ± 16 s per seed with HOG and 56 ± 6 s with CNN, and the whole run
+751 s.  The CNN bank runs far fewer binary SVMs (s2: c64 64, dcs 4.1 per
+frame vs 2016 and 8.6 with HOG).
 """
 from __future__ import annotations
 

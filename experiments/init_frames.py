@@ -25,8 +25,11 @@ frame-45 C64 is P±4 off: 21.1 % on that seed).  Cost grows with q: 8.6,
 11.1, 18.8, 31.5, 57.1, 120.9 binary SVMs per frame.  The soft decoders,
 which need no hard start, are on track within 0–3 frames on every seed:
 hmm-smooth 14.3 ± 0.7 / 5.6 ± 0.7, hmm-filter 15.0 ± 1.8 / 4.0 ± 0.7,
-pf-heading 8.0 ± 0.5 / 4.5 ± 1.2; cond-viterbi 20.6 ± 0.4 / 7.3 ± 1.2 and
-beam 20.6 / 7.4 (their HMM-smoothed or C64 start was right on these seeds).
+pf-heading 8.0 ± 0.5 / 4.5 ± 1.2, cond-viterbi 15.2 ± 1.3 / 5.9 ± 1.1
+(which now also reads each frame's C64; its HMM-smoothed start was right on
+these seeds) and beam 20.8 ± 0.6 / 7.4 ± 1.2 (width 8, now started from
+frame 1's 8 lowest C64 losses, DCS's ranking: on track within 0–2 frames,
+even on seed 1, where the lowest is dcs q = 1's P±4 start).
 
     python experiments/init_frames.py [--workers N] [--dask ADDRESS] [--quick]
 """

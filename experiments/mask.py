@@ -27,17 +27,19 @@ Answer (run on the full bed, 787 frames × 3 seeds): the graph mask helps
 but a small leak costs nothing.  e_pose / e_view TE % (decoded moves off
 the graph): hmm-smooth hard 14.3 / 5.6 (0.25 % — per-frame marginals can
 step off the graph even under a hard mask), leak 1e-6 … 1e-2 14.3 /
-5.6–5.7,
-0.1 14.7 / 5.6 (0.4 %), 0.5 15.7 / 5.3 (1.2 %), no mask (60/64) 17.2 / 6.4
-(4.9 %), uniform 18.0 / 8.2 (10.0 %); hmm-viterbi hard 14.7 / 5.2 (0 %),
-up to 1e-2 the same, 0.1 15.0 / 5.5 (0.2 %), 0.5 15.7 / 5.6 (0.6 %), no
-mask 17.7 / 5.9 (3.5 %), uniform 18.0 / 8.2 (10.0 %); cond-viterbi hard
-20.6 / 7.3 (0 %), identical up to leak 0.1, 0.5 21.6 / 8.5 (0.1 %), no
-mask 47.9 / 18.8 (3.8 %) — without the mask the conditional model has no
-evidence at all about off-graph moves, so it needs the mask far more than
-the HMM, whose C64 emissions score every state.  The true paths leave the
-graph on 0.81 % of moves (turns without a pose change).  The leak-0 dense
-construction equals cond-viterbi on every frame.
+5.6–5.7, 0.1 14.7 / 5.6 (0.4 %), 0.5 15.7 / 5.3 (1.2 %), no mask (60/64)
+17.2 / 6.4 (4.9 %), uniform 18.0 / 8.2 (10.0 %); hmm-viterbi hard 14.7 /
+5.2 (0 %), up to 1e-2 the same, 0.1 15.0 / 5.5 (0.2 %), 0.5 15.7 / 5.6 (0.6
+%), no mask 17.7 / 5.9 (3.5 %), uniform 18.0 / 8.2 (10.0 %); cond-viterbi
+hard 15.2 ± 1.3 / 5.9 ± 1.1 (0 %), identical on every frame up to leak 0.5,
+no mask 16.6 ± 1.4 / 6.8 ± 1.3 (1.5 %; 84 frames differ from cond-viterbi)
+— with each frame's C64 now read (c64_weight 0.5) the conditional model no
+longer needs the mask more than the HMM (+1.5 points of e_pose without it,
+the HMM decoders +2.9 and +3.0; without the C64, in the previous run, no
+mask cost it 47.9 / 18.8: its C4s only score successors, so nothing scored
+an off-graph move).  The true paths leave the graph on 0.81 % of moves
+(turns without a pose change).  The leak-0 dense construction equals
+cond-viterbi on every frame.
 
     python experiments/mask.py [--workers N] [--dask ADDRESS] [--quick]
 """

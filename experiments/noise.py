@@ -23,24 +23,28 @@ e_pose / e_view in % with transitional errors counted (TE), mean ± sd over
 the three seeds.
 
 Answer (run on the full bed, 787 frames × 3 seeds): the hard decoders
-degrade fastest, the C64-based soft decoders slowest.  e_pose TE % at
-σ = 0 / 0.5 / 1 / 2 / 4: dcs 21.1 / 26.5 / 33.3 / 68.6 / 83.7; c64 21.7 /
-42.6 / 58.6 / 74.5 / 82.7; hmm-smooth 14.3 / 14.8 / 15.8 / 19.6 / 29.4;
-hmm-filter 15.0 / 16.0 / 17.1 / 23.3 / 38.5; cond-viterbi 20.6 / 23.3 / 30.6
-/ 54.6 / 82.0; beam 20.6 / 23.3 / 30.9 / 55.1 / 83.2; pf-heading 8.0 / 8.7 /
-9.1 / 12.1 / 19.9 (e_view TE at σ = 2: dcs 35.6, c64 50.7, cond-viterbi
-19.4, hmm-smooth 5.9, pf-heading 5.8).  With a fraction f = 0 / 0.1 / 0.2 /
-0.4 / 0.6 of frames carrying another frame's scores: dcs 21.1 / 59.8 / 75.8
-/ 82.7 / 83.9 — worse than C64 alone (21.7 / 28.9 / 34.1 / 48.2 / 60.3)
-from 10 % on, because each swapped frame can push the chain to a wrong
-successor and the chain can then move back only one graph step
-per frame; hmm-smooth 14.3 / 15.3 / 17.1 / 23.6 / 33.1,
-pf-heading 8.0 / 7.9 / 8.9 / 11.4 / 15.4.  The C4-only soft decoders
-(cond-viterbi, beam) share much of DCS's fragility (48.0 % at f = 0.1):
-in their locally normalised C4 model every state's outgoing row sums to
-one whatever the frame shows, so later frames hardly penalise a wrong
-state (the smoothed marginals equal the filtered ones).  Best soft decoder (pf-heading) gains over
-DCS: 13.1 points clean, 56.5 at σ = 2, 51.9 at f = 0.1.
+degrade fastest, the C64-based soft decoders slowest — now including
+cond-viterbi, which reads each frame's C64.  e_pose TE % at σ = 0 / 0.5 / 1
+/ 2 / 4: dcs 21.1 / 26.5 / 33.3 / 68.6 / 83.7; c64 21.7 / 42.6 / 58.6 /
+74.5 / 82.7; hmm-smooth 14.3 / 14.8 / 15.8 / 19.6 / 29.4; hmm-filter 15.0 /
+16.0 / 17.1 / 23.3 / 38.5; cond-viterbi 15.2 / 16.1 / 17.5 / 21.4 / 40.7;
+beam 20.8 / 23.5 / 30.8 / 55.4 / 82.8; pf-heading 8.0 / 8.7 / 9.1 / 12.1 /
+19.9 (e_view TE at σ = 2: dcs 35.6, c64 50.7, beam 19.9, cond-viterbi 8.3,
+hmm-smooth 5.9, pf-heading 5.8).  With a fraction f = 0 / 0.1 / 0.2 / 0.4 /
+0.6 of frames carrying another frame's scores: dcs 21.1 / 59.8 / 75.8 /
+82.7 / 83.9 — worse than C64 alone (21.7 / 28.9 / 34.1 / 48.2 / 60.3) from
+10 % on, because each swapped frame can push the chain to a wrong successor
+and the chain can then move back only one graph step per frame; hmm-smooth
+14.3 / 15.3 / 17.1 / 23.6 / 33.1, pf-heading 8.0 / 7.9 / 8.9 / 11.4 / 15.4,
+cond-viterbi 15.2 / 21.0 / 25.9 / 48.3 / 72.0.  The C4-only soft decoder
+(beam) shares much of DCS's fragility (48.5 % at f = 0.1): in the bare,
+locally normalised C4 model every state's outgoing row sums to one whatever
+the frame shows, so later frames hardly penalise a wrong state (the
+smoothed marginals equal the filtered ones).  cond-viterbi, which adds the
+C64 (c64_weight 0.5), degrades much less (21.0 % at f = 0.1; 48.0 % without
+the C64, in the previous run) but faster than hmm-smooth.  Best soft
+decoder (pf-heading) gains over DCS: 13.1 points clean, 56.5 at σ = 2, 51.9
+at f = 0.1.
 
     python experiments/noise.py [--workers N] [--dask ADDRESS] [--quick]
 """

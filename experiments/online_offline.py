@@ -19,23 +19,25 @@ scores of frame u and find the earliest frame whose output changes).
 ``kernel_ms_per_frame`` is the decoder's own compute per frame.
 
 Answer (run of 2026-12-16, 3 seeds, e_pose / e_view with TE, %, mean ± sd):
-almost nothing is lost online.  ``hmm-filter`` (latency 0) gives
-15.0 ± 1.8 / 4.0 ± 0.7 against ``hmm-smooth`` 14.3 ± 0.7 / 5.6 ± 0.7 and
-``hmm-viterbi`` 14.7 ± 1.0 / 5.2 ± 1.0: 0.7 points of e_pose, and the filter
-is 1.6 points *better* on e_view.  ``hmm-lag`` closes the e_pose gap by
-L = 10 frames (0.33 s: 14.3 ± 0.7 / 5.5 ± 1.0) and is identical to the
-smoother from L = 20 on; L = 2 (0.07 s) already gives 14.8 / 4.2.  The
-best decoder of all is online: ``pf-heading`` 8.0 ± 0.5 / 4.5 ± 1.2 at
-latency 0; ``pf`` 15.5 / 4.0 and ``dcs`` 21.1 ± 7.5 / 9.0 ± 2.6.  The
-conditional model's smoother gains nothing from being offline:
-``cond-smooth`` 21.5 ± 0.3 / 7.9 ± 1.3, and its measured look-ahead is only
-its start (frame 1 from the HMM-smoothed C64s of frames 1–45; otherwise its
-locally normalised rows make the smoothed marginals the filtered ones);
-the ``hybrid`` smoother, which does look ahead, 20.2 ± 2.2 / 5.3 ± 1.4.
-The remaining HMM errors are transitional (e_pose without TE ≤ 0.2 %).
-Cost: hmm-lag's compute grows linearly with L — at L = 40 about 6–8 times
-the filter's per frame (wall time on the shared machine, which varies
-between runs: 2.4 and 4.6 ms/frame in two runs).
+almost nothing is lost online.  ``hmm-filter`` (latency 0) gives 15.0 ± 1.8
+/ 4.0 ± 0.7 against ``hmm-smooth`` 14.3 ± 0.7 / 5.6 ± 0.7 and
+``hmm-viterbi`` 14.7 ± 1.0 / 5.2 ± 1.0: 0.7 points of e_pose, and the
+filter is 1.6 points *better* on e_view.  ``hmm-lag`` closes the e_pose gap
+by L = 10 frames (0.33 s: 14.3 ± 0.7 / 5.5 ± 1.0) and is identical to the
+smoother from L = 20 on; L = 2 (0.07 s) already gives 14.8 / 4.2.  The best
+decoder of all is online: ``pf-heading`` 8.0 ± 0.5 / 4.5 ± 1.2 at latency
+0; ``pf`` 15.5 / 4.0 and ``dcs`` 21.1 ± 7.5 / 9.0 ± 2.6.  The conditional
+model's smoother is now a true smoother: it reads each frame's C64
+(c64_weight 0.5), so its smoothed marginals are no longer the filtered ones
+and its measured look-ahead is the whole probe span (90 frames, as
+hmm-smooth's; 30 before, its HMM-smoothed start of frames 1–45 only):
+``cond-smooth`` 15.1 ± 1.0 / 5.5 ± 0.6 and the ``hybrid`` smoother 15.3 ±
+1.2 / 5.6 ± 0.6, both behind hmm-smooth on e_pose.  The remaining HMM
+errors are transitional (e_pose without TE ≤ 0.2 %).  Cost: hmm-lag's
+compute grows about linearly with L — at L = 40 about 7–11 times the
+filter's per frame (wall time on the shared machine, which varies between
+runs: 5.75 and 2.79 ms/frame at L = 40 against the filter's 0.85 and 0.25
+in two runs).
 """
 from __future__ import annotations
 

@@ -16,21 +16,27 @@ forgiven), mean ± sd over the seeds.
 
 Answer (run of 2026-12-16, 3 seeds, e_pose / e_view with TE, %, mean ± sd):
 errors grow steeply with height without correction, the correction wins
-back a large part of it for every decoder at 30–40 m, and it helps DCS
-most in e_view (−43 points at 40 m).  At 40 m, off → on: dcs 77.8 ± 11.4 /
-62.9 ± 29.9 → 58.7 ± 2.2 / 19.7 ± 5.8; c64 70.7 / 52.0 → 59.2 / 35.3;
-hmm-viterbi 57.6 / 30.7 → 36.2 / 11.8; hmm-smooth 53.4 / 29.0 → 34.9 / 11.0;
-cond-smooth 70.4 / 44.0 → 54.2 / 19.8; pf 58.0 / 32.2 → 38.6 / 11.8;
-pf-heading 24.0 / 16.1 → 16.2 / 9.4 (10 m: 7.9 / 4.4).  At 20 m the gain
-is smaller (dcs 32.5 / 10.5 → 26.2 / 9.1, hmm-viterbi 28.9 / 7.6 →
-25.4 / 9.1: e_view slightly worse for the HMMs), at 30 m dcs 59.7 / 27.0
-→ 40.7 / 14.3.  Corrected, the soft decoders keep e_view at 9–12 % up to
-40 m (the HMM family, pf, pf-heading: 9.4–11.8 %, 4–8 points above
-their 10 m figures), while e_pose still doubles or more from 10 to 40 m
-(hmm-viterbi 14.7 → 36.2) — the correction to the training elevation does not make a
-40 m silhouette a 10 m one.  At every height and both settings pf-heading
-has the lowest e_pose, then the HMM decoders and pf; c64, dcs and the
-conditional decoders (cond-*, beam) are the worst.
+back a large part of it for every decoder at 30–40 m, and it helps DCS most
+in e_view (−43 points at 40 m).  At 40 m, off → on: dcs 77.8 ± 11.4 / 62.9
+± 29.9 → 58.7 ± 2.2 / 19.7 ± 5.8; c64 70.7 / 52.0 → 59.2 / 35.3;
+hmm-viterbi 57.6 / 30.7 → 36.2 / 11.8; hmm-smooth 53.4 / 29.0 → 34.9 /
+11.0; cond-viterbi 57.4 / 37.9 → 38.8 / 13.1; cond-smooth 57.7 / 37.7 →
+37.0 / 12.9 (both now read each frame's C64); pf 58.0 / 32.2 → 38.6 / 11.8;
+pf-heading 24.0 / 16.1 → 16.2 / 9.4 (10 m: 7.9 / 4.4); pf-heading-lag 16.2
+± 2.3 / 15.7 ± 2.9 → 9.0 ± 0.7 / 9.3 ± 2.3 (10 m: 6.2 / 3.6).  At 20 m the
+gain is smaller (dcs 32.5 / 10.5 → 26.2 / 9.1, hmm-viterbi 28.9 / 7.6 →
+25.4 / 9.1: e_view slightly worse for the HMMs), at 30 m dcs 59.7 / 27.0 →
+40.7 / 14.3.  Corrected, the soft decoders but beam keep e_view at 9–13 %
+up to 40 m (the HMM family, pf, pf-heading and pf-heading-lag: 9.3–11.8 %,
+cond-viterbi / cond-smooth 13.1 / 12.9; 5–8 points above their 10 m
+figures), while e_pose still doubles or more from 10 to 40 m (hmm-viterbi
+14.7 → 36.2) for every decoder but pf-heading-lag (6.2 → 9.0) — the
+correction to the training elevation does not make a 40 m silhouette a 10 m
+one.  At every height and both settings pf-heading-lag has the lowest
+e_pose, then pf-heading; the HMM decoders, pf and cond-viterbi /
+cond-smooth follow (cond-smooth third at 20 m and at 30 m corrected); beam,
+c64 and dcs are the worst three everywhere except at 20 m corrected, where
+dcs (26.2) beats pf (26.7).
 """
 from __future__ import annotations
 

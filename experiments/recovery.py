@@ -21,21 +21,25 @@ over frames 1–60 and over frames 61–787.
 Answer (run of 2026-12-16, 3 seeds; frames to recover, mean over seeds;
 e_pose / e_view with TE, %): a wrong start costs the soft decoders a few
 frames and DCS a few seconds.  The generative HMM decoders (viterbi,
-smooth, lag) are back on track 8 frames after the opposite view and 3 after
-half a cycle or both (hmm-filter 10 / 6 / 5), and their figures after
-frame 60 are exactly those of their own start (hmm-viterbi 14.7 / 5.5);
-pf-heading 9 / 5 / 12, cond-viterbi 15 / 8 / 3, cond-smooth 22 / 17 / 15,
-beam 25 / 8 / 11, pf 33 / 12 / 22.  DCS needs 97 ± 91 (opposite view),
-83 ± 35 (half cycle) and 142 ± 49 (both) frames, is 79–96 % wrong in pose
-over frames 1–60, and still pays after frame 60 (both: 25.8 / 16.2 against
-16.8 / 7.8 from the true start): it reads only C4 of its own previous
-state, so it cannot see that it is lost.  c64 ignores the start (it only
-uses it before the first observation).  Given the true start, the soft
-decoders gain little over their own start (frames 1–60, e_pose:
-hmm-viterbi 13.9 vs 14.4, cond-smooth 18.9 vs 19.4, pf-heading 11.7 vs
-15.6), while DCS gains much: 16.1 ± 7.7 vs 46.1 ± 47.3 — its own C64 start
-went wrong on one seed (recovery 38 ± 66 frames).  No decoder failed to
-recover within the 787 frames.
+smooth, lag) and — now that they read each frame's C64 — cond-viterbi and
+cond-smooth are back on track 8 frames after the opposite view and 3 after
+half a cycle or both (hmm-filter 10 / 6 / 5), and their figures after frame
+60 are exactly those of their own start (hmm-viterbi 14.7 / 5.5,
+cond-viterbi 15.0 / 6.3, cond-smooth 14.9 / 5.9); pf-heading 9 / 5 / 12,
+beam 25 / 8 / 11, pf 33 / 12 / 22.  pf-heading-lag (the same filter
+reported 20 frames late) is on track from frame 1 whatever the start (0 / 0
+/ 0) and has the lowest e_pose here: 5.8–6.2 / 3.8–4.2 over the whole video
+for every start (own 6.2 ± 0.3 / 3.9 ± 0.3).  DCS needs 97 ± 91 (opposite
+view), 83 ± 35 (half cycle) and 142 ± 49 (both) frames, is 79–96 % wrong in
+pose over frames 1–60, and still pays after frame 60 (both: 25.8 / 16.2
+against 16.8 / 7.8 from the true start): it reads only C4 of its own
+previous state, so it cannot see that it is lost.  c64 ignores the start
+(it only uses it before the first observation).  Given the true start, the
+soft decoders gain little over their own start (frames 1–60, e_pose:
+hmm-viterbi 13.9 vs 14.4, cond-smooth 16.7 vs 17.2, pf-heading 11.7 vs
+15.6, pf-heading-lag 7.2 vs 7.8), while DCS gains much: 16.1 ± 7.7 vs 46.1
+± 47.3 — its own C64 start went wrong on one seed (recovery 38 ± 66
+frames).  No decoder failed to recover within the 787 frames.
 """
 from __future__ import annotations
 

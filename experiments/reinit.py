@@ -18,22 +18,22 @@ is ≈ 0.28).  For reference, cond-viterbi, beam (width 8) and hmm-smooth from
 the same starts.  Figures: e_pose / e_view in % with transitional errors
 (TE), mean ± sd over seeds; ``recovery_frames`` as DESIGN.md.
 
-Answer (run on the full bed, 787 frames × 3 seeds): re-initialisation
-only pays from a wrong start; from a good start it costs accuracy, because
-each C64 call can put the chain on C64's own error (C64 alone: 21.7 %).
-e_pose / e_view TE % (SVMs/frame): from the correct start, none 16.7 / 7.2
-(6.0), every 120 17.2 / 7.4 (21.3), every 60 17.1 / 7.4 (39.2), every 30
-19.0 / 7.3 (72.4), every 15 21.1 / 7.5 (138.8), margin < 0.05 23.4 / 7.3
-(196), margin < 0.15 24.7 / 8.5 (514).  From the wrong start (P⊞4, V⊞4):
-none 30.9 / 22.6 (the chain needs 112–198 frames to get on track), every
-120 28.6 / 19.7, every 60 22.9 / 15.0, every 30 22.0 / 11.1 (recovery 30
-frames), every 15 22.5 / 9.3 (15 frames), margin < 0.05 23.8 / 7.3
-(recovery 1–7 frames, 197 SVMs/frame).  From C64's own start: none 21.1 /
-9.0 (one seed half a cycle off), every 60 19.4 / 8.3 is the best.  For
-comparison, from the wrong start hmm-smooth gets 14.7 / 5.9 (2–3 frames to
-recover, 2016 SVMs/frame), cond-viterbi 21.1 / 7.7 (2–4 frames, 384) and
-beam 21.9 / 8.4 (48): a soft decoder recovers at once where DCS must be
-told to look again.
+Answer (run on the full bed, 787 frames × 3 seeds): re-initialisation only
+pays from a wrong start; from a good start it costs accuracy, because each
+C64 call can put the chain on C64's own error (C64 alone: 21.7 %).  e_pose
+/ e_view TE % (SVMs/frame): from the correct start, none 16.7 / 7.2 (6.0),
+every 120 17.2 / 7.4 (21.3), every 60 17.1 / 7.4 (39.2), every 30 19.0 /
+7.3 (72.4), every 15 21.1 / 7.5 (138.8), margin < 0.05 23.4 / 7.3 (196),
+margin < 0.15 24.7 / 8.5 (514).  From the wrong start (P⊞4, V⊞4): none 30.9
+/ 22.6 (the chain needs 112–198 frames to get on track), every 120 28.6 /
+19.7, every 60 22.9 / 15.0, every 30 22.0 / 11.1 (recovery 30 frames),
+every 15 22.5 / 9.3 (15 frames), margin < 0.05 23.8 / 7.3 (recovery 1–7
+frames, 197 SVMs/frame).  From C64's own start: none 21.1 / 9.0 (one seed
+half a cycle off), every 60 19.4 / 8.3 is the best.  For comparison, from
+the wrong start hmm-smooth gets 14.7 / 5.9 (2–3 frames to recover, 2016
+SVMs/frame), cond-viterbi — which now also reads each frame's C64 — 15.5 /
+6.2 (2–3 frames, 2400) and beam 21.9 / 8.4 (48): a soft decoder recovers at
+once where DCS must be told to look again.
 
     python experiments/reinit.py [--workers N] [--dask ADDRESS] [--quick]
 """

@@ -21,27 +21,27 @@ keep the state (from the labels, for comparison only); ``fitted_p_stay``:
 what EM ended with.  Figures: e_pose / e_view in % with transitional
 errors (TE), mean ± sd over seeds.
 
-Answer (run on the full bed, 787 frames × 3 seeds): with the calibrated
-C64 the HMM decoders are insensitive to p_stay — hmm-smooth 14.2–14.3 ±
-0.8 / 5.6 ± 0.7 and hmm-viterbi 14.6–14.7 ± 1.0 / 5.2 ± 1.0 (e_pose /
-e_view TE %) for every p_stay from 0.5 to 0.95 — because the C64 evidence
-is sharp (median gap between the two best emissions ≈ 2.2 nats
-on seed 0).  cond-viterbi is
-exactly unchanged (20.6 ± 0.4 / 7.3 ± 1.2): with its default prior_weight 0
-the prior is read only on missing frames (none here) and in its HMM start.
-With weaker evidence (C64 log-probabilities × 0.25) the prior matters:
-hmm-viterbi 14.7 at p_stay 0.5, 14.8 at 0.733, 17.4 at 0.9, 21.9 ± 5.0 at
-0.95 (hmm-smooth 13.2–13.6).  EM on the video (it reads only the C64
-scores, never a label) moves p_stay from 0.5, 0.733 or 0.95 to 0.766 ±
-0.008 in 5 iterations (the walkers' own value from the labels: 0.758 ±
-0.009) and repairs the bad prior: hmm-viterbi from 0.95 with weak evidence
-21.9 → 14.8.  Cadence mismatch (every 2nd frame read as 30 fps; walker
-p_stay 0.520 against the prior's 0.733): EM finds 0.532; with the
-calibrated C64 nothing changes (hmm-smooth 12.6–12.7 / 5.5, hmm-viterbi
-13.2–13.3 / 5.9 for the default prior, EM or cadence_hz 2); with weak evidence
-hmm-viterbi goes 16.0 (default prior) → 13.2 (EM 5) / 13.3 (cadence_hz 2).
-Flattening the C64 also lowered hmm-smooth's error (14.3 → 13.2): the
-calibrated C64 looks over-confident.
+Answer (run on the full bed, 787 frames × 3 seeds): with the calibrated C64
+the HMM decoders are insensitive to p_stay — hmm-smooth 14.2–14.3 ± 0.8 /
+5.6 ± 0.7 and hmm-viterbi 14.6–14.7 ± 1.0 / 5.2 ± 1.0 (e_pose / e_view TE
+%) for every p_stay from 0.5 to 0.95 — because the C64 evidence is sharp
+(median gap between the two best emissions ≈ 2.2 nats on seed 0).
+cond-viterbi is exactly unchanged (15.2 ± 1.3 / 5.9 ± 1.1, now that it also
+reads each frame's C64): with its default prior_weight 0 the prior is read
+only on missing frames (none here) and in its HMM start.  With weaker
+evidence (C64 log-probabilities × 0.25) the prior matters: hmm-viterbi 14.7
+at p_stay 0.5, 14.8 at 0.733, 17.4 at 0.9, 21.9 ± 5.0 at 0.95 (hmm-smooth
+13.2–13.6).  EM on the video (it reads only the C64 scores, never a label)
+moves p_stay from 0.5, 0.733 or 0.95 to 0.766 ± 0.008 in 5 iterations (the
+walkers' own value from the labels: 0.758 ± 0.009) and repairs the bad
+prior: hmm-viterbi from 0.95 with weak evidence 21.9 → 14.8.  Cadence
+mismatch (every 2nd frame read as 30 fps; walker p_stay 0.520 against the
+prior's 0.733): EM finds 0.532; with the calibrated C64 nothing changes
+(hmm-smooth 12.6–12.7 / 5.5, hmm-viterbi 13.2–13.3 / 5.9 for the default
+prior, EM or cadence_hz 2); with weak evidence hmm-viterbi goes 16.0
+(default prior) → 13.2 (EM 5) / 13.3 (cadence_hz 2).  Flattening the C64
+also lowered hmm-smooth's error (14.3 → 13.2): the calibrated C64 looks
+over-confident.
 
     python experiments/stay_em.py [--workers N] [--dask ADDRESS] [--quick]
 """
