@@ -16,30 +16,24 @@ where the decoded state differs (summed over seeds).  Figures: e_pose /
 e_view in % with transitional errors (TE), mean ± sd over seeds.
 
 Answer (run on the full bed, 787 frames × 3 seeds): a wider beam does not
-help here, and no beam reaches cond-viterbi, which now also reads each
-frame's C64.  e_pose / e_view TE % (SVMs/frame): dcs 21.1 ± 7.5 / 9.0 ± 2.6
-(8.6); beam B = 1 21.1 ± 7.5 / 9.0 ± 2.6 (8.6); B = 2 18.8 ± 1.2 / 7.1 ±
-1.4 (14.5); B = 4 20.6 ± 0.4 / 7.4 ± 1.2 (26.5); B = 8, 16 20.8 ± 0.6 / 7.4
-± 1.2 (50.5, 98.4); B = 64 20.9 ± 0.6 / 7.4 ± 1.2 (386.1); cond-viterbi
-(C64 start) 15.2 ± 1.3 / 5.9 ± 1.1 (2402.6); cond-viterbi (default start)
-15.2 ± 1.3 / 5.9 ± 1.1 (2515.3).  B = 1 equals dcs on all 2361 frames (and,
-from the true start, on every frame too): beam now starts from frame 1's
-lowest C64 loss, as DCS does.  Before that fix it started from the C64's
-calibrated log-probability arg-max, which disagrees with the loss arg-min
-on 14.2 % of frames with the default bank's "coupling" calibration and did
-at frame 1 on seed 1 (P8V5 against P4V5 = the truth), so B = 1 differed
-from dcs on 117 frames there.  B = 64 no longer equals cond-viterbi: it
-differs from the C64-start row on 259 of 2361 frames (B = 2: 208, B = 4:
-252, B = 8 and 16: 259; dcs: 330), and the two cond-viterbi rows decode the
-same path on every frame.  The beam searches the bare conditional model
-(C4s only); both cond-viterbi rows read the per-frame C64 (c64_weight
-"auto" = 0.5: one C64, 2016 SVMs, more per frame: 2402.6 = the bare model's
-386.6 + 2016) and are 5.7 points of e_pose below B = 64.  ``task`` runs the
-"cond-viterbi (C64 start)" row with ``start="c64"`` only; the
-``c64_weight=0`` of the bare model is set in ``decode_grid`` (the tests),
-not on the bed, so this run has no full-width bare-model reference (in the
-previous run, before the C64 evidence, B = 4 … 64 equalled it on all 2361
-frames).
+help here; it converges to the bare conditional model's exact MAP path,
+which is worse than the greedy one, and the default cond-viterbi (which
+also reads each frame's C64) beats every beam.  e_pose / e_view TE %
+(SVMs/frame): dcs 21.1 ± 7.5 / 9.0 ± 2.6 (8.6); beam B = 1 21.1 ± 7.5 /
+9.0 ± 2.6 (8.6); B = 2 18.8 ± 1.2 / 7.1 ± 1.4 (14.5); B = 4 20.6 ± 0.4 /
+7.4 ± 1.2 (26.5); B = 8, 16 20.8 ± 0.6 / 7.4 ± 1.2 (50.5, 98.4); B = 64
+20.9 ± 0.6 / 7.4 ± 1.2 (386.1); the bare model's exact path (cond-viterbi,
+C64 start, c64_weight 0) 20.6 ± 0.4 / 7.4 ± 1.2 (386.6); the default
+cond-viterbi (HMM start, C64 evidence β = 0.5) 15.2 ± 1.3 / 5.9 ± 1.1
+(2515.3).  B = 1 equals dcs on all 2361 frames (and from the true start):
+beam starts from frame 1's lowest C64 loss, as DCS does.  Before that fix
+it started from the calibrated log-probability arg-max, which disagrees
+with the loss arg-min on 14.2 % of frames with the default bank's
+"coupling" calibration and did at frame 1 on seed 1 (P8V5 against P4V5 =
+the truth), so B = 1 differed from dcs on 117 frames there.  B = 64
+differs from the bare exact path on 8 of 2361 frames, all at the start of
+seed 1, where the two starts (loss ranking vs calibrated posterior)
+differ.
 
     python experiments/beam_width.py [--workers N] [--dask ADDRESS] [--quick]
 """
@@ -100,7 +94,7 @@ def task(seed: int, frames: int, widths=WIDTHS) -> list:
         paths[r["decoder"]] = decs[r["decoder"]].states
         out.append({"config": r["decoder"], "width": None, **{k: r.get(k) for k in KEEP}})
     (r,), decs, _ = decode_and_score(prepared, bank, ["cond-viterbi"],
-                                     {"cond-viterbi": {"start": "c64"}}, seed=int(seed))
+                                     {"cond-viterbi": {"start": "c64", "c64_weight": 0}}, seed=int(seed))
     paths["cv64"] = decs["cond-viterbi"].states
     out.append({"config": "cond-viterbi (C64 start)", "width": None,
                 **{k: r.get(k) for k in KEEP}})
