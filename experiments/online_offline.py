@@ -5,7 +5,8 @@ offline smoothers, and how many frames of look-ahead (latency) buy it back?
 
 Set-up: the standard bed (s2, circle r = 5 m, h = 10 m, 787 frames, 30 fps,
 seeds 0, 1, 2; default HOG bank, scored once and cached).  Online:
-``hmm-filter`` (latency 0), ``hmm-lag`` with L = 0, 2, 5, 10, 20, 40 frames
+``hmm-filter`` (latency 0), ``hmm-lag`` with L = 0, 2, 5, 10, 20, 40 frames,
+``pf-heading-lag`` (``pf-heading`` reported 20 frames late)
 (the state of frame t is decided when frame t + L arrives), ``pf`` (discrete
 particle filter) and ``pf-heading`` (continuous particle filter), and
 ``dcs`` (greedy, latency 0) as the paper's reference.  Offline (the whole
@@ -26,7 +27,9 @@ filter is 1.6 points *better* on e_view.  ``hmm-lag`` closes the e_pose gap
 by L = 10 frames (0.33 s: 14.3 ± 0.7 / 5.5 ± 1.0) and is identical to the
 smoother from L = 20 on; L = 2 (0.07 s) already gives 14.8 / 4.2.  The best
 decoder of all is online: ``pf-heading`` 8.0 ± 0.5 / 4.5 ± 1.2 at latency
-0; ``pf`` 15.5 / 4.0 and ``dcs`` 21.1 ± 7.5 / 9.0 ± 2.6.  The conditional
+0; ``pf`` 15.5 / 4.0 and ``dcs`` 21.1 ± 7.5 / 9.0 ± 2.6.  Twenty frames of
+look-ahead (0.67 s, measured latency 20) make it better still:
+``pf-heading-lag`` 6.2 ± 0.3 / 3.9 ± 0.3, the best of all.  The conditional
 model's smoother is now a true smoother: it reads each frame's C64
 (c64_weight 0.5), so its smoothed marginals are no longer the filtered ones
 and its measured look-ahead is the whole probe span (90 frames, as
@@ -66,6 +69,8 @@ def configurations(lags=LAGS):
     """``[(label, decoder, options)]``: every configuration the experiment runs."""
     out = [(d, d, {}) for d in ONLINE]
     out += [(f"hmm-lag L={int(L)}", "hmm-lag", {"lag": int(L)}) for L in lags]
+    # the continuous particle filter reported 20 frames late (fixed-lag smoothing)
+    out.append(("pf-heading-lag", "pf-heading-lag", {}))
     out += [(d, d, {}) for d in OFFLINE]
     # the conditional model's smoother with real look-ahead (unnormalised rows)
     out.append(("cond-smooth hybrid", "cond-smooth", {"combine": "hybrid",
@@ -81,6 +86,9 @@ def latency_frames(decoder: str, options: dict, n_frames: int) -> int:
     """
     if decoder == "hmm-lag":
         return min(int(options["lag"]), n_frames - 1)
+    if decoder == "pf-heading-lag":
+        from hmmgait.decode import registry
+        return min(int(options.get("lag", registry.config(decoder).lag)), n_frames - 1)
     if decoder in ONLINE or decoder == "c64":
         return 0
     if decoder in OFFLINE or decoder in ("cond-viterbi", "beam"):
@@ -140,7 +148,8 @@ def task(seed: int, frames: int, lags) -> list:
         wall = time.perf_counter() - t0
         lat = latency_frames(decoder, options, T)
         rows.append({"config": label, "decoder": decoder, "options": options,
-                     "mode": "online" if decoder in ONLINE or decoder == "hmm-lag" else "offline",
+                     "mode": ("online" if decoder in ONLINE or decoder in ("hmm-lag", "pf-heading-lag")
+                              else "offline"),
                      "seed": int(seed), "frames": T, "fps": fps,
                      "latency_frames": lat, "latency_s": lat / fps,
                      **{k: rec[k] for k in FIGURES},
