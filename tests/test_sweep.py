@@ -22,6 +22,12 @@ def tasks(n, log=None, **extra):
             for i in range(n)]
 
 
+def results_in(cache) -> list:
+    """The cache's result files (an interrupted atomic write leaves a hidden
+    ``.NAME.*.tmp.json`` beside them, which is not a result)."""
+    return [f for f in Path(cache).glob("*.json") if not f.name.startswith(".")]
+
+
 def executions(log) -> list[int]:
     return [int(s) for s in Path(log).read_text().split()] if Path(log).exists() else []
 
@@ -31,7 +37,7 @@ def test_results_in_task_order_and_cached(tmp_path):
     out = run_sweep(tasks(5, log), cache_dir=tmp_path / "c", progress=False)
     assert [r["sq"] for r in out] == [0, 1, 4, 9, 16]
     assert sorted(executions(log)) == [0, 1, 2, 3, 4]
-    files = sorted((tmp_path / "c").glob("*.json"))
+    files = sorted(results_in(tmp_path / "c"))
     assert len(files) == 5
     saved = json.loads(files[0].read_text())
     assert saved["task"]["fn"] == "sweep_toy:square" and "result" in saved
@@ -67,7 +73,7 @@ def test_a_failing_task_does_not_lose_the_others(tmp_path):
     ts[2] = Task("sweep_toy:square", {"x": 2, "log": str(log), "fail": True})
     with pytest.raises(SweepError, match=r"1 of 4 tasks failed.*told to fail"):
         run_sweep(ts, cache_dir=tmp_path / "c", progress=False)
-    assert len(list((tmp_path / "c").glob("*.json"))) == 3
+    assert len(results_in(tmp_path / "c")) == 3
     # fixed: only the failed one runs again
     ts[2] = Task("sweep_toy:square", {"x": 2, "log": str(log), "fail": False})
     before = len(executions(log))
@@ -85,12 +91,12 @@ def test_a_killed_sweep_resumes_without_redoing_finished_tasks(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", script])
     try:
         deadline = time.time() + 60
-        while len(list(cache.glob("*.json"))) < 3 and time.time() < deadline:
+        while len(results_in(cache)) < 3 and time.time() < deadline:
             time.sleep(0.05)
         os.kill(proc.pid, signal.SIGKILL)          # no clean-up: as a killed machine
     finally:
         proc.wait()
-    finished = {json.loads(f.read_text())["result"]["x"] for f in cache.glob("*.json")}
+    finished = {json.loads(f.read_text())["result"]["x"] for f in results_in(cache)}
     assert 3 <= len(finished) < 8, finished
     before = executions(log)
     out = run_sweep(tasks(8, log, sleep=0.4), cache_dir=cache, progress=False)
