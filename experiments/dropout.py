@@ -34,7 +34,9 @@ gracefully, DCS and hmm-viterbi do not.  Clean: dcs 18.0 / 8.1,
 hmm-smooth 14.7 / 6.1, pf-heading 8.1 / 5.3.  With 50 % of the frames
 dropped in 1–3 s bursts: dcs 60.5 / 18.4, c64 55.0 / 17.7, hmm-viterbi
 51.1 / 22.5, against hmm-smooth 23.8 / 18.5, hmm-filter 25.7 / 16.4,
-cond-smooth 31.6 / 18.2, pf 37.8 / 15.1 and pf-heading 17.3 / 19.6.  The
+cond-smooth 28.8 / 13.2 (it reads each frame's C64 since the
+decoder change; 31.6 / 18.2 before), pf 37.8 / 15.1 and pf-heading 17.3 /
+19.6.  The
 difference is what a decoder infers inside a burst: e_pose on the dropped
 frames is 88 % for dcs (it holds its last state) and 87 % for hmm-viterbi
 (the MAP path stays put where nothing is observed) but 34 % for
@@ -53,7 +55,9 @@ pf-heading 19.6 / 22.4; a trunk (30 %) dcs 45.7 / 25.6, hmm-smooth
 by C64 every 30 frames, helps against occluders (bar 45.2 / 33.3, tree
 36.8 / 19.6) but not against dropout (random 50 %: 40.1 / 10.2, worse
 than plain dcs; burst 50 %: 59.9 / 22.5).  One scenario seed only: the
-run re-renders and re-segments the frames (155–193 s per damage seed).
+run re-renders and re-segments the frames (155–193 s per damage seed on a
+busy machine; the re-run with the current decoders took 103 s with 2
+workers).
 """
 from __future__ import annotations
 
