@@ -122,3 +122,28 @@ def _json(o):
     if isinstance(o, np.ndarray):
         return o.tolist()
     raise TypeError(f"not JSON: {type(o).__name__}")
+
+
+def header_question(doc: str) -> str:
+    """The ``Question:`` paragraph of a script's header, as one line."""
+    return " ".join(doc.split("Question:", 1)[1].split("Set-up:")[0].split())
+
+
+def header_answer(doc: str) -> str:
+    """The ``Answer`` paragraph of a script's header (written from the run), one line."""
+    import re
+    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
+
+
+def command_line(name: str, argv=None) -> str:
+    """How the script was run: ``python experiments/<name>.py ARGS``."""
+    return f"python experiments/{name}.py " + " ".join(argv if argv is not None
+                                                       else sys.argv[1:])
+
+
+def run_tasks(tasks, args, name: str) -> list:
+    """``tasks`` through :func:`hmmgait.sweep.run_sweep` with the script's
+    ``--workers`` / ``--dask`` / ``--no-progress``; results in task order."""
+    from hmmgait.sweep import run_sweep
+    return run_sweep(tasks, workers=args.workers, dask=args.dask,
+                     progress=not args.no_progress, desc=name)

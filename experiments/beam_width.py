@@ -205,7 +205,7 @@ def answer_text(rows, n_frames_total) -> str:
 
 
 def main(argv=None) -> int:
-    from hmmgait.sweep.runner import Task, run_sweep
+    from hmmgait.sweep.runner import Task
 
     args = C.parser(__doc__).parse_args(argv)
     bed = C.bed_args(args)
@@ -214,8 +214,7 @@ def main(argv=None) -> int:
     tasks = [Task(f"experiments.{NAME}:task",
                   {"seed": s, "frames": bed["frames"], "widths": list(widths)},
                   label=f"seed {s}") for s in bed["seeds"]]
-    results = run_sweep(tasks, workers=args.workers, dask=args.dask,
-                        progress=not args.no_progress, desc=NAME)
+    results = C.run_tasks(tasks, args, NAME)
     rows = summarise(results)
     seconds = time.perf_counter() - t0
     answer = answer_text(rows, bed["frames"] * len(bed["seeds"]))
@@ -232,8 +231,7 @@ def main(argv=None) -> int:
                  "SVMs/frame", "seconds", "frames ≠ dcs", "frames ≠ cond-viterbi (C64 start)"],
         figure=figure(rows),
         extra={"seconds": seconds, "records": results,
-               "command": "python experiments/beam_width.py "
-                          + " ".join(argv if argv is not None else sys.argv[1:])})
+               "command": C.command_line(NAME, argv)})
     print(answer)
     print(f"[{NAME}] {len(tasks)} tasks in {seconds:.0f} s → {', '.join(map(str, paths.values()))}")
     return 0

@@ -72,7 +72,10 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from experiments._common import BED, bed_args, mean_spread, parser, write_outputs  # noqa: E402
+from experiments._common import (  # noqa: E402
+    BED, bed_args, command_line, header_answer,
+    header_question, mean_spread, parser, run_tasks,
+    write_outputs)
 from hmmgait.evaluation import metrics                                    # noqa: E402
 from hmmgait.decode import registry                                       # noqa: E402
 from hmmgait.decode.scores import precompute_scores                       # noqa: E402
@@ -348,14 +351,9 @@ def answer_text(by, conds, decs) -> str:
     return "e_pose/e_view TE % over every frame: " + "; ".join(parts) + "."
 
 
-def header_answer(doc: str) -> str:
-    """The ``Answer`` paragraph of the module header (written from the run), one line."""
-    import re
-    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
-
 
 def main(argv=None) -> int:
-    from hmmgait.sweep import Task, run_sweep
+    from hmmgait.sweep import Task
 
     p = parser(__doc__)
     p.set_defaults(seeds="0")
@@ -386,16 +384,14 @@ def main(argv=None) -> int:
                                                "conditions": [list(c) for c in conditions]},
                   label=f"seed {s} damage {ds}")
              for s in bed["seeds"] for ds in dseeds]
-    out = [r for rs in run_sweep(tasks, workers=args.workers, dask=args.dask,
-                                 progress=not args.no_progress, desc=NAME) for r in rs]
+    out = [r for rs in run_tasks(tasks, args, NAME) for r in rs]
     timing = [r for r in out if r["condition"] == "_timing"]
     records = [r for r in out if r["condition"] != "_timing"]
     meta = {"scenario": BED[0], "height": BED[1], "seeds": bed["seeds"],
             "damage_seeds": dseeds, "frames": bed["frames"], "bank": "default bank",
             "task_seconds": [t["seconds"] for t in timing],
             "seconds": time.perf_counter() - t0,
-            "command": "python experiments/dropout.py "
-                       + " ".join(argv if argv is not None else sys.argv[1:])}
+            "command": command_line(NAME, argv)}
     return write_all(args.out, NAME + ("-quick" if args.quick else ""), records, meta)
 
 
@@ -426,7 +422,7 @@ def write_all(out_dir, name, records, meta) -> int:
              "was back on track within 30 frames; *median*: frames to get there.")
     paths = write_outputs(
         out_dir, name,
-        question=" ".join(__doc__.split("Question:", 1)[1].split("Set-up:")[0].split()),
+        question=header_question(__doc__),
         setup=setup,
         answer=header_answer(__doc__) + " Measured: " + measured,
         rows=table_rows(by, conds, decs),

@@ -60,7 +60,10 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from experiments._common import bed_args, mean_spread, parser, write_outputs  # noqa: E402
+from experiments._common import (  # noqa: E402
+    bed_args, command_line, header_answer,
+    header_question, mean_spread, parser, run_tasks,
+    write_outputs)
 
 NAME = "features"
 #: scenario → (height m, frames) as the paper's Table 2
@@ -163,14 +166,9 @@ def answer_text(agg, timing) -> str:
             + f". CNN bank {timing['cnn_bank']} in {timing['cnn_bank_seconds']:.0f} s.")
 
 
-def header_answer(doc: str) -> str:
-    """The ``Answer`` paragraph of the module header (written from the run), one line."""
-    import re
-    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
-
 
 def main(argv=None) -> int:
-    from hmmgait.sweep import Task, run_sweep
+    from hmmgait.sweep import Task
 
     p = parser(__doc__)
     p.add_argument("--scenarios", default=",".join(SCENARIOS),
@@ -195,8 +193,7 @@ def main(argv=None) -> int:
                    "features": f, "seed": seed},
                   label=f"{s} {f} seed {seed}")
              for s in names for f in FEATURES for seed in bed["seeds"]]
-    rows = [r for rs in run_sweep(tasks, workers=args.workers, dask=args.dask,
-                                  progress=not args.no_progress, desc=NAME) for r in rs]
+    rows = [r for rs in run_tasks(tasks, args, NAME) for r in rs]
     agg = aggregate(rows)
     measured = answer_text(agg, timing)
     seconds = time.perf_counter() - t0
@@ -207,7 +204,7 @@ def main(argv=None) -> int:
                "learners evaluated per frame; scenario s = render + score (or cache load) "
                "per scenario.")
     write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=" ".join(__doc__.split("Question:", 1)[1].split("Set-up:")[0].split()),
+                  question=header_question(__doc__),
                   setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
                   rows=agg,
                   columns=["scenario", "decoder", "features", "e_pose_te", "e_pose_no_te",
@@ -216,8 +213,7 @@ def main(argv=None) -> int:
                            "e_view TE", "e_view no TE", "SVMs/frame", "scenario s"],
                   figure=figure(agg),
                   extra={**timing, "per_seed": rows, "seconds": seconds,
-                         "command": "python experiments/features.py "
-                                    + " ".join(argv if argv is not None else sys.argv[1:])})
+                         "command": command_line(NAME, argv)})
     print(measured)
     print(f"[{NAME}] {seconds:.0f} s")
     return 0

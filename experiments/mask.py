@@ -240,12 +240,12 @@ def answer_text(rows) -> str:
         tail = (f" The dense leak-0 construction differs from cond-viterbi on "
                 f"{chk[0]['differs_from_cond_viterbi']} frames (all seeds).")
     t = rows[0]["truth_off_graph"]["mean"]
-    return (f"e_pose/e_view TE % (decoded moves off the graph). " + ". ".join(parts)
+    return ("e_pose/e_view TE % (decoded moves off the graph). " + ". ".join(parts)
             + f". The true paths leave the graph on {t:.2f} % of moves." + tail)
 
 
 def main(argv=None) -> int:
-    from hmmgait.sweep.runner import Task, run_sweep
+    from hmmgait.sweep.runner import Task
 
     args = C.parser(__doc__).parse_args(argv)
     bed = C.bed_args(args)
@@ -254,8 +254,7 @@ def main(argv=None) -> int:
     tasks = [Task(f"experiments.{NAME}:task",
                   {"seed": s, "frames": bed["frames"], "leaks": list(leaks)},
                   label=f"seed {s}") for s in bed["seeds"]]
-    results = run_sweep(tasks, workers=args.workers, dask=args.dask,
-                        progress=not args.no_progress, desc=NAME)
+    results = C.run_tasks(tasks, args, NAME)
     rows = summarise(results)
     seconds = time.perf_counter() - t0
     answer = answer_text(rows)
@@ -272,8 +271,7 @@ def main(argv=None) -> int:
                  "off-graph moves (%)"],
         figure=figure(rows),
         extra={"seconds": seconds, "records": results,
-               "command": "python experiments/mask.py "
-                          + " ".join(argv if argv is not None else sys.argv[1:])})
+               "command": C.command_line(NAME, argv)})
     print(answer)
     print(f"[{NAME}] {len(tasks)} tasks in {seconds:.0f} s → {', '.join(map(str, paths.values()))}")
     return 0

@@ -252,7 +252,7 @@ def answer_text(rows) -> str:
 
 
 def main(argv=None) -> int:
-    from hmmgait.sweep.runner import Task, run_sweep
+    from hmmgait.sweep.runner import Task
 
     args = C.parser(__doc__).parse_args(argv)
     bed = C.bed_args(args)
@@ -262,8 +262,7 @@ def main(argv=None) -> int:
                   {"seed": s, "frames": bed["frames"], "kind": kind, "level": float(lv),
                    "decoders": list(DECODERS)}, label=f"{kind} {lv:g} seed {s}")
              for kind, lvs in levels.items() for lv in lvs for s in bed["seeds"]]
-    results = run_sweep(tasks, workers=args.workers, dask=args.dask,
-                        progress=not args.no_progress, desc=NAME)
+    results = C.run_tasks(tasks, args, NAME)
     rows = summarise(results)
     seconds = time.perf_counter() - t0
     answer = answer_text(rows)
@@ -279,9 +278,7 @@ def main(argv=None) -> int:
                                      "e_pose no TE", "e_view no TE", "SVMs/frame"],
                             figure=figure(rows),
                             extra={"seconds": seconds, "records": results,
-                                   "command": "python experiments/noise.py "
-                                              + " ".join(argv if argv is not None
-                                                         else sys.argv[1:])})
+                                   "command": C.command_line(NAME, argv)})
     print(answer)
     print(f"[{NAME}] {len(tasks)} tasks in {seconds:.0f} s → {', '.join(map(str, paths.values()))}")
     return 0

@@ -54,7 +54,10 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from experiments._common import BED, bed_args, mean_spread, parser, write_outputs  # noqa: E402
+from experiments._common import (  # noqa: E402
+    BED, bed_args, command_line, header_answer,
+    header_question, mean_spread, parser, run_tasks,
+    write_outputs)
 
 NAME = "online_offline"
 LAGS = (0, 2, 5, 10, 20, 40)
@@ -254,14 +257,9 @@ def answer_text(agg) -> str:
               f"dcs {f('dcs', 'e_pose_te'):.1f} / {f('dcs', 'e_view_te'):.1f}.")
 
 
-def header_answer(doc: str) -> str:
-    """The ``Answer`` paragraph of the module header (written from the run), one line."""
-    import re
-    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
-
 
 def main(argv=None) -> int:
-    from hmmgait.sweep import Task, run_sweep
+    from hmmgait.sweep import Task
 
     args = parser(__doc__).parse_args(argv)
     bed = bed_args(args)
@@ -269,8 +267,7 @@ def main(argv=None) -> int:
     tasks = [Task(f"experiments.{NAME}:task", {"seed": s, "frames": bed["frames"],
                                                "lags": list(LAGS)}, label=f"seed {s}")
              for s in bed["seeds"]]
-    rows = [r for rs in run_sweep(tasks, workers=args.workers, dask=args.dask,
-                                  progress=not args.no_progress, desc=NAME) for r in rs]
+    rows = [r for rs in run_tasks(tasks, args, NAME) for r in rs]
     agg = aggregate(rows)
     make = random_source(T=120, seed=0)
     probes = (30, 60, 90)
@@ -285,7 +282,7 @@ def main(argv=None) -> int:
              f"seeds {bed['seeds']}, default HOG bank; figures in % (mean ± sd over seeds). "
              f"Offline latency = frames − 1. {measured_note}.")
     write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=" ".join(__doc__.split("Question:", 1)[1].split("Set-up:")[0].split()),
+                  question=header_question(__doc__),
                   setup=setup,
                   answer=header_answer(__doc__) + " Measured: " + measured_answer,
                   rows=agg,
@@ -297,8 +294,7 @@ def main(argv=None) -> int:
                            "e_view TE", "e_view no TE", "ms/frame"],
                   figure=figure(agg),
                   extra={"per_seed": rows, "seconds": seconds,
-                         "command": "python experiments/online_offline.py "
-                                    + " ".join(argv if argv is not None else sys.argv[1:])})
+                         "command": command_line(NAME, argv)})
     print(measured_answer)
     print(f"[{NAME}] {seconds:.0f} s")
     return 0

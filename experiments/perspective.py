@@ -44,13 +44,15 @@ from pathlib import Path
 import sys
 import time
 
-import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from experiments._common import bed_args, mean_spread, parser, write_outputs  # noqa: E402
+from experiments._common import (  # noqa: E402
+    bed_args, command_line, header_answer,
+    header_question, mean_spread, parser, run_tasks,
+    write_outputs)
 
 NAME = "perspective"
 SCENARIO = "s2"
@@ -160,14 +162,9 @@ def answer_text(agg) -> str:
     return ("e_pose/e_view TE % off → on: " + "; ".join(parts) + ".")
 
 
-def header_answer(doc: str) -> str:
-    """The ``Answer`` paragraph of the module header (written from the run), one line."""
-    import re
-    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
-
 
 def main(argv=None) -> int:
-    from hmmgait.sweep import Task, run_sweep
+    from hmmgait.sweep import Task
 
     p = parser(__doc__)
     args = p.parse_args(argv)
@@ -180,8 +177,7 @@ def main(argv=None) -> int:
                                                "seed": s},
                   label=f"h{h:g} {persp} seed {s}")
              for h, n, persp in grid(heights, cap) for s in bed["seeds"]]
-    rows = [r for rs in run_sweep(tasks, workers=args.workers, dask=args.dask,
-                                  progress=not args.no_progress, desc=NAME) for r in rs]
+    rows = [r for rs in run_tasks(tasks, args, NAME) for r in rs]
     agg = aggregate(rows)
     measured = answer_text(agg)
     seconds = time.perf_counter() - t0
@@ -192,7 +188,7 @@ def main(argv=None) -> int:
                "above 10 m; e_* in %, mean ± sd over seeds; traj. error = RMS distance / path "
                "length after similarity alignment, in %.")
     write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=" ".join(__doc__.split("Question:", 1)[1].split("Set-up:")[0].split()),
+                  question=header_question(__doc__),
                   setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
                   rows=agg,
                   columns=["height", "perspective", "decoder", "frames", "e_pose_te",
@@ -201,8 +197,7 @@ def main(argv=None) -> int:
                            "e_pose no TE", "e_view TE", "e_view no TE", "traj. error %"],
                   figure=figure(agg),
                   extra={"gains": gains(agg), "per_seed": rows, "seconds": seconds,
-                         "command": "python experiments/perspective.py "
-                                    + " ".join(argv if argv is not None else sys.argv[1:])})
+                         "command": command_line(NAME, argv)})
     print(measured)
     print(f"[{NAME}] {seconds:.0f} s")
     return 0

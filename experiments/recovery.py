@@ -53,7 +53,10 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from experiments._common import BED, bed_args, mean_spread, parser, write_outputs  # noqa: E402
+from experiments._common import (  # noqa: E402
+    BED, bed_args, command_line, header_answer,
+    header_question, mean_spread, parser, run_tasks,
+    write_outputs)
 
 NAME = "recovery"
 STARTS = ("own", "true", "opposite view", "half cycle", "both")
@@ -199,14 +202,9 @@ def answer_text(agg) -> str:
     return "Frames to recover (mean over seeds): " + "; ".join(parts) + "."
 
 
-def header_answer(doc: str) -> str:
-    """The ``Answer`` paragraph of the module header (written from the run), one line."""
-    import re
-    return " ".join(re.split(r"\nAnswer\b[^:]*:", doc, maxsplit=1)[1].split())
-
 
 def main(argv=None) -> int:
-    from hmmgait.sweep import Task, run_sweep
+    from hmmgait.sweep import Task
 
     args = parser(__doc__).parse_args(argv)
     bed = bed_args(args)
@@ -214,8 +212,7 @@ def main(argv=None) -> int:
     tasks = [Task(f"experiments.{NAME}:task", {"seed": s, "frames": bed["frames"],
                                                "starts": list(STARTS)}, label=f"seed {s}")
              for s in bed["seeds"]]
-    rows = [r for rs in run_sweep(tasks, workers=args.workers, dask=args.dask,
-                                  progress=not args.no_progress, desc=NAME) for r in rs]
+    rows = [r for rs in run_tasks(tasks, args, NAME) for r in rs]
     agg = aggregate(rows)
     measured = answer_text(agg)
     seconds = time.perf_counter() - t0
@@ -223,7 +220,7 @@ def main(argv=None) -> int:
              f"HOG bank; e_* in % (TE), mean ± sd over seeds; recovery in frames (mean ± sd "
              f"over the seeds that recovered; 'never' counts the others).")
     write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=" ".join(__doc__.split("Question:", 1)[1].split("Set-up:")[0].split()),
+                  question=header_question(__doc__),
                   setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
                   rows=agg,
                   columns=["decoder", "start", "recovery", "never", "first_e_pose_te",
@@ -233,8 +230,7 @@ def main(argv=None) -> int:
                            f"e_view {HEAD + 1}–"],
                   figure=figure(agg),
                   extra={"per_seed": rows, "seconds": seconds,
-                         "command": "python experiments/recovery.py "
-                                    + " ".join(argv if argv is not None else sys.argv[1:])})
+                         "command": command_line(NAME, argv)})
     print(measured)
     print(f"[{NAME}] {seconds:.0f} s")
     return 0

@@ -157,7 +157,7 @@ def answer_text(rows) -> str:
 
 
 def main(argv=None) -> int:
-    from hmmgait.sweep.runner import Task, run_sweep
+    from hmmgait.sweep.runner import Task
 
     args = C.parser(__doc__).parse_args(argv)
     bed = C.bed_args(args)
@@ -167,8 +167,7 @@ def main(argv=None) -> int:
                   {"seed": s, "frames": bed["frames"], "start": st,
                    "reinit": [[a, b] for a, b in reinit], "reference": list(REFERENCE)},
                   label=f"{st} seed {s}") for st in STARTS for s in bed["seeds"]]
-    results = run_sweep(tasks, workers=args.workers, dask=args.dask,
-                        progress=not args.no_progress, desc=NAME)
+    results = C.run_tasks(tasks, args, NAME)
     rows = summarise(results)
     seconds = time.perf_counter() - t0
     answer = answer_text(rows)
@@ -186,8 +185,7 @@ def main(argv=None) -> int:
                  "recovery (frames)", "never on track", "SVMs/frame", "C64 calls"],
         figure=figure(rows),
         extra={"seconds": seconds, "records": results,
-               "command": "python experiments/reinit.py "
-                          + " ".join(argv if argv is not None else sys.argv[1:])})
+               "command": C.command_line(NAME, argv)})
     print(answer)
     print(f"[{NAME}] {len(tasks)} tasks in {seconds:.0f} s → {', '.join(map(str, paths.values()))}")
     return 0

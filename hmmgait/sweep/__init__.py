@@ -6,3 +6,5 @@ caches scored scenarios so that sweeps over decoder settings score once;
 :mod:`~hmmgait.sweep.tasks` holds the standard task functions.
 """
 from hmmgait.sweep.runner import SweepError, Task, run_sweep, task_key  # noqa: F401
+
+__all__ = ["SweepError", "Task", "run_sweep", "task_key"]

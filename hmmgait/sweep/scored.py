@@ -155,7 +155,9 @@ def _build(stem: Path, scenario, height, seed, frames, perspective, features, mo
     else:                                 # CNN crops in memory, then one scoring pass
         prep = prepare_scenario(scenario, height=height, seed=seed, frames=frames,
                                 perspective=perspective, features=extractor, progress=progress)
-        scored = _scored_from_features(prep.feature_set, bank)
+        from hmmgait.run.streaming import scored_from_feature_set
+        scored = scored_from_feature_set(prep.feature_set, bank)
+        scored.info["features"] = "cnn"
     save_scores(stem.with_suffix(".npz"), scored, bank_id=bank_fingerprint(bank))
     with atomic_path(f"{stem}-truth.npz") as tmp:
         np.savez(tmp, **{k: np.asarray(v) for k, v in prep.labels.items()})
@@ -163,19 +165,3 @@ def _build(stem: Path, scenario, height, seed, frames, perspective, features, mo
     write_text(stem.with_suffix(".json"), json.dumps(
         {"camera": {k: _jsonable(v) for k, v in prep.camera.items()},
          "info": json.loads(json.dumps(prep.info, default=_jsonable))}))
-
-
-def _scored_from_features(fs, bank):
-    from hmmgait.decode.scores import precompute_scores
-    from hmmgait.run.streaming import ScoreArrays, ScoredVideo
-
-    s = precompute_scores(bank, fs.features, fs.missing)
-    arrays = ScoreArrays(c4_loss=s._c4_loss, c4_log_proba=s._c4_lp,
-                         c64_loss=getattr(s, "_c64_loss", None),
-                         c64_log_proba=getattr(s, "_c64_lp", None),
-                         class_log_prior=np.asarray(bank.class_log_prior_, float),
-                         missing=np.asarray(fs.missing, bool), c4_learners=max(bank.c4_n_learners(k) for k in range(bank.state_space.n_states)),
-                         c64_learners=bank.c64_n_learners if bank.has_c64 else None)
-    return ScoredVideo(arrays=arrays, frame_numbers=np.asarray(fs.frame_numbers),
-                       reasons=list(fs.reasons), bboxes=list(fs.bboxes), fps=fs.fps,
-                       info={"features": "cnn"})

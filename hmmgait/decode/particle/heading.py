@@ -239,23 +239,22 @@ def heading_filter(log_evidence, observed=None, config: "HeadingFilter | None" =
     ess = np.zeros(T)
     resampled = np.zeros(T, dtype=bool)
     log_lik = 0.0
-    two_pi = 2 * np.pi
     cyc = 0.0
     lag = min(cfg.lag, max(T - 1, 0))
     B = lag + 1
     if lag > 0:
         # ring buffers over the last lag + 1 frames (memory flat in T): the
-        # particles after each frame's update and the resampling's ancestor
-        # map (particle j of frame u + 1 descends from particle anc[u][j] of u)
+        # particles after each frame's update, and for each buffered frame r
+        # the ancestor map of the current cloud (particle j now descends from
+        # particle anc[r % B][j] of frame r), composed once per resampling
+        # instead of traced back through every frame for every report
         h_phase, h_heading, h_cadence = np.zeros((B, N)), np.zeros((B, N)), np.zeros((B, N))
         anc = np.tile(np.arange(N), (B, 1))
 
-    def report_lagged(r, t, w):
-        # frame r from the particles of frame t ≥ r, weighted as at t and
-        # traced back to their ancestors at r
-        a = np.arange(N)
-        for u in range(t - 1, r - 1, -1):
-            a = anc[u % B][a]
+    def report_lagged(r, w):
+        # frame r from the current particles, weighted as now and traced back
+        # to their ancestors at r
+        a = anc[r % B]
         return _report(r, w, h_phase[r % B][a], h_heading[r % B][a], h_cadence[r % B][a],
                        cyc, out_phase, out_cycles, out_heading, out_cadence, n_p, n_v, S)
     # resampling draws from its own stream, derived from the seed
@@ -307,7 +306,7 @@ def heading_filter(log_evidence, observed=None, config: "HeadingFilter | None" =
             h_phase[t % B], h_heading[t % B], h_cadence[t % B] = phase, heading, cadence
             anc[t % B] = np.arange(N)
             if t >= lag:
-                marginals[t - lag], cyc = report_lagged(t - lag, t, w)
+                marginals[t - lag], cyc = report_lagged(t - lag, w)
         else:
             marginals[t], cyc = _report(t, w, phase, heading, cadence, cyc, out_phase,
                                         out_cycles, out_heading, out_cadence, n_p, n_v, S)
@@ -318,14 +317,14 @@ def heading_filter(log_evidence, observed=None, config: "HeadingFilter | None" =
             log_w = np.full(N, -np.log(N))
             resampled[t] = True
             if lag > 0:
-                anc[t % B] = idx
+                anc = anc[:, idx]
     if lag > 0:
         # fixed-lag smoothing: each frame was reported from the particles
         # `lag` frames later (what the filter believes about it once it has
         # seen them: no lag behind a turn or a cadence change); the last
         # frames from the final particles
         for r in range(T - lag, T):
-            marginals[r], cyc = report_lagged(r, T - 1, w)
+            marginals[r], cyc = report_lagged(r, w)
 
     poses0 = np.rint(out_cycles * n_p).astype(np.int64) % n_p
     target_views = heading_bin(out_heading, n_v)
