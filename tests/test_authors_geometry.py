@@ -170,3 +170,16 @@ def test_on_the_authors_frames():
     # our smoothers, in DESIGN.md's convention, read the real walker's view
     for name in ("hmm-smooth", "pf-heading-lag"):
         assert rows[name]["view_same_geometry_los_unambiguous"] >= 0.85, rows[name]
+
+
+def test_without_the_reference_data_it_says_so_and_writes_no_figure(tmp_path, monkeypatch, capsys):
+    import json
+    empty = tmp_path / "reference"
+    empty.mkdir()
+    monkeypatch.setenv("HMMGAIT_REFERENCE", str(empty))
+    fig = tmp_path / "fig.png"
+    assert G.main(["--out", str(tmp_path / "out"), "--figure", str(fig)]) == 0
+    doc = json.loads((tmp_path / "out" / "authors_geometry.json").read_text())
+    assert doc["present"] is False and "absent" in doc["reason"]
+    assert "absent" in capsys.readouterr().out
+    assert not fig.exists()
