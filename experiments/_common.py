@@ -141,6 +141,27 @@ def command_line(name: str, argv=None) -> str:
                                                        else sys.argv[1:])
 
 
+def bed_text(bed: dict) -> str:
+    """The standard bed in a set-up line: ``s2 h10 m, 787 frames, seeds 0,1,2``."""
+    return (f"{BED[0]} h{BED[1]:g} m, {bed['frames']} frames, seeds "
+            f"{','.join(map(str, bed['seeds']))}")
+
+
+def finish(out, name: str, argv, seconds: float, *, question: str, setup: str, answer: str,
+           rows, columns, headers=None, figure=None, extra: dict | None = None,
+           printed: str | None = None) -> dict:
+    """The end of every script: :func:`write_outputs` with the run's ``seconds`` and
+    command line in the JSON, then the measured answer (``printed``, default
+    ``answer``) and where the outputs went on stdout.  Returns the paths."""
+    paths = write_outputs(out, name, question=question, setup=setup, answer=answer, rows=rows,
+                          columns=columns, headers=headers, figure=figure,
+                          extra={**(extra or {}), "seconds": seconds,
+                                 "command": command_line(name.removesuffix("-quick"), argv)})
+    print(answer if printed is None else printed)
+    print(f"[{name}] {seconds:.0f} s → {', '.join(map(str, paths.values()))}")
+    return paths
+
+
 def run_tasks(tasks, args, name: str) -> list:
     """``tasks`` through :func:`hmmgait.sweep.run_sweep` with the script's
     ``--workers`` / ``--dask`` / ``--no-progress``; results in task order."""

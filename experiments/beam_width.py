@@ -218,22 +218,19 @@ def main(argv=None) -> int:
     rows = summarise(results)
     seconds = time.perf_counter() - t0
     answer = answer_text(rows, bed["frames"] * len(bed["seeds"]))
-    setup = (f"{C.BED[0]} h{C.BED[1]:g} m, {bed['frames']} frames, seeds "
-             f"{','.join(map(str, bed['seeds']))}; beam widths {list(widths)} from frame 1's "
+    setup = (C.bed_text(bed) + f"; beam widths {list(widths)} from frame 1's "
              "C64; dcs q=1; cond-viterbi from the C64 start and from its default start. "
              "e_* in %, mean ± sd over seeds; differing frames summed over seeds.")
-    paths = C.write_outputs(
-        args.out, NAME, question=__doc__.splitlines()[0], setup=setup, answer=answer,
+    C.finish(
+        args.out, NAME, argv, seconds, question=__doc__.splitlines()[0], setup=setup,
+        answer=answer,
         rows=rows, columns=["config", "e_pose_te", "e_view_te", "e_pose_no_te", "e_view_no_te",
                             "binary_evaluations_per_frame", "kernel_seconds",
                             "differs_from_dcs", "differs_from_cond_viterbi_c64"],
         headers=["decoder", "e_pose TE", "e_view TE", "e_pose no TE", "e_view no TE",
                  "SVMs/frame", "seconds", "frames ≠ dcs", "frames ≠ cond-viterbi (C64 start)"],
         figure=figure(rows),
-        extra={"seconds": seconds, "records": results,
-               "command": C.command_line(NAME, argv)})
-    print(answer)
-    print(f"[{NAME}] {len(tasks)} tasks in {seconds:.0f} s → {', '.join(map(str, paths.values()))}")
+        extra={"records": results})
     return 0
 
 

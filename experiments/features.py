@@ -61,9 +61,9 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from experiments._common import (  # noqa: E402
-    bed_args, command_line, header_answer,
+    bed_args, header_answer,
     header_question, mean_spread, parser, run_tasks,
-    write_outputs)
+    finish)
 
 NAME = "features"
 #: scenario → (height m, frames) as the paper's Table 2
@@ -203,19 +203,16 @@ def main(argv=None) -> int:
                "banks, perspective off; e_* in %, mean ± sd over seeds; SVMs/frame = binary "
                "learners evaluated per frame; scenario s = render + score (or cache load) "
                "per scenario.")
-    write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=header_question(__doc__),
-                  setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
-                  rows=agg,
-                  columns=["scenario", "decoder", "features", "e_pose_te", "e_pose_no_te",
-                           "e_view_te", "e_view_no_te", "svm_per_frame", "scenario_seconds"],
-                  headers=["scenario", "decoder", "features", "e_pose TE", "e_pose no TE",
-                           "e_view TE", "e_view no TE", "SVMs/frame", "scenario s"],
-                  figure=figure(agg),
-                  extra={**timing, "per_seed": rows, "seconds": seconds,
-                         "command": command_line(NAME, argv)})
-    print(measured)
-    print(f"[{NAME}] {seconds:.0f} s")
+    finish(args.out, NAME + ("-quick" if args.quick else ""), argv, seconds,
+           question=header_question(__doc__),
+           setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
+           rows=agg,
+           columns=["scenario", "decoder", "features", "e_pose_te", "e_pose_no_te",
+                    "e_view_te", "e_view_no_te", "svm_per_frame", "scenario_seconds"],
+           headers=["scenario", "decoder", "features", "e_pose TE", "e_pose no TE",
+                    "e_view TE", "e_view no TE", "SVMs/frame", "scenario s"],
+           figure=figure(agg),
+           extra={**timing, "per_seed": rows}, printed=measured)
     return 0
 
 

@@ -258,22 +258,19 @@ def main(argv=None) -> int:
     rows = summarise(results)
     seconds = time.perf_counter() - t0
     answer = answer_text(rows)
-    setup = (f"{C.BED[0]} h{C.BED[1]:g} m, {bed['frames']} frames, seeds "
-             f"{','.join(map(str, bed['seeds']))}; leaks {[leak_label(v) for v in leaks]} for "
+    setup = (C.bed_text(bed) + f"; leaks {[leak_label(v) for v in leaks]} for "
              f"{', '.join(HMM_DECODERS)} (library leak option) and cond-viterbi (leaky "
              "conditional model built in this script). e_* in %, mean ± sd over seeds; "
              "off_graph: % of decoded moves that are not graph moves.")
-    paths = C.write_outputs(
-        args.out, NAME, question=__doc__.splitlines()[0], setup=setup, answer=answer,
+    C.finish(
+        args.out, NAME, argv, seconds, question=__doc__.splitlines()[0], setup=setup,
+        answer=answer,
         rows=rows, columns=["decoder", "mask", "e_pose_te", "e_view_te", "e_pose_no_te",
                             "e_view_no_te", "off_graph_text"],
         headers=["decoder", "mask", "e_pose TE", "e_view TE", "e_pose no TE", "e_view no TE",
                  "off-graph moves (%)"],
         figure=figure(rows),
-        extra={"seconds": seconds, "records": results,
-               "command": C.command_line(NAME, argv)})
-    print(answer)
-    print(f"[{NAME}] {len(tasks)} tasks in {seconds:.0f} s → {', '.join(map(str, paths.values()))}")
+        extra={"records": results})
     return 0
 
 

@@ -266,21 +266,17 @@ def main(argv=None) -> int:
     rows = summarise(results)
     seconds = time.perf_counter() - t0
     answer = answer_text(rows)
-    setup = (f"{C.BED[0]} h{C.BED[1]:g} m, {bed['frames']} frames, seeds "
-             f"{','.join(map(str, bed['seeds']))}; noise kinds {dict(levels)}; decoders "
+    setup = (C.bed_text(bed) + f"; noise kinds {dict(levels)}; decoders "
              f"{', '.join(DECODERS)} (defaults). e_* in %, mean ± sd over seeds.")
-    paths = C.write_outputs(args.out, NAME, question=__doc__.splitlines()[0], setup=setup,
-                            answer=answer, rows=rows,
-                            columns=["kind", "level", "decoder", "e_pose_te", "e_view_te",
-                                     "e_pose_no_te", "e_view_no_te",
-                                     "binary_evaluations_per_frame"],
-                            headers=["noise", "level", "decoder", "e_pose TE", "e_view TE",
-                                     "e_pose no TE", "e_view no TE", "SVMs/frame"],
-                            figure=figure(rows),
-                            extra={"seconds": seconds, "records": results,
-                                   "command": C.command_line(NAME, argv)})
-    print(answer)
-    print(f"[{NAME}] {len(tasks)} tasks in {seconds:.0f} s → {', '.join(map(str, paths.values()))}")
+    C.finish(
+        args.out, NAME, argv, seconds, question=__doc__.splitlines()[0], setup=setup,
+        answer=answer, rows=rows,
+        columns=["kind", "level", "decoder", "e_pose_te", "e_view_te", "e_pose_no_te",
+                 "e_view_no_te", "binary_evaluations_per_frame"],
+        headers=["noise", "level", "decoder", "e_pose TE", "e_view TE", "e_pose no TE",
+                 "e_view no TE", "SVMs/frame"],
+        figure=figure(rows),
+        extra={"records": results})
     return 0
 
 

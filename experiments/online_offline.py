@@ -55,9 +55,9 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from experiments._common import (  # noqa: E402
-    BED, bed_args, command_line, header_answer,
+    BED, bed_args, header_answer,
     header_question, mean_spread, parser, run_tasks,
-    write_outputs)
+    finish)
 
 NAME = "online_offline"
 LAGS = (0, 2, 5, 10, 20, 40)
@@ -281,22 +281,19 @@ def main(argv=None) -> int:
     setup = (f"{BED[0]} h = {BED[1]:g} m, {bed['frames']} frames at {agg[0]['fps']:g} fps, "
              f"seeds {bed['seeds']}, default HOG bank; figures in % (mean ± sd over seeds). "
              f"Offline latency = frames − 1. {measured_note}.")
-    write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=header_question(__doc__),
-                  setup=setup,
-                  answer=header_answer(__doc__) + " Measured: " + measured_answer,
-                  rows=agg,
-                  columns=["config", "mode", "latency_frames", "latency_s",
-                           "measured_latency_frames_random_source", "e_pose_te", "e_pose_no_te",
-                           "e_view_te", "e_view_no_te", "kernel_ms_per_frame"],
-                  headers=["configuration", "mode", "latency (frames)", "latency (s)",
-                           "measured latency (random source)", "e_pose TE", "e_pose no TE",
-                           "e_view TE", "e_view no TE", "ms/frame"],
-                  figure=figure(agg),
-                  extra={"per_seed": rows, "seconds": seconds,
-                         "command": command_line(NAME, argv)})
-    print(measured_answer)
-    print(f"[{NAME}] {seconds:.0f} s")
+    finish(args.out, NAME + ("-quick" if args.quick else ""), argv, seconds,
+           question=header_question(__doc__),
+           setup=setup,
+           answer=header_answer(__doc__) + " Measured: " + measured_answer,
+           rows=agg,
+           columns=["config", "mode", "latency_frames", "latency_s",
+                    "measured_latency_frames_random_source", "e_pose_te", "e_pose_no_te",
+                    "e_view_te", "e_view_no_te", "kernel_ms_per_frame"],
+           headers=["configuration", "mode", "latency (frames)", "latency (s)",
+                    "measured latency (random source)", "e_pose TE", "e_pose no TE",
+                    "e_view TE", "e_view no TE", "ms/frame"],
+           figure=figure(agg),
+           extra={"per_seed": rows}, printed=measured_answer)
     return 0
 
 

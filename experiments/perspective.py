@@ -50,9 +50,9 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from experiments._common import (  # noqa: E402
-    bed_args, command_line, header_answer,
+    bed_args, header_answer,
     header_question, mean_spread, parser, run_tasks,
-    write_outputs)
+    finish)
 
 NAME = "perspective"
 SCENARIO = "s2"
@@ -187,19 +187,16 @@ def main(argv=None) -> int:
              + f"; seeds {bed['seeds']}; HOG, default bank; perspective off everywhere, on "
                "above 10 m; e_* in %, mean ± sd over seeds; traj. error = RMS distance / path "
                "length after similarity alignment, in %.")
-    write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=header_question(__doc__),
-                  setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
-                  rows=agg,
-                  columns=["height", "perspective", "decoder", "frames", "e_pose_te",
-                           "e_pose_no_te", "e_view_te", "e_view_no_te", "trajectory_error_pct"],
-                  headers=["h (m)", "perspective", "decoder", "frames", "e_pose TE",
-                           "e_pose no TE", "e_view TE", "e_view no TE", "traj. error %"],
-                  figure=figure(agg),
-                  extra={"gains": gains(agg), "per_seed": rows, "seconds": seconds,
-                         "command": command_line(NAME, argv)})
-    print(measured)
-    print(f"[{NAME}] {seconds:.0f} s")
+    finish(args.out, NAME + ("-quick" if args.quick else ""), argv, seconds,
+           question=header_question(__doc__),
+           setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
+           rows=agg,
+           columns=["height", "perspective", "decoder", "frames", "e_pose_te",
+                    "e_pose_no_te", "e_view_te", "e_view_no_te", "trajectory_error_pct"],
+           headers=["h (m)", "perspective", "decoder", "frames", "e_pose TE",
+                    "e_pose no TE", "e_view TE", "e_view no TE", "traj. error %"],
+           figure=figure(agg),
+           extra={"gains": gains(agg), "per_seed": rows}, printed=measured)
     return 0
 
 

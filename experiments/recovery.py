@@ -54,9 +54,9 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from experiments._common import (  # noqa: E402
-    BED, bed_args, command_line, header_answer,
+    BED, bed_args, header_answer,
     header_question, mean_spread, parser, run_tasks,
-    write_outputs)
+    finish)
 
 NAME = "recovery"
 STARTS = ("own", "true", "opposite view", "half cycle", "both")
@@ -219,20 +219,17 @@ def main(argv=None) -> int:
     setup = (f"{BED[0]} h = {BED[1]:g} m, {bed['frames']} frames, seeds {bed['seeds']}, default "
              f"HOG bank; e_* in % (TE), mean ± sd over seeds; recovery in frames (mean ± sd "
              f"over the seeds that recovered; 'never' counts the others).")
-    write_outputs(args.out, NAME + ("-quick" if args.quick else ""),
-                  question=header_question(__doc__),
-                  setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
-                  rows=agg,
-                  columns=["decoder", "start", "recovery", "never", "first_e_pose_te",
-                           "first_e_view_te", "rest_e_pose_te", "rest_e_view_te"],
-                  headers=["decoder", "start", "recovery (frames)", "never", 
-                           f"e_pose 1–{HEAD}", f"e_view 1–{HEAD}", f"e_pose {HEAD + 1}–",
-                           f"e_view {HEAD + 1}–"],
-                  figure=figure(agg),
-                  extra={"per_seed": rows, "seconds": seconds,
-                         "command": command_line(NAME, argv)})
-    print(measured)
-    print(f"[{NAME}] {seconds:.0f} s")
+    finish(args.out, NAME + ("-quick" if args.quick else ""), argv, seconds,
+           question=header_question(__doc__),
+           setup=setup, answer=header_answer(__doc__) + " Measured: " + measured,
+           rows=agg,
+           columns=["decoder", "start", "recovery", "never", "first_e_pose_te",
+                    "first_e_view_te", "rest_e_pose_te", "rest_e_view_te"],
+           headers=["decoder", "start", "recovery (frames)", "never", 
+                    f"e_pose 1–{HEAD}", f"e_view 1–{HEAD}", f"e_pose {HEAD + 1}–",
+                    f"e_view {HEAD + 1}–"],
+           figure=figure(agg),
+           extra={"per_seed": rows}, printed=measured)
     return 0
 
 

@@ -171,23 +171,20 @@ def main(argv=None) -> int:
     rows = summarise(results)
     seconds = time.perf_counter() - t0
     answer = answer_text(rows)
-    setup = (f"{C.BED[0]} h{C.BED[1]:g} m, {bed['frames']} frames, seeds "
-             f"{','.join(map(str, bed['seeds']))}; starts {', '.join(STARTS)} (wrong = pose ⊞4, "
+    setup = (C.bed_text(bed) + f"; starts {', '.join(STARTS)} (wrong = pose ⊞4, "
              f"view ⊞4 from the truth); dcs re-initialisation {[a for a, _ in reinit]}; "
              f"reference decoders {', '.join(REFERENCE)} from the same start. e_* in %, "
              "mean ± sd over seeds.")
-    paths = C.write_outputs(
-        args.out, NAME, question=__doc__.splitlines()[0], setup=setup, answer=answer,
+    C.finish(
+        args.out, NAME, argv, seconds, question=__doc__.splitlines()[0], setup=setup,
+        answer=answer,
         rows=rows, columns=["start", "config", "e_pose_te", "e_view_te", "e_pose_no_te",
                             "e_view_no_te", "recovery_frames", "never_recovered",
                             "binary_evaluations_per_frame", "c64_calls"],
         headers=["start", "decoder", "e_pose TE", "e_view TE", "e_pose no TE", "e_view no TE",
                  "recovery (frames)", "never on track", "SVMs/frame", "C64 calls"],
         figure=figure(rows),
-        extra={"seconds": seconds, "records": results,
-               "command": C.command_line(NAME, argv)})
-    print(answer)
-    print(f"[{NAME}] {len(tasks)} tasks in {seconds:.0f} s → {', '.join(map(str, paths.values()))}")
+        extra={"records": results})
     return 0
 
 

@@ -300,15 +300,15 @@ def main(argv=None) -> int:
     rows = summarise(results)
     seconds = time.perf_counter() - t0
     answer = answer_text(rows)
-    setup = (f"{C.BED[0]} h{C.BED[1]:g} m, {bed['frames']} frames, seeds "
-             f"{','.join(map(str, bed['seeds']))}; (a) p_stay sweep for "
+    setup = (C.bed_text(bed) + f"; (a) p_stay sweep for "
              f"{', '.join(STAY_DECODERS)}; (b) em_iters {list(EM_ITERS)} from p_stay "
              "0.5 / 0.733 / 0.95 (EM reads only the C64 scores, no labels); (c) every 2nd "
              "frame read as 30 fps (cadence ×2 per frame); each with the calibrated C64 and with "
              "its log-probabilities ×0.25 (weak evidence, where a prior can matter). e_* in "
              "%, mean ± sd over seeds.")
-    paths = C.write_outputs(
-        args.out, NAME, question=__doc__.splitlines()[0], setup=setup, answer=answer,
+    C.finish(
+        args.out, NAME, argv, seconds, question=__doc__.splitlines()[0], setup=setup,
+        answer=answer,
         rows=rows, columns=["group", "evidence", "config", "decoder", "e_pose_te", "e_view_te",
                             "e_pose_no_te", "e_view_no_te", "prior_p_stay_text",
                             "fitted_p_stay_text", "true_p_stay_text", "pose_changes", "true_pose_changes"],
@@ -316,10 +316,7 @@ def main(argv=None) -> int:
                  "e_view no TE", "prior p_stay", "EM p_stay", "walker p_stay",
                  "pose changes", "true pose changes"],
         figure=figure(rows),
-        extra={"seconds": seconds, "records": results,
-               "command": C.command_line(NAME, argv)})
-    print(answer)
-    print(f"[{NAME}] {len(tasks)} tasks in {seconds:.0f} s → {', '.join(map(str, paths.values()))}")
+        extra={"records": results})
     return 0
 
 

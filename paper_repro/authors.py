@@ -32,8 +32,15 @@ def _compare(name, bank, r, ref) -> dict:
             "first_view": int(r.views[0]), "last_view": int(r.views[-1])}
 
 
-def authors_rows(log=None) -> dict:
-    """``{"present": True, "frames", "missing", "rows": [...]}`` or ``{"present": False, "reason"}``."""
+def authors_inputs() -> dict:
+    """The authors' frames segmented, both banks' scores and the published run.
+
+    ``{"present": False, "reason"}`` when the data is absent, else
+    ``{"present": True, "dir", "features" (FeatureSet), "theirs" (their C4
+    bank), "published" (their DCS from label 37), "ours" (our default bank's
+    scores)}``.  Shared by :func:`authors_rows` and
+    :mod:`paper_repro.authors_geometry`.
+    """
     from hmmgait.util.reference import reference_dir
 
     ref = reference_dir()
@@ -43,7 +50,7 @@ def authors_rows(log=None) -> dict:
             else f"{d} lacks c4/ or frames/"
         return {"present": False, "reason": f"the authors' data is absent: {where}"}
     from hmmgait.classify.matlab import load_matlab_bank
-    from hmmgait.decode.registry import available, decode
+    from hmmgait.decode.registry import decode
     from hmmgait.decode.scores import BankScores, precompute_scores
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
     from hmmgait.run.pipeline import extract_features
@@ -52,10 +59,26 @@ def authors_rows(log=None) -> dict:
 
     fs = extract_features(d / "frames", SegmentParams(roi=ROI), progress=False)
     theirs = load_matlab_bank(d / "c4")
-    init = SS.from_label(INIT_LABEL)
-    published = decode("dcs", BankScores(theirs, fs.features, fs.missing), init_state=init)
+    published = decode("dcs", BankScores(theirs, fs.features, fs.missing),
+                       init_state=SS.from_label(INIT_LABEL))
     ours = precompute_scores(default_bank(progress=False, log=lambda *a: None),
                              fs.features, fs.missing)
+    return {"present": True, "dir": d, "features": fs, "theirs": theirs,
+            "published": published, "ours": ours}
+
+
+def authors_rows(log=None) -> dict:
+    """``{"present": True, "frames", "missing", "rows": [...]}`` or ``{"present": False, "reason"}``."""
+    data = authors_inputs()
+    if not data["present"]:
+        return data
+    from hmmgait.decode.registry import available, decode
+    from hmmgait.decode.scores import BankScores
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
+
+    d, fs, theirs, published, ours = (data[k] for k in ("dir", "features", "theirs",
+                                                        "published", "ours"))
+    init = SS.from_label(INIT_LABEL)
     rows = []
     for bank, make in (("authors' C4s", lambda: BankScores(theirs, fs.features, fs.missing)),
                        ("ours (synthetic)", lambda: ours)):

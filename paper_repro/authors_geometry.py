@@ -45,12 +45,12 @@ import numpy as np
 
 from hmmgait.errors import HmmgaitError
 
-ROI = (100, 50, 950, 660)
-INIT_LABEL = 37
 PRINCIPAL_OFFSETS_PX = (-40.0, 0.0, 40.0)
 #: on top of the spread over variants, headings this close to a view boundary count as ambiguous
 #: (what the variants do not cover: a walker a little off the circle's tangent, a tilted ground)
 HEADING_TOLERANCE_DEG = 2.0
+#: frames kept for the median background (every k-th frame, at least this many)
+BACKGROUND_FRAMES = 20
 #: decoders compared (our default bank; no start label, as the issue asks)
 DECODERS = ("dcs", "hmm-smooth", "cond-viterbi", "cond-smooth", "pf-heading", "pf-heading-lag")
 
@@ -217,11 +217,14 @@ class Calibration:
 
 
 def calibrate(rings, image_size, f_guesses=(900.0, 1500.0, 2200.0, 3000.0),
-              pitch_guesses_deg=(15.0, 30.0, 45.0), principal=None) -> Calibration:
+              pitch_guesses_deg=(15.0, 30.0, 45.0), principal=None,
+              start: "Calibration | None" = None) -> Calibration:
     """Camera and circles from ``rings`` (:func:`find_rings`), all circles of one radius.
 
     ``image_size`` (W, H) px; ``principal`` (cx, cy) defaults to its centre.
     Unknowns: f, pitch, yaw, roll, radius, each centre, each disc's angle.
+    Least squares from every (f, pitch) guess, or from ``start`` alone (a
+    calibration of the same rings, e.g. with another principal point).
     """
     from scipy.optimize import least_squares
 
@@ -244,23 +247,36 @@ def calibrate(rings, image_size, f_guesses=(900.0, 1500.0, 2200.0, 3000.0),
             out += [u - centre[0], v - centre[1]]
         return np.concatenate(out)
 
+    def guesses():
+        if start is not None:
+            c = start.camera
+            q0 = [c.f, c.pitch, c.yaw, c.roll, start.radius] + list(np.ravel(start.centres))
+            for (ring, _), (Xc, Yc) in zip(rings, start.centres):
+                X, Y = c.ground(ring[:, 0], ring[:, 1])
+                q0 += list(np.arctan2(Y - Yc, X - Xc))
+            yield q0
+            return
+        for f0 in f_guesses:
+            for p0 in pitch_guesses_deg:
+                cam0 = Camera(f0, np.radians(p0), 0.0, 0.0, cx, cy)
+                q0 = [f0, np.radians(p0), 0.0, 0.0, 0.2]
+                angles0 = []
+                for ring, centre in rings:
+                    X, Y = cam0.ground(centre[:1], centre[1:])
+                    q0 += [float(np.nan_to_num(X[0])), float(np.nan_to_num(Y[0], nan=3.0))]
+                    # image angle about the centre disc, y flipped: ground angles run
+                    # counter-clockwise
+                    angles0 += list(np.arctan2(-(ring[:, 1] - centre[1]), ring[:, 0] - centre[0]))
+                yield q0 + angles0
+
     best = None
-    for f0 in f_guesses:
-        for p0 in pitch_guesses_deg:
-            cam0 = Camera(f0, np.radians(p0), 0.0, 0.0, cx, cy)
-            q0 = [f0, np.radians(p0), 0.0, 0.0, 0.2]
-            angles0 = []
-            for ring, centre in rings:
-                X, Y = cam0.ground(centre[:1], centre[1:])
-                q0 += [float(np.nan_to_num(X[0])), float(np.nan_to_num(Y[0], nan=3.0))]
-                # image angle about the centre disc, y flipped: ground angles run counter-clockwise
-                angles0 += list(np.arctan2(-(ring[:, 1] - centre[1]), ring[:, 0] - centre[0]))
-            try:
-                s = least_squares(residual, np.array(q0 + angles0))
-            except ValueError:          # a start whose rays miss the ground
-                continue
-            if np.all(np.isfinite(s.fun)) and (best is None or s.cost < best.cost):
-                best = s
+    for q0 in guesses():
+        try:
+            s = least_squares(residual, np.asarray(q0, float))
+        except ValueError:              # a start whose rays miss the ground
+            continue
+        if np.all(np.isfinite(s.fun)) and (best is None or s.cost < best.cost):
+            best = s
     if best is None:
         raise HmmgaitError("camera calibration from the ground markers failed from every start")
     cam, r, centres, _ = unpack(best.x)
@@ -347,7 +363,10 @@ def reference_views(frames, foot_uv, image_size) -> dict:
     ``frames``: list of (H, W, 3) uint8; ``foot_uv``: (T, 2) pixels.
     Returns a dict of numpy arrays and numbers (see :func:`summary`).
     """
-    markers = detect_markers(background(frames))
+    # the walker covers a pixel in a few frames only: a median over every k-th frame is as
+    # clean as over all of them, at a fraction of the memory and time
+    step = max(1, len(frames) // BACKGROUND_FRAMES)
+    markers = detect_markers(background(frames[::step]))
     rings = find_rings(markers)
     W, H = image_size
     cal = calibrate(rings, image_size)
@@ -355,8 +374,8 @@ def reference_views(frames, foot_uv, image_size) -> dict:
     variants = []
     for dx in PRINCIPAL_OFFSETS_PX:
         for dy in PRINCIPAL_OFFSETS_PX:
-            c = cal if (dx, dy) == (0.0, 0.0) else calibrate(rings, image_size,
-                                                             principal=(W / 2 + dx, H / 2 + dy))
+            c = cal if (dx, dy) == (0.0, 0.0) else calibrate(
+                rings, image_size, principal=(W / 2 + dx, H / 2 + dy), start=cal)
             for window in (None, 25):
                 w = walker_headings(c, foot_uv, window)
                 variants.append((w["psi_los"], w["psi_cam"]))
@@ -399,38 +418,26 @@ def first_frame_of(views, v) -> int | None:
 def authors_geometry(log=print) -> dict:
     """The reference on the authors' frames and every compared run; ``{"present": False, ...}``
     when the data is absent."""
-    from hmmgait.util.reference import reference_dir
+    from paper_repro.authors import authors_inputs
 
-    ref_root = reference_dir()
-    d = None if ref_root is None else ref_root / "uav-circle-h10"
-    if d is None or not (d / "frames").is_dir() or not (d / "c4").is_dir():
-        return {"present": False, "reason": "the authors' data is absent ($HMMGAIT_REFERENCE or "
-                                            "../shared/reference/uav-circle-h10 with frames/ and c4/)"}
-    from hmmgait.classify.matlab import load_matlab_bank
+    data = authors_inputs()
+    if not data["present"]:
+        return data
     from hmmgait.decode.registry import decode
-    from hmmgait.decode.scores import BankScores, precompute_scores
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
-    from hmmgait.run.pipeline import extract_features
-    from hmmgait.run.workflow import default_bank
     from hmmgait.vision.frames import open_frames
-    from hmmgait.vision.segment import SegmentParams
 
-    frames = [img for _, img, _ in open_frames(d / "frames")]
+    fs, ours = data["features"], data["ours"]
+    frames = [img for _, img, _ in open_frames(data["dir"] / "frames")]
     H, W = np.asarray(frames[0]).shape[:2]
-    fs = extract_features(d / "frames", SegmentParams(roi=ROI), progress=False)
     foot = np.array([(b[0] + b[2] / 2.0, b[1] + b[3]) if b is not None else (np.nan, np.nan)
                      for b in fs.bboxes], float)
     geo = reference_views(frames, foot, (W, H))
-    runs = {}
-    theirs = load_matlab_bank(d / "c4")
-    runs["published (authors' C4s, dcs from label 37)"] = decode(
-        "dcs", BankScores(theirs, fs.features, fs.missing), init_state=SS.from_label(INIT_LABEL))
-    ours = precompute_scores(default_bank(progress=False, log=lambda *a: None), fs.features,
-                             fs.missing)
+    runs = {"published (authors' C4s, dcs from label 37)": data["published"]}
     for name in DECODERS:
         opts = {"fps": 30.0} if name.startswith("pf-heading") else {}
         runs[f"{name} (our default bank)"] = decode(name, ours, **opts)
-    published = next(iter(runs.values()))
+    published = data["published"]
     rows = []
     for name, r in runs.items():
         v = SS.view(r.states)
