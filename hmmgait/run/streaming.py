@@ -25,92 +25,15 @@ import time
 
 import numpy as np
 
+# the scored-sequence types live in run/sequence.py: the one boundary
+# between the front end and the decoders
+from hmmgait.run.sequence import ScoreArrays, ScoredSequence
 from hmmgait.util.progress import progress as progress_bar
 from hmmgait.vision.segment import KEYFRAME_INTERVAL, Segmentation, SegmentParams
 
 
-@dataclass(frozen=True)
-class ScoreArrays:
-    """Every classifier score of every frame (what a score source is built from).
-
-    Attributes
-    ----------
-    c4_loss, c4_log_proba : (T, S, 4) float64 — successor order; 0 on missing frames;
-        None when only the C64 was asked for (HMM decoders need nothing else).
-    c64_loss, c64_log_proba : (T, S) float64 or None (a bank without C64).
-    class_log_prior : (S,) float64
-    missing : (T,) bool
-    c4_learners : int — binary learners per C4 evaluation.
-    c64_learners : int or None — binary learners of the C64.
-    """
-
-    c4_loss: np.ndarray | None
-    c4_log_proba: np.ndarray | None
-    c64_loss: np.ndarray | None
-    c64_log_proba: np.ndarray | None
-    class_log_prior: np.ndarray
-    missing: np.ndarray
-    c4_learners: int
-    c64_learners: int | None = None
-
-    @property
-    def n_frames(self) -> int:
-        return int(self.missing.shape[0])
-
-    def to_scores(self, state_space=None):
-        """A fresh :class:`~hmmgait.decode.scores.ArrayScores` (zeroed counters)."""
-        from hmmgait.decode.scores import ArrayScores
-        from hmmgait.graph.states import DEFAULT_STATE_SPACE
-
-        kw = {}
-        if self.c64_log_proba is not None:
-            kw = dict(c64_loss=self.c64_loss, c64_log_proba=self.c64_log_proba,
-                      c64_learners=self.c64_learners)
-        return ArrayScores(c4_loss=self.c4_loss, c4_log_proba=self.c4_log_proba,
-                           class_log_prior=self.class_log_prior, missing=self.missing,
-                           state_space=state_space or DEFAULT_STATE_SPACE,
-                           c4_learners=self.c4_learners, **kw)
-
-
-@dataclass(frozen=True)
-class ScoredVideo:
-    """A video scored by a bank, without its features.
-
-    Attributes
-    ----------
-    arrays : ScoreArrays
-    frame_numbers : (T,) int — 1-based input frame numbers.
-    reasons : list of T str or None — why a frame is missing.
-    bboxes : list of T (x, y, w, h) or None — the person's box in the frame.
-    fps : float or None
-    images : dict {frame index: (160, 96) uint8} — the images HOG saw, only
-        for the frames asked for (by default the last present one, which the
-        decode figure shows).
-    info : dict — how the scores were made (JSON-able).
-    """
-
-    arrays: ScoreArrays
-    frame_numbers: np.ndarray
-    reasons: list
-    bboxes: list
-    fps: float | None = None
-    images: dict = field(default_factory=dict)
-    info: dict = field(default_factory=dict)
-
-    @property
-    def n_frames(self) -> int:
-        return self.arrays.n_frames
-
-    @property
-    def missing(self) -> np.ndarray:
-        return self.arrays.missing
-
-    def image(self, t: int):
-        """The (160, 96) uint8 image HOG saw at frame index ``t``, if it was kept."""
-        return self.images.get(int(t))
-
-    def scores(self, state_space=None):
-        return self.arrays.to_scores(state_space)
+# the old name of the scored-sequence type
+ScoredVideo = ScoredSequence
 
 
 class _Accumulator:

@@ -113,6 +113,16 @@ class _Source:
     def __iter__(self) -> Iterator[tuple[int, np.ndarray | None, str | None]]:
         raise NotImplementedError
 
+    def iter_timed(self) -> Iterator[tuple[int, np.ndarray | None, str | None, float]]:
+        """``(frame_number, rgb, error, time_s)``: as iteration, plus each frame's
+        time in seconds.  The seam for the people front end (vision/people.py).
+        Here: ``(number - 1) / fps`` when the source knows a rate, else NaN;
+        sources with real timestamps (video PTS) override it."""
+        fps = getattr(self, "fps", None)
+        for number, rgb, err in self:
+            t = (number - 1) / fps if fps else float("nan")
+            yield number, rgb, err, float(t)
+
 
 class FolderSource(_Source):
     """Images in a folder, natural sort order.
