@@ -152,18 +152,30 @@ def _worker_batch(start, items):
     return _segment_batch(start, items, w["params"], w["homography"], w["features"])
 
 
-def _batches(src, batch: int, read_in_worker: bool):
-    """(start position, items) batches of ``batch`` consecutive frames."""
+def _source_times(src):
+    """Per-frame times (s) of a source that is read in workers: from its rate."""
+    fps = getattr(src, "fps", None)
+    return lambda i: (i - 1) / fps if fps else float("nan")
+
+
+def _batches(src, batch: int, read_in_worker: bool, times: list | None = None):
+    """(start position, items) batches of ``batch`` consecutive frames; each
+    frame's time (s, the container's timestamp where it has one) is appended
+    to ``times`` as it is read."""
     items, start = [], 0
+    times = [] if times is None else times
     if read_in_worker:
+        at = _source_times(src)
         for i, path in enumerate(src.files, start=1):
             items.append((i, None, str(path), None))
+            times.append(at(i))
             if len(items) == batch:
                 yield start, items
                 start, items = start + batch, []
     else:
-        for number, rgb, error in src:
+        for number, rgb, error, t in src.iter_timed():
             items.append((number, rgb, None, error if rgb is None else None))
+            times.append(float(t))
             if len(items) == batch:
                 yield start, items
                 start, items = start + batch, []
@@ -171,12 +183,14 @@ def _batches(src, batch: int, read_in_worker: bool):
         yield start, items
 
 
-def _segmented(src, params, homography, features, workers: int, batch: int):
-    """Yield per-batch results of :func:`_segment_batch`, in order."""
+def _segmented(src, params, homography, features, workers: int, batch: int,
+               times: list | None = None):
+    """Yield per-batch results of :func:`_segment_batch`, in order (frame
+    times appended to ``times``)."""
     from hmmgait.vision.frames import FolderSource
 
     read_in_worker = workers > 1 and isinstance(src, FolderSource)
-    batches = _batches(src, batch, read_in_worker)
+    batches = _batches(src, batch, read_in_worker, times)
     if workers <= 1:
         for start, items in batches:
             yield _segment_batch(start, items, params, homography, features)
@@ -287,8 +301,10 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
     if not hasattr(bar, "update"):          # no terminal: no bar
         bar = None
     batch = KEYFRAME_INTERVAL
+    times = []
     for nums, imgs, boxes, why, errors, feats in _segmented(
-            src, params, homography, features if hog_in_workers else None, int(workers), batch):
+            src, params, homography, features if hog_in_workers else None, int(workers), batch,
+            times):
         for number, img, box, reason, error in zip(nums, imgs, boxes, why, errors):
             if error is not None and not skip_bad_frames:
                 raise FrameError(f"frame {number}: {error}", frame=number)
@@ -323,8 +339,10 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
         class_log_prior=np.asarray(bank.class_log_prior_, float), missing=missing,
         c4_learners=max(bank.c4_n_learners(s) for s in range(S)),
         c64_learners=bank.c64_n_learners if bank.has_c64 else None)
+    # read after the pass: a video's rate is then measured on every frame's timestamp
     fps = getattr(src, "fps", None)
     fps = float(fps) if fps is not None and np.isfinite(fps) and fps > 0 else None
+    times_s = np.asarray(times[:len(numbers)], float)
     info = {"source": str(source) if isinstance(source, (str, bytes)) or hasattr(
                 source, "__fspath__") else type(source).__name__,
             "segment_params": _params_dict(params),
@@ -332,7 +350,8 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
             "features": features if isinstance(features, str) else "callable",
             "scoring_seconds": time.perf_counter() - t0}
     return ScoredVideo(arrays=arrays, frame_numbers=np.asarray(numbers, np.int64),
-                       reasons=reasons, bboxes=bboxes, fps=fps, images=images, info=info)
+                       reasons=reasons, bboxes=bboxes, fps=fps, images=images, info=info,
+                       times_s=times_s if np.isfinite(times_s).any() else None)
 
 
 def _params_dict(params: SegmentParams) -> dict:

@@ -202,8 +202,51 @@ class SynthFolderSource(FolderSource):
         return cam
 
 
+#: Frames whose timestamps are read when a video is opened, to measure its rate
+#: before the decode (the whole pass then measures it on every frame).
+PROBE_FRAMES = 48
+
+
+def measured_rate(times_s) -> float | None:
+    """Frames per second from frame timestamps: 1 / the median interval
+    (robust to a few dropped or duplicated frames, and the typical rate of a
+    variable-rate video); None when fewer than two increasing timestamps."""
+    t = np.asarray(times_s, float)
+    t = t[np.isfinite(t)]
+    if t.size < 2:
+        return None
+    d = np.diff(t)
+    d = d[d > 0]
+    if d.size == 0:
+        return None
+    return float(1.0 / np.median(d))
+
+
 class VideoSource(_Source):
-    """A video file read with OpenCV (frames converted to RGB)."""
+    """A video file read with OpenCV (frames converted to RGB), timed by the
+    container's timestamps.
+
+    A container's header often lies: the issue's clip announced 50 fps and
+    682 frames and held 341 frames 40 ms apart (an AVI whose every second
+    index entry is an empty "dropped" chunk).  So each frame's time is its
+    presentation timestamp (PTS, OpenCV's ``CAP_PROP_POS_MSEC`` after the
+    read), the rate is measured from those timestamps (:func:`measured_rate`:
+    the median interval, so variable-rate video gets its typical rate), and
+    the frame count is the number of frames actually decoded.  Fewer frames
+    than announced are *missing* only when the timestamps stop before the
+    container's announced duration (decoding failed part-way); when the last
+    timestamp reaches the end, the header's count was wrong and nothing is
+    missing.
+
+    Attributes
+    ----------
+    nominal_fps, nominal_count : the header's rate and frame count.
+    fps : float — the measured rate: from the first ``PROBE_FRAMES`` frames'
+        timestamps when opened, from every frame's after a complete pass
+        (the header's rate when the container has no usable timestamps).
+    frame_count : int or None — frames decoded in the last complete pass.
+    times_s : (n,) float or None — every frame's timestamp (s) from that pass.
+    """
 
     def __init__(self, path, skip_bad_frames: bool = False):
         self.path = Path(path)
@@ -214,23 +257,61 @@ class VideoSource(_Source):
 
         cap = cv2.VideoCapture(str(self.path))
         ok = cap.isOpened()
-        self._count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) if ok else 0
-        self.fps = float(cap.get(cv2.CAP_PROP_FPS)) if ok else 0.0
-        cap.release()
+        probe = []
+        try:
+            self._count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) if ok else 0
+            self.nominal_fps = float(cap.get(cv2.CAP_PROP_FPS)) if ok else 0.0
+            while ok and len(probe) < PROBE_FRAMES and cap.grab():
+                probe.append(cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0)
+        finally:
+            cap.release()
         if not ok:
             hint = (" (a synth folder's files are not frames: pass the folder itself)"
                     if self.path.name in ("silhouettes.npz", "labels.csv", "camera.json") else "")
             raise FrameError(f"{self.path}: OpenCV cannot open this as a video (FRAMES must be a "
                              f"video file, a folder of images or a hmmgait synth folder){hint}",
                              path=str(self.path))
+        self.nominal_count = self._count
+        self.frame_count = None
+        self.times_s = None
+        rate = measured_rate(probe) if self._timestamps_usable(probe) else None
+        self.fps = rate or self.nominal_fps
+
+    @staticmethod
+    def _timestamps_usable(times) -> bool:
+        t = np.asarray(times, float)
+        return t.size >= 2 and bool(np.all(np.isfinite(t))) and bool(np.all(np.diff(t) > 0))
+
+    @property
+    def nominal_duration_s(self) -> float | None:
+        """The container's announced duration (count / rate), None if unknown."""
+        if self._count > 0 and self.nominal_fps > 0:
+            return self._count / self.nominal_fps
+        return None
 
     def __len__(self) -> int:
+        if self.frame_count is not None:
+            return self.frame_count
+        # a hint (progress bars, preallocation): the announced duration at the
+        # measured rate (the issue's clip: 682 / 50 fps × 25 fps = 341)
+        dur = self.nominal_duration_s
+        if dur is not None and self.fps and self.fps != self.nominal_fps:
+            return max(int(round(dur * self.fps)), 0)
         return max(self._count, 0)
 
     def __iter__(self):
+        for number, rgb, err, _ in self.iter_timed():
+            yield number, rgb, err
+
+    def iter_timed(self):
+        """``(frame_number, rgb, error, time_s)`` with ``time_s`` the frame's PTS
+        (seconds); after a complete pass ``fps``, ``frame_count`` and
+        ``times_s`` are the measured ones."""
         import cv2
 
         cap = cv2.VideoCapture(str(self.path))
+        get = getattr(cap, "get", None)
+        times = []
         try:
             n, first = 0, None
             while True:
@@ -238,22 +319,58 @@ class VideoSource(_Source):
                 if not ok:
                     break
                 n += 1
+                t = get(cv2.CAP_PROP_POS_MSEC) / 1000.0 if get is not None else float("nan")
+                times.append(float(t))
                 err, first = _size_check(first, n, bgr)
-                yield (self._bad(n, f"{self.path}: {err}", path=str(self.path)) if err
-                       else (n, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), None))
-            # OpenCV cannot resume after a frame it fails to decode; report the
-            # gap (the container announced more frames) rather than end silently
-            if n < self._count - 1:
+                item = (self._bad(n, f"{self.path}: {err}", path=str(self.path)) if err
+                        else (n, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), None))
+                yield item + (self._time(times, n),)
+            usable = self._timestamps_usable(times)
+            rate = (measured_rate(times) if usable else None) or self.nominal_fps or None
+            short = self._frames_short(n, times if usable else None, rate)
+            if short > 0:
+                # OpenCV cannot resume after a frame it fails to decode; report
+                # the gap rather than end silently
+                dt = 1.0 / rate if rate else float("nan")
+                t_end = times[-1] if (usable and times) else (n - 1) * dt
+                expected = n + short
                 yield self._bad(n + 1, f"{self.path.name}: cannot decode frame {n + 1} of "
-                                       f"{self._count} announced (decoding stopped)",
-                                path=str(self.path))
-                # skipping: every announced frame still gets its (missing) row,
+                                       f"{expected} expected ({self._count} announced; "
+                                       "decoding stopped)", path=str(self.path)) + (t_end + dt,)
+                # skipping: every expected frame still gets its (missing) row,
                 # as DESIGN.md's CSV contract says
-                for k in range(n + 2, self._count + 1):
+                for k in range(n + 2, expected + 1):
                     yield (k, None, f"{self.path.name}: frame {k} not decoded (decoding "
-                                    f"stopped at frame {n + 1})")
+                                    f"stopped at frame {n + 1})", t_end + (k - n) * dt)
+            else:
+                self.frame_count = n
+                self.times_s = np.asarray(times, float) if usable else None
+                if rate:
+                    self.fps = float(rate)
         finally:
             cap.release()
+
+    def _time(self, times, n) -> float:
+        t = times[-1]
+        if np.isfinite(t) and (n == 1 or t > times[-2]):
+            return t
+        # no usable timestamp (a backend without PTS): the header's rate
+        return (n - 1) / self.nominal_fps if self.nominal_fps > 0 else float("nan")
+
+    def _frames_short(self, n: int, times, rate) -> int:
+        """Frames the container should still have held after ``n`` decoded ones.
+
+        With timestamps: how far the last one falls short of the announced
+        duration, in measured frame intervals (0 when it reaches the end: the
+        header's count was wrong, not the decoding).  Without: the header's
+        count.  A shortfall of one frame is container rounding, not a loss.
+        """
+        dur = self.nominal_duration_s
+        if times is not None and rate and dur is not None:
+            short = int(round((dur - times[-1]) * rate)) - 1
+        else:
+            short = self._count - n
+        return short if short >= 2 else 0
 
 
 class ArraySource(_Source):
