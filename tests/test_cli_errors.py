@@ -55,7 +55,7 @@ def afile(tmp_path):
 @pytest.fixture
 def no_decode_work(monkeypatch):
     """decode must fail before loading a bank or touching the frames."""
-    monkeypatch.setattr("hmmgait.commands.decode._load_bank", _tripwire)
+    monkeypatch.setattr("hmmgait.run.inputs.load_bank", _tripwire)
     monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", _tripwire)
     monkeypatch.setattr("hmmgait.run.streaming.score_frames", _tripwire)
 
@@ -63,8 +63,8 @@ def no_decode_work(monkeypatch):
 @pytest.fixture
 def stub_bank(monkeypatch):
     """A stand-in bank (only its state space is looked at before decoding)."""
-    monkeypatch.setattr("hmmgait.commands.decode._load_bank",
-                        lambda args: types.SimpleNamespace(state_space=SS, n_features=32292))
+    monkeypatch.setattr("hmmgait.run.inputs.load_bank",
+                        lambda *a, **k: types.SimpleNamespace(state_space=SS, n_features=32292))
     monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", _tripwire)
     monkeypatch.setattr("hmmgait.run.streaming.score_frames", _tripwire)
 

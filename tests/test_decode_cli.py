@@ -52,14 +52,14 @@ def _frames(tmp_path, n=10, blank=(4,), corrupt=(7,)):
 @pytest.fixture
 def scripted_bank(monkeypatch):
     bank = _advance_bank()
-    monkeypatch.setattr("hmmgait.commands.decode._load_bank", lambda args: bank)
+    monkeypatch.setattr("hmmgait.run.inputs.load_bank", lambda *a, **k: bank)
     return bank
 
 
 def test_decode_writes_csv_plot_and_keeps_missing_rows(tmp_path, scripted_bank, capsys):
     d = _frames(tmp_path)
     out, png = tmp_path / "run.csv", tmp_path / "run.png"
-    rc = main(["decode", str(d), "--matlab-models", "unused", "--init-label", "37",
+    rc = main(["decode", str(d), "--matlab-models", "unused", "--decoder", "dcs", "--init-label", "37",
                "--skip-bad-frames", "--out", str(out), "--plot", str(png)])
     assert rc == 0
     tab = read_decode_csv(out)
@@ -86,7 +86,7 @@ def test_decode_writes_csv_plot_and_keeps_missing_rows(tmp_path, scripted_bank, 
 
 def test_corrupt_frame_without_skip_names_the_file(tmp_path, scripted_bank, capsys):
     d = _frames(tmp_path)
-    rc = main(["decode", str(d), "--matlab-models", "unused", "--init-label", "37"])
+    rc = main(["decode", str(d), "--matlab-models", "unused", "--decoder", "dcs", "--init-label", "37"])
     assert rc == 2
     err = capsys.readouterr().err
     assert "frame7.jpg" in err and "frame 7" in err
@@ -96,7 +96,8 @@ def test_bad_arguments_are_one_line_errors(tmp_path, scripted_bank, capsys):
     d = _frames(tmp_path, corrupt=())
     assert main(["decode", str(d), "--matlab-models", "x", "--init-label", "99"]) == 2
     assert "--init-label" in capsys.readouterr().err
-    assert main(["decode", str(d), "--matlab-models", "x"]) == 2       # no C64, no init
+    # DCS with no C64 and no init (the default decoder, pf-heading-lag, needs neither)
+    assert main(["decode", str(d), "--matlab-models", "x", "--decoder", "dcs"]) == 2
     assert "--init-label" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["decode", str(d), "--matlab-models", "x", "--roi", "1,2,3"])
@@ -172,11 +173,11 @@ def test_published_result_on_the_authors_frames(uav_h10, tmp_path, capsys):
 
 def test_unknown_decoder_option_fails_fast_with_the_allowed_list(tmp_path, scripted_bank, capsys):
     d = _frames(tmp_path, corrupt=())
-    assert main(["decode", str(d), "--matlab-models", "x", "--init-label", "37",
+    assert main(["decode", str(d), "--matlab-models", "x", "--decoder", "dcs", "--init-label", "37",
                  "--decoder-option", "bogus=1"]) == 2
     err = capsys.readouterr().err
     assert "bogus" in err and "reinit_every" in err
     out = tmp_path / "q.csv"
-    assert main(["decode", str(d), "--matlab-models", "x", "--init-label", "37",
+    assert main(["decode", str(d), "--matlab-models", "x", "--decoder", "dcs", "--init-label", "37",
                  "--decoder-option", "q=2", "--out", str(out), "--quiet"]) == 0
     assert read_decode_csv(out)["frame"].size == 10

@@ -1,6 +1,8 @@
 """``hmmgait decode FRAMES``: poses, views and a path from a video, an image
-folder or a synth folder, with the authors' MATLAB classifiers or a saved
-hmmgait bank, and any registered decoder."""
+folder or a synth folder, for every person in it, with the default bank,
+the authors' MATLAB classifiers or a saved hmmgait bank, and any registered
+decoder.  Argument parsing and checks only: the work is one library call,
+:func:`hmmgait.run.decode_video.decode_video` (then ``write_outputs``)."""
 from __future__ import annotations
 
 import argparse
@@ -10,13 +12,51 @@ from pathlib import Path
 
 import numpy as np
 
-from hmmgait.commands._checks import (check_label, decoder_options, input_folder, label_arg,
-                                      output_file, roi_arg, segment_params)
-from hmmgait.errors import FrameError, HmmgaitError
+from hmmgait.commands._checks import (check_label, decoder_options, label_arg, output_file,
+                                      output_folder, roi_arg, segment_params)
+from hmmgait.errors import HmmgaitError
+
+#: one line per decoder for ``decode --help`` (README's table, shortened)
+DECODER_HELP = {
+    "c64": "per-frame C64, no temporal model",
+    "dcs": "the paper's Algorithm 1: C64 (or --init-label) first, then the C4 of the previous state",
+    "hmm-viterbi": "masked HMM on calibrated C64 posteriors, most likely path",
+    "hmm-smooth": "masked HMM, per-frame smoothed posteriors (offline)",
+    "hmm-filter": "masked HMM, filtered posteriors (online, no look-ahead)",
+    "hmm-lag": "masked HMM, fixed-lag smoothing (online with a delay)",
+    "cond-viterbi": "conditional model over the C4 bank (DCS's model, decoded exactly) + C64",
+    "cond-smooth": "conditional model over the C4 bank, smoothed posteriors",
+    "beam": "beam search of the conditional model (width 1 = DCS)",
+    "pf": "particle filter over the 64 states",
+    "pf-heading": "particle filter over phase, continuous heading and cadence (smooth path)",
+    "pf-heading-lag": "pf-heading reported 20 frames late from its particles' ancestors "
+                      "(the default: best on every table)",
+}
 
 
 def _roi(text: str):
     return roi_arg(text)
+
+
+def _people(text: str):
+    if text == "all":
+        return "all"
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected 'all' or a number of people ≥ 1, got {text!r}")
+    return n
+
+
+def _epilog() -> str:
+    from hmmgait.run.decode_video import DEFAULT_DECODER
+
+    width = max(len(n) for n in DECODER_HELP)
+    lines = [f"decoders (--decoder NAME, default {DEFAULT_DECODER}):"]
+    lines += [f"  {n:<{width}}  {h}" for n, h in DECODER_HELP.items()]
+    return "\n".join(lines)
 
 
 def _option(text: str):
@@ -31,22 +71,45 @@ def _option(text: str):
 
 
 def add_arguments(p) -> None:
+    from hmmgait.run.decode_video import DEFAULT_DECODER
+
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.epilog = _epilog()
     p.add_argument("frames", metavar="FRAMES", nargs="?",
                    help="video file, folder of images (natural order) or hmmgait synth folder "
                         "(not needed with --scores)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--matlab-models", metavar="DIR",
                      help="the authors' classifier folder (classifier01.mat … classifier64.mat)")
-    src.add_argument("--models", metavar="MODEL_DIR", help="a bank saved by 'hmmgait train'")
-    p.add_argument("--decoder", default="dcs", help="decoder name (default: dcs)")
+    src.add_argument("--models", metavar="MODEL_DIR",
+                     help="a bank saved by 'hmmgait train' (default: the default bank, as "
+                          "evaluate uses; trained on first use, then cached)")
+    p.add_argument("--decoder", default=DEFAULT_DECODER,
+                   help=f"decoder name (default: {DEFAULT_DECODER}; 'dcs' for the paper's; "
+                        "list below)")
     p.add_argument("--init-label", type=label_arg, metavar="L",
                    help="MATLAB label (1…64) of the state before the first frame (DCS without "
                         "a C64, as the authors' release: 37)")
+    p.add_argument("--segment", choices=("auto", "threshold"),
+                   help="auto: people detected and tracked (default for a video without "
+                        "--roi/--threshold); threshold: the authors' segmentation (default for "
+                        "image and synth folders)")
     p.add_argument("--roi", type=_roi, metavar="X,Y,W,H",
                    help="crop every frame first (MATLAB imcrop rectangle, 1-based)")
     p.add_argument("--threshold", type=float, metavar="LEVEL",
                    help="im2bw level in [0, 1] (default 95/255)")
-    p.add_argument("--out", metavar="FILE.csv", help="write the decode CSV")
+    p.add_argument("--people", type=_people, metavar="all|N",
+                   help="whom to decode: every track, or the N longest walking ones "
+                        "(default: the longest walking track)")
+    p.add_argument("--person", type=int, metavar="ID", help="decode this track only")
+    p.add_argument("--tracks", metavar="FILE.csv",
+                   help="write one table for every person (track, frame, time, box, activity, "
+                        "pose, view, heading, confidence, inferred)")
+    p.add_argument("--overlay", metavar="FILE.mp4",
+                   help="write the video with boxes, ids, pose/view and the path so far")
+    p.add_argument("--out", metavar="FILE.csv|DIR",
+                   help="write the decode CSV (a folder with several people: track-<id>.csv "
+                        "and track-<id>.png each)")
     p.add_argument("--plot", metavar="FILE.png", help="write the decode figure")
     p.add_argument("--skip-bad-frames", action="store_true",
                    help="treat unreadable frames as missing observations instead of stopping")
@@ -65,79 +128,8 @@ def add_arguments(p) -> None:
                    help="processes that read, segment and featurise frames (default 1)")
 
 
-def _load_bank(args):
-    if args.matlab_models:
-        from hmmgait.classify.matlab import load_matlab_bank
-
-        input_folder(args.matlab_models, "--matlab-models",
-                     "the authors' classifier01.mat … classifier64.mat")
-        return load_matlab_bank(args.matlab_models)
-    input_folder(args.models, "--models", "a bank saved by `hmmgait train`")
-    from hmmgait.classify.store import load_bank
-    bank = load_bank(args.models)
-    if (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
-        from hmmgait.run.cnn_workflow import load_cnn_models
-        bank = load_cnn_models(args.models)[0]       # carries its CNN as bank.cnn_extractor_
-    return bank
-
-
-def _homography(args, source):
-    if args.elevation is None:
-        return None
-    from hmmgait.vision.frames import SynthFolderSource
-    from hmmgait.vision.perspective import default_intrinsics, homography_from_elevation
-
-    K = None
-    if isinstance(source, SynthFolderSource):
-        try:
-            K = np.asarray(source.camera()["K"], float)
-        except (FileNotFoundError, KeyError):
-            K = None
-    if K is None:
-        for _, rgb, _ in source:
-            if rgb is not None:
-                K = default_intrinsics(rgb.shape[1], rgb.shape[0])
-                break
-    if K is None:
-        raise ValueError(f"{args.frames}: no readable frame to size the camera intrinsics")
-    return homography_from_elevation(args.elevation, K)
-
-
-def _check_roi(roi, source) -> None:
-    """The crop must overlap the frames: checked on the first readable frame
-    (an unreadable one is reported by the decode itself)."""
-    from hmmgait.vision.segment import imcrop
-
-    for number, rgb, _ in source:
-        if rgb is None:
-            continue
-        crop, _, _ = imcrop(np.asarray(rgb), roi)
-        if crop.size == 0:
-            x, y, w, h = roi
-            raise HmmgaitError(f"--roi {x},{y},{w},{h} lies outside the frames (frame {number} "
-                               f"is {rgb.shape[1]}×{rgb.shape[0]} pixels; X,Y are 1-based "
-                               f"column, row of the top-left corner)")
-        return
-
-
-def _decode_score_file(args, options):
-    """``--scores``: decode a score file (checked against the bank when one is named)."""
-    from hmmgait.run.scorefile import load_scores
-    from hmmgait.graph.states import DEFAULT_STATE_SPACE
-    from hmmgait.run.streaming import decode_scored
-
-    bank = _load_bank(args) if (args.models or args.matlab_models) else None
-    scored = load_scores(args.scores, bank=bank)
-    init_state = None
-    if args.init_label is not None:
-        init_state = args.init_label - 1
-    space = bank.state_space if bank is not None else DEFAULT_STATE_SPACE
-    return decode_scored(scored, args.decoder, state_space=space, init_state=init_state,
-                         options=options, step=args.step)
-
-
 def run(args) -> int:
-    from hmmgait.vision.frames import open_frames
+    from hmmgait.run.decode_video import DecodeRequest, decode_video, summary_lines, write_outputs
 
     # ffmpeg (inside OpenCV) otherwise prints its own "[mov @ 0x…] moov atom not found"
     # lines around our one-line error; unreadable frames are reported by us.  Read when
@@ -146,15 +138,25 @@ def run(args) -> int:
     if args.scores is None and args.frames is None:
         raise HmmgaitError("give FRAMES (a video, an image folder or a synth folder) or "
                            "--scores SCORES.npz (see `hmmgait decode --help`)")
-    if args.scores is None and not (args.models or args.matlab_models):
-        raise HmmgaitError("one of --models MODEL_DIR or --matlab-models DIR is required "
-                           "(or --scores SCORES.npz; see `hmmgait decode --help`)")
     if args.workers < 1:
         raise HmmgaitError(f"--workers must be ≥ 1, got {args.workers}")
     if args.out:
-        output_file(args.out, "--out")
+        # a folder only when several people may be decoded (one CSV each)
+        if args.people not in (None, 1):
+            if Path(args.out).suffix.lower() == ".csv":
+                raise HmmgaitError(f"--out {args.out}: --people {args.people} decodes several "
+                                   "people: give a folder (one track-<id>.csv each)")
+            output_folder(args.out, "--out")
+        else:
+            output_file(args.out, "--out")
     if args.plot:
         output_file(args.plot, "--plot", image=True)
+    if args.tracks:
+        output_file(args.tracks, "--tracks")
+    if args.overlay:
+        output_file(args.overlay, "--overlay")
+        if Path(args.overlay).suffix.lower() not in (".mp4", ".m4v", ".mov"):
+            raise HmmgaitError(f"--overlay {args.overlay}: expected an .mp4 file (mp4v)")
     # everything that can be checked is checked before the (seconds-long) bank loading
     check_label(args.init_label)
     if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
@@ -165,6 +167,8 @@ def run(args) -> int:
                                            and -89.0 < args.elevation < 89.0):
         raise HmmgaitError(f"--elevation must be a camera elevation in (−89°, 89°), got "
                            f"{args.elevation:g}")
+    if args.person is not None and args.people is not None:
+        raise HmmgaitError("give --person ID or --people all|N, not both")
     from hmmgait.decode.registry import get as get_decoder
 
     try:
@@ -173,99 +177,18 @@ def run(args) -> int:
         raise HmmgaitError(f"--decoder: {exc}") from None
     options = dict(args.decoder_option)
     decoder_options(args.decoder, options)
-    params = segment_params(args)
-    from hmmgait.run.streaming import decode_scored, score_frames
-
-    if args.scores is not None:
-        run_, source = _decode_score_file(args, options), None
-        if args.frames is not None:          # only to show a frame in --plot
-            source = open_frames(args.frames, skip_bad_frames=True)
-    else:
-        source = open_frames(args.frames, skip_bad_frames=args.skip_bad_frames)
-        if args.roi is not None:
-            _check_roi(args.roi, source)
-        bank = _load_bank(args)
-        init_state = None
-        if args.init_label is not None:
-            check_label(args.init_label, n=bank.state_space.n_states)
-            init_state = args.init_label - 1
-        H = _homography(args, source)
-        cnn = getattr(bank, "cnn_extractor_", None)
-        try:
-            if cnn is not None:
-                # the CNN reads the person's RGB crops: the in-memory path
-                # (streaming covers HOG banks)
-                from hmmgait.run.pipeline import decode_frames
-                run_ = decode_frames(source, bank, args.decoder, params,
-                                     init_state=init_state, homography=H, options=options,
-                                     step=args.step, progress=not args.quiet,
-                                     skip_bad_frames=args.skip_bad_frames)
-            else:
-                from hmmgait.run.pipeline import check_bank_features
-                from hmmgait.run.streaming import needs_c4
-                from hmmgait.vision.hog import hog_length
-
-                check_bank_features(bank, "hog", hog_length(params.out_shape))
-                # streaming: features are dropped once scored (memory flat in the
-                # frames); an HMM decoder needs only the C64: the C4s are neither
-                # run nor kept
-                scored = score_frames(source, bank, params, homography=H,
-                                      workers=args.workers, progress=not args.quiet,
-                                      skip_bad_frames=args.skip_bad_frames,
-                                      c4=needs_c4(args.decoder)
-                                      or not getattr(bank, "has_c64", False))
-                run_ = decode_scored(scored, args.decoder, state_space=bank.state_space,
-                                     init_state=init_state, options=options, step=args.step)
-        except FrameError as exc:
-            if args.skip_bad_frames:
-                raise
-            raise FrameError(f"{exc} (--skip-bad-frames turns it into a missing frame)",
-                             frame=exc.frame, path=exc.path) from None
-    dec, traj, fs = run_.decoding, run_.trajectory, run_.feature_set
-    if args.out:
-        from hmmgait.report.decode_csv import write_decode_csv
-
-        write_decode_csv(args.out, dec, traj, frame_numbers=fs.frame_numbers)
-    if args.plot:
-        from hmmgait.report.decode_figure import plot_decode
-        from hmmgait.vision.frames import open_frames as _open
-
-        t = dec.n_frames - 1
-        present = np.flatnonzero(~fs.missing)
-        if present.size:
-            t = int(present[-1])
-        frame = None
-        files = getattr(source, "files", None)
-        if source is None:
-            pass                          # --scores without FRAMES: no frame to show
-        elif files is not None:           # a folder: read just the frame shown
-            from hmmgait.vision.frames import read_image
-
-            try:
-                frame = read_image(files[int(fs.frame_numbers[t]) - 1])
-            except ValueError:
-                frame = None
-        else:
-            for n, rgb, _ in _open(args.frames, skip_bad_frames=True):
-                if n == fs.frame_numbers[t]:
-                    frame = rgb
-                    break
-        name = Path(args.frames or args.scores)
-        label = f"{name.parent.name}/{name.name}" if name.name == "frames" else name.name
-        start = f", from label {args.init_label}" if args.init_label is not None else ""
-        plot_decode(args.plot, dec, traj, frame=frame,
-                    silhouette=None if fs.missing[t] else fs.image(t),
-                    bbox=fs.bboxes[t] if fs.bboxes else None, frame_index=t,
-                    title=f"{label}: {dec.decoder}{start}")
-    evals = dec.binary_evaluations
-    if not args.quiet:
-        print("pose: " + "".join(str(int(v)) for v in dec.poses))
-        print("view: " + "".join(str(int(v)) for v in dec.views))
-        for t in np.flatnonzero(fs.missing):
-            print(f"frame {int(fs.frame_numbers[t])}: missing ({fs.reasons[t]})")
-    print(f"{dec.n_frames} frames, {int(dec.missing.sum())} missing, {dec.pose_changes} pose "
-          f"changes, {evals.mean():.2f} binary SVM evaluations per frame "
-          f"({int(evals.sum())} in total), decoder {dec.decoder}"
-          + (f", CSV {args.out}" if args.out else "") + (f", plot {args.plot}" if args.plot else ""))
+    req = DecodeRequest(frames=args.frames, models=args.models, matlab_models=args.matlab_models,
+                        decoder=args.decoder, options=options, init_label=args.init_label,
+                        segment=args.segment, params=segment_params(args),
+                        elevation=args.elevation, step=args.step, workers=args.workers,
+                        skip_bad_frames=args.skip_bad_frames, progress=not args.quiet,
+                        people=args.people, person=args.person, tracks=bool(args.tracks),
+                        scores=args.scores)
+    result = decode_video(req)
+    written = write_outputs(result, out=args.out, plot=args.plot, tracks=args.tracks,
+                            overlay=args.overlay, progress=not args.quiet)
+    lines = summary_lines(result, quiet=args.quiet)
+    if written:
+        lines[-1] += ", wrote " + ", ".join(written)
+    print("\n".join(lines))
     return 0
-

@@ -34,7 +34,7 @@ def add_arguments(p) -> None:
 def run(args) -> int:
     import numpy as np
 
-    from hmmgait.commands.decode import _check_roi, _homography, _load_bank
+    from hmmgait.run import inputs
     from hmmgait.run.scorefile import bank_fingerprint, save_scores
     from hmmgait.run.streaming import score_frames
     from hmmgait.vision.frames import open_frames
@@ -52,9 +52,9 @@ def run(args) -> int:
     params = segment_params(args)
     source = open_frames(args.frames, skip_bad_frames=args.skip_bad_frames)
     if args.roi is not None:
-        _check_roi(args.roi, source)
-    bank = _load_bank(args)
-    H = _homography(args, source)
+        inputs.check_roi(args.roi, source)
+    bank = inputs.load_bank(args.models, args.matlab_models, progress=not args.quiet)
+    H = inputs.homography(args.elevation, source, args.frames)
     try:
         scored = score_frames(source, bank, params, homography=H, workers=args.workers,
                               progress=not args.quiet, skip_bad_frames=args.skip_bad_frames)

@@ -73,7 +73,7 @@ class Trajectory:
 
 
 def integrate(poses, heading_deg, step: float = 1.0, start=(0.0, 0.0),
-              n_poses: int = 8) -> Trajectory:
+              n_poses: int = 8, hold=None) -> Trajectory:
     """Algorithm 2 on per-frame poses and headings.
 
     Parameters
@@ -84,6 +84,10 @@ def integrate(poses, heading_deg, step: float = 1.0, start=(0.0, 0.0),
     step : float, step length (> 0).
     start : (2,) position before the first frame.
     n_poses : int, poses per gait cycle.
+    hold : (T,) bool or None — frames where no step is taken whatever the
+        pose does (a person standing, a long gap with nothing seen): the
+        position holds; the first frame after a held stretch steps as the
+        pose changes from the last held frame.
 
     Returns
     -------
@@ -111,6 +115,11 @@ def integrate(poses, heading_deg, step: float = 1.0, start=(0.0, 0.0),
     if T > 1:
         d = (p[1:] - p[:-1]) % n_poses
         adv[1:] = np.where(d > n_poses // 2, d - n_poses, d)
+    if hold is not None:
+        hold = np.asarray(hold, bool)
+        if hold.shape != p.shape:
+            raise ValueError(f"hold must have {T} entries, got shape {hold.shape}")
+        adv[hold] = 0
     rad = np.deg2rad(h)
     direction = np.stack([np.cos(rad), np.sin(rad)], axis=1)
     xy = np.asarray(start, float) + np.cumsum(step * adv[:, None] * direction, axis=0)
@@ -133,16 +142,17 @@ def integrate(poses, heading_deg, step: float = 1.0, start=(0.0, 0.0),
 
 
 def integrate_states(states, step: float = 1.0, state_space: StateSpace = DEFAULT_STATE_SPACE,
-                     start=(0.0, 0.0), heading_deg=None) -> Trajectory:
+                     start=(0.0, 0.0), heading_deg=None, hold=None) -> Trajectory:
     """Algorithm 2 on a state path (T,): heading from each frame's view,
-    or from ``heading_deg`` (T,) when a decoder supplies a continuous one."""
+    or from ``heading_deg`` (T,) when a decoder supplies a continuous one;
+    no step on ``hold`` frames (see :func:`integrate`)."""
     s = np.asarray(state_space.check_state(states, "states"))
     if s.ndim != 1:
         raise ValueError(f"states must be 1-D (T,), got shape {s.shape}")
     if heading_deg is None:
         heading_deg = view_heading_deg(state_space.view(s), state_space.n_views)
     return integrate(state_space.pose(s), heading_deg, step=step, start=start,
-                     n_poses=state_space.n_poses)
+                     n_poses=state_space.n_poses, hold=hold)
 
 
 # ----------------------------------------------------------- skeletons

@@ -1,10 +1,13 @@
 """The decode CSV of DESIGN.md: one row per input frame.
 
-Header ``frame,pose,view,state,label,x,y,missing`` (+ ``confidence`` for
-soft decoders): frame 1-based, pose/view 1-based, state 0-based, label the
-MATLAB label (state + 1), x/y the trajectory position after that frame,
+Header ``frame,pose,view,state,label,x,y,missing,inferred`` (+ ``confidence``
+for soft decoders): frame 1-based, pose/view 1-based, state 0-based, label
+the MATLAB label (state + 1), x/y the trajectory position after that frame,
 missing = 1 where the frame gave no observation (the row still carries the
-decoder's estimate for it).
+decoder's estimate for it), inferred = 1 inside a gap of missing
+observations longer than about a second (the path holds there; the
+confidence of a soft decoder is NaN: nothing was seen to support it).
+Files written before ``inferred`` existed are still read.
 """
 from __future__ import annotations
 
@@ -13,11 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-COLUMNS = ("frame", "pose", "view", "state", "label", "x", "y", "missing")
-INT_COLUMNS = ("frame", "pose", "view", "state", "label", "missing")
+COLUMNS = ("frame", "pose", "view", "state", "label", "x", "y", "missing", "inferred")
+INT_COLUMNS = ("frame", "pose", "view", "state", "label", "missing", "inferred")
+#: the header before ``inferred`` (read, never written)
+_OLD_COLUMNS = COLUMNS[:-1]
 
 
-def write_decode_csv(path, decoding, trajectory, frame_numbers=None) -> Path:
+def write_decode_csv(path, decoding, trajectory, frame_numbers=None, inferred=None) -> Path:
     """Write ``decoding`` and its ``trajectory`` as a decode CSV.
 
     Parameters
@@ -26,6 +31,8 @@ def write_decode_csv(path, decoding, trajectory, frame_numbers=None) -> Path:
     decoding : Decoding
     trajectory : Trajectory (``xy`` (T, 2))
     frame_numbers : (T,) 1-based frame numbers (default 1…T)
+    inferred : (T,) bool or None — rows inside a long gap (default none);
+        :func:`hmmgait.run.holds.apply_holds` decides them.
     """
     path = Path(path)
     T = decoding.n_frames
@@ -35,6 +42,9 @@ def write_decode_csv(path, decoding, trajectory, frame_numbers=None) -> Path:
     frames = np.arange(1, T + 1) if frame_numbers is None else np.asarray(frame_numbers)
     if frames.shape != (T,):
         raise ValueError(f"frame_numbers must have {T} entries, got {frames.shape}")
+    inferred = np.zeros(T, bool) if inferred is None else np.asarray(inferred, bool)
+    if inferred.shape != (T,):
+        raise ValueError(f"inferred must have {T} entries, got {inferred.shape}")
     conf = decoding.confidence
     header = list(COLUMNS) + (["confidence"] if conf is not None else [])
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -46,7 +56,7 @@ def write_decode_csv(path, decoding, trajectory, frame_numbers=None) -> Path:
         for t in range(T):
             row = [int(frames[t]), int(poses[t]), int(views[t]), int(decoding.states[t]),
                    int(labels[t]), f"{xy[t, 0]:.6f}", f"{xy[t, 1]:.6f}",
-                   int(bool(decoding.missing[t]))]
+                   int(bool(decoding.missing[t])), int(inferred[t])]
             if conf is not None:
                 row.append(f"{float(conf[t]):.6f}")
             w.writerow(row)
@@ -63,7 +73,8 @@ def read_decode_csv(path) -> dict[str, np.ndarray]:
     if not rows:
         raise ValueError(f"{path}: empty file, expected the header {','.join(COLUMNS)}")
     header = rows[0]
-    if tuple(header[:len(COLUMNS)]) != COLUMNS or header[len(COLUMNS):] not in ([], ["confidence"]):
+    base = COLUMNS if tuple(header[:len(COLUMNS)]) == COLUMNS else _OLD_COLUMNS
+    if tuple(header[:len(base)]) != base or header[len(base):] not in ([], ["confidence"]):
         raise ValueError(f"{path}: header {','.join(header)!r} is not a decode CSV header "
                          f"({','.join(COLUMNS)}[,confidence])")
     out = {}

@@ -1,0 +1,416 @@
+"""``hmmgait decode`` as one library call: frames → people → scored sequences
+→ any decoder → standing / gap rules → path → CSVs, figure, overlay.
+
+    source ─┬─ segment "auto" (video) ──► run.people.score_people ─► ScoredSequence per track
+            └─ segment "threshold" ─────► run.streaming.score_frames ─► one ScoredSequence
+    ScoredSequence ─► run.streaming.decode_scored (the measured rate sets the prior)
+                   ─► run.holds.apply_holds (standing rows and long gaps: no steps)
+                   ─► report/ (decode CSV per person, tracks table, figure, overlay)
+
+The people front end (``hmmgait.run.people``) is imported when it is used:
+without it, ``auto`` falls back to the authors' threshold segmentation and
+says so.
+"""
+from __future__ import annotations
+
+import importlib
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hmmgait.errors import FrameError, HmmgaitError
+from hmmgait.run.holds import DEFAULT_GAP_S, apply_holds
+from hmmgait.vision.segment import SegmentParams
+
+__all__ = ["DEFAULT_DECODER", "SEGMENTS", "DecodeRequest", "PersonRun", "VideoDecode",
+           "resolve_segment", "select_people", "decode_video", "write_outputs"]
+
+#: The best soft decoder on every row of the paper's tables on hmmgait's
+#: scenarios (paper_repro/README.md, "Best soft decoder vs DCS": s2 e_pose
+#: 6.2 % vs DCS 21.1 %, e_view 3.6 % vs 9.0 %); ``--decoder dcs`` is the paper's.
+DEFAULT_DECODER = "pf-heading-lag"
+SEGMENTS = ("auto", "threshold")
+
+
+@dataclass(frozen=True)
+class DecodeRequest:
+    """Everything ``hmmgait decode`` was asked (checked by the command).
+
+    frames : video / image folder / synth folder (None with ``scores``).
+    models, matlab_models : the bank (neither: the default bank).
+    decoder, options : registry name and its options.
+    init_label : MATLAB label of the state before frame 1, or None.
+    segment : "auto", "threshold" or None (auto for a video without --roi/--threshold).
+    params : SegmentParams (roi, threshold) for the threshold segmentation.
+    elevation : camera elevation (degrees) for the perspective correction, or None.
+    people : "all", an int N (the N longest walking tracks) or None (the longest one).
+    person : a track id, or None.
+    tracks : bool — every person is decoded (the tracks table has them all).
+    scores : a score file (``hmmgait score``) to decode instead of frames.
+    """
+
+    frames: str | None = None
+    models: str | None = None
+    matlab_models: str | None = None
+    decoder: str = DEFAULT_DECODER
+    options: dict = field(default_factory=dict)
+    init_label: int | None = None
+    segment: str | None = None
+    params: SegmentParams = SegmentParams()
+    elevation: float | None = None
+    step: float = 1.0
+    workers: int = 1
+    skip_bad_frames: bool = False
+    progress: bool = True
+    people: object = None
+    person: int | None = None
+    tracks: bool = False
+    scores: str | None = None
+    gap_s: float = DEFAULT_GAP_S
+
+
+@dataclass(frozen=True)
+class PersonRun:
+    """One person's decode: the sequence, the decoding and its path with the
+    standing / gap rules applied (:class:`hmmgait.run.holds.Held`)."""
+
+    track_id: int | None
+    sequence: object          # ScoredSequence
+    decoding: object          # Decoding (confidence NaN on inferred rows)
+    trajectory: object        # Trajectory (held on standing / inferred rows)
+    standing: np.ndarray
+    inferred: np.ndarray
+    track: object = None      # TrackSummary or None
+
+    @property
+    def label(self) -> str:
+        return "person" if self.track_id is None else f"track {self.track_id}"
+
+    @property
+    def steps(self) -> int:
+        return int(self.trajectory.n_steps)
+
+
+@dataclass(frozen=True)
+class VideoDecode:
+    """What :func:`decode_video` produced.
+
+    people : the selected persons (decode CSVs, figure), in output order.
+    decoded : every decoded person (the tracks table), by track id.
+    tracks : every track the front end found (empty on the threshold path).
+    segment : the segmentation used ("auto" / "threshold" / "scores").
+    notes : lines for the user (fallbacks, selection).
+    """
+
+    people: list
+    decoded: list
+    tracks: list
+    segment: str
+    source: object = None
+    notes: list = field(default_factory=list)
+    request: DecodeRequest | None = None
+
+
+def resolve_segment(segment, source, params: SegmentParams) -> str:
+    """``auto`` for a video given without --roi/--threshold, else ``threshold``
+    (image and synth folders keep the authors' segmentation unless asked)."""
+    from hmmgait.vision.frames import VideoSource
+
+    if segment is not None:
+        if segment not in SEGMENTS:
+            raise HmmgaitError(f"--segment must be one of {', '.join(SEGMENTS)}, got {segment!r}")
+        return segment
+    default = SegmentParams()
+    tuned = params.roi is not None or params.threshold != default.threshold
+    return "auto" if isinstance(source, VideoSource) and not tuned else "threshold"
+
+
+def _people_module():
+    """``hmmgait.run.people`` (the people front end), or None when absent."""
+    try:
+        return importlib.import_module("hmmgait.run.people")
+    except ImportError:
+        return None
+
+
+def select_people(sequences, tracks, people=None, person=None) -> list[int]:
+    """Indices into ``sequences`` of the persons to report.
+
+    ``person``: that track id; ``people="all"``: every track (by id); an int
+    N: the N tracks with the most walking frames; None: the one with the most
+    (ties: the longer, then the lower id).
+    """
+    summaries = {t.track_id: t for t in tracks or ()}
+    ids = [s.track_id for s in sequences]
+    if person is not None:
+        if person not in ids:
+            known = ", ".join(str(i) for i in sorted(i for i in ids if i is not None)) or "none"
+            raise HmmgaitError(f"--person {person}: no such track (tracks: {known})")
+        return [ids.index(person)]
+    if people == "all":
+        return sorted(range(len(sequences)), key=lambda i: (ids[i] is None, ids[i] or 0))
+
+    def walking(i):
+        s = sequences[i]
+        t = summaries.get(s.track_id)
+        if t is not None:
+            w = t.walking_frames
+        elif s.activity is not None:
+            w = int(np.sum(np.asarray(s.activity) == "walking"))
+        else:
+            w = int(np.sum(~s.missing))
+        return (-w, -s.n_frames, ids[i] or 0)
+
+    n = 1 if people is None else int(people)
+    if n < 1:
+        raise HmmgaitError(f"--people must be 'all' or a number ≥ 1, got {people}")
+    return sorted(range(len(sequences)), key=walking)[:n]
+
+
+def _no_person(label, seq, params: SegmentParams) -> HmmgaitError:
+    reasons = Counter(r for r, m in zip(seq.reasons, seq.missing) if m and r)
+    why = (f"most often: {reasons.most_common(1)[0][0]}" if reasons else "no reason given")
+    hint = ""
+    if params.roi is not None or params.threshold != SegmentParams().threshold:
+        hint = "; check --roi / --threshold"
+    return HmmgaitError(f"{label}: no person found in any of its {seq.n_frames} frames "
+                        f"({why}){hint}")
+
+
+def _score_threshold(req, source, bank, H):
+    from hmmgait.run import streaming
+    from hmmgait.run.pipeline import check_bank_features
+    from hmmgait.vision.hog import hog_length
+
+    cnn = getattr(bank, "cnn_extractor_", None)
+    if cnn is not None:
+        # the CNN reads the person's RGB crops: the in-memory path, then one
+        # scoring pass into the same scored-sequence type
+        from hmmgait.run.pipeline import extract_features
+
+        fs = extract_features(source, req.params, homography=H, features=cnn,
+                              progress=req.progress, skip_bad_frames=req.skip_bad_frames)
+        return streaming.scored_from_feature_set(fs, bank)
+    check_bank_features(bank, "hog", hog_length(req.params.out_shape))
+    # streaming: features are dropped once scored (memory flat in the frames);
+    # an HMM decoder needs only the C64: the C4s are neither run nor kept
+    return streaming.score_frames(source, bank, req.params, homography=H, workers=req.workers,
+                                  progress=req.progress, skip_bad_frames=req.skip_bad_frames,
+                                  c4=streaming.needs_c4(req.decoder)
+                                  or not getattr(bank, "has_c64", False))
+
+
+def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
+    """Run ``hmmgait decode``'s whole job (no outputs written: :func:`write_outputs`)."""
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE
+    from hmmgait.run import inputs
+    from hmmgait.vision.frames import open_frames
+
+    notes = []
+    init_state = None if req.init_label is None else int(req.init_label) - 1
+    tracks = []
+    if req.scores is not None:
+        from hmmgait.run.scorefile import load_scores
+
+        bank = (inputs.load_bank(req.models, req.matlab_models)
+                if (req.models or req.matlab_models) else None)
+        sequences = [load_scores(req.scores, bank=bank)]
+        space = bank.state_space if bank is not None else DEFAULT_STATE_SPACE
+        segment, source = "scores", None
+        if req.frames is not None:          # only to show a frame in the figure
+            source = open_frames(req.frames, skip_bad_frames=True)
+    else:
+        source = open_frames(req.frames, skip_bad_frames=req.skip_bad_frames)
+        if req.params.roi is not None:
+            inputs.check_roi(req.params.roi, source)
+        segment = resolve_segment(req.segment, source, req.params)
+        people_mod = _people_module() if segment == "auto" else None
+        if segment == "auto" and people_mod is None:
+            notes.append("the people front end (hmmgait.run.people) is not installed: "
+                         "using the threshold segmentation")
+            segment = "threshold"
+        bank = inputs.load_bank(req.models, req.matlab_models, progress=req.progress, log=log)
+        space = bank.state_space
+        if init_state is not None and not 0 <= init_state < space.n_states:
+            raise HmmgaitError(f"--init-label must be a MATLAB label 1…{space.n_states}, got "
+                               f"{req.init_label}")
+        H = inputs.homography(req.elevation, source, req.frames)
+        try:
+            if segment == "auto":
+                from hmmgait.vision.people import PeopleParams
+
+                features = "cnn" if getattr(bank, "cnn_extractor_", None) is not None else "hog"
+                sequences, tracks = people_mod.score_people(
+                    source, bank, people_params=PeopleParams(), segment_params=req.params,
+                    features=features, progress=req.progress)
+                sequences, tracks = list(sequences), list(tracks)
+            else:
+                sequences = [_score_threshold(req, source, bank, H)]
+        except FrameError as exc:
+            if req.skip_bad_frames:
+                raise
+            raise FrameError(f"{exc} (--skip-bad-frames turns it into a missing frame)",
+                             frame=exc.frame, path=exc.path) from None
+    label = Path(req.frames or req.scores).name
+    if not sequences:
+        n = getattr(source, "frame_count", None) or (len(source) if source is not None else 0)
+        raise HmmgaitError(f"{label}: no person found in any of its {n} frames (the people "
+                           "front end kept no track; try --segment threshold with --roi)")
+    chosen = select_people(sequences, tracks, req.people, req.person)
+    if segment == "auto" and len(sequences) > 1 and req.people is None and req.person is None:
+        s = sequences[chosen[0]]
+        notes.append(f"{len(sequences)} tracks; decoding the longest walking one (track "
+                     f"{s.track_id}); --people all or --person ID for others")
+    decode_idx = list(range(len(sequences))) if (req.tracks or req.people == "all") else chosen
+    summaries = {t.track_id: t for t in tracks}
+    from hmmgait.run.streaming import decode_scored
+
+    runs = {}
+    for i in decode_idx:
+        seq = sequences[i]
+        if seq.missing.all():
+            if i in chosen:
+                raise _no_person(label if seq.track_id is None else
+                                 f"{label} track {seq.track_id}", seq, req.params)
+            continue                          # another person with nothing seen: left out
+        r = decode_scored(seq, req.decoder, state_space=space, init_state=init_state,
+                          options=dict(req.options), step=req.step)
+        held = apply_holds(r.decoding, seq, step=req.step, gap_s=req.gap_s)
+        runs[i] = PersonRun(track_id=seq.track_id, sequence=seq, decoding=held.decoding,
+                            trajectory=held.trajectory, standing=held.standing,
+                            inferred=held.inferred, track=summaries.get(seq.track_id))
+    people = [runs[i] for i in chosen]
+    decoded = [runs[i] for i in sorted(runs, key=lambda i: sequences[i].track_id or 0)]
+    return VideoDecode(people=people, decoded=decoded, tracks=tracks, segment=segment,
+                       source=source, notes=notes, request=req)
+
+
+# ------------------------------------------------------------------ outputs
+def _frames_at(frames, numbers) -> dict:
+    """{frame number: rgb} for the wanted frame numbers, in one pass."""
+    from hmmgait.vision.frames import open_frames, read_image
+
+    want = set(int(n) for n in numbers)
+    got = {}
+    if not want or frames is None:
+        return got
+    src = open_frames(frames, skip_bad_frames=True)
+    files = getattr(src, "files", None)
+    if files is not None:                     # a folder: read just the frames shown
+        for n in want:
+            try:
+                got[n] = read_image(files[n - 1])
+            except (ValueError, IndexError):
+                pass
+        return got
+    for n, rgb, _ in src:
+        if n in want and rgb is not None:
+            got[n] = rgb
+            if len(got) == len(want):
+                break
+    return got
+
+
+def _shown_index(p: PersonRun) -> int:
+    present = np.flatnonzero(~p.sequence.missing)
+    return int(present[-1]) if present.size else p.decoding.n_frames - 1
+
+
+def decode_csv_paths(result: VideoDecode, out) -> list[Path]:
+    """Where each selected person's decode CSV goes: ``out`` itself for a
+    single-person run, else the folder ``out``, ``track-<id>.csv`` each."""
+    out = Path(out)
+    people = result.people
+    req = result.request or DecodeRequest()
+    if req.people in (None, 1):
+        return [out]
+    return [out / (f"track-{p.track_id}.csv" if p.track_id is not None else "decode.csv")
+            for p in people]
+
+
+def write_outputs(result: VideoDecode, *, out=None, plot=None, tracks=None,
+                  overlay=None, progress: bool = False) -> list[str]:
+    """Write the decode CSV(s), the tracks table, the figure(s) and the overlay.
+
+    Returns the paths written (for the summary line)."""
+    from hmmgait.report.decode_csv import write_decode_csv
+
+    req = result.request or DecodeRequest()
+    written = []
+    if out is not None:
+        for p, path in zip(result.people, decode_csv_paths(result, out)):
+            write_decode_csv(path, p.decoding, p.trajectory,
+                             frame_numbers=p.sequence.frame_numbers, inferred=p.inferred)
+            written.append(str(path))
+    if tracks is not None:
+        from hmmgait.report.tracks_csv import write_tracks_csv
+
+        write_tracks_csv(tracks, [(p.track_id if p.track_id is not None else 1, p.sequence,
+                                   p.decoding, p.inferred) for p in result.decoded])
+        written.append(str(tracks))
+    figures = []
+    if plot is not None and result.people:
+        figures.append((result.people[0], Path(plot)))
+    if out is not None and (result.request or DecodeRequest()).people not in (None, 1):
+        figures += [(p, Path(out) / f"track-{p.track_id}.png") for p in result.people]
+    if figures:
+        from hmmgait.report.decode_figure import plot_decode
+
+        shown = {id(p): _shown_index(p) for p, _ in figures}
+        frames = ({} if result.source is None and req.frames is None else
+                  _frames_at(req.frames, [p.sequence.frame_numbers[shown[id(p)]]
+                                          for p, _ in figures]))
+        name = Path(req.frames or req.scores or "video")
+        label = f"{name.parent.name}/{name.name}" if name.name == "frames" else name.name
+        start = f", from label {req.init_label}" if req.init_label is not None else ""
+        for p, path in figures:
+            t = shown[id(p)]
+            seq = p.sequence
+            who = "" if p.track_id is None else f", track {p.track_id}"
+            plot_decode(path, p.decoding, p.trajectory,
+                        frame=frames.get(int(seq.frame_numbers[t])),
+                        silhouette=None if seq.missing[t] else seq.image(t),
+                        bbox=seq.bboxes[t] if seq.bboxes else None, frame_index=t,
+                        title=f"{label}{who}: {p.decoding.decoder}{start}")
+            written.append(str(path))
+    if overlay is not None:
+        from hmmgait.report.overlay import write_overlay
+        from hmmgait.vision.frames import open_frames
+
+        if req.frames is None:
+            raise HmmgaitError("--overlay needs FRAMES (the video to draw on)")
+        src = open_frames(req.frames, skip_bad_frames=True)
+        write_overlay(overlay, src, result.decoded or result.people, progress=progress)
+        written.append(str(overlay))
+    return written
+
+
+def summary_lines(result: VideoDecode, quiet: bool = False) -> list[str]:
+    """What ``hmmgait decode`` prints: pose/view strings and missing frames
+    (unless quiet), then one summary line per person."""
+    lines = list(result.notes)
+    for p in result.people:
+        dec, seq = p.decoding, p.sequence
+        who = "" if p.track_id is None else f"track {p.track_id}: "
+        if not quiet:
+            lines.append(who + "pose: " + "".join(str(int(v)) for v in dec.poses))
+            lines.append(who + "view: " + "".join(str(int(v)) for v in dec.views))
+            for t in np.flatnonzero(seq.missing):
+                lines.append(f"{who}frame {int(seq.frame_numbers[t])}: missing "
+                             f"({seq.reasons[t]})")
+        evals = dec.binary_evaluations
+        extra = []
+        if p.standing.any():
+            extra.append(f"{int(p.standing.sum())} standing")
+        if p.inferred.any():
+            extra.append(f"{int(p.inferred.sum())} inferred (gaps > {result.request.gap_s:g} s)"
+                         if result.request else f"{int(p.inferred.sum())} inferred")
+        rate = f", {seq.fps:.3g} fps measured" if seq.fps and seq.times_s is not None else ""
+        lines.append(f"{who}{dec.n_frames} frames, {int(dec.missing.sum())} missing"
+                     + "".join(f", {e}" for e in extra)
+                     + f", {dec.pose_changes} pose changes, {p.steps} steps, "
+                     f"{evals.mean():.2f} binary SVM evaluations per frame "
+                     f"({int(evals.sum())} in total), decoder {dec.decoder}{rate}")
+    return lines
