@@ -2,7 +2,7 @@
 
 A second streaming pass over the frames (nothing but the per-person rows is
 kept): each person's box and id, its pose and view (or "standing",
-"inferred"), the image path of its foot point so far, and in the top-left
+"inferred"), the image path of its foot point so far, and in the top-right
 corner the decoded trajectories (Algorithm 2, step units) drawn so far.
 Written with OpenCV's VideoWriter (``mp4v``) at the source's measured rate.
 """
@@ -31,9 +31,16 @@ def _foot(seq, t):
     return box[0] + box[2] / 2.0, box[1] + box[3]
 
 
-def _inset(canvas, people, upto, size=160):
-    """The decoded paths so far, scaled into a size×size box at the top left."""
+def _inset(canvas, people, upto):
+    """The decoded paths so far, scaled into a square at the top right
+    (a quarter of the frame's smaller side, at most 160 px)."""
     import cv2
+
+    H, W = canvas.shape[:2]
+    size = int(min(160, min(H, W) // 4))
+    if size < 24:
+        return
+    x0 = W - size
 
     pts = [np.asarray(p.trajectory.xy, float) for p in people]
     allxy = np.concatenate([q for q in pts if q.size]) if pts else np.zeros((0, 2))
@@ -41,12 +48,13 @@ def _inset(canvas, people, upto, size=160):
         return
     lo, hi = allxy.min(0), allxy.max(0)
     scale = (size - 20) / max(float(np.max(hi - lo)), 1e-6)
-    cv2.rectangle(canvas, (0, 0), (size, size), (255, 255, 255), -1)
+    cv2.rectangle(canvas, (x0, 0), (W - 1, size), (255, 255, 255), -1)
     for k, (p, xy) in enumerate(zip(people, pts)):
         t = upto.get(k)
         if t is None:
             continue
         q = (xy[: t + 1] - lo) * scale + 10
+        q[:, 0] += x0
         q[:, 1] = size - q[:, 1]                  # y up on the ground, down in the image
         colour = _COLOURS[(p.track_id or 1) % len(_COLOURS)]
         cv2.polylines(canvas, [np.round(q).astype(np.int32)], False, colour, 2)
