@@ -78,7 +78,7 @@ from experiments._common import (  # noqa: E402
     write_outputs)
 from hmmgait.evaluation import metrics                                    # noqa: E402
 from hmmgait.decode import registry                                       # noqa: E402
-from hmmgait.decode.scores import precompute_scores                       # noqa: E402
+from hmmgait.run.streaming import score_features                          # noqa: E402
 from hmmgait.evaluation.scenarios import recovery_frames                  # noqa: E402
 from hmmgait.synth import occlusion                                       # noqa: E402
 
@@ -127,7 +127,7 @@ def condition_features(clean, result, kind, rate, seed):
 def run_decoders(bank, fs, seed):
     """{decoder: (T,) states}: every decoder on one scoring pass (a score source
     is never modified by a decoder, so one serves them all)."""
-    base = precompute_scores(bank, fs.features, fs.missing)
+    base = score_features(bank, fs.features, fs.missing).to_scores(bank.state_space)
     out = {}
     runs = [(n, n, {}) for n in DECODERS] + [(k, n, o) for k, (n, o) in VARIANTS.items()]
     for key, name, opts in runs:

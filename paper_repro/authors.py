@@ -51,9 +51,10 @@ def authors_inputs() -> dict:
         return {"present": False, "reason": f"the authors' data is absent: {where}"}
     from hmmgait.classify.matlab import load_matlab_bank
     from hmmgait.decode.registry import decode
-    from hmmgait.decode.scores import BankScores, precompute_scores
+    from hmmgait.decode.scores import BankScores
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
     from hmmgait.run.pipeline import extract_features
+    from hmmgait.run.streaming import score_features
     from hmmgait.run.workflow import default_bank
     from hmmgait.vision.segment import SegmentParams
 
@@ -61,8 +62,8 @@ def authors_inputs() -> dict:
     theirs = load_matlab_bank(d / "c4")
     published = decode("dcs", BankScores(theirs, fs.features, fs.missing),
                        init_state=SS.from_label(INIT_LABEL))
-    ours = precompute_scores(default_bank(progress=False, log=lambda *a: None),
-                             fs.features, fs.missing)
+    bank = default_bank(progress=False, log=lambda *a: None)
+    ours = score_features(bank, fs.features, fs.missing).to_scores(bank.state_space)
     return {"present": True, "dir": d, "features": fs, "theirs": theirs,
             "published": published, "ours": ours}
 

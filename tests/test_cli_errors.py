@@ -56,7 +56,6 @@ def afile(tmp_path):
 def no_decode_work(monkeypatch):
     """decode must fail before loading a bank or touching the frames."""
     monkeypatch.setattr("hmmgait.run.inputs.load_bank", _tripwire)
-    monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", _tripwire)
     monkeypatch.setattr("hmmgait.run.streaming.score_frames", _tripwire)
 
 
@@ -65,7 +64,6 @@ def stub_bank(monkeypatch):
     """A stand-in bank (only its state space is looked at before decoding)."""
     monkeypatch.setattr("hmmgait.run.inputs.load_bank",
                         lambda *a, **k: types.SimpleNamespace(state_space=SS, n_features=32292))
-    monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", _tripwire)
     monkeypatch.setattr("hmmgait.run.streaming.score_frames", _tripwire)
 
 
@@ -130,7 +128,6 @@ def test_decode_output_parent_not_writable(frames, tmp_path, monkeypatch, no_dec
 
 
 def test_decode_models_missing_or_a_file(frames, tmp_path, afile, monkeypatch, capsys):
-    monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", _tripwire)
     rc, err = run_cli(["decode", str(frames), "--models", str(tmp_path / "nope")], capsys)
     assert_one_line_error(rc, err, "decode", "--models", "folder not found", "hmmgait train")
     rc, err = run_cli(["decode", str(frames), "--matlab-models", str(afile)], capsys)
@@ -138,7 +135,6 @@ def test_decode_models_missing_or_a_file(frames, tmp_path, afile, monkeypatch, c
 
 
 def test_decode_matlab_models_without_classifiers(frames, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", _tripwire)
     d = tmp_path / "notmodels"
     d.mkdir()
     (d / "readme.txt").write_text("x")
@@ -281,7 +277,6 @@ def test_decode_corrupt_frame_without_reference(tmp_path, stub_bank, monkeypatch
     def decode_frames(source, *a, **k):
         for _ in source:
             pass
-    monkeypatch.setattr("hmmgait.run.pipeline.decode_frames", decode_frames)
     monkeypatch.setattr("hmmgait.run.streaming.score_frames", decode_frames)
     rc, err = run_cli(["decode", str(d), "--models", "m"], capsys)
     assert_one_line_error(rc, err, "decode", "frame 2", "a2.png", "--skip-bad-frames")

@@ -20,14 +20,14 @@ LABEL_37 = SS.from_label(37)
 @pytest.fixture(scope="module")
 def scores(uav_h10):
     from hmmgait.classify.matlab import load_matlab_bank
-    from hmmgait.decode.scores import precompute_scores
+    from hmmgait.run.streaming import score_features
     from hmmgait.run.pipeline import extract_features
     from hmmgait.vision.segment import SegmentParams
 
     fs = extract_features(uav_h10 / "frames", SegmentParams(roi=(100, 50, 950, 660)),
                           progress=False)
     bank = load_matlab_bank(uav_h10 / "c4")
-    return precompute_scores(bank, fs.features, fs.missing)
+    return score_features(bank, fs.features, fs.missing).to_scores(bank.state_space)
 
 
 def path_log_prob(scores, path, init_state):

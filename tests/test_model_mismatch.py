@@ -49,9 +49,9 @@ def test_decode_refuses_a_bank_trained_on_other_features(tmp_path, capsys, name,
     from hmmgait.cli import main
     d = save_bank(_bank(D=D), tmp_path / "model", {"name": name})
     frames = _frames(tmp_path / "frames", [(64, 48)] * 3)
-    from hmmgait.run.pipeline import decode_frames
+    from hmmgait.run.streaming import score_frames
     with pytest.raises(HmmgaitError, match=expect) as exc:
-        decode_frames(frames, load_bank(d), decoder="dcs", init_state=0, progress=False)
+        score_frames(frames, load_bank(d), progress=False)
     assert str(d) in str(exc.value)
     assert main(["decode", str(frames), "--models", str(d), "--decoder", "dcs",
                  "--init-label", "1", "--quiet"]) == 2

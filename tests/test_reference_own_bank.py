@@ -8,7 +8,8 @@ import pytest
 
 from hmmgait.classify.matlab import load_matlab_bank
 from hmmgait.decode.registry import decode
-from hmmgait.decode.scores import BankScores, precompute_scores
+from hmmgait.decode.scores import BankScores
+from hmmgait.run.streaming import score_features
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 from hmmgait.run.pipeline import extract_features
 from hmmgait.vision.segment import SegmentParams
@@ -23,8 +24,8 @@ def runs(uav_h10):
                           progress=False)
     published = decode("dcs", BankScores(load_matlab_bank(uav_h10 / "c4"), fs.features,
                                          fs.missing), init_state=SS.from_label(37))
-    ours = precompute_scores(default_bank(progress=False, log=lambda *a: None),
-                             fs.features, fs.missing)
+    bank = default_bank(progress=False, log=lambda *a: None)
+    ours = score_features(bank, fs.features, fs.missing).to_scores(bank.state_space)
     return published, ours
 
 

@@ -103,13 +103,13 @@ def test_registry_unknown_name_lists_available():
 
 
 def test_precomputed_scores_equal_lazy_bank_scores_and_count_independently():
-    from hmmgait.decode.scores import precompute_scores
+    from hmmgait.run.streaming import score_features
     rng = np.random.default_rng(5)
     bank = _random_bank(rng)
     X = rng.normal(size=(6, 7))
     missing = [False, False, True, False, False, False]
     lazy = BankScores(bank, X, missing)
-    pre = precompute_scores(bank, X, missing)
+    pre = score_features(bank, X, missing).to_scores(bank.state_space)
     np.testing.assert_allclose(pre.conditional_log_probs(), lazy.conditional_log_probs())
     np.testing.assert_allclose(pre.c4_loss_one(3, 20), lazy.c4_loss_one(3, 20))
     from hmmgait.decode.scores import CostMeter
@@ -125,7 +125,7 @@ def test_precomputed_scores_equal_lazy_bank_scores_and_count_independently():
 
 def test_precomputed_c64_scores_equal_the_banks_own():
     from hmmgait.classify.ecoc import coding_onevsone
-    from hmmgait.decode.scores import precompute_scores
+    from hmmgait.run.streaming import score_features
     rng = np.random.default_rng(6)
     c4 = _random_bank(rng).c4_
     M = coding_onevsone(64)
@@ -133,7 +133,7 @@ def test_precomputed_c64_scores_equal_the_banks_own():
                                      rng.normal(size=M.shape[1]))
     bank = ClassifierBank.from_models(c4, c64=c64, c64_temperature=0.3)
     X = rng.normal(size=(4, 7))
-    pre = precompute_scores(bank, X)
+    pre = score_features(bank, X).to_scores(bank.state_space)
     np.testing.assert_allclose(pre.c64_loss_one(1), bank.c64_loss(X)[1])
     np.testing.assert_allclose(pre.c64_log_proba(), bank.c64_log_proba(X))
     np.testing.assert_allclose(pre.c64_log_proba(), log_softmax(-bank.c64_loss(X) / 0.3, axis=1))

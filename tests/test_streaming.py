@@ -10,10 +10,9 @@ from hmmgait.classify.bank import ClassifierBank
 from hmmgait.classify.ecoc import ECOCClassifier
 from hmmgait.cli import main
 from hmmgait.decode.registry import decode
-from hmmgait.decode.scores import precompute_scores
 from hmmgait.run.pipeline import extract_features
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
-from hmmgait.run.streaming import decode_scored, score_frames
+from hmmgait.run.streaming import decode_scored, score_features, score_frames
 
 D = 32292
 OVO4 = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],
@@ -64,7 +63,7 @@ def _arrays(scores):
 
 def test_streaming_scores_equal_in_memory_scores_and_decodings(bank, folder):
     fs = extract_features(folder, progress=False)
-    base = precompute_scores(bank, fs.features, fs.missing)
+    base = score_features(bank, fs.features, fs.missing).to_scores(bank.state_space)
     sv = score_frames(folder, bank, chunk=7, progress=False)     # chunks cut the video
     np.testing.assert_array_equal(sv.missing, fs.missing)
     assert sv.missing[9] and sv.missing.sum() == 1

@@ -248,38 +248,6 @@ class ArrayScores(_Source):
 
 
 
-def precompute_scores(bank, features, missing=None) -> ArrayScores:
-    """Score every present frame with every classifier of ``bank`` once.
-
-    Returns :class:`ArrayScores` whose costs (``c4_cost``, ``c64_cost``) still
-    charge each decoder what it would cost on its own (6 learners per C4 call,
-    the C64's learners per C64 call), so several decoders can share one
-    scoring pass.
-    """
-    X = np.asarray(features, dtype=float)
-    if X.ndim != 2:
-        raise HmmgaitError(f"features must be (n_frames, n_features), got shape {X.shape}")
-    T, S = X.shape[0], bank.state_space.n_states
-    miss = np.zeros(T, bool) if missing is None else np.asarray(missing, bool)
-    if miss.shape != (T,):
-        raise HmmgaitError(f"missing must have shape ({T},), got {miss.shape}")
-    idx = np.flatnonzero(~miss)
-    def fill(fn, tail):
-        # one pass of the learners gives both the losses and the probabilities
-        loss, lp = np.zeros((T,) + tail), np.zeros((T,) + tail)
-        if idx.size:
-            loss[idx], lp[idx] = fn(X[idx])
-        return loss, lp
-    c4_loss, c4_lp = fill(bank.c4_scores, (S, 4))
-    kw = {}
-    if bank.has_c64:
-        c64_loss, c64_lp = fill(bank.c64_scores, (S,))
-        kw = dict(c64_loss=c64_loss, c64_log_proba=c64_lp, c64_learners=bank.c64_n_learners)
-    widths = {bank.c4_n_learners(s) for s in range(S)}
-    return ArrayScores(c4_loss=c4_loss, c4_log_proba=c4_lp, class_log_prior=bank.class_log_prior_,
-                       missing=miss, state_space=bank.state_space, c4_learners=max(widths), **kw)
-
-
 class CostMeter:
     """A decoder's private view of a score source that counts binary-learner
     evaluations per frame.

@@ -1,7 +1,7 @@
 """Compare decoders on synthetic scenarios against ground truth.
 
 One scenario is rendered (RGB), segmented and featurised once; the bank
-scores every frame once (:func:`hmmgait.decode.scores.precompute_scores`);
+scores every frame once (:func:`hmmgait.run.streaming.score_features`);
 then each decoder runs on those scores (counting its own cost), so all
 decoders see the same frames and the same calibrated scores.  Every record
 follows DESIGN.md's report format.
@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 
-from hmmgait.decode.scores import precompute_scores
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 from hmmgait.evaluation.metrics import recovery_frames  # noqa: F401 (re-export)
 from hmmgait.run.decoder import GroundTruth, run_decoder
+from hmmgait.run.streaming import score_features
 
 
 @dataclass(frozen=True)
@@ -187,7 +187,7 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
         scores = prepared.scored.scores(state_space)
         scoring_seconds = float(prepared.scored.info.get("scoring_seconds", 0.0))
     else:
-        scores = precompute_scores(bank, fs.features, fs.missing)
+        scores = score_features(bank, fs.features, fs.missing).to_scores(bank.state_space)
         scoring_seconds = time.perf_counter() - t0
     if motion_cue > 0:
         from hmmgait.decode.evidence import WithViewEvidence

@@ -193,13 +193,20 @@ def train_cnn_bank_on_preset(out_dir, seed: int = 0, extractor=None, progress: b
 
 
 def load_cnn_models(model_dir):
-    """``(bank, extractor)`` of a model folder trained on CNN features; the bank
-    also carries the extractor as ``bank.cnn_extractor_``."""
+    """``(bank, extractor)`` of a model folder trained on CNN features."""
     from hmmgait.classify.store import load_bank
-    from hmmgait.vision.cnn import load_extractor
 
     d = Path(model_dir)
     bank = load_bank(d)
+    return bank, load_cnn_extractor(d, bank)
+
+
+def load_cnn_extractor(model_dir, bank):
+    """The CNN a model folder's ``bank`` was trained on (its weights checked
+    against the fingerprint the bank recorded)."""
+    from hmmgait.vision.cnn import load_extractor
+
+    d = Path(model_dir)
     info = getattr(bank, "feature_info_", {}) or {}
     if info.get("name") != "cnn":
         raise ModelFileError(f"{d}: the bank was trained on {info.get('name')!r} features, "
@@ -211,8 +218,7 @@ def load_cnn_models(model_dir):
     if want is not None and ext.fingerprint() != want:
         raise ModelFileError(f"{d / CNN_FILE}: weights {ext.fingerprint()} differ from the "
                              f"ones the bank was trained on ({want})")
-    bank.cnn_extractor_ = ext        # decode_frames extracts the bank's own features
-    return bank, ext
+    return ext
 
 
 def default_cnn_models(seed: int = 0, progress: bool = True, log=print):

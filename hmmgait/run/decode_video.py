@@ -179,25 +179,21 @@ def _no_person(label, seq, params: SegmentParams) -> HmmgaitError:
                         f"({why}){hint}")
 
 
-def _score_threshold(req, source, bank, H):
+def _score_threshold(req, source, bank, features, H):
     from hmmgait.run import streaming
-    from hmmgait.run.pipeline import check_bank_features
-    from hmmgait.vision.hog import hog_length
 
-    cnn = getattr(bank, "cnn_extractor_", None)
-    if cnn is not None:
-        # the CNN reads the person's RGB crops: the in-memory path, then one
-        # scoring pass into the same scored-sequence type
-        from hmmgait.run.pipeline import extract_features
+    if isinstance(features, str):
+        from hmmgait.run.pipeline import check_bank_features
+        from hmmgait.vision.hog import hog_length
 
-        fs = extract_features(source, req.params, homography=H, features=cnn,
-                              progress=req.progress, skip_bad_frames=req.skip_bad_frames)
-        return streaming.scored_from_feature_set(fs, bank)
-    check_bank_features(bank, "hog", hog_length(req.params.out_shape))
-    # streaming: features are dropped once scored (memory flat in the frames);
-    # an HMM decoder needs only the C64: the C4s are neither run nor kept
-    return streaming.score_frames(source, bank, req.params, homography=H, workers=req.workers,
-                                  progress=req.progress, skip_bad_frames=req.skip_bad_frames,
+        # refused before any frame is read (also for stand-in banks in tests)
+        check_bank_features(bank, "hog", hog_length(req.params.out_shape))
+    # streaming, HOG and CNN alike: features are dropped once scored (memory
+    # flat in the frames); an HMM decoder needs only the C64: the C4s are
+    # neither run nor kept
+    return streaming.score_frames(source, bank, req.params, homography=H, features=features,
+                                  workers=req.workers, progress=req.progress,
+                                  skip_bad_frames=req.skip_bad_frames,
                                   c4=streaming.needs_c4(req.decoder)
                                   or not getattr(bank, "has_c64", False))
 
@@ -231,7 +227,8 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
             notes.append("the people front end (hmmgait.run.people) is not installed: "
                          "using the threshold segmentation")
             segment = "threshold"
-        bank = inputs.load_bank(req.models, req.matlab_models, progress=req.progress, log=log)
+        bank, features = inputs.load_models(req.models, req.matlab_models,
+                                            progress=req.progress, log=log)
         space = bank.state_space
         if init_state is not None and not 0 <= init_state < space.n_states:
             raise HmmgaitError(f"--init-label must be a MATLAB label 1…{space.n_states}, got "
@@ -241,13 +238,12 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
             if segment == "auto":
                 from hmmgait.vision.people import PeopleParams
 
-                features = "cnn" if getattr(bank, "cnn_extractor_", None) is not None else "hog"
                 sequences, tracks = people_mod.score_people(
                     source, bank, people_params=PeopleParams(), segment_params=req.params,
                     features=features, progress=req.progress)
                 sequences, tracks = list(sequences), list(tracks)
             else:
-                sequences = [_score_threshold(req, source, bank, H)]
+                sequences = [_score_threshold(req, source, bank, features, H)]
         except FrameError as exc:
             if req.skip_bad_frames:
                 raise

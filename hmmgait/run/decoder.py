@@ -1,6 +1,6 @@
 """The one run path: scores → decoder → trajectory (→ metrics).
 
-``hmmgait decode`` (through :func:`hmmgait.run.pipeline.decode_frames`),
+``hmmgait decode`` (through :func:`hmmgait.run.streaming.decode_scored`),
 ``evaluate`` and ``demo`` (through :func:`hmmgait.evaluation.scenarios.decode_and_score`)
 and the sweeps all call :func:`run_decoder`, so the frame rate, the start
 state, the seed and the decoder options reach every decoder the same way.

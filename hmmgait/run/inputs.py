@@ -8,7 +8,7 @@ import numpy as np
 
 from hmmgait.errors import HmmgaitError
 
-__all__ = ["load_bank", "homography", "check_roi", "check_folder"]
+__all__ = ["load_bank", "load_models", "homography", "check_roi", "check_folder"]
 
 
 def check_folder(path, flag: str, what: str) -> Path:
@@ -50,11 +50,18 @@ def load_bank(models=None, matlab_models=None, *, log=print, progress: bool = Tr
                            f"as --matlab-models {d}")
     from hmmgait.classify.store import load_bank as _load
 
-    bank = _load(d)
-    if (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
-        from hmmgait.run.cnn_workflow import load_cnn_models
-        bank = load_cnn_models(d)[0]       # carries its CNN as bank.cnn_extractor_
-    return bank
+    return _load(d)
+
+
+def load_models(models=None, matlab_models=None, *, log=print, progress: bool = True):
+    """``(bank, features)``: the bank (:func:`load_bank`) and what it reads —
+    ``"hog"``, or the CNN extractor a CNN bank's folder holds (checked against
+    the weights the bank was trained on)."""
+    bank = load_bank(models, matlab_models, log=log, progress=progress)
+    if models is not None and (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
+        from hmmgait.run.cnn_workflow import load_cnn_extractor
+        return bank, load_cnn_extractor(models, bank)
+    return bank, "hog"
 
 
 def homography(elevation, source, frames_label=None):

@@ -1,12 +1,16 @@
-"""The one place that wires the stages for a video.
+"""Features in memory, for the jobs that need the features themselves.
 
-    frames ─► (homography) ─► segment ─► HOG ─► BankScores ─► decoder ─► trajectory
+    frames ─► (homography) ─► segment ─► HOG / CNN ─► FeatureSet
+    masks  ─────────────────► segment ─► HOG / CNN ─► FeatureSet   (training)
 
-:func:`extract_features` turns a frame source into a :class:`FeatureSet`
-(features per frame, with missing observations flagged instead of
-crashing); :func:`features_from_masks` does the same for ground-truth
-masks (training); :func:`decode_frames` runs everything and returns a
-:class:`DecodeRun` (used by ``hmmgait decode``, ``evaluate`` and ``demo``).
+Decoding never goes through here: a video is scored while streaming
+(:func:`hmmgait.run.streaming.score_frames`, HOG and CNN alike, or the people
+front end) into a :class:`~hmmgait.run.sequence.ScoredSequence`, the one
+boundary to the decoders (:func:`hmmgait.run.streaming.decode_scored`,
+:func:`hmmgait.run.decode_video.decode_video` for ``hmmgait decode``).
+:func:`extract_features` (a frame source → :class:`FeatureSet`, missing
+observations flagged) serves training and the experiments that alter
+features; :func:`features_from_masks` does the same for ground-truth masks.
 """
 from __future__ import annotations
 
@@ -199,16 +203,6 @@ def features_from_masks(masks, params: SegmentParams = SegmentParams(), features
     return _assemble(segs, np.arange(1, len(segs) + 1), params, features)
 
 
-@dataclass(frozen=True)
-class DecodeRun:
-    """Everything :func:`decode_frames` produced."""
-
-    feature_set: FeatureSet
-    decoding: object          # hmmgait.decode.result.Decoding
-    trajectory: object        # hmmgait.path.trajectory.Trajectory
-    scores: object            # the score source
-
-
 def check_bank_features(bank, name: str, length: int | None) -> None:
     """Refuse a bank trained on other features than ``name`` (``length`` values per frame).
 
@@ -227,46 +221,3 @@ def check_bank_features(bank, name: str, length: int | None) -> None:
         raise HmmgaitError(f"{src}: the bank expects {bank.n_features} feature values per frame "
                            f"({trained or 'unknown'} features), the {name} features here have "
                            f"{int(length)} (other extractor or segmentation settings?)")
-
-
-def decode_frames(frames, bank, decoder: str = "dcs", params: SegmentParams = SegmentParams(),
-                  init_state=None, homography=None, options: dict | None = None,
-                  step: float = 1.0, progress: bool = True, skip_bad_frames: bool = False,
-                  feature_set: FeatureSet | None = None, features=None) -> DecodeRun:
-    """Frames → features → :class:`~hmmgait.decode.scores.BankScores` → decoder → path.
-
-    Parameters
-    ----------
-    frames : frame source, path or array (ignored when ``feature_set`` is given)
-    bank : ClassifierBank
-    decoder : registry name (``dcs``, ``c64``, ``hmm-viterbi`` …) or a decoder
-        configuration (:mod:`hmmgait.decode.base`)
-    init_state : 0-based state before frame 1 (MATLAB label − 1) or None
-    options : extra keyword options for the decoder
-    step : trajectory step length
-    features : "hog", a CNN extractor, or None: the bank's own CNN
-        (``bank.cnn_extractor_``, set by :func:`hmmgait.run.cnn_workflow.load_cnn_models`)
-        when it has one, else HOG
-    """
-    from hmmgait.decode.scores import BankScores
-    from hmmgait.run.decoder import decoder_config, run_decoder
-
-    # options are checked by the decoder's configuration before the (slow) features
-    cfg = decoder_config(decoder, options)
-    if features is None:
-        features = getattr(bank, "cnn_extractor_", None) or "hog"
-    if feature_set is None and features == "hog":
-        check_bank_features(bank, "hog", hog_length(params.out_shape))
-    fs = feature_set or extract_features(frames, params, homography=homography,
-                                         features=features, progress=progress,
-                                         skip_bad_frames=skip_bad_frames)
-    if fs.features.shape[1] != bank.n_features:
-        raise ValueError(f"the features have {fs.features.shape[1]} values per frame but the "
-                         f"classifiers expect {bank.n_features}")
-    scores = BankScores(bank, fs.features, missing=fs.missing)
-    # the source's frame rate reaches the decoders that use one (e.g. pf-heading's
-    # cadence prior is per frame), through the one run path
-    run = run_decoder(scores, cfg, init_state=None if init_state is None else int(init_state),
-                      fps=fs.fps, step=step)
-    return DecodeRun(feature_set=fs, decoding=run.decoding, trajectory=run.trajectory,
-                     scores=scores)

@@ -9,14 +9,13 @@ posteriors — about 5 KB a frame — plus the frame number, missing flag,
 reason and the person's box), so memory grows with the number of frames
 by those few KB only, whatever the video's resolution.  The result is the
 same as :func:`hmmgait.run.pipeline.extract_features` followed by
-:func:`hmmgait.decode.scores.precompute_scores` (same segmentation, same
-features, same bank calls).
+:func:`score_features` (same segmentation, same features, same bank calls).
 
 ``workers > 1`` segments and featurises batches of frames in worker
 processes, in order; batches start on the segmentation's whole-frame
 keyframes, so the result does not depend on the number of workers.
 :func:`decode_scored` runs a decoder on the scores and integrates the path
-(what :func:`hmmgait.run.pipeline.decode_frames` does after its features).
+(``hmmgait decode``: :func:`hmmgait.run.decode_video.decode_video`).
 """
 from __future__ import annotations
 
@@ -80,7 +79,9 @@ def _featurise(fn, images: np.ndarray) -> np.ndarray:
 
 
 def _score_rows(bank, feats: np.ndarray, present: np.ndarray, c4: bool = True) -> dict:
-    """Score rows of one chunk (the same bank calls as ``precompute_scores``)."""
+    """Score rows of one chunk: ``feats`` (n present, D) for the ``present``
+    rows; zeros on the others.  The only place a bank scores features for
+    decoding (chunks while streaming, :func:`score_features` in one go)."""
     n, S = present.size, bank.state_space.n_states
     idx = np.flatnonzero(present)
     rows = {}
@@ -100,16 +101,19 @@ def _score_rows(bank, feats: np.ndarray, present: np.ndarray, c4: bool = True) -
 _WORKER = {}
 
 
-def _worker_init(params, homography, features):
-    _WORKER.update(params=params, homography=homography, features=features)
+def _worker_init(params, homography, features, crop_size=None):
+    _WORKER.update(params=params, homography=homography, features=features, crop_size=crop_size)
 
 
-def _segment_batch(start: int, items, params, homography, features, skip_bad: bool = True):
+def _segment_batch(start: int, items, params, homography, features, skip_bad: bool = True,
+                   crop_size=None):
     """Segment (and, for HOG, featurise) one batch of frames.
 
     ``items``: list of (number, rgb or None, path or None, error or None);
     a path is read here.  Returns (numbers, images or None per frame,
-    bboxes, reasons, errors, features (k, D) of the present frames or None).
+    bboxes, reasons, errors, features (k, D) of the present frames or None);
+    with ``crop_size`` (a CNN's input (rows, cols)) the images are the
+    person's RGB crops from the frame the box was found in, not silhouettes.
     """
     from hmmgait.errors import FrameError
     from hmmgait.vision.frames import read_image
@@ -130,11 +134,14 @@ def _segment_batch(start: int, items, params, homography, features, skip_bad: bo
         frames.append(rgb)
         errors.append(error)
     images, bboxes, reasons = [], [], []
-    for seg, err in zip(segment_video(frames, params, start=start), errors):
+    for k, (seg, err) in enumerate(zip(segment_video(frames, params, start=start), errors)):
         if seg is None:
             seg = Segmentation(None, reason=err or "unreadable frame")
         img = None
-        if seg.silhouette is not None:
+        if seg.silhouette is not None and crop_size is not None:
+            from hmmgait.vision.cnn import person_crop
+            img = person_crop(frames[k], seg.bbox, crop_size)
+        elif seg.silhouette is not None:
             img = seg.image if seg.image is not None else seg.silhouette.astype(np.uint8) * 255
         images.append(img)
         bboxes.append(seg.bbox)
@@ -149,7 +156,8 @@ def _segment_batch(start: int, items, params, homography, features, skip_bad: bo
 
 def _worker_batch(start, items):
     w = _WORKER
-    return _segment_batch(start, items, w["params"], w["homography"], w["features"])
+    return _segment_batch(start, items, w["params"], w["homography"], w["features"],
+                          crop_size=w["crop_size"])
 
 
 def _source_times(src):
@@ -184,7 +192,7 @@ def _batches(src, batch: int, read_in_worker: bool, times: list | None = None):
 
 
 def _segmented(src, params, homography, features, workers: int, batch: int,
-               times: list | None = None):
+               times: list | None = None, crop_size=None):
     """Yield per-batch results of :func:`_segment_batch`, in order (frame
     times appended to ``times``)."""
     from hmmgait.vision.frames import FolderSource
@@ -193,7 +201,7 @@ def _segmented(src, params, homography, features, workers: int, batch: int,
     batches = _batches(src, batch, read_in_worker, times)
     if workers <= 1:
         for start, items in batches:
-            yield _segment_batch(start, items, params, homography, features)
+            yield _segment_batch(start, items, params, homography, features, crop_size=crop_size)
         return
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
@@ -201,7 +209,7 @@ def _segmented(src, params, homography, features, workers: int, batch: int,
     # spawn, not fork: the parent may already run JAX's or BLAS's threads
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
-                             initargs=(params, homography, features)) as pool:
+                             initargs=(params, homography, features, crop_size)) as pool:
         pending = []
         for start, items in batches:
             pending.append(pool.submit(_worker_batch, start, items))
@@ -223,7 +231,9 @@ def score_frames(source, bank, params: SegmentParams = SegmentParams(), homograp
     bank : ClassifierBank
     params : SegmentParams
     homography : (3, 3) or None — perspective correction before segmentation.
-    features : "hog", "cnn" or callable (N, 160, 96) uint8 → (N, D)
+    features : "hog", a CNN extractor (``crop_rgb`` + ``input_size``,
+        :class:`hmmgait.vision.cnn.CNNExtractor`: it reads the person's RGB
+        crops) or a callable (N, 160, 96) uint8 → (N, D)
     chunk : int — frames featurised and scored together (memory ∝ chunk).
     workers : int — processes that read (image folders), segment and
         featurise frames; 1 does everything in this process.
@@ -250,6 +260,11 @@ def score_frames(source, bank, params: SegmentParams = SegmentParams(), homograp
         raise ValueError(f"chunk must be ≥ 1, got {chunk}")
     if not c4 and not bank.has_c64:
         raise ValueError("this bank has no C64: its C4s must be scored (c4=True)")
+    if isinstance(features, str) and features == "hog" and hasattr(bank, "feature_info_"):
+        # a bank trained on other features is refused before any frame is read
+        from hmmgait.run.pipeline import check_bank_features
+        from hmmgait.vision.hog import hog_length
+        check_bank_features(bank, "hog", hog_length(params.out_shape))
     src = open_frames(source, skip_bad_frames=skip_bad_frames)
     try:
         total = len(src)
@@ -273,7 +288,9 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
     from hmmgait.errors import FrameError
 
     D = bank.n_features
-    hog_in_workers = features == "hog"
+    hog_in_workers = isinstance(features, str) and features == "hog"
+    crop_size = (tuple(features.input_size) if getattr(features, "crop_rgb", None) is not None
+                 else None)
     acc = _Accumulator(total)
     numbers, reasons, bboxes, images = [], [], [], {}
     last = [None, None]
@@ -304,7 +321,7 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
     times = []
     for nums, imgs, boxes, why, errors, feats in _segmented(
             src, params, homography, features if hog_in_workers else None, int(workers), batch,
-            times):
+            times, crop_size):
         for number, img, box, reason, error in zip(nums, imgs, boxes, why, errors):
             if error is not None and not skip_bad_frames:
                 raise FrameError(f"frame {number}: {error}", frame=number)
@@ -314,7 +331,7 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
             bboxes.append(box)
             pend_present.append(img is not None)
             pend_imgs.append(img if not hog_in_workers else None)
-            if img is not None:
+            if img is not None and crop_size is None:     # (CNN crops are not HOG's images)
                 last[:] = [t, img]
                 if keep_images == "all":
                     images[t] = img
@@ -331,14 +348,8 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
         raise ValueError(f"{source}: no frames")
     if keep_images == "last" and last[0] is not None:
         images[last[0]] = last[1]
-    S = bank.state_space.n_states
-    missing = acc.get("missing")
-    arrays = ScoreArrays(
-        c4_loss=acc.get("c4_loss"), c4_log_proba=acc.get("c4_log_proba"),
-        c64_loss=acc.get("c64_loss"), c64_log_proba=acc.get("c64_log_proba"),
-        class_log_prior=np.asarray(bank.class_log_prior_, float), missing=missing,
-        c4_learners=max(bank.c4_n_learners(s) for s in range(S)),
-        c64_learners=bank.c64_n_learners if bank.has_c64 else None)
+    arrays = _arrays(bank, {k: acc.get(k) for k in ("c4_loss", "c4_log_proba", "c64_loss",
+                                                    "c64_log_proba")}, acc.get("missing"))
     # read after the pass: a video's rate is then measured on every frame's timestamp
     fps = getattr(src, "fps", None)
     fps = float(fps) if fps is not None and np.isfinite(fps) and fps > 0 else None
@@ -347,7 +358,8 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
                 source, "__fspath__") else type(source).__name__,
             "segment_params": _params_dict(params),
             "homography": None if homography is None else np.asarray(homography).tolist(),
-            "features": features if isinstance(features, str) else "callable",
+            "features": (features if isinstance(features, str) else
+                         "cnn" if crop_size is not None else "callable"),
             "scoring_seconds": time.perf_counter() - t0}
     return ScoredVideo(arrays=arrays, frame_numbers=np.asarray(numbers, np.int64),
                        reasons=reasons, bboxes=bboxes, fps=fps, images=images, info=info,
@@ -366,25 +378,51 @@ def needs_c4(decoder: str) -> bool:
     return not (decoder == "c64" or decoder.startswith("hmm-"))
 
 
-def scored_from_feature_set(fs, bank) -> ScoredVideo:
-    """A :class:`ScoredVideo` from an in-memory FeatureSet (one scoring pass)."""
-    present = ~np.asarray(fs.missing, bool)
-    rows = _score_rows(bank, np.asarray(fs.features, float)[present], present)
+def _arrays(bank, rows: dict, missing: np.ndarray) -> ScoreArrays:
     S = bank.state_space.n_states
-    arrays = ScoreArrays(
-        c4_loss=rows["c4_loss"], c4_log_proba=rows["c4_log_proba"],
+    return ScoreArrays(
+        c4_loss=rows.get("c4_loss"), c4_log_proba=rows.get("c4_log_proba"),
         c64_loss=rows.get("c64_loss"), c64_log_proba=rows.get("c64_log_proba"),
-        class_log_prior=np.asarray(bank.class_log_prior_, float), missing=~present,
+        class_log_prior=np.asarray(bank.class_log_prior_, float), missing=missing,
         c4_learners=max(bank.c4_n_learners(s) for s in range(S)),
         c64_learners=bank.c64_n_learners if bank.has_c64 else None)
+
+
+def score_features(bank, features, missing=None, c4: bool = True) -> ScoreArrays:
+    """Score every present frame of an in-memory feature matrix with every
+    classifier of ``bank`` once (the same bank calls as streaming).
+
+    ``features`` (T, D) (rows of missing frames are ignored), ``missing`` (T,)
+    bool or None.  ``.to_scores()`` gives the score source for decoders; its
+    costs still charge each decoder what it would cost on its own (6 learners
+    per C4 call, the C64's learners per C64 call), so several decoders can
+    share one scoring pass.
+    """
+    from hmmgait.errors import HmmgaitError
+
+    X = np.asarray(features, dtype=float)
+    if X.ndim != 2:
+        raise HmmgaitError(f"features must be (n_frames, n_features), got shape {X.shape}")
+    T = X.shape[0]
+    miss = np.zeros(T, bool) if missing is None else np.asarray(missing, bool)
+    if miss.shape != (T,):
+        raise HmmgaitError(f"missing must have shape ({T},), got {miss.shape}")
+    present = ~miss
+    return _arrays(bank, _score_rows(bank, X[present], present, c4=c4), miss)
+
+
+def scored_from_feature_set(fs, bank) -> ScoredVideo:
+    """A :class:`ScoredVideo` from an in-memory FeatureSet (one scoring pass)."""
+    arrays = score_features(bank, fs.features, fs.missing)
     return ScoredVideo(arrays=arrays, frame_numbers=np.asarray(fs.frame_numbers, np.int64),
-                       reasons=list(fs.reasons), bboxes=list(fs.bboxes or [None] * len(present)),
-                       fps=fs.fps)
+                       reasons=list(fs.reasons),
+                       bboxes=list(fs.bboxes or [None] * arrays.n_frames), fps=fs.fps)
 
 
 @dataclass(frozen=True)
 class ScoredRun:
-    """What :func:`decode_scored` produced (fields as :class:`~hmmgait.run.pipeline.DecodeRun`)."""
+    """What :func:`decode_scored` produced: the scored sequence it decoded, the
+    decoding, its trajectory and the score source."""
 
     feature_set: ScoredVideo       # frame numbers, missing, reasons, boxes, kept images
     decoding: object
