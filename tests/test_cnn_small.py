@@ -170,3 +170,29 @@ def test_train_decode_evaluate_with_a_cnn_model_folder(tmp_path, capsys):
     (models / "cnn.npz").unlink()
     with pytest.raises(ModelFileError, match="cnn.npz.*missing"):
         load_cnn_models(models)
+
+
+def test_streamed_cnn_scores_equal_the_in_memory_features_scored():
+    """score_frames with a CNN extractor (the one front end for decoding) cuts
+    the same crops as extract_features: the same scores, frame for frame."""
+    from hmmgait.classify.bank import ClassifierBank
+    from hmmgait.run.pipeline import extract_features
+    from hmmgait.run.streaming import score_features, score_frames
+    from hmmgait.synth.scenarios import generate
+    from hmmgait.vision.frames import ArraySource
+
+    data = generate("s2", frames=5, progress=False)
+    frames = np.asarray(data.frames).copy()
+    frames[3] = 255                                    # missing
+    ext = small_extractor(_random_small(3))
+    rng = np.random.default_rng(0)
+    bank = ClassifierBank(seed=0).fit(rng.normal(size=(64 * 3, 256)), np.repeat(np.arange(64), 3))
+    fs = extract_features(ArraySource(frames), features=ext, progress=False)
+    want = score_features(bank, fs.features, fs.missing)
+    got = score_frames(ArraySource(frames), bank, features=ext, chunk=2, progress=False)
+    np.testing.assert_array_equal(got.missing, fs.missing)
+    assert got.missing.tolist() == [False, False, False, True, False]
+    for a, b in ((got.arrays.c4_loss, want.c4_loss), (got.arrays.c64_log_proba,
+                                                       want.c64_log_proba)):
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-9)
+    assert got.info["features"] == "cnn"
