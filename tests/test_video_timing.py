@@ -104,3 +104,20 @@ def test_the_measured_rate_sets_the_transition_prior(tmp_path):
     cfg = decoder_config("hmm-viterbi", fps=scored.fps)
     # 8 poses a second at 25 fps, not at the header's 50
     assert cfg.prior().p_stay == pytest.approx(1 - 8 / 25)
+
+
+def test_a_score_file_keeps_the_timestamps(tmp_path):
+    from hmmgait.run.scorefile import load_scores, save_scores
+    from hmmgait.run.sequence import ScoreArrays, ScoredSequence
+
+    T = 4
+    arrays = ScoreArrays(c4_loss=None, c4_log_proba=None, c64_loss=np.zeros((T, 64)),
+                         c64_log_proba=np.full((T, 64), -np.log(64)),
+                         class_log_prior=np.full(64, -np.log(64)), missing=np.zeros(T, bool),
+                         c4_learners=6, c64_learners=2016)
+    times = np.array([0.0, 0.04, 0.08, 0.2])
+    seq = ScoredSequence(arrays=arrays, frame_numbers=np.arange(1, T + 1), reasons=[None] * T,
+                         bboxes=[None] * T, fps=25.0, times_s=times)
+    back = load_scores(save_scores(tmp_path / "s.npz", seq, bank_id="x"))
+    np.testing.assert_array_equal(back.times_s, times)
+    assert back.fps == 25.0

@@ -107,6 +107,8 @@ def save_scores(path, scored, bank=None, bank_id: str | None = None, info: dict 
     arrays = {"class_log_prior": a.class_log_prior, "missing": a.missing,
               "frame_numbers": scored.frame_numbers, "bboxes": boxes,
               "meta": np.frombuffer(json.dumps(meta, default=_json_default).encode(), np.uint8)}
+    if scored.times_s is not None:            # the container's timestamps (s)
+        arrays["times_s"] = np.asarray(scored.times_s, float)
     if a.c4_log_proba is not None:
         arrays["c4_loss"], arrays["c4_log_proba"] = a.c4_loss, a.c4_log_proba
     if a.c64_log_proba is not None:
@@ -195,6 +197,7 @@ def load_scores(path, bank=None, bank_id: str | None = None, check_code: bool = 
                 got["c4_loss"], got["c4_log_proba"] = d["c4_loss"], d["c4_log_proba"]
             if not (has_c4 or has_c64):
                 raise KeyError("neither C4 nor C64 scores")
+            times = d["times_s"] if "times_s" in d.files else None
     except (KeyError, ValueError, OSError, zipfile.BadZipFile) as exc:
         raise ScoreFileError(f"{path}: damaged score file ({exc})") from None
     T = got["missing"].shape[0]
@@ -208,6 +211,8 @@ def load_scores(path, bank=None, bank_id: str | None = None, check_code: bool = 
         if got[k].shape != shape:
             raise ScoreFileError(f"{path}: array {k} has shape {got[k].shape}, expected {shape} "
                                  f"({T} frames, {S} states)")
+    if times is not None and times.shape != (T,):
+        raise ScoreFileError(f"{path}: array times_s has shape {times.shape}, expected ({T},)")
     reasons = list(meta.get("reasons") or [None] * T)
     if len(reasons) != T:
         raise ScoreFileError(f"{path}: {len(reasons)} reasons for {T} frames")
@@ -220,5 +225,6 @@ def load_scores(path, bank=None, bank_id: str | None = None, check_code: bool = 
     bboxes = [None if b[0] < 0 else tuple(int(v) for v in b) for b in got["bboxes"]]
     return ScoredVideo(arrays=arrays, frame_numbers=got["frame_numbers"].astype(np.int64),
                        reasons=reasons, bboxes=bboxes, fps=meta.get("fps"),
+                       times_s=None if times is None else times.astype(float),
                        info=dict(meta.get("info") or {}, bank=meta.get("bank"),
                                  code=meta.get("code")))
