@@ -289,3 +289,25 @@ def test_overlay_draws_every_frame(tmp_path, two_people):
             blank = int(np.abs(f[100:200, 100:200].astype(int) - 200).max())
     cap.release()
     assert n == 40 and drawn > 100 and blank < 30
+
+
+def test_without_the_people_front_end_auto_falls_back_to_threshold(tmp_path, monkeypatch,
+                                                                   capsys):
+    from test_decode_cli import _advance_bank
+
+    monkeypatch.setitem(sys.modules, "hmmgait.run.people", None)       # import fails
+    bank = _advance_bank()
+    monkeypatch.setattr("hmmgait.run.inputs.load_bank", lambda *a, **k: bank)
+    path = tmp_path / "walk.avi"
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), FPS, (320, 240))
+    for i in range(6):
+        f = np.full((240, 320, 3), 200, np.uint8)
+        f[40:200, 140 + i:180 + i] = 20                  # one dark person
+        vw.write(f)
+    vw.release()
+    out = tmp_path / "a.csv"
+    assert main(["decode", str(path), "--decoder", "dcs", "--init-label", "37",
+                 "--out", str(out), "--quiet"]) == 0
+    assert "using the threshold segmentation" in capsys.readouterr().out
+    tab = read_decode_csv(out)
+    assert tab["pose"].tolist() == [6, 7, 8, 1, 2, 3] and not tab["missing"].any()
