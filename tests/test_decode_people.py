@@ -311,3 +311,22 @@ def test_without_the_people_front_end_auto_falls_back_to_threshold(tmp_path, mon
     assert "using the threshold segmentation" in capsys.readouterr().out
     tab = read_decode_csv(out)
     assert tab["pose"].tolist() == [6, 7, 8, 1, 2, 3] and not tab["missing"].any()
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--people", "0"], "expected 'all' or a number of people"),
+    (["--people", "all", "--person", "1"], "not both"),
+    (["--people", "all", "--out", "x.csv"], "give a folder"),
+    (["--overlay", "x.avi"], "expected an .mp4 file"),
+])
+def test_people_arguments_refused_before_any_work(tmp_path, extra, needle, monkeypatch, capsys):
+    def tripwire(*a, **k):
+        raise AssertionError("refused too late")
+    monkeypatch.setattr("hmmgait.run.inputs.load_bank", tripwire)
+    video = _video(tmp_path / "clip.avi", n=2)
+    try:
+        rc = main(["decode", str(video), *extra])
+    except SystemExit as exc:
+        rc = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and needle in err[0], err
