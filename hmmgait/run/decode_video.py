@@ -183,11 +183,10 @@ def _score_threshold(req, source, bank, features, H):
     from hmmgait.run import streaming
 
     if isinstance(features, str):
-        from hmmgait.run.pipeline import check_bank_features
         from hmmgait.vision.hog import hog_length
 
         # refused before any frame is read (also for stand-in banks in tests)
-        check_bank_features(bank, "hog", hog_length(req.params.out_shape))
+        streaming.check_bank_features(bank, "hog", hog_length(req.params.out_shape))
     # streaming, HOG and CNN alike: features are dropped once scored (memory
     # flat in the frames); an HMM decoder needs only the C64: the C4s are
     # neither run nor kept

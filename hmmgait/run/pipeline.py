@@ -19,6 +19,8 @@ from typing import Callable
 
 import numpy as np
 
+# the feature and bank checks live with the streamed front end (re-exported here)
+from hmmgait.run.streaming import _featuriser, check_bank_features  # noqa: F401
 from hmmgait.util.progress import progress as progress_bar
 from hmmgait.vision.hog import hog_length, hog_matlab
 from hmmgait.vision.segment import (Segmentation, SegmentParams, _segment_mask, segment_frame,
@@ -63,19 +65,6 @@ class FeatureSet:
 
 
 
-def _featuriser(features) -> Callable[[np.ndarray], np.ndarray]:
-    """(N, 160, 96) uint8 images → (N, D) features."""
-    if callable(features):
-        return features
-    if features == "hog":
-        return hog_matlab
-    if features == "cnn":
-        raise ValueError("features 'cnn' need a CNN extractor of the RGB crop, not a name: "
-                         "pass hmmgait.vision.cnn.load_extractor(FILE) (or the one a CNN model "
-                         "folder holds, hmmgait.run.cnn_workflow.load_cnn_models)")
-    raise ValueError(f"features must be 'hog', 'cnn' or a callable, got {features!r}")
-
-
 def _assemble(segs, numbers, params: SegmentParams, features) -> FeatureSet:
     T = len(segs)
     shape = params.out_shape
@@ -110,7 +99,11 @@ def _assemble(segs, numbers, params: SegmentParams, features) -> FeatureSet:
 def extract_features(source, params: SegmentParams = SegmentParams(), homography=None,
                      features="hog", progress: bool = True,
                      skip_bad_frames: bool = False) -> FeatureSet:
-    """Segment every frame of ``source`` and compute its features.
+    """Segment every frame of ``source`` and compute its features, keeping them.
+
+    The frames go through the same streamed front end as decoding
+    (:func:`hmmgait.run.streaming.score_frames`: the same segmentation
+    batches, HOG or CNN crops), collected instead of scored.
 
     Parameters
     ----------
@@ -129,45 +122,64 @@ def extract_features(source, params: SegmentParams = SegmentParams(), homography
     FeatureSet; a frame with no person, or an unreadable one (when skipped),
     is a missing observation with its reason.
     """
+    from hmmgait.run.streaming import _featurise, _segmented
     from hmmgait.vision.frames import open_frames
-    from hmmgait.vision.perspective import warp_image
+    from hmmgait.vision.segment import KEYFRAME_INTERVAL
 
     src = open_frames(source, skip_bad_frames=skip_bad_frames)
     try:
         total = len(src)
     except TypeError:
         total = None
-    numbers, errors = [], []
-    # extractors of the person's RGB crop (CNN): crop each frame as it is
-    # segmented, from the frame the box was found in, so no full frame is kept
-    crop = getattr(features, "crop_rgb", None)
-    crops = []
-    current = [None]                      # the frame segment_video is looking at
-
-    def frames():
-        for number, rgb, error in progress_bar(src, total, "segmenting", progress):
-            numbers.append(number)
-            errors.append(error)
-            rgb = None if rgb is None else (rgb if homography is None
-                                            else warp_image(rgb, homography))
-            current[0] = rgb
-            yield rgb
-
-    # each frame is searched near the previous one's box (whole frame on
-    # keyframes); segment_video takes one frame and yields its segmentation
-    segs = []
-    for t, seg in enumerate(segment_video(frames(), params)):
-        if seg is None:
-            seg = Segmentation(None, reason=errors[t] or "unreadable frame")
-        elif crop is not None and seg.silhouette is not None:
-            crops.append(crop(current[0], seg.bbox))
-        segs.append(seg)
-    if not segs:
+    hog = isinstance(features, str) and features == "hog"
+    crop_size = (tuple(features.input_size) if getattr(features, "crop_rgb", None) is not None
+                 else None)
+    fn = None if (hog or crop_size is not None) else _featuriser(features)
+    numbers, imgs, bboxes, reasons, hog_parts, crops = [], [], [], [], [], []
+    bar = progress_bar(None, total, "segmenting", progress) if progress else None
+    if not hasattr(bar, "update"):
+        bar = None
+    for nums, images, boxes, why, _errors, feats, crs in _segmented(
+            src, params, homography, "hog" if hog else None, 1, KEYFRAME_INTERVAL,
+            crop_size=crop_size):
+        numbers += nums
+        imgs += images
+        bboxes += boxes
+        reasons += why
+        if feats is not None:
+            hog_parts.append(feats)
+        if crs:
+            crops += [c for c in crs if c is not None]
+        if bar is not None:
+            bar.update(len(nums))
+    if bar is not None:
+        bar.close()
+    if not numbers:
         raise ValueError(f"{source}: no frames")
-    if crop is not None:        # the extractor sees the crops of the frames with a person
-        fn = features
-        features = lambda _images: fn(np.stack(crops))        # noqa: E731
-    fs = _assemble(segs, numbers, params, features)
+    T, shape = len(numbers), params.out_shape
+    images = np.zeros((T,) + shape, np.uint8)
+    missing = np.array([im is None for im in imgs], bool)
+    for t, im in enumerate(imgs):
+        if im is not None:
+            images[t] = im
+    present = np.flatnonzero(~missing)
+    if present.size:
+        if hog:
+            got = np.concatenate(hog_parts).astype(float)
+        elif crop_size is not None:
+            got = _featurise(features, np.stack(crops))
+        else:
+            got = _featurise(fn, images[present])
+        if present.size == T:          # nothing missing: no second (T, D) copy
+            feats = got
+        else:
+            feats = np.zeros((T, got.shape[1]))
+            feats[present] = got
+    else:                       # nothing observed: keep the feature width where known
+        feats = np.zeros((T, hog_length(shape) if hog else 0))
+    fs = FeatureSet(features=feats, missing=missing, silhouettes=images >= 128,
+                    reasons=reasons, frame_numbers=np.asarray(numbers, np.int64),
+                    images=images, bboxes=bboxes)
     fps = getattr(src, "fps", None)
     if fps is not None and np.isfinite(fps) and fps > 0:
         fs = replace(fs, fps=float(fps))
@@ -201,23 +213,3 @@ def features_from_masks(masks, params: SegmentParams = SegmentParams(), features
             for mk in progress_bar(iter(m) if isinstance(m, CroppedMasks) else m.astype(bool),
                                    len(m), "silhouettes", progress)]
     return _assemble(segs, np.arange(1, len(segs) + 1), params, features)
-
-
-def check_bank_features(bank, name: str, length: int | None) -> None:
-    """Refuse a bank trained on other features than ``name`` (``length`` values per frame).
-
-    Raises :class:`~hmmgait.errors.HmmgaitError` naming the bank's folder, what
-    it was trained on and what this run computes.
-    """
-    from hmmgait.errors import HmmgaitError
-    src = getattr(bank, "source_", None) or "the classifier bank"
-    info = getattr(bank, "feature_info_", None) or {}
-    trained = info.get("name")
-    if trained not in (None, "unknown") and trained != name:
-        raise HmmgaitError(f"{src}: the bank was trained on {trained!r} features "
-                           f"({bank.n_features} values per frame), this run computes {name!r} "
-                           "features: use a bank trained on them")
-    if length is not None and int(length) != bank.n_features:
-        raise HmmgaitError(f"{src}: the bank expects {bank.n_features} feature values per frame "
-                           f"({trained or 'unknown'} features), the {name} features here have "
-                           f"{int(length)} (other extractor or segmentation settings?)")

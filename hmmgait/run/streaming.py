@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import time
+from typing import Callable
 
 import numpy as np
 
@@ -70,6 +71,20 @@ class _Accumulator:
         return np.concatenate(parts) if parts else None
 
 
+def _featuriser(features) -> Callable[[np.ndarray], np.ndarray]:
+    """(N, 160, 96) uint8 images → (N, D) features."""
+    if callable(features):
+        return features
+    if features == "hog":
+        from hmmgait.vision.hog import hog_matlab
+        return hog_matlab
+    if features == "cnn":
+        raise ValueError("features 'cnn' need a CNN extractor of the RGB crop, not a name: "
+                         "pass hmmgait.vision.cnn.load_extractor(FILE) (or the one a CNN model "
+                         "folder holds, hmmgait.run.cnn_workflow.load_cnn_models)")
+    raise ValueError(f"features must be 'hog', 'cnn' or a callable, got {features!r}")
+
+
 def _featurise(fn, images: np.ndarray) -> np.ndarray:
     got = np.asarray(fn(images), dtype=float)
     if got.ndim != 2 or got.shape[0] != images.shape[0]:
@@ -111,9 +126,10 @@ def _segment_batch(start: int, items, params, homography, features, skip_bad: bo
 
     ``items``: list of (number, rgb or None, path or None, error or None);
     a path is read here.  Returns (numbers, images or None per frame,
-    bboxes, reasons, errors, features (k, D) of the present frames or None);
-    with ``crop_size`` (a CNN's input (rows, cols)) the images are the
-    person's RGB crops from the frame the box was found in, not silhouettes.
+    bboxes, reasons, errors, features (k, D) of the present frames or None,
+    crops or None): with ``crop_size`` (a CNN's input (rows, cols)) also the
+    person's RGB crop per frame (None where missing), cut from the frame the
+    box was found in.
     """
     from hmmgait.errors import FrameError
     from hmmgait.vision.frames import read_image
@@ -133,17 +149,18 @@ def _segment_batch(start: int, items, params, homography, features, skip_bad: bo
         numbers.append(number)
         frames.append(rgb)
         errors.append(error)
-    images, bboxes, reasons = [], [], []
+    images, bboxes, reasons, crops = [], [], [], []
     for k, (seg, err) in enumerate(zip(segment_video(frames, params, start=start), errors)):
         if seg is None:
             seg = Segmentation(None, reason=err or "unreadable frame")
-        img = None
-        if seg.silhouette is not None and crop_size is not None:
-            from hmmgait.vision.cnn import person_crop
-            img = person_crop(frames[k], seg.bbox, crop_size)
-        elif seg.silhouette is not None:
+        img = crop = None
+        if seg.silhouette is not None:
             img = seg.image if seg.image is not None else seg.silhouette.astype(np.uint8) * 255
+            if crop_size is not None:
+                from hmmgait.vision.cnn import person_crop
+                crop = person_crop(frames[k], seg.bbox, crop_size)
         images.append(img)
+        crops.append(crop)
         bboxes.append(seg.bbox)
         reasons.append(seg.reason)
     feats = None
@@ -151,7 +168,7 @@ def _segment_batch(start: int, items, params, homography, features, skip_bad: bo
         from hmmgait.vision.hog import hog_matlab
         present = [im for im in images if im is not None]
         feats = hog_matlab(np.stack(present)) if present else None
-    return numbers, images, bboxes, reasons, errors, feats
+    return numbers, images, bboxes, reasons, errors, feats, (crops if crop_size else None)
 
 
 def _worker_batch(start, items):
@@ -251,7 +268,6 @@ def score_frames(source, bank, params: SegmentParams = SegmentParams(), homograp
     -------
     ScoredVideo
     """
-    from hmmgait.run.pipeline import _featuriser
     from hmmgait.vision.frames import open_frames
 
     if int(workers) < 1:
@@ -262,7 +278,6 @@ def score_frames(source, bank, params: SegmentParams = SegmentParams(), homograp
         raise ValueError("this bank has no C64: its C4s must be scored (c4=True)")
     if isinstance(features, str) and features == "hog" and hasattr(bank, "feature_info_"):
         # a bank trained on other features is refused before any frame is read
-        from hmmgait.run.pipeline import check_bank_features
         from hmmgait.vision.hog import hog_length
         check_bank_features(bank, "hog", hog_length(params.out_shape))
     src = open_frames(source, skip_bad_frames=skip_bad_frames)
@@ -319,10 +334,11 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
         bar = None
     batch = KEYFRAME_INTERVAL
     times = []
-    for nums, imgs, boxes, why, errors, feats in _segmented(
+    for nums, imgs, boxes, why, errors, feats, crops in _segmented(
             src, params, homography, features if hog_in_workers else None, int(workers), batch,
             times, crop_size):
-        for number, img, box, reason, error in zip(nums, imgs, boxes, why, errors):
+        for k, (number, img, box, reason, error) in enumerate(zip(nums, imgs, boxes, why,
+                                                                   errors)):
             if error is not None and not skip_bad_frames:
                 raise FrameError(f"frame {number}: {error}", frame=number)
             t = len(numbers)
@@ -330,8 +346,9 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
             reasons.append(reason)
             bboxes.append(box)
             pend_present.append(img is not None)
-            pend_imgs.append(img if not hog_in_workers else None)
-            if img is not None and crop_size is None:     # (CNN crops are not HOG's images)
+            # a CNN reads the crop; HOG's image (kept for the figure) either way
+            pend_imgs.append(None if hog_in_workers else (crops[k] if crops else img))
+            if img is not None:
                 last[:] = [t, img]
                 if keep_images == "all":
                     images[t] = img
@@ -445,3 +462,23 @@ def decode_scored(scored: ScoredVideo, decoder: str = "dcs", state_space=None, i
                       fps=scored.fps, step=step)
     dec, traj = run.decoding, run.trajectory
     return ScoredRun(feature_set=scored, decoding=dec, trajectory=traj, scores=scores)
+
+
+def check_bank_features(bank, name: str, length: int | None) -> None:
+    """Refuse a bank trained on other features than ``name`` (``length`` values per frame).
+
+    Raises :class:`~hmmgait.errors.HmmgaitError` naming the bank's folder, what
+    it was trained on and what this run computes.
+    """
+    from hmmgait.errors import HmmgaitError
+    src = getattr(bank, "source_", None) or "the classifier bank"
+    info = getattr(bank, "feature_info_", None) or {}
+    trained = info.get("name")
+    if trained not in (None, "unknown") and trained != name:
+        raise HmmgaitError(f"{src}: the bank was trained on {trained!r} features "
+                           f"({bank.n_features} values per frame), this run computes {name!r} "
+                           "features: use a bank trained on them")
+    if length is not None and int(length) != bank.n_features:
+        raise HmmgaitError(f"{src}: the bank expects {bank.n_features} feature values per frame "
+                           f"({trained or 'unknown'} features), the {name} features here have "
+                           f"{int(length)} (other extractor or segmentation settings?)")
