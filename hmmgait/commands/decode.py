@@ -2,7 +2,8 @@
 folder or a synth folder, for every person in it, with the default bank,
 the authors' MATLAB classifiers or a saved hmmgait bank, and any registered
 decoder.  Argument parsing and checks only: the work is one library call,
-:func:`hmmgait.run.decode_video.decode_video` (then ``write_outputs``)."""
+:func:`hmmgait.run.decode_video.decode_video` (then
+:func:`hmmgait.run.decode_outputs.write_outputs`)."""
 from __future__ import annotations
 
 import argparse
@@ -129,7 +130,8 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from hmmgait.run.decode_video import DecodeRequest, decode_video, summary_lines, write_outputs
+    from hmmgait.run.decode_outputs import summary_lines, write_outputs
+    from hmmgait.run.decode_video import DecodeRequest, decode_video
 
     # ffmpeg (inside OpenCV) otherwise prints its own "[mov @ 0x…] moov atom not found"
     # lines around our one-line error; unreadable frames are reported by us.  Read when
