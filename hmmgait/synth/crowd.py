@@ -180,9 +180,11 @@ def _people(rng: np.random.Generator, n_people: int, n: int, fps: float, area) -
         d = np.array([np.cos(heading), np.sin(heading)])
         moving = np.ones(n, bool)
         if i < n_stop:
-            # walks in, stands 3–5 s in the inner area, then walks on (or stays)
+            # walks in, stands a while in the inner area (a fifth to a third of the
+            # clip, at most 5 s: a background model learns the ground from frames
+            # where most pixels are not covered), then walks on
             t_stop = int(rng.uniform(0.15, 0.35) * n)
-            t_go = t_stop + int(rng.uniform(3.0, 5.0) * fps)
+            t_go = t_stop + int(min(rng.uniform(0.2, 0.33) * n, 5.0 * fps))
             moving[t_stop:min(t_go, n)] = False
             stop_at = centre + half * rng.uniform(-0.55, 0.55, 2)
             walked_before = subj.speed * t_stop / fps

@@ -1,0 +1,134 @@
+"""How well people are found and followed: detection recall and identity switches.
+
+Per frame, ground-truth people and reported boxes are matched one-to-one
+at IoU ≥ ``iou_threshold`` (0.5) — CLEAR-MOT style: a pair matched in the
+previous frame is kept while its IoU stays above the threshold, the
+others are matched by the Hungarian algorithm on IoU.  A person counts
+towards recall ("eligible") when at least ``min_height_px`` tall (60) and
+less than ``max_occluded`` hidden (50 %).  An *identity switch* is a
+person matched to a different track than the last one it was matched to
+(counted once, at the frame it happens); the rate is per 1000 eligible
+person-frames.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+
+def _iou(A, B) -> np.ndarray:
+    A = np.asarray(A, float).reshape(-1, 4)
+    B = np.asarray(B, float).reshape(-1, 4)
+    x0 = np.maximum(A[:, None, 0], B[None, :, 0])
+    y0 = np.maximum(A[:, None, 1], B[None, :, 1])
+    x1 = np.minimum(A[:, None, 0] + A[:, None, 2], B[None, :, 0] + B[None, :, 2])
+    y1 = np.minimum(A[:, None, 1] + A[:, None, 3], B[None, :, 1] + B[None, :, 3])
+    inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
+    union = A[:, None, 2] * A[:, None, 3] + B[None, :, 2] * B[None, :, 3] - inter
+    return np.where(union > 0, inter / np.maximum(union, 1e-9), 0.0)
+
+
+def _pred_frame(item, include_predicted: bool):
+    """[(track_id, box)] of one frame: FrameObservations or a list of pairs."""
+    people = getattr(item, "people", None)
+    if people is None:
+        return [(int(k), tuple(b)) for k, b in item]
+    return [(p.track_id, tuple(p.box)) for p in people if include_predicted or not p.predicted]
+
+
+def evaluate_tracking(truth_frames, pred_frames, *, iou_threshold: float = 0.5,
+                      min_height_px: float = 60.0, max_occluded: float = 0.5,
+                      include_predicted: bool = True) -> dict:
+    """Recall, precision and identity switches of a tracker against ground truth.
+
+    Parameters
+    ----------
+    truth_frames : sequence over frames of lists of (person_id, (x, y, w, h),
+        visible_fraction, height_px) — e.g. ``PersonTruth.frame(t)``.
+    pred_frames : sequence over the same frames of FrameObservations or of
+        lists of (track_id, (x, y, w, h)).
+    include_predicted : bool — count boxes the tracker only predicted.
+
+    Returns
+    -------
+    dict: ``person_frames`` (eligible), ``matched``, ``recall`` (%),
+    ``precision`` (% of reported boxes matched to someone), ``id_switches``,
+    ``id_switches_per_1000``, ``false_positives``, ``tracks`` (distinct ids reported).
+    """
+    if len(truth_frames) != len(pred_frames):
+        raise ValueError(f"{len(truth_frames)} ground-truth frames but {len(pred_frames)} "
+                         "tracked frames")
+    last = {}                  # person → track it was last matched to
+    prev_pairs = {}            # person → track matched in the previous frame
+    eligible = matched = switches = reported = fp = 0
+    seen_tracks = set()
+    for gt, pr in zip(truth_frames, pred_frames):
+        pr = _pred_frame(pr, include_predicted)
+        reported += len(pr)
+        seen_tracks |= {k for k, _ in pr}
+        pairs = {}
+        if gt and pr:
+            I = _iou([g[1] for g in gt], [p[1] for p in pr])
+            gid = [g[0] for g in gt]
+            tid = [p[0] for p in pr]
+            free_g, free_p = set(range(len(gt))), set(range(len(pr)))
+            # continuity: last frame's pairs survive while they still overlap enough
+            for i, g in enumerate(gid):
+                k = prev_pairs.get(g)
+                if k is not None and k in tid:
+                    j = tid.index(k)
+                    if j in free_p and I[i, j] >= iou_threshold:
+                        pairs[i] = j
+                        free_g.discard(i)
+                        free_p.discard(j)
+            fg, fp_ = sorted(free_g), sorted(free_p)
+            if fg and fp_:
+                sub = I[np.ix_(fg, fp_)]
+                r, c = linear_sum_assignment(-sub)
+                for a, b in zip(r, c):
+                    if sub[a, b] >= iou_threshold:
+                        pairs[fg[a]] = fp_[b]
+        new_prev = {}
+        for i, (g, box, vis, height) in enumerate(gt):
+            ok = height >= min_height_px and vis > 1.0 - max_occluded
+            if i in pairs:
+                k = pr[pairs[i]][0]
+                if g in last and last[g] != k:
+                    switches += 1
+                last[g] = k
+                new_prev[g] = k
+                if ok:
+                    matched += 1
+            if ok:
+                eligible += 1
+        prev_pairs = new_prev
+        fp += len(pr) - len(pairs)
+    return {"person_frames": eligible, "matched": matched,
+            "recall": 100.0 * matched / eligible if eligible else float("nan"),
+            "precision": 100.0 * (reported - fp) / reported if reported else float("nan"),
+            "id_switches": switches,
+            "id_switches_per_1000": 1000.0 * switches / eligible if eligible else float("nan"),
+            "false_positives": fp, "tracks": len(seen_tracks)}
+
+
+def evaluate_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, params=None,
+                   image_size=None, progress: bool = False) -> dict:
+    """Render a ``crowd`` / ``drift`` scene, run the people front end on it, score it."""
+    import time
+
+    from hmmgait.synth.crowd import CROWD_SIZE, make_scene
+    from hmmgait.vision.people import PeopleParams
+    from hmmgait.vision.tracking import observe_people
+
+    scene = make_scene(name, n_frames, seed, image_size=image_size or CROWD_SIZE)
+    t0 = time.perf_counter()
+    obs = list(observe_people(scene.source(), params or PeopleParams(), progress=progress))
+    seconds = time.perf_counter() - t0
+    truth = scene.truth()
+    frames = [truth.frame(t) for t in range(len(scene))]
+    rec = evaluate_tracking(frames, obs)
+    rec_obs = evaluate_tracking(frames, obs, include_predicted=False)
+    return {"scenario": name, "seed": int(seed), "frames": len(scene),
+            "people": len(scene.people), "ground": scene.ground, **rec,
+            "recall_observed_only": rec_obs["recall"],
+            "front_end_seconds": seconds}

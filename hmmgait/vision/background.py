@@ -1,0 +1,476 @@
+"""Background models for people on real ground: a fixed camera, or a moving one.
+
+Both models are a *median of keyframes*: a few past frames (with the
+people in them cut out once they are tracked) whose per-pixel median is
+the empty ground.  For a fixed camera the keyframes are used as they are
+(the median is recomputed only when a keyframe changes); for a moving one
+("stabilised") every keyframe is first warped into the current frame by
+the ground's homography, chained from frame-to-frame homographies
+(Shi–Tomasi corners, pyramidal Lucas–Kanade, RANSAC seeded for
+repeatability), so the subtraction happens in the current frame's
+geometry.
+
+Foreground is decided on *colour* difference (the largest per-channel
+difference after a global gain correction), not on luminance, so light
+clothing on a light floor stays foreground; a pixel is a *shadow* (and not
+foreground) when it is darker than the ground by a ratio in
+``shadow_ratio`` with the ground's chromaticity kept, and either the
+ground's texture shows through (normalised cross-correlation of local
+windows) or the ground there has no texture to show.
+
+Detection runs at ``scale`` (½ by default) on the whole frame;
+:meth:`BackgroundModel.refine` recomputes the mask at full resolution
+inside one person's box (the silhouette the features see).
+
+Warm-up: the first keyframes come from the first ``warmup_s`` seconds of
+the video (read once before tracking starts, then read again: a bounded
+look-ahead that keeps memory flat).  ``background="auto"`` estimates the
+frame-to-frame homographies of the warm-up and picks ``stabilised`` when
+the ground moves by more than ``motion_px`` pixels.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+MODES = ("auto", "median", "mog2", "stabilised")
+
+
+@dataclass(frozen=True)
+class BackgroundParams:
+    """Parameters of :class:`BackgroundModel` (defaults suit 25–30 fps, 0.5–1 MP video).
+
+    Attributes
+    ----------
+    scale : float — detection resolution relative to the frame.
+    min_diff : float — smallest colour difference (grey levels) that is foreground.
+    noise_k : float — or ``noise_k`` × the frame's median difference, if larger.
+    shadow_ratio : (lo, hi) — brightness ratio of a shadow to its ground.
+    shadow_chroma : float — largest per-channel deviation from that ratio.
+    shadow_ncc : float — texture correlation above which a darker pixel is shadow.
+    flat_std : float — ground standard deviation (5×5, grey levels) below which
+        the ground is texture-free (then ratio and chroma decide alone).
+    warmup_s : float — seconds of video the first keyframes are drawn from
+        (fixed camera; a moving one uses ``stabilised_span_s``).
+    n_keyframes : int — keyframes of a fixed camera (odd).
+    key_interval_s : float — seconds between new keyframes after the warm-up (fixed).
+    stabilised_keyframes, stabilised_span_s : keyframes of a moving camera and the
+        time they span.
+    motion_px : float — ground motion (pixels over the warm-up) that makes ``auto``
+        choose ``stabilised``.
+    """
+
+    scale: float = 0.5
+    min_diff: float = 12.0
+    noise_k: float = 5.0
+    shadow_ratio: tuple = (0.35, 0.92)
+    shadow_chroma: float = 0.1
+    shadow_ncc: float = 0.45
+    flat_std: float = 3.0
+    warmup_s: float = 10.0
+    n_keyframes: int = 15
+    key_interval_s: float = 1.0
+    stabilised_keyframes: int = 9
+    stabilised_span_s: float = 2.0
+    motion_px: float = 3.0
+
+
+# ------------------------------------------------------------------ helpers
+def median_stack(images) -> np.ndarray:
+    """Per-pixel median of an odd number of equally shaped uint8 arrays (a
+    sorting network of ``np.minimum``/``np.maximum``: several times faster than
+    ``np.median`` over a stacked copy)."""
+    a = [np.asarray(im) for im in images]
+    n = len(a)
+    if n == 0:
+        raise ValueError("median of no images")
+    if n % 2 == 0:
+        a = a[1:]
+        n -= 1
+    if n == 1:
+        return a[0].copy()
+    a = [x.copy() for x in a]
+    for rnd in range(n):                       # odd–even transposition sort
+        for i in range(rnd % 2, n - 1, 2):
+            lo = np.minimum(a[i], a[i + 1])
+            np.maximum(a[i], a[i + 1], out=a[i + 1])
+            a[i] = lo
+    return a[n // 2]
+
+
+def colour_difference(rgb: np.ndarray, bg: np.ndarray, gain: float = 1.0) -> np.ndarray:
+    """(H, W) uint8: the largest per-channel |rgb − gain·bg|."""
+    if abs(gain - 1.0) > 1e-3:
+        bg = cv2.convertScaleAbs(bg, alpha=float(gain))
+    d = cv2.absdiff(rgb, bg)
+    return np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
+
+
+def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
+                params: BackgroundParams = BackgroundParams(), gain: float = 1.0) -> np.ndarray:
+    """(H, W) bool: which ``candidates`` pixels are the ground in shadow.
+
+    A shadow is darker than the ground by a ratio in ``shadow_ratio`` in
+    every channel alike (its colour kept), and its ground texture shows
+    through: the 5×5 normalised cross-correlation between frame and ground
+    grey levels exceeds ``shadow_ncc`` — or the ground there is texture-free.
+    """
+    out = np.zeros(candidates.shape, bool)
+    idx = np.flatnonzero(candidates)
+    if idx.size == 0:
+        return out
+    I = rgb.reshape(-1, 3)[idx].astype(np.float32)
+    B = bg.reshape(-1, 3)[idx].astype(np.float32) * np.float32(gain) + 1.0
+    r = (I + 1.0) / B                                          # (k, 3) per-channel ratio
+    lum = r.mean(1)
+    lo, hi = params.shadow_ratio
+    ok = (lum >= lo) & (lum <= hi) & (np.abs(r - lum[:, None]).max(1) <= params.shadow_chroma)
+    if not ok.any():
+        return out
+    # texture: correlation of local windows (computed on the candidates' bounding region)
+    rows, cols = np.unravel_index(idx[ok], candidates.shape)
+    r0, r1 = max(rows.min() - 3, 0), min(rows.max() + 4, candidates.shape[0])
+    c0, c1 = max(cols.min() - 3, 0), min(cols.max() + 4, candidates.shape[1])
+    gi = cv2.cvtColor(np.ascontiguousarray(rgb[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
+    gb = cv2.cvtColor(np.ascontiguousarray(bg[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
+    k = (5, 5)
+    mi, mb = cv2.blur(gi, k), cv2.blur(gb, k)
+    vi = np.maximum(cv2.blur(gi * gi, k) - mi * mi, 0)
+    vb = np.maximum(cv2.blur(gb * gb, k) - mb * mb, 0)
+    cov = cv2.blur(gi * gb, k) - mi * mb
+    ncc = cov / np.sqrt(vi * vb + 1e-3)
+    rr, cc = rows - r0, cols - c0
+    sb = np.sqrt(vb[rr, cc])
+    si = np.sqrt(vi[rr, cc])
+    flat = (sb < params.flat_std) & (si < params.flat_std * 1.5 + 1.0)
+    textured = ncc[rr, cc] >= params.shadow_ncc
+    out.reshape(-1)[idx[ok][flat | textured]] = True
+    # a shadow's soft edge (where the texture test straddles the step in
+    # brightness) is shadow too when it touches the sure shadow
+    weak = np.zeros_like(out)
+    weak.reshape(-1)[idx[ok]] = True
+    grown = cv2.dilate(out.view(np.uint8), np.ones((3, 3), np.uint8), iterations=2).view(bool)
+    return out | (weak & grown)
+
+
+def _gain(rgb_small: np.ndarray, bg_small: np.ndarray) -> float:
+    """Global brightness ratio frame / ground (auto exposure, clouds), robust to people."""
+    a = rgb_small[::4, ::4].astype(np.float32).sum(-1).ravel()
+    b = bg_small[::4, ::4].astype(np.float32).sum(-1).ravel() + 1.0
+    r = a / b
+    g = float(np.median(r))
+    return g if 0.5 < g < 2.0 else 1.0
+
+
+def _scale_h(H: np.ndarray, s: float) -> np.ndarray:
+    """A homography between full-resolution frames as one between frames scaled by ``s``."""
+    S = np.diag([s, s, 1.0])
+    return S @ H @ np.linalg.inv(S)
+
+
+def frame_homography(prev_grey: np.ndarray, grey: np.ndarray, mask=None, seed: int = 0):
+    """3×3 H mapping ``prev_grey`` pixels onto ``grey`` (the ground's motion), and the
+    number of RANSAC inliers; identity with 0 inliers when it cannot be estimated.
+
+    Corners (Shi–Tomasi) outside ``mask`` (True = people: moving, not ground)
+    are tracked by pyramidal Lucas–Kanade and fitted by RANSAC (1.5 px), the
+    RANSAC seeded so that a run is repeatable.
+    """
+    keep = None
+    if mask is not None:
+        keep = np.where(mask, 0, 255).astype(np.uint8)
+    # a low quality level: people's high-contrast corners must not crowd out the ground's
+    pts = cv2.goodFeaturesToTrack(prev_grey, maxCorners=300, qualityLevel=0.001, minDistance=10,
+                                  mask=keep, blockSize=7)
+    if pts is None or len(pts) < 12:
+        return np.eye(3), 0
+    nxt, status, _ = cv2.calcOpticalFlowPyrLK(prev_grey, grey, pts, None, winSize=(15, 15),
+                                              maxLevel=2)
+    good = status.ravel() == 1
+    if good.sum() < 12:
+        return np.eye(3), 0
+    cv2.setRNGSeed(int(seed))
+    H, inl = cv2.findHomography(pts[good], nxt[good], cv2.RANSAC, 1.5, maxIters=2000,
+                                confidence=0.995)
+    if H is None or inl is None or int(inl.sum()) < 10:
+        return np.eye(3), 0
+    return H / H[2, 2], int(inl.sum())
+
+
+def corner_motion(H: np.ndarray, size) -> float:
+    """Largest displacement (pixels) of the frame's corners under ``H``."""
+    w, h = size
+    c = np.array([[0, 0, 1], [w, 0, 1], [0, h, 1], [w, h, 1]], float)
+    m = c @ H.T
+    m = m[:, :2] / m[:, 2:]
+    return float(np.abs(m - c[:, :2]).max())
+
+
+# ------------------------------------------------------------------ the model
+class BackgroundModel:
+    """The ground behind the people of one video (one instance per video).
+
+    Use: :meth:`warm_up` with the first frames, then per frame in order
+    :meth:`foreground` (coarse mask at ``params.scale``), :meth:`refine` for
+    each person's box (full resolution) and :meth:`update` (keyframes; the
+    people's boxes are kept out of them).
+
+    Parameters
+    ----------
+    mode : {"auto", "median", "mog2", "stabilised"}
+    fps : float — the measured frame rate (keyframe spacing).
+    params : BackgroundParams
+    seed : int — RANSAC's seed.
+    """
+
+    def __init__(self, mode: str = "auto", fps: float = 30.0,
+                 params: BackgroundParams = BackgroundParams(), seed: int = 0):
+        if mode not in MODES:
+            raise ValueError(f"background must be one of {', '.join(MODES)}, got {mode!r}")
+        if not (np.isfinite(fps) and fps > 0):
+            fps = 30.0
+        self.requested = mode
+        self.mode = None if mode == "auto" else mode
+        self.fps = float(fps)
+        self.p = params
+        self.seed = int(seed)
+        self.keys = []            # list of dict(full, small, G) — G: key frame → reference
+        self._median = None       # fixed camera: (full, small) median, None when stale
+        self._prev_grey = None
+        self._G = np.eye(3)       # current frame → reference (frame 0)
+        self._t = -1
+        self._last_key = -10 ** 9
+        self._bg_small = None
+        self._gain = 1.0
+        self._mog = None
+        self.motion_px = 0.0
+        self._warm_H = []
+
+    # ---------------------------------------------------------- warm-up
+    def warmup_frames(self) -> int:
+        """How many leading frames :meth:`warm_up` reads at most."""
+        span = self.p.stabilised_span_s if self.mode == "stabilised" else self.p.warmup_s
+        return max(1, int(round(span * self.fps)))
+
+    def _small(self, rgb):
+        s = self.p.scale
+        if s == 1.0:
+            return rgb
+        h, w = rgb.shape[:2]
+        return cv2.resize(rgb, (max(1, int(round(w * s))), max(1, int(round(h * s)))),
+                          interpolation=cv2.INTER_AREA)
+
+    def warm_up(self, frames, n_frames: int | None = None) -> str:
+        """Draw the first keyframes from ``frames`` (an iterable of the video's first
+        RGB frames, None for unreadable ones; at most :meth:`warmup_frames` are
+        read, ``n_frames`` if the video is known to be shorter) and pick the mode
+        for ``auto``.  Only the keyframes are kept.  Returns the mode."""
+        n_fixed = max(1, int(round(self.p.warmup_s * self.fps)))
+        n_stab = max(2, int(round(self.p.stabilised_span_s * self.fps)))
+        if n_frames is not None:
+            n_fixed, n_stab = min(n_fixed, int(n_frames)), min(n_stab, int(n_frames))
+        k_fixed = set(np.linspace(0, n_fixed - 1, min(self.p.n_keyframes, n_fixed))
+                      .round().astype(int).tolist())
+        k_stab = set(np.linspace(0, n_stab - 1, min(self.p.stabilised_keyframes, n_stab))
+                     .round().astype(int).tolist())
+        fixed_keys, stab_keys = [], []
+        G = [np.eye(3)]
+        prev = first_grey = None
+        mode = self.mode
+        it = iter(frames)
+        i = -1
+        if mode == "mog2":
+            self._mog = cv2.createBackgroundSubtractorMOG2(history=max(50, n_fixed),
+                                                           varThreshold=16, detectShadows=True)
+        for i, rgb in enumerate(it):
+            if rgb is None:
+                if i > 0 and mode in (None, "stabilised") and i < n_stab:
+                    G.append(G[-1])
+                continue
+            small = self._small(rgb)
+            if mode == "mog2":
+                self._mog.apply(small, learningRate=-1)
+            elif mode in (None, "stabilised") and i < n_stab:
+                grey = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY)
+                if i > 0:
+                    H = np.eye(3)
+                    if prev is not None:
+                        H, _ = frame_homography(prev, grey, seed=self.seed)
+                    G.append(G[-1] @ np.linalg.inv(_scale_h(H, 1.0 / self.p.scale)))
+                prev = grey
+                if i == 0:
+                    first_grey = grey
+                if i in k_stab:
+                    stab_keys.append(dict(full=rgb.copy(), small=small, G=G[-1].copy()))
+            if mode in (None, "median") and i in k_fixed:
+                fixed_keys.append(dict(full=rgb.copy(), small=small, G=np.eye(3)))
+            if i == n_stab - 1 and mode in (None, "stabilised"):
+                # the ground's motion from the first frame straight to this one (a
+                # chain of small noisy estimates would drift even for a still camera)
+                size = prev.shape[1::-1]
+                H0, n_in = frame_homography(first_grey, prev, seed=self.seed)
+                self.motion_px = (corner_motion(H0, size) / self.p.scale if n_in
+                                  else float("inf"))
+                if mode is None:
+                    mode = "stabilised" if self.motion_px > self.p.motion_px else "median"
+                if mode == "stabilised":
+                    break
+            if i >= n_fixed - 1 and mode != "stabilised" and (mode is not None or i >= n_stab - 1):
+                break
+        if mode is None:        # a video shorter than the motion test: ground seen still
+            mode = "median"
+        self.mode = mode
+        if mode == "stabilised":
+            self.keys = stab_keys
+            self._warm_H = G
+        elif mode == "median":
+            self.keys = fixed_keys
+            self._warm_H = [np.eye(3)] * (i + 1)
+        if mode != "mog2" and not self.keys:
+            raise ValueError("no readable frame in the video's first "
+                             f"{self.warmup_frames()} frames to learn the background from")
+        if len(self.keys) % 2 == 0 and len(self.keys) > 1:
+            self.keys = self.keys[1:]
+        self._median = None
+        return mode
+
+    # ---------------------------------------------------------- per frame
+    def _background_small(self, size):
+        if self.mode == "median":
+            if self._median is None:
+                self._median = (median_stack([k["full"] for k in self.keys]),
+                                median_stack([k["small"] for k in self.keys]))
+            return self._median[1]
+        w, h = size
+        Ginv = np.linalg.inv(self._G)
+        warped = []
+        cur = self._cur_small
+        for k in self.keys:
+            if "rgba" not in k:
+                k["rgba"] = cv2.cvtColor(k["small"], cv2.COLOR_RGB2RGBA)
+            M = _scale_h(Ginv @ k["G"], self.p.scale)
+            wk = cv2.warpPerspective(k["rgba"], M, (w, h), flags=cv2.INTER_LINEAR,
+                                     borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0))
+            rgb = np.ascontiguousarray(wk[..., :3])
+            # where a keyframe saw nothing, it votes for the current frame
+            cv2.copyTo(cur, (wk[..., 3] < 255).view(np.uint8), rgb)
+            warped.append(rgb)
+        bg = median_stack(warped)
+        # anchor on the keyframes: the residual motion from the ground so far to this
+        # frame (a chain of frame-to-frame estimates alone drifts)
+        H, n_in = frame_homography(cv2.cvtColor(bg, cv2.COLOR_RGB2GRAY),
+                                   cv2.cvtColor(cur, cv2.COLOR_RGB2GRAY),
+                                   mask=getattr(self, "_people_small", None), seed=self.seed)
+        if n_in:
+            self._G = self._G @ np.linalg.inv(_scale_h(H, 1.0 / self.p.scale))
+            bg = cv2.warpPerspective(bg, H, (w, h), flags=cv2.INTER_LINEAR,
+                                     borderMode=cv2.BORDER_REPLICATE)
+        return bg
+
+    def foreground(self, rgb: np.ndarray, people_mask=None) -> np.ndarray:
+        """(h, w) bool coarse foreground of the next frame at ``params.scale``.
+
+        ``people_mask`` (same coarse shape, optional): where people were in
+        the previous frame — kept out of the ground's motion estimate.
+        """
+        self._t += 1
+        small = self._small(rgb)
+        self._cur_small = small
+        size = small.shape[1::-1]
+        if self.mode == "stabilised":
+            # prediction: the warm-up's chained estimate, afterwards the last frame's
+            # (corrected against the keyframes in _background_small)
+            if self._t < len(self._warm_H):
+                self._G = self._warm_H[self._t]
+            self._people_small = people_mask
+        if self.mode == "mog2":
+            m = self._mog.apply(small, learningRate=-1)
+            fg = m == 255                              # 127: MOG2's shadow label
+            self._bg_small = self._mog.getBackgroundImage()
+        else:
+            bg = self._background_small(size)
+            self._bg_small = bg
+            self._gain = _gain(small, bg)
+            d = colour_difference(small, bg, self._gain)
+            thr = max(self.p.min_diff, self.p.noise_k * float(np.median(d[::4, ::4])))
+            self._thr = thr
+            fg = d > thr
+            fg &= ~shadow_mask(small, bg, fg, self.p, self._gain)
+        fg = cv2.morphologyEx(fg.view(np.uint8), cv2.MORPH_OPEN, np.ones((2, 2), np.uint8))
+        fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((5, 3), np.uint8))
+        return fg.view(bool)
+
+    def background_patch(self, box) -> np.ndarray | None:
+        """(h, w, 3) uint8 full-resolution ground inside ``box`` (x, y, w, h) of the
+        current frame."""
+        x, y, w, h = (int(v) for v in box)
+        if self.mode == "mog2":
+            bg = self._bg_small
+            s = self.p.scale
+            full = cv2.resize(bg, None, fx=1 / s, fy=1 / s, interpolation=cv2.INTER_LINEAR)
+            return full[y:y + h, x:x + w]
+        if self.mode == "median":
+            if self._median is None:
+                self._background_small(None)
+            return self._median[0][y:y + h, x:x + w]
+        Ginv = np.linalg.inv(self._G)
+        T = np.array([[1, 0, -x], [0, 1, -y], [0, 0, 1.0]])
+        patches = [cv2.warpPerspective(k["full"], T @ Ginv @ k["G"], (w, h),
+                                       flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+                   for k in self.keys]
+        return median_stack(patches)
+
+    def refine(self, rgb: np.ndarray, box) -> np.ndarray:
+        """(h, w) bool full-resolution foreground inside ``box`` (x, y, w, h), shadows out."""
+        x, y, w, h = (int(v) for v in box)
+        patch = rgb[y:y + h, x:x + w]
+        bg = self.background_patch((x, y, w, h))
+        if patch.size == 0 or bg is None or bg.shape != patch.shape:
+            return np.zeros((max(h, 0), max(w, 0)), bool)
+        d = colour_difference(patch, bg, self._gain)
+        fg = d > getattr(self, "_thr", self.p.min_diff)
+        fg &= ~shadow_mask(patch, bg, fg, self.p, self._gain)
+        fg = cv2.morphologyEx(fg.view(np.uint8), cv2.MORPH_OPEN, np.ones((2, 2), np.uint8))
+        fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+        return fg.view(bool)
+
+    def update(self, rgb: np.ndarray, hold_boxes=()):
+        """Take a new keyframe when one is due; the people's ``hold_boxes``
+        (x, y, w, h, full resolution) are filled from the current ground first,
+        so that people — standing ones too — never become background."""
+        if self.mode == "mog2":
+            return
+        interval = (self.p.stabilised_span_s / max(self.p.stabilised_keyframes - 1, 1)
+                    if self.mode == "stabilised" else self.p.key_interval_s)
+        if self._t < len(self._warm_H) and self.mode == "median":
+            return                                      # the warm-up's keyframes stand
+        if (self._t - self._last_key) < interval * self.fps:
+            return
+        self._last_key = self._t
+        full = rgb.copy()
+        small = self._cur_small.copy()
+        s = self.p.scale
+        for (x, y, w, h) in hold_boxes:
+            pad = int(0.15 * max(w, h)) + 2
+            bx = (max(int(x) - pad, 0), max(int(y) - pad, 0))
+            bw = min(int(x + w) + pad, full.shape[1]) - bx[0]
+            bh = min(int(y + h) + pad, full.shape[0]) - bx[1]
+            if bw <= 0 or bh <= 0:
+                continue
+            ground = self.background_patch((bx[0], bx[1], bw, bh))
+            if ground is not None and ground.shape == (bh, bw, 3):
+                full[bx[1]:bx[1] + bh, bx[0]:bx[0] + bw] = ground
+            sx0, sy0 = int(bx[0] * s), int(bx[1] * s)
+            sx1, sy1 = int(np.ceil((bx[0] + bw) * s)), int(np.ceil((bx[1] + bh) * s))
+            small[sy0:sy1, sx0:sx1] = self._bg_small[sy0:sy1, sx0:sx1]
+        self.keys.append(dict(full=full, small=small, G=self._G.copy()))
+        n = self.p.stabilised_keyframes if self.mode == "stabilised" else self.p.n_keyframes
+        n = n if n % 2 else n - 1
+        while len(self.keys) > n:
+            self.keys.pop(0)
+        if len(self.keys) % 2 == 0:
+            # an even count: the median of the newest odd number
+            pass
+        self._median = None

@@ -1,0 +1,584 @@
+"""People found in the foreground and followed through the video.
+
+    frame ─► BackgroundModel.foreground (coarse) ─► detect() ─► Tracker.step ─► boxes
+                     └── refine() inside each observed box (full resolution) ─► mask
+
+Detection: connected components of the coarse foreground; fragments of
+one person (a light top lost on a light floor, a shoe) are grouped when
+they are stacked in one column; a blob that covers two or more tracks'
+predicted boxes (people crossing) is split between them, each pixel to the
+track whose prediction holds it, the nearer person (lower foot point)
+taking the pixels both hold; an untracked blob too wide for one person is
+cut at the minima of its column profile.
+
+Tracking: one constant-velocity Kalman filter per track (filterpy; state
+centre, size and their rates, time steps from the frames' timestamps),
+Hungarian assignment (scipy's ``linear_sum_assignment``) on 1 − IoU,
+gated by IoU or a centre distance of half a body height.  A track is
+confirmed after ``N_INIT`` detections in a row; a confirmed track that is
+not detected is carried on its prediction (``predicted=True``, no mask) for
+up to ``max_missed_s`` seconds, so crossings and short occlusions keep the
+identity.  Observations are handed on ``N_INIT`` frames late, so that a
+track's first frames (before it was confirmed) belong to it too.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from itertools import islice
+from typing import Iterator
+
+import cv2
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from hmmgait.vision.people import FrameObservations, PeopleParams, PersonObservation, TrackSummary
+
+N_INIT = 3
+MIN_ASPECT = 1.1           # height / width of one upright person's blob, at least
+MAX_ASPECT = 6.0
+
+
+@dataclass
+class Detection:
+    """A person candidate: box (x, y, w, h) full-resolution pixels, float; the
+    coarse pixels that make it (``pixels``: (k,) flat indices into the coarse
+    mask) and, when it was split from a shared blob, the track it was cut for."""
+
+    box: tuple
+    pixels: np.ndarray | None = None
+    for_track: int | None = None
+
+
+def iou(a, b) -> float:
+    """Intersection over union of two (x, y, w, h) boxes."""
+    ax0, ay0, aw, ah = a
+    bx0, by0, bw, bh = b
+    iw = min(ax0 + aw, bx0 + bw) - max(ax0, bx0)
+    ih = min(ay0 + ah, by0 + bh) - max(ay0, by0)
+    if iw <= 0 or ih <= 0:
+        return 0.0
+    inter = iw * ih
+    return float(inter / (aw * ah + bw * bh - inter))
+
+
+def iou_matrix(A, B) -> np.ndarray:
+    """(len(A), len(B)) IoU of two lists of (x, y, w, h) boxes."""
+    A = np.asarray(A, float).reshape(-1, 4)
+    B = np.asarray(B, float).reshape(-1, 4)
+    x0 = np.maximum(A[:, None, 0], B[None, :, 0])
+    y0 = np.maximum(A[:, None, 1], B[None, :, 1])
+    x1 = np.minimum(A[:, None, 0] + A[:, None, 2], B[None, :, 0] + B[None, :, 2])
+    y1 = np.minimum(A[:, None, 1] + A[:, None, 3], B[None, :, 1] + B[None, :, 3])
+    inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
+    union = A[:, None, 2] * A[:, None, 3] + B[None, :, 2] * B[None, :, 3] - inter
+    return np.where(union > 0, inter / np.maximum(union, 1e-9), 0.0)
+
+
+# ------------------------------------------------------------------ detection
+def _components(fg: np.ndarray, min_area: int):
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(fg.view(np.uint8), connectivity=8)
+    comps = []
+    for i in range(1, n):
+        x, y, w, h, a = (int(v) for v in stats[i])
+        if a >= min_area:
+            comps.append([x, y, w, h, a, [i]])
+    return lab, comps
+
+
+def _group_fragments(comps):
+    """Merge components stacked in one column (one person broken up by a
+    colour close to the ground's) — horizontal overlap ≥ ½ of the narrower,
+    vertical gap ≤ ⅓ of the taller."""
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(comps)):
+            for j in range(i + 1, len(comps)):
+                a, b = comps[i], comps[j]
+                ox = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
+                gap = max(a[1], b[1]) - min(a[1] + a[3], b[1] + b[3])
+                small = min(a[3], b[3]) < 0.6 * max(a[3], b[3])   # a piece, not a person
+                if small and ox >= 0.5 * min(a[2], b[2]) and gap <= max(a[3], b[3]) / 3.0:
+                    x0, y0 = min(a[0], b[0]), min(a[1], b[1])
+                    x1, y1 = max(a[0] + a[2], b[0] + b[2]), max(a[1] + a[3], b[1] + b[3])
+                    # a group no longer shaped like one person is two people
+                    if (y1 - y0) < MIN_ASPECT * 0.8 * (x1 - x0):
+                        continue
+                    comps[i] = [x0, y0, x1 - x0, y1 - y0, a[4] + b[4], a[5] + b[5]]
+                    comps.pop(j)
+                    changed = True
+                    break
+            if changed:
+                break
+    return comps
+
+
+def _split_columns(mask: np.ndarray, k: int):
+    """Cut a (h, w) blob into ``k`` column bands at the minima of its column profile."""
+    prof = mask.sum(0).astype(float)
+    w = prof.size
+    cuts = []
+    for q in range(1, k):
+        c = int(round(q * w / k))
+        lo, hi = max(1, c - w // (2 * k)), min(w - 1, c + w // (2 * k))
+        cuts.append(lo + int(np.argmin(prof[lo:hi])) if hi > lo else c)
+    return [0] + cuts + [w]
+
+
+def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=()):
+    """Person detections in a coarse foreground mask.
+
+    Parameters
+    ----------
+    fg : (h, w) bool — coarse foreground (``scale`` × the frame).
+    scale : float
+    min_height_px : float — smallest person (full-resolution pixels) a new
+        detection may be; parts of tracked people may be smaller.
+    predictions : list of (track_id, (x, y, w, h)) — confirmed tracks'
+        predicted boxes (full resolution), used to split blobs they share.
+
+    Returns
+    -------
+    list of Detection (full-resolution boxes).
+    """
+    s = float(scale)
+    min_area = max(4, int(0.02 * (min_height_px * s) ** 2))
+    lab, comps = _components(fg, min_area)
+    comps = _group_fragments(comps)
+    preds = [(tid, np.asarray(b, float) * s) for tid, b in predictions]
+    out = []
+    for x, y, w, h, _, ids in comps:
+        sub = lab[y:y + h, x:x + w]
+        blob = np.isin(sub, ids)
+        owners = []
+        for tid, pb in preds:
+            # a track owns a blob when most of its predicted box's area is in it
+            ix = min(x + w, pb[0] + pb[2]) - max(x, pb[0])
+            iy = min(y + h, pb[1] + pb[3]) - max(y, pb[1])
+            if ix > 0 and iy > 0 and ix * iy >= 0.35 * pb[2] * pb[3]:
+                owners.append((tid, pb))
+        if len(owners) >= 2:
+            out += _split_by_predictions(blob, x, y, owners, s, fg.shape)
+            continue
+        if not owners and h < MIN_ASPECT * 0.8 * w and h / s >= min_height_px:
+            # an untracked wide blob: several people side by side
+            k = int(np.clip(round(w / (h / 2.6)), 2, 6))
+            cuts = _split_columns(blob, k)
+            for c0, c1 in zip(cuts[:-1], cuts[1:]):
+                part = np.zeros_like(blob)
+                part[:, c0:c1] = blob[:, c0:c1]
+                d = _detection(part, x, y, s, fg.shape)
+                if d is not None:
+                    out.append(d)
+            continue
+        if not owners and h / s < min_height_px:
+            continue
+        if not owners and not (h >= MIN_ASPECT * 0.8 * w and h <= MAX_ASPECT * w):
+            continue
+        d = _detection(blob, x, y, s, fg.shape)
+        if d is not None:
+            out.append(d)
+    return out
+
+
+def _detection(part: np.ndarray, x0: int, y0: int, s: float, shape, for_track=None):
+    rows, cols = np.flatnonzero(part.any(1)), np.flatnonzero(part.any(0))
+    if rows.size == 0:
+        return None
+    rr, cc = np.nonzero(part)
+    flat = (rr + y0) * shape[1] + (cc + x0)
+    box = ((x0 + cols[0]) / s, (y0 + rows[0]) / s, (cols[-1] - cols[0] + 1) / s,
+           (rows[-1] - rows[0] + 1) / s)
+    return Detection(box, flat, for_track)
+
+
+def _split_by_predictions(blob, x0, y0, owners, s, shape):
+    """One detection per owning track: each pixel to the track whose predicted box
+    holds it; pixels several boxes hold go to the nearest person (lowest box bottom)."""
+    h, w = blob.shape
+    yy, xx = np.mgrid[y0:y0 + h, x0:x0 + w]
+    order = sorted(owners, key=lambda o: -(o[1][1] + o[1][3]))      # nearest first
+    taken = np.zeros_like(blob)
+    out = []
+    for tid, pb in order:
+        inside = ((xx >= pb[0] - 0.1 * pb[2]) & (xx < pb[0] + 1.1 * pb[2])
+                  & (yy >= pb[1] - 0.05 * pb[3]) & (yy < pb[1] + 1.05 * pb[3]))
+        part = blob & inside & ~taken
+        taken |= part
+        d = _detection(part, x0, y0, s, shape, for_track=tid)
+        if d is not None:
+            out.append(d)
+    return out
+
+
+# ------------------------------------------------------------------ tracking
+class _Track:
+    """A constant-velocity Kalman filter on (cx, cy, w, h) and its bookkeeping."""
+
+    def __init__(self, internal_id: int, box, t: float):
+        from filterpy.kalman import KalmanFilter
+
+        kf = KalmanFilter(dim_x=8, dim_z=4)
+        kf.H = np.hstack([np.eye(4), np.zeros((4, 4))])
+        x, y, w, h = box
+        kf.x = np.array([x + w / 2, y + h / 2, w, h, 0, 0, 0, 0], float)
+        kf.P = np.diag([4.0, 4.0, 4.0, 4.0, 0.5 * h, 0.5 * h, 0.05 * h, 0.05 * h]) ** 2
+        self.kf = kf
+        self.internal_id = internal_id
+        self.track_id = None          # public id, given on confirmation
+        self.hits = 1
+        self.t_last = t               # last detection time
+        self.t = t                    # time of the state
+        self.age_frames = 1
+
+    @property
+    def box(self):
+        cx, cy, w, h = self.kf.x[:4]
+        return (cx - w / 2, cy - h / 2, max(w, 1.0), max(h, 1.0))
+
+    def predict(self, t: float):
+        dt = max(t - self.t, 1e-3)
+        F = np.eye(8)
+        F[:4, 4:] = dt * np.eye(4)
+        h = max(self.kf.x[3], 10.0)
+        # walkers change speed and the box breathes with the gait: velocity noise
+        # ~ 0.5 body heights/s², size noise ~ 5 % of the height per frame
+        q = np.array([0.02 * h, 0.02 * h, 0.03 * h, 0.02 * h, 0.5 * h * dt, 0.5 * h * dt,
+                      0.1 * h * dt, 0.05 * h * dt]) ** 2
+        self.kf.predict(F=F, Q=np.diag(q))
+        self.kf.x[5] = float(np.clip(self.kf.x[5], -3 * h, 3 * h))
+        self.t = t
+
+    def update(self, box, t: float):
+        x, y, w, h = box
+        hp = max(self.kf.x[3], 10.0)
+        R = np.diag([0.05 * hp, 0.04 * hp, 0.15 * hp, 0.06 * hp]) ** 2
+        self.kf.update(np.array([x + w / 2, y + h / 2, w, h]), R=R)
+        self.hits += 1
+        self.t_last = t
+
+
+class Tracker:
+    """Multi-object tracker over detections (see the module docstring).
+
+    Parameters
+    ----------
+    params : PeopleParams — ``max_missed_s``.
+    """
+
+    def __init__(self, params: PeopleParams = PeopleParams()):
+        self.p = params
+        self.tracks: list[_Track] = []
+        self._next_internal = 1
+        self._next_public = 1
+        self.public: dict = {}        # internal id → public id, for every confirmed track
+
+    def predictions(self):
+        return [(tr.internal_id, tr.box) for tr in self.tracks if tr.track_id is not None]
+
+    def predict(self, t: float):
+        for tr in self.tracks:
+            tr.predict(t)
+
+    def step(self, t: float, detections: list) -> list:
+        """Associate one frame's detections (after :meth:`predict`).
+
+        Returns a list of (track, detection or None) for every live track
+        (tentative ones included; ``track.track_id`` is None until confirmed).
+        """
+        tracks = self.tracks
+        D, K = len(detections), len(tracks)
+        matches = {}
+        if D and K:
+            P = [tr.box for tr in tracks]
+            I = iou_matrix(P, [d.box for d in detections])
+            pc = np.array([(b[0] + b[2] / 2, b[1] + b[3] / 2, b[3]) for b in P])
+            dc = np.array([(d.box[0] + d.box[2] / 2, d.box[1] + d.box[3] / 2) for d in detections])
+            dist = np.hypot(pc[:, None, 0] - dc[None, :, 0], pc[:, None, 1] - dc[None, :, 1])
+            ndist = dist / np.maximum(pc[:, None, 2], 1.0)
+            cost = (1.0 - I) + 0.5 * ndist
+            gate = (I >= 0.1) | (ndist < 0.5)
+            for j, d in enumerate(detections):
+                if d.for_track is not None:
+                    # cut for a track: only that track may take it
+                    for i, tr in enumerate(tracks):
+                        if tr.internal_id != d.for_track:
+                            gate[i, j] = False
+                        else:
+                            cost[i, j] -= 1.0
+            # confirmed tracks first: a tentative one never steals a detection
+            conf = np.array([tr.track_id is not None for tr in tracks])
+            cost = cost + np.where(conf, 0.0, 0.5)[:, None]
+            big = 1e6
+            rows, cols = linear_sum_assignment(np.where(gate, cost, big))
+            for r, c in zip(rows, cols):
+                if gate[r, c]:
+                    matches[r] = c
+        out, keep = [], []
+        used = set(matches.values())
+        for i, tr in enumerate(tracks):
+            if i in matches:
+                d = detections[matches[i]]
+                tr.update(d.box, t)
+                tr.age_frames += 1
+                if tr.track_id is None and tr.hits >= N_INIT:
+                    tr.track_id = self._next_public
+                    self.public[tr.internal_id] = tr.track_id
+                    self._next_public += 1
+                out.append((tr, d))
+                keep.append(tr)
+            else:
+                tr.age_frames += 1
+                if tr.track_id is None:
+                    continue              # tentative: one miss ends it
+                if t - tr.t_last > self.p.max_missed_s:
+                    continue
+                out.append((tr, None))
+                keep.append(tr)
+        for j, d in enumerate(detections):
+            if j not in used and d.for_track is None:
+                tr = _Track(self._next_internal, d.box, t)
+                self._next_internal += 1
+                keep.append(tr)
+                out.append((tr, d))
+        self.tracks = keep
+        return out
+
+
+# ------------------------------------------------------------------ the front end
+def _foot(mask: np.ndarray, box) -> tuple:
+    """Bottom centre of a silhouette (image pixels): the mean column of its lowest tenth."""
+    x, y, w, h = box
+    rows = np.flatnonzero(mask.any(1))
+    if rows.size == 0:
+        return (x + w / 2.0, y + h)
+    r1 = rows[-1]
+    r0 = max(rows[0], r1 - max(1, int(0.1 * (r1 - rows[0] + 1))))
+    cols = np.nonzero(mask[r0:r1 + 1])[1]
+    return (float(x + cols.mean() + 0.5), float(y + r1 + 1))
+
+
+def _clip_box(box, shape):
+    x, y, w, h = box
+    H, W = shape[:2]
+    x0, y0 = max(int(np.floor(x)), 0), max(int(np.floor(y)), 0)
+    x1, y1 = min(int(np.ceil(x + w)), W), min(int(np.ceil(y + h)), H)
+    return (x0, y0, max(x1 - x0, 0), max(y1 - y0, 0))
+
+
+def _measure(bm, rgb, det: Detection, fg_shape, scale):
+    """Full-resolution mask and tight box of one observed person (None if empty)."""
+    H, W = rgb.shape[:2]
+    x, y, w, h = det.box
+    pad = 2.0 / scale + 2
+    box = _clip_box((x - pad, y - pad, w + 2 * pad, h + 2 * pad), rgb.shape)
+    if box[2] < 2 or box[3] < 2:
+        return None
+    m = bm.refine(rgb, box)
+    # only the pixels of this detection (people near it, or sharing its blob)
+    own = np.zeros(fg_shape, np.uint8)
+    own.reshape(-1)[det.pixels] = 1
+    own = cv2.dilate(own, np.ones((3, 3), np.uint8))
+    bx, by, bw, bh = box
+    sx0, sy0 = int(bx * scale), int(by * scale)
+    sx1, sy1 = int(np.ceil((bx + bw) * scale)), int(np.ceil((by + bh) * scale))
+    region = own[sy0:sy1, sx0:sx1]
+    if region.size == 0:
+        return None
+    up = cv2.resize(region, (int(round((sx1 - sx0) / scale)), int(round((sy1 - sy0) / scale))),
+                    interpolation=cv2.INTER_NEAREST)
+    ox, oy = int(round(sx0 / scale)) - bx, int(round(sy0 / scale)) - by
+    keep = np.zeros((bh, bw), bool)
+    ys0, xs0 = max(oy, 0), max(ox, 0)
+    ys1, xs1 = min(oy + up.shape[0], bh), min(ox + up.shape[1], bw)
+    if ys1 > ys0 and xs1 > xs0:
+        keep[ys0:ys1, xs0:xs1] = up[ys0 - oy:ys1 - oy, xs0 - ox:xs1 - ox].astype(bool)
+    m = m & keep
+    rows, cols = np.flatnonzero(m.any(1)), np.flatnonzero(m.any(0))
+    if rows.size == 0:
+        return None
+    tight = (bx + int(cols[0]), by + int(rows[0]), int(cols[-1] - cols[0] + 1),
+             int(rows[-1] - rows[0] + 1))
+    crop = m[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+    return tight, crop
+
+
+def _coarse_people(fg_shape, boxes, scale) -> np.ndarray:
+    m = np.zeros(fg_shape, bool)
+    for x, y, w, h in boxes:
+        x0, y0 = max(int(x * scale) - 2, 0), max(int(y * scale) - 2, 0)
+        m[y0:int((y + h) * scale) + 3, x0:int((x + w) * scale) + 3] = True
+    return m
+
+
+def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool = False,
+                   background_params=None) -> Iterator[FrameObservations]:
+    """Everyone in a video, frame by frame, in one streaming pass (memory flat in its length).
+
+    Parameters
+    ----------
+    source : frame source, path or (T, H, W, 3) array (``hmmgait.vision.frames.open_frames``)
+    params : PeopleParams
+    progress : bool — a progress bar.
+    background_params : hmmgait.vision.background.BackgroundParams, optional
+
+    Yields
+    ------
+    FrameObservations, one per input frame in order: each confirmed track's
+    box, its silhouette inside the box (full resolution; None where the
+    track was carried on its prediction) and foot point.  Unreadable frames
+    (with ``skip_bad_frames``) come with ``error`` and no people.
+
+    Notes
+    -----
+    The background is learned from the video's first seconds, read once
+    before the pass (``BackgroundParams.warmup_s``; a bounded look-ahead).
+    """
+    from hmmgait.util.progress import progress as progress_bar
+    from hmmgait.vision.background import BackgroundModel, BackgroundParams
+    from hmmgait.vision.frames import open_frames
+
+    src = open_frames(source)
+    bp = background_params or BackgroundParams()
+    try:
+        total = len(src)
+    except TypeError:
+        total = None
+    fps = getattr(src, "fps", None)
+    fps = float(fps) if fps and np.isfinite(fps) and fps > 0 else None
+    # warm-up: the first frames, read once (their timestamps give the rate)
+    bm = BackgroundModel(params.background, fps or 30.0, bp, seed=params.seed)
+    n_warm = max(int(round(max(bp.warmup_s, bp.stabilised_span_s) * (fps or 30.0))), 1)
+    times = []
+
+    def warm_frames():
+        for number, rgb, err, t in islice(src.iter_timed(), n_warm):
+            times.append(t)
+            yield rgb
+    if fps is None:
+        head = list(islice(src.iter_timed(), 16))
+        ts = np.array([h[3] for h in head], float)
+        dt = np.diff(ts[np.isfinite(ts)])
+        fps = 1.0 / float(np.median(dt)) if dt.size and np.median(dt) > 0 else 30.0
+        bm.fps = fps
+        del head
+    bm.warm_up(warm_frames(), n_frames=total)
+    tracker = Tracker(params)
+    pending: deque = deque()
+    obs_of: dict = {}                 # internal id → {index: PersonObservation}
+    bar = progress_bar(None, total, "people", progress) if progress else None
+    if not hasattr(bar, "update"):
+        bar = None
+    last_t = None
+    people_small = None
+    for index, (number, rgb, err, t) in enumerate(src.iter_timed()):
+        if not np.isfinite(t):
+            t = index / fps
+        if last_t is not None and t <= last_t:
+            t = last_t + 1e-3          # a repeated timestamp: keep time increasing
+        last_t = t
+        tracker.predict(t)
+        frame_people = {}
+        if rgb is None:
+            live = tracker.step(t, [])
+        else:
+            fg = bm.foreground(rgb, people_small)
+            dets = detect(fg, bp.scale, params.min_height_px, tracker.predictions())
+            live = tracker.step(t, dets)
+            boxes_now = []
+            for tr, det in live:
+                if det is not None:
+                    got = _measure(bm, rgb, det, fg.shape, bp.scale)
+                    if got is not None:
+                        tight, crop = got
+                        ob = PersonObservation(tr.internal_id, tight, crop, _foot(crop, tight), False)
+                        frame_people[tr.internal_id] = ob
+                        boxes_now.append(tight)
+                        continue
+                box = _clip_box(tr.box, rgb.shape)
+                if box[2] < 1 or box[3] < 1 or tr.track_id is None:
+                    continue
+                ob = PersonObservation(tr.internal_id, box, None,
+                                       (box[0] + box[2] / 2.0, float(box[1] + box[3])), True)
+                frame_people[tr.internal_id] = ob
+                boxes_now.append(box)
+            people_small = _coarse_people(fg.shape, boxes_now, bp.scale)
+            bm.update(rgb, hold_boxes=[tr.box for tr in tracker.tracks
+                                       if tr.track_id is not None] + boxes_now)
+        for iid, ob in frame_people.items():
+            obs_of.setdefault(iid, {})[index] = ob
+        pending.append((index, number, t, err, list(frame_people)))
+        if bar is not None:
+            bar.update(1)
+        while len(pending) > N_INIT:
+            yield _emit(pending.popleft(), tracker, obs_of)
+    while pending:
+        yield _emit(pending.popleft(), tracker, obs_of)
+    if bar is not None:
+        bar.close()
+
+
+def _emit(item, tracker: Tracker, obs_of: dict) -> FrameObservations:
+    index, number, t, err, iids = item
+    public = tracker.public
+    people = []
+    for iid in iids:
+        ob = obs_of.get(iid, {}).pop(index, None)
+        tid = public.get(iid)
+        if ob is None or tid is None:
+            continue
+        people.append(PersonObservation(tid, ob.box, ob.mask, ob.foot_xy, ob.predicted))
+    for iid in [k for k, v in obs_of.items() if not v]:
+        del obs_of[iid]
+    return FrameObservations(index=index, frame_number=int(number), time_s=float(t),
+                             people=tuple(sorted(people, key=lambda p: p.track_id)), error=err)
+
+
+# ------------------------------------------------------------------ summaries
+def track_records(observations) -> dict:
+    """Per-track lists (index, time, box, foot, predicted) from FrameObservations."""
+    rec = {}
+    for fo in observations:
+        for p in fo.people:
+            r = rec.setdefault(p.track_id, {"indices": [], "times": [], "boxes": [], "foot": [],
+                                            "predicted": []})
+            r["indices"].append(fo.index)
+            r["times"].append(fo.time_s)
+            r["boxes"].append(tuple(float(v) for v in p.box))
+            r["foot"].append(tuple(float(v) for v in p.foot_xy))
+            r["predicted"].append(bool(p.predicted))
+    return rec
+
+
+def summarise_tracks(observations_or_records, params: PeopleParams = PeopleParams(),
+                     activity_params=None) -> list[TrackSummary]:
+    """Finished tracks, longest first: predicted frames after a track's last
+    observation dropped, tracks observed for less than ``min_track_s`` dropped,
+    activity per frame from :mod:`hmmgait.vision.activity`.
+
+    ``observations_or_records``: an iterable of FrameObservations, or the dict
+    of :func:`track_records`.
+    """
+    from hmmgait.vision.activity import ActivityParams, classify_activity
+
+    rec = (observations_or_records if isinstance(observations_or_records, dict)
+           else track_records(observations_or_records))
+    out = []
+    for tid, r in rec.items():
+        pred = np.asarray(r["predicted"], bool)
+        seen = np.flatnonzero(~pred)
+        if seen.size == 0:
+            continue
+        sl = slice(int(seen[0]), int(seen[-1]) + 1)
+        times = np.asarray(r["times"], float)[sl]
+        if times[-1] - times[0] < params.min_track_s:
+            continue
+        boxes = np.asarray(r["boxes"], float)[sl]
+        foot = np.asarray(r["foot"], float)[sl]
+        act = classify_activity(times, foot, boxes[:, 3], ~pred[sl],
+                                activity_params or ActivityParams())
+        out.append(TrackSummary(track_id=int(tid), indices=np.asarray(r["indices"], np.int64)[sl],
+                                boxes=boxes, foot_xy=foot, predicted=pred[sl], activity=act))
+    out.sort(key=lambda s: (-len(s.indices), s.track_id))
+    return out
