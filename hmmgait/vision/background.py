@@ -398,8 +398,7 @@ class BackgroundModel:
             self._thr = thr
             fg = d > thr
             fg &= ~shadow_mask(small, bg, fg, self.p, self._gain)
-        fg = cv2.morphologyEx(fg.view(np.uint8), cv2.MORPH_OPEN, np.ones((2, 2), np.uint8))
-        fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((5, 3), np.uint8))
+        fg = cv2.morphologyEx(fg.view(np.uint8), cv2.MORPH_CLOSE, np.ones((5, 3), np.uint8))
         return fg.view(bool)
 
     def background_patch(self, box) -> np.ndarray | None:
@@ -432,8 +431,7 @@ class BackgroundModel:
         d = colour_difference(patch, bg, self._gain)
         fg = d > getattr(self, "_thr", self.p.min_diff)
         fg &= ~shadow_mask(patch, bg, fg, self.p, self._gain)
-        fg = cv2.morphologyEx(fg.view(np.uint8), cv2.MORPH_OPEN, np.ones((2, 2), np.uint8))
-        fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+        fg = cv2.morphologyEx(fg.view(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
         return fg.view(bool)
 
     def update(self, rgb: np.ndarray, hold_boxes=()):

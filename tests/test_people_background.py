@@ -1,0 +1,171 @@
+"""Background models: colour (not luminance) difference, shadows, stabilisation."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from hmmgait.vision.background import (BackgroundModel, BackgroundParams, corner_motion,
+                                       frame_homography, median_stack, shadow_mask)
+
+
+def _floor(rng, shape=(120, 200), colour=(200, 198, 192), grain=2.0):
+    img = np.asarray(colour, float) + rng.normal(0, grain, shape + (1,))
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def _clip(rng, n, person_colour, floor_colour=(200, 198, 192), grain=2.0, shadow=None):
+    """Frames of a 20×60 px person walking right across a floor; returns frames, masks."""
+    base = _floor(rng, colour=floor_colour, grain=grain)
+    frames, masks = [], []
+    for t in range(n):
+        f = base.copy()
+        noise = rng.normal(0, 1.0, f.shape)
+        x = 10 + 6 * t
+        m = np.zeros(f.shape[:2], bool)
+        m[40:100, x:x + 20] = True
+        if shadow is not None:
+            s = np.zeros_like(m)
+            s[92:104, x + 20:x + 50] = True         # cast to the right of the feet
+            f[s] = (f[s] * shadow).astype(np.uint8)
+        f[m] = person_colour
+        frames.append(np.clip(f + noise, 0, 255).astype(np.uint8))
+        masks.append(m)
+    return frames, masks
+
+
+def _model(frames, mode="median"):
+    bm = BackgroundModel(mode, fps=30.0, params=BackgroundParams(scale=1.0, warmup_s=1.0,
+                                                                  n_keyframes=9))
+    assert bm.warm_up(iter(frames), len(frames)) == mode
+    return bm
+
+
+def test_median_stack_is_the_median():
+    rng = np.random.default_rng(0)
+    for n in (1, 3, 5, 7, 9):
+        a = [rng.integers(0, 256, (7, 5, 3), dtype=np.uint8) for _ in range(n)]
+        np.testing.assert_array_equal(median_stack(a), np.median(np.stack(a), 0).astype(np.uint8))
+
+
+def test_light_clothing_on_light_floor_is_foreground():
+    rng = np.random.default_rng(1)
+    # 20 grey levels above the floor: a luminance threshold for dark people sees nothing
+    frames, masks = _clip(rng, 30, (224, 222, 218))
+    bm = _model(frames)
+    for t in (5, 15, 25):
+        fg = bm.foreground(frames[t])
+        assert fg[masks[t]].mean() > 0.95
+        assert fg[~masks[t]].mean() < 0.01
+
+
+def test_colour_not_luminance():
+    rng = np.random.default_rng(2)
+    grey = (150, 150, 150)
+    person = (196, 132, 120)          # rgb2gray ≈ 150: the same luminance as the floor
+    lum = 0.2989 * person[0] + 0.587 * person[1] + 0.114 * person[2]
+    assert abs(lum - 150) < 2
+    frames, masks = _clip(rng, 30, person, floor_colour=grey)
+    bm = _model(frames)
+    fg = bm.foreground(frames[12])
+    assert fg[masks[12]].mean() > 0.95
+
+
+@pytest.mark.parametrize("grain", [1.0, 8.0])           # flat floor, textured asphalt
+def test_shadow_is_not_the_person(grain):
+    rng = np.random.default_rng(3)
+    frames, masks = _clip(rng, 30, (40, 42, 60), floor_colour=(110, 110, 112), grain=grain,
+                          shadow=0.55)
+    bm = _model(frames)
+    t = 14
+    fg = bm.foreground(frames[t])
+    x = 10 + 6 * t
+    shadow = np.zeros_like(masks[t])
+    shadow[92:104, x + 20:x + 50] = True
+    shadow &= ~masks[t]
+    assert fg[masks[t]].mean() > 0.9
+    assert fg[shadow].mean() < 0.1
+    # and without the shadow test the same pixels would have been foreground
+    small = bm._cur_small
+    d = np.abs(small.astype(int) - bm._bg_small.astype(int)).max(-1)
+    assert (d[shadow] > bm._thr).mean() > 0.9
+
+
+def test_shadow_mask_keeps_a_dark_person_of_the_grounds_colour():
+    # a darker pixel whose colour is the ground's, but with none of its texture, is not a shadow
+    rng = np.random.default_rng(4)
+    bg = _floor(rng, (40, 40), (110, 110, 112), grain=10.0)
+    img = bg.copy()
+    img[10:30, 10:30] = 55                       # flat, half as bright, same grey
+    cand = np.zeros((40, 40), bool)
+    cand[10:30, 10:30] = True
+    s = shadow_mask(img, bg, cand)
+    assert s[13:27, 13:27].mean() < 0.1
+    img2 = (bg * 0.55).astype(np.uint8)           # a real shadow: texture shows through
+    s2 = shadow_mask(img2, bg, cand)
+    assert s2[13:27, 13:27].mean() > 0.9
+
+
+def _texture(rng, shape=(240, 320)):
+    t = cv2.GaussianBlur(rng.normal(128, 40, shape).astype(np.float32), (0, 0), 1.5)
+    return np.clip(t, 0, 255).astype(np.uint8)
+
+
+def test_frame_homography_recovers_a_known_homography():
+    rng = np.random.default_rng(5)
+    big = _texture(rng, (400, 500))
+    a = big[80:320, 90:410].copy()
+    H = np.array([[1.01, 0.004, 3.2], [-0.003, 0.995, -2.1], [1e-5, -2e-5, 1.0]])
+    # b(x) = a(H^-1 x): points of a move by H
+    b = cv2.warpPerspective(a, H, (320, 240), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+    est, inl = frame_homography(a, b, seed=0)
+    assert inl > 50
+    assert corner_motion(np.linalg.inv(H) @ est, (320, 240)) < 0.3
+    # repeatable for a seed
+    est2, _ = frame_homography(a, b, seed=0)
+    np.testing.assert_array_equal(est, est2)
+
+
+def test_stabilised_background_follows_a_moving_camera():
+    rng = np.random.default_rng(6)
+    world = cv2.cvtColor(_texture(rng, (400, 600)), cv2.COLOR_GRAY2RGB)
+    frames, masks = [], []
+    for t in range(40):
+        ox, oy = 100 + 2 * t, 60 + int(round(3 * np.sin(t / 3)))   # drift and shake
+        f = world[oy:oy + 240, ox:ox + 320].copy()
+        m = np.zeros((240, 320), bool)
+        m[100:160, 20 + 5 * t:40 + 5 * t] = True
+        f[m] = (200, 40, 40)
+        frames.append(f)
+        masks.append(m)
+    bm = BackgroundModel("auto", fps=30.0, params=BackgroundParams(scale=1.0,
+                                                                    stabilised_span_s=0.5))
+    assert bm.warm_up(iter(frames), len(frames)) == "stabilised"
+    assert bm.motion_px > 10
+    for t in range(30):
+        fg = bm.foreground(frames[t])
+        bm.update(frames[t], [])
+    inner = np.zeros_like(fg)
+    inner[10:-10, 10:-10] = True
+    assert fg[masks[29]].mean() > 0.9
+    assert fg[inner & ~masks[29]].mean() < 0.02
+    # the same frames seen as a fixed camera: the moving texture differs everywhere
+    # (the adaptive threshold then rises above the person's contrast)
+    bm2 = BackgroundModel("median", fps=30.0, params=BackgroundParams(scale=1.0, warmup_s=1.0))
+    bm2.warm_up(iter(frames), len(frames))
+    for t in range(30):
+        bm2.foreground(frames[t])
+    assert bm2._thr > 1.8 * bm._thr
+
+
+def test_a_still_camera_is_seen_still():
+    rng = np.random.default_rng(7)
+    frames, _ = _clip(rng, 40, (30, 30, 30), grain=8.0)
+    bm = BackgroundModel("auto", fps=30.0, params=BackgroundParams(scale=1.0, warmup_s=1.0))
+    assert bm.warm_up(iter(frames), len(frames)) == "median"
+    assert bm.motion_px < 1.0
+
+
+def test_bad_mode_is_refused():
+    with pytest.raises(ValueError, match="background must be one of"):
+        BackgroundModel("magic")
