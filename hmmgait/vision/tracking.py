@@ -161,17 +161,21 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=()):
         if len(owners) >= 2:
             out += _split_by_predictions(blob, x, y, owners, s, fg.shape)
             continue
-        if not owners and h < MIN_ASPECT * 0.8 * w and h / s >= min_height_px:
-            # an untracked wide blob: several people side by side
-            k = int(np.clip(round(w / (h / 2.6)), 2, 6))
+        if not owners and w > 0.6 * h and h / s >= min_height_px:
+            # an untracked wide blob: several people side by side, when its column
+            # profile dips between them (one walker's stride dips less: the torso
+            # fills the middle columns)
+            k = int(np.clip(round(w / (0.42 * h)), 2, 6))
             cuts = _split_columns(blob, k)
-            for c0, c1 in zip(cuts[:-1], cuts[1:]):
-                part = np.zeros_like(blob)
-                part[:, c0:c1] = blob[:, c0:c1]
-                d = _detection(part, x, y, s, fg.shape)
-                if d is not None:
-                    out.append(d)
-            continue
+            prof = blob.sum(0)
+            if all(prof[c] < 0.5 * np.median(prof[prof > 0]) for c in cuts[1:-1]):
+                for c0, c1 in zip(cuts[:-1], cuts[1:]):
+                    part = np.zeros_like(blob)
+                    part[:, c0:c1] = blob[:, c0:c1]
+                    d = _detection(part, x, y, s, fg.shape)
+                    if d is not None:
+                        out.append(d)
+                continue
         if not owners and h / s < min_height_px:
             continue
         if not owners and not (h >= MIN_ASPECT * 0.8 * w and h <= MAX_ASPECT * w):
