@@ -77,6 +77,12 @@ SCENARIOS = {
                        "d=30 m, h=10 m, speed 0.7-2.2 m/s by seed", 300, (10.0,), 10.0),
     "away": Scenario("away", "end-on: straight away from the hovering UAV (back view, V7), "
                      "d=30 m, h=10 m, speed 0.7-2.2 m/s by seed", 300, (10.0,), 10.0),
+    # several people (synth/crowd.py): labels/masks are person 1's, people.csv has everyone
+    "crowd": Scenario("crowd", "6-12 people crossing on tiles/grass/asphalt, light and dark "
+                      "clothes, shadows, some standing; fixed camera h=10 m, d=14 m, 960x540",
+                      300, (10.0,), 10.0),
+    "drift": Scenario("drift", "as crowd on grass/asphalt, the camera drifting and shaking",
+                      300, (10.0,), 10.0),
 }
 
 
@@ -462,6 +468,10 @@ def generate(name: str, height: float | None = None, seed: int = 0, out=None,
     h = float(spec.default_height if height is None else height)
     if out is not None:
         Path(out).mkdir(parents=True, exist_ok=True)
+    if name in ("crowd", "drift"):
+        from hmmgait.synth.crowd import generate_crowd
+        return generate_crowd(name, seed=int(seed), out=out, progress=progress, frames=frames,
+                              height=h)
     if name == "train":
         result = _train(int(seed), h, frames, rgb, out, progress)
     else:
