@@ -12,7 +12,7 @@ REQUIRED = ["hog.silhouettes_per_s", "front_end.ratio_to_jpeg_decode", "decode.f
             "viterbi.speedup_vs_hmmlearn", "forward_backward.speedup_vs_hmmlearn",
             "viterbi.speedup_vs_dynamax", "forward_backward.speedup_vs_dynamax",
             "batch.frames_per_s", "pf_heading.particles_1000.frames_per_s", "bank.train_s",
-            "long_video.frames_100000.peak_mb", "demo_quick.peak_mb"]
+            "long_video.frames_100000.peak_mb", "demo_quick.peak_mb", "people.ratio_to_jpeg_decode"]
 
 
 def test_bench_package_docstring_is_the_one_line():

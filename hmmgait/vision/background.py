@@ -430,7 +430,9 @@ class BackgroundModel:
             return np.zeros((max(h, 0), max(w, 0)), bool)
         d = colour_difference(patch, bg, self._gain)
         fg = d > getattr(self, "_thr", self.p.min_diff)
-        fg &= ~shadow_mask(patch, bg, fg, self.p, self._gain)
+        # the shadow test on 3×3 means: at full resolution sensor noise is as
+        # strong as a tiled floor's texture
+        fg &= ~shadow_mask(cv2.blur(patch, (3, 3)), cv2.blur(bg, (3, 3)), fg, self.p, self._gain)
         fg = cv2.morphologyEx(fg.view(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
         return fg.view(bool)
 

@@ -126,7 +126,70 @@ def _split_columns(mask: np.ndarray, k: int):
     return [0] + cuts + [w]
 
 
-def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=()):
+class HeightModel:
+    """A person's expected box height (pixels) from the box's bottom row.
+
+    On flat ground and through a pinhole camera the image height of an
+    upright person grows linearly with the row of their feet (zero at the
+    horizon); the line is fitted (least squares, then again without the
+    worst quarter: merged pairs, fragments) to the boxes of tracked people.
+    """
+
+    def __init__(self, min_samples: int = 30):
+        self.samples: deque = deque(maxlen=600)
+        self.min_samples = int(min_samples)
+        self._fit = None
+        self._dirty = 0
+
+    def add(self, box):
+        x, y, w, h = box
+        if 1.6 <= h / max(w, 1e-6) <= 4.5:
+            self.samples.append((y + h, h))
+            self._dirty += 1
+
+    def expected(self, bottom: float):
+        if len(self.samples) < self.min_samples:
+            return None
+        if self._fit is None or self._dirty > 20:
+            a = np.asarray(self.samples, float)
+            # a lower quantile per band of rows: boxes over two people (one behind
+            # the other) are taller than one person, never shorter
+            edges = np.quantile(a[:, 0], np.linspace(0, 1, 7))
+            pts = []
+            for lo, hi in zip(edges[:-1], edges[1:]):
+                sel = a[(a[:, 0] >= lo) & (a[:, 0] <= hi)]
+                if len(sel) >= 5:
+                    pts.append((np.median(sel[:, 0]), np.quantile(sel[:, 1], 0.3)))
+            coef = None
+            if len(pts) >= 3:
+                p = np.asarray(pts)
+                c = np.polyfit(p[:, 0], p[:, 1], 1)
+                # nearer (lower) people are taller; otherwise the fit is not trusted
+                coef = c if c[0] > 0 else None
+            self._fit, self._dirty = coef, 0
+        if self._fit is None:
+            return None
+        e = float(self._fit[0] * bottom + self._fit[1])
+        return e if e > 5 else None
+
+
+def _split_rows(blob: np.ndarray, bottom_h: float):
+    """Cut a tall blob (people one behind the other) into bands from the bottom up,
+    each about one expected person tall (the nearer person's feet lowest)."""
+    h = blob.shape[0]
+    parts, end = [], h
+    while end > 0:
+        start = max(0, int(round(end - bottom_h)))
+        if start < 0.35 * bottom_h:          # what is left above is this person's head
+            start = 0
+        part = np.zeros_like(blob)
+        part[start:end] = blob[start:end]
+        parts.append(part)
+        end = start
+    return parts
+
+
+def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), heights=None):
     """Person detections in a coarse foreground mask.
 
     Parameters
@@ -146,7 +209,12 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=()):
     min_area = max(4, int(0.02 * (min_height_px * s) ** 2))
     lab, comps = _components(fg, min_area)
     comps = _group_fragments(comps)
-    preds = [(tid, np.asarray(b, float) * s) for tid, b in predictions]
+    preds = []
+    for tid, b in predictions:
+        e = heights.expected(b[1] + b[3]) if heights is not None else None
+        if e is not None and (b[3] > 1.45 * e or b[2] > 0.85 * e):
+            continue       # a track that grew over two people: its blob is cut afresh
+        preds.append((tid, np.asarray(b, float) * s))
     out = []
     for x, y, w, h, _, ids in comps:
         sub = lab[y:y + h, x:x + w]
@@ -160,6 +228,26 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=()):
                 owners.append((tid, pb))
         if len(owners) >= 2:
             out += _split_by_predictions(blob, x, y, owners, s, fg.shape)
+            continue
+        exp = heights.expected((y + h) / s) if heights is not None else None
+        if not owners and exp is not None and (h / s > 1.45 * exp or w / s > 0.85 * exp):
+            # bigger than one person where its feet are: people one behind the
+            # other (rows) and/or side by side (columns)
+            parts = _split_rows(blob, exp * s) if h / s > 1.45 * exp else [blob]
+            for part in parts:
+                rows = np.flatnonzero(part.any(1))
+                cols = np.flatnonzero(part.any(0))
+                if rows.size == 0:
+                    continue
+                pw = cols[-1] - cols[0] + 1
+                k = int(np.clip(round(pw / (0.45 * exp * s)), 1, 6))
+                cuts = _split_columns(part[:, cols[0]:cols[-1] + 1], k) if k > 1 else [0, pw]
+                for c0, c1 in zip(cuts[:-1], cuts[1:]):
+                    sub = np.zeros_like(blob)
+                    sub[:, cols[0] + c0:cols[0] + c1] = part[:, cols[0] + c0:cols[0] + c1]
+                    d = _detection(sub, x, y, s, fg.shape)
+                    if d is not None and d.box[3] >= 0.5 * min_height_px:
+                        out.append(d)
             continue
         if not owners and w > 0.6 * h and h / s >= min_height_px:
             # an untracked wide blob: several people side by side, when its column
@@ -469,6 +557,7 @@ def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool
         del head
     bm.warm_up(warm_frames(), n_frames=total)
     tracker = Tracker(params)
+    heights = HeightModel()
     pending: deque = deque()
     obs_of: dict = {}                 # internal id → {index: PersonObservation}
     bar = progress_bar(None, total, "people", progress) if progress else None
@@ -488,7 +577,7 @@ def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool
             live = tracker.step(t, [])
         else:
             fg = bm.foreground(rgb, people_small)
-            dets = detect(fg, bp.scale, params.min_height_px, tracker.predictions())
+            dets = detect(fg, bp.scale, params.min_height_px, tracker.predictions(), heights)
             live = tracker.step(t, dets)
             boxes_now = []
             for tr, det in live:
@@ -496,6 +585,8 @@ def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool
                     got = _measure(bm, rgb, det, fg.shape, bp.scale)
                     if got is not None:
                         tight, crop = got
+                        if tr.track_id is not None and det.for_track is None:
+                            heights.add(tight)
                         ob = PersonObservation(tr.internal_id, tight, crop, _foot(crop, tight), False)
                         frame_people[tr.internal_id] = ob
                         boxes_now.append(tight)
