@@ -132,3 +132,80 @@ def evaluate_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, para
             "people": len(scene.people), "ground": scene.ground, **rec,
             "recall_observed_only": rec_obs["recall"],
             "front_end_seconds": seconds}
+
+
+def evaluate_scene_decoding(name: str = "crowd", n_frames: int = 150, seed: int = 0, bank=None,
+                            decoder: str = "pf-heading-lag", image_size=None,
+                            params=None) -> dict:
+    """Per-track decode errors through the people front end against the same
+    walker's clean (alone, unoccluded) mask, on the same frames.
+
+    Each track is assigned to the person it overlaps (IoU ≥ 0.5) on most of
+    its rows; errors (DESIGN.md e_pose / e_view with TE, %) are taken over the
+    rows where the track is observed, matched to that person and the person
+    walks.  The clean run scores the person's rendered mask on the track's
+    frames with the same bank and decoder.
+    """
+    from hmmgait.evaluation.metrics import error_rates
+    from hmmgait.run.people import _silhouette, score_people
+    from hmmgait.run.sequence import ScoreArrays, ScoredSequence
+    from hmmgait.run.streaming import _score_rows, decode_scored, needs_c4
+    from hmmgait.synth.crowd import CROWD_SIZE, make_scene
+    from hmmgait.vision.hog import hog_matlab
+    from hmmgait.vision.people import PeopleParams
+    from hmmgait.vision.segment import SegmentParams
+
+    if bank is None:
+        from hmmgait.run.workflow import default_bank
+        bank = default_bank(progress=False)
+    scene = make_scene(name, n_frames, seed, image_size=image_size or CROWD_SIZE)
+    truth = scene.truth()
+    c4 = needs_c4(decoder)
+    seqs, _ = score_people(scene.source(), bank, people_params=params or PeopleParams(), c4=c4)
+    S = bank.state_space.n_states
+    rows_out = []
+    for q in seqs:
+        idx = q.frame_numbers - 1
+        P = truth.boxes.shape[1]
+        match = np.zeros((len(idx), P), bool)
+        for r, t in enumerate(idx):
+            ok = np.isfinite(truth.boxes[t, :, 0])
+            if ok.any() and q.bboxes[r] is not None:
+                m = _iou([q.bboxes[r]], np.nan_to_num(truth.boxes[t]))[0] >= 0.5
+                match[r] = m & ok
+        k = int(np.argmax(match.sum(0)))
+        use = match[:, k] & ~q.missing & (truth.activity[idx, k] == "walking")
+        if use.sum() < 15:
+            continue
+        dec = decode_scored(q, decoder)
+        e = error_rates(truth.state[idx, k], dec.decoding.states, ~use)
+        # the same walker, the same frames, its clean mask
+        imgs, present = [], np.zeros(len(idx), bool)
+        for r, t in enumerate(idx):
+            img, _ = _silhouette(scene.person_mask(k, int(t)), SegmentParams())
+            if img is not None:
+                imgs.append(img)
+                present[r] = True
+        feats = hog_matlab(np.stack(imgs)) if imgs else np.zeros((0, bank.n_features))
+        sc = _score_rows(bank, feats, present, c4=c4)
+        arrays = ScoreArrays(c4_loss=sc.get("c4_loss"), c4_log_proba=sc.get("c4_log_proba"),
+                             c64_loss=sc.get("c64_loss"), c64_log_proba=sc.get("c64_log_proba"),
+                             class_log_prior=np.asarray(bank.class_log_prior_, float),
+                             missing=~present,
+                             c4_learners=max(bank.c4_n_learners(s) for s in range(S)),
+                             c64_learners=bank.c64_n_learners if bank.has_c64 else None)
+        clean = ScoredSequence(arrays=arrays, frame_numbers=q.frame_numbers,
+                               reasons=[None] * len(idx), bboxes=[None] * len(idx), fps=q.fps)
+        dc = decode_scored(clean, decoder)
+        ec = error_rates(truth.state[idx, k], dc.decoding.states, ~use)
+        rows_out.append({"track": int(q.track_id), "person": int(truth.track_ids[k]),
+                         "rows": int(len(idx)), "scored_rows": int(use.sum()),
+                         "e_pose_te": e["e_pose_te"], "e_view_te": e["e_view_te"],
+                         "clean_e_pose_te": ec["e_pose_te"], "clean_e_view_te": ec["e_view_te"]})
+    mean = {}
+    if rows_out:
+        w = np.array([r["scored_rows"] for r in rows_out], float)
+        for key in ("e_pose_te", "e_view_te", "clean_e_pose_te", "clean_e_view_te"):
+            mean[key] = float(np.average([r[key] for r in rows_out], weights=w))
+    return {"scenario": name, "seed": int(seed), "frames": int(n_frames), "decoder": decoder,
+            "tracks": rows_out, "weighted_mean": mean}
