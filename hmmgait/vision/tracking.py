@@ -212,7 +212,7 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
     preds = []
     for tid, b in predictions:
         e = heights.expected(b[1] + b[3]) if heights is not None else None
-        if e is not None and (b[3] > 1.45 * e or b[2] > 0.85 * e):
+        if e is not None and (b[3] > 1.45 * e or b[2] > 0.7 * e):
             continue       # a track that grew over two people: its blob is cut afresh
         preds.append((tid, np.asarray(b, float) * s))
     out = []
@@ -230,7 +230,7 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
             out += _split_by_predictions(blob, x, y, owners, s, fg.shape)
             continue
         exp = heights.expected((y + h) / s) if heights is not None else None
-        if not owners and exp is not None and (h / s > 1.45 * exp or w / s > 0.85 * exp):
+        if not owners and exp is not None and (h / s > 1.45 * exp or w / s > 0.7 * exp):
             # bigger than one person where its feet are: people one behind the
             # other (rows) and/or side by side (columns)
             parts = _split_rows(blob, exp * s) if h / s > 1.45 * exp else [blob]
@@ -241,7 +241,12 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
                     continue
                 pw = cols[-1] - cols[0] + 1
                 k = int(np.clip(round(pw / (0.45 * exp * s)), 1, 6))
-                cuts = _split_columns(part[:, cols[0]:cols[-1] + 1], k) if k > 1 else [0, pw]
+                band = part[:, cols[0]:cols[-1] + 1]
+                cuts = _split_columns(band, k) if k > 1 else [0, pw]
+                prof = band.sum(0)
+                if k > 1 and not all(prof[c] < 0.75 * np.median(prof[prof > 0])
+                                     for c in cuts[1:-1]):
+                    cuts = [0, pw]           # no dip between them: one wide walker
                 for c0, c1 in zip(cuts[:-1], cuts[1:]):
                     sub = np.zeros_like(blob)
                     sub[:, cols[0] + c0:cols[0] + c1] = part[:, cols[0] + c0:cols[0] + c1]
