@@ -190,9 +190,10 @@ def _people(rng: np.random.Generator, n_people: int, n: int, fps: float, area) -
             walked_before = subj.speed * t_stop / fps
             start_xy = stop_at - walked_before * d
         else:
-            # passes through a point of the inner area at a random time
-            via = centre + half * rng.uniform(-0.8, 0.8, 2)
-            t_via = rng.uniform(0.2, 0.8) * n / fps
+            # passes through a point of the area at a random time (before, during or
+            # after the clip: people enter and leave at any time, not all at once)
+            via = centre + half * rng.uniform(-0.85, 0.85, 2)
+            t_via = rng.uniform(-0.2, 1.2) * n / fps
             start_xy = via - subj.speed * t_via * d
         length = subj.speed * n / fps + 6.0
         p = paths.straight(length, start=tuple(start_xy - 3.0 * d), heading_deg=np.rad2deg(heading))
