@@ -479,7 +479,8 @@ def make_scene(name: str = "crowd", n_frames: int = 300, seed: int = 0, *,
     az = rng.uniform(0, 2 * np.pi)
     el = np.deg2rad(rng.uniform(45, 60))
     sun = np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), -np.sin(el)])
-    info = {"scenario": name, "seed": int(seed), "ground": ground, "people": k,
+    info = {"scenario": name, "seed": int(seed), "height": float(height), "ground": ground,
+            "people": k,
             "standing_people": int(sum(p.standing.any() for p in people)),
             "clothing": [p.clothing for p in people], "camera_height_m": float(height),
             "camera_distance_m": float(distance), "drift_m": float(drift_m),
