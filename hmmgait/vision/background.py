@@ -48,7 +48,7 @@ class BackgroundParams:
     min_diff : float — smallest colour difference (grey levels) that is foreground.
     noise_k : float — or ``noise_k`` × the frame's median difference, if larger.
     shadow_ratio : (lo, hi) — brightness ratio of a shadow to its ground.
-    shadow_chroma : float — largest per-channel deviation from that ratio.
+    shadow_chroma : float — largest per-channel deviation from that ratio, relative to it.
     shadow_ncc : float — texture correlation above which a darker pixel is shadow.
     flat_std : float — ground standard deviation (5×5, grey levels) below which
         the ground is texture-free (then ratio and chroma decide alone).
@@ -66,7 +66,7 @@ class BackgroundParams:
     min_diff: float = 12.0
     noise_k: float = 5.0
     shadow_ratio: tuple = (0.35, 0.92)
-    shadow_chroma: float = 0.1
+    shadow_chroma: float = 0.12
     shadow_ncc: float = 0.45
     flat_std: float = 3.0
     warmup_s: float = 10.0
@@ -126,7 +126,10 @@ def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
     r = (I + 1.0) / B                                          # (k, 3) per-channel ratio
     lum = r.mean(1)
     lo, hi = params.shadow_ratio
-    ok = (lum >= lo) & (lum <= hi) & (np.abs(r - lum[:, None]).max(1) <= params.shadow_chroma)
+    # the colour kept: every channel darkened alike (relative to the darkening;
+    # dark grey clothes on green grass differ by more)
+    ok = ((lum >= lo) & (lum <= hi)
+          & (np.abs(r - lum[:, None]).max(1) <= params.shadow_chroma * lum))
     if not ok.any():
         return out
     # texture: correlation of local windows (computed on the candidates' bounding region)
