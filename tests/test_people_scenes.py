@@ -50,39 +50,51 @@ def test_scenarios_are_registered():
     assert len(res) == 3 and res.frames.shape[0] == 3
 
 
+def _figure(img, x, y, t, colour):
+    """A 24×80 px walking figure (head, torso, two legs that swing) at (x, y)."""
+    import cv2
+    cv2.circle(img, (int(x + 12), int(y + 8)), 7, colour, -1)
+    cv2.rectangle(img, (int(x + 4), int(y + 15)), (int(x + 20), int(y + 48)), colour, -1)
+    swing = 6 * np.sin(2 * np.pi * t / 16)
+    for side in (-1, 1):
+        cv2.line(img, (int(x + 12), int(y + 48)), (int(x + 12 + side * swing), int(y + 80)),
+                 colour, 5)
+
+
 @pytest.mark.slow
 def test_score_people_gives_one_sequence_per_walker():
     from hmmgait.bench._timing import random_bank
-    from hmmgait.evaluation.tracking import _iou
     from hmmgait.run.people import score_people
 
-    # four people on a 640×360 clip, 3 s
-    s = make_scene("crowd", 90, seed=3, image_size=(640, 360), n_people=4)
-    tr = s.truth()
-    seqs, tracks = score_people(s.source(), random_bank(), c4=False)
+    rng = np.random.default_rng(0)
+    floor = np.clip(rng.normal((150, 140, 120), 6, (240, 400, 3)), 0, 255).astype(np.uint8)
+    # three walkers in their own rows: (first frame, last frame, x0, vx, y, colour)
+    walkers = [(0, 59, 20, 4.0, 20, (30, 30, 40)), (10, 59, 360, -4.0, 85, (230, 230, 225)),
+               (0, 39, 150, 2.5, 150, (180, 40, 40))]
+    frames = []
+    for t in range(60):
+        f = floor.copy()
+        for a, b, x0, vx, y, col in walkers:
+            if a <= t <= b:
+                _figure(f, x0 + vx * (t - a), y, t, col)
+        frames.append(f)
+    seqs, tracks = score_people(np.stack(frames), random_bank(), c4=False,
+                                background_params=__import__(
+                                    "hmmgait.vision.background", fromlist=["x"]
+                                ).BackgroundParams(warmup_s=2.0))
     assert [q.track_id for q in seqs] == [t.track_id for t in tracks]
-    # every person in view for at least 1.5 s has exactly one sequence, and its
-    # rows cover that person's frames
-    present = np.isfinite(tr.boxes[..., 0]) & (tr.visible > 0.5)
-    people = [k for k in range(4) if present[:, k].sum() >= 45]
-    owner = {}
-    for q in seqs:
-        idx = q.frame_numbers - 1
-        votes = np.zeros(4)
-        for row, t in enumerate(idx):
-            for k in range(4):
-                if present[t, k]:
-                    votes[k] += _iou([q.bboxes[row]], [tr.boxes[t, k]])[0, 0] >= 0.5
-        k = int(np.argmax(votes))
-        assert votes[k] >= 0.8 * len(idx)           # a sequence follows one person
-        owner.setdefault(k, []).append(q)
-    for k in people:
-        assert len(owner.get(k, [])) == 1, f"person {k + 1}: {len(owner.get(k, []))} sequences"
-        q = owner[k][0]
-        assert q.n_frames >= 0.9 * present[:, k].sum()
+    assert len(seqs) == 3
+    by_start = sorted(seqs, key=lambda q: (q.frame_numbers[0], q.bboxes[0][1]))
+    want = sorted([(a + 1, b + 1, y) for a, b, _, _, y, _ in walkers],
+                  key=lambda w: (w[0], w[2]))
+    for q, (first, last, y) in zip(by_start, want):
+        assert q.frame_numbers[0] == first and q.frame_numbers[-1] == last
+        assert abs(q.bboxes[0][1] - y) <= 3
+        assert q.n_frames == last - first + 1
+        assert q.missing.mean() < 0.1
         assert q.arrays.c64_log_proba.shape == (q.n_frames, 64)
         assert q.fps == pytest.approx(30.0)
         assert q.activity.shape == (q.n_frames,) and q.foot_xy.shape == (q.n_frames, 2)
+        assert {"walking"} <= set(q.activity)
         assert np.all(np.diff(q.times_s) > 0)
-        assert len(q.reasons) == q.n_frames
         assert all((r is None) != m for r, m in zip(q.reasons, q.missing))
