@@ -238,6 +238,11 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
             if segment == "auto":
                 from hmmgait.vision.people import PeopleParams
 
+                if not isinstance(features, str):
+                    # the tracker cuts silhouettes, not the RGB crops a CNN reads
+                    raise HmmgaitError("the people front end (--segment auto) scores HOG banks "
+                                       "only; for a CNN bank use --segment threshold (with --roi)")
+
                 sequences, tracks = people_mod.score_people(
                     source, bank, people_params=PeopleParams(), segment_params=req.params,
                     features=features, progress=req.progress)
