@@ -408,7 +408,7 @@ def test_fuzz_video_skip_bad_frames_keeps_every_row(tmp_path):
 
 
 SYNTH_FILES = ["silhouettes.npz", "labels.csv", "camera.json", "meta.json",
-               "frames/frame000003.png"]
+               "frames.avi"]
 
 
 def test_fuzz_synth_folder(tmp_path):

@@ -28,8 +28,7 @@ def test_folder_layout_and_header(s2_small):
     assert is_synth_folder(out)
     for name in ("silhouettes.npz", "labels.csv", "camera.json", "meta.json", "preview.png"):
         assert (out / name).is_file(), name
-    assert sorted(p.name for p in (out / "frames").iterdir()) == \
-        [f"frame{i:06d}.png" for i in range(1, 7)]
+    assert (out / "frames.avi").is_file() and not (out / "frames").exists()
     assert (out / "labels.csv").read_text().splitlines()[0] == ",".join(LABEL_COLUMNS)
     assert (out / "preview.png").stat().st_size < 300_000
     cam = json.loads((out / "camera.json").read_text())
@@ -47,7 +46,12 @@ def test_write_read_roundtrip_is_identical(s2_small, tmp_path):
     for c in LABEL_COLUMNS:
         np.testing.assert_array_equal(back.labels[c], res.labels[c])
         assert back.labels[c].dtype == np.asarray(res.labels[c]).dtype or c not in ("frame",)
-    np.testing.assert_array_equal(np.asarray(back.frames), np.asarray(res.frames))
+    # frames are Motion-JPEG: close to the rendered ones, not equal (see synth/io.py)
+    a, b = np.asarray(back.frames).astype(int), np.asarray(res.frames).astype(int)
+    assert a.shape == b.shape == (6, 720, 1280, 3)
+    assert np.sqrt(np.mean((a - b) ** 2)) < 4.0
+    np.testing.assert_array_equal(back.frames[4], a[4])          # a seek gives the same frame
+    np.testing.assert_array_equal(back.frames[1], a[1])
     np.testing.assert_array_equal(back.camera["K"], np.asarray(res.camera["K"]))
     np.testing.assert_array_equal(back.camera["rotations"], np.asarray(res.camera["rotations"]))
     assert back.fps == res.fps == 30.0
@@ -77,8 +81,31 @@ def test_same_seed_is_byte_identical_and_another_seed_differs(s2_small, tmp_path
     generate("s2", seed=2, out=tmp_path / "other", progress=False, frames=6)
     a, b, c = _files(out), _files(tmp_path / "same"), _files(tmp_path / "other")
     assert a == b
-    for k in ("silhouettes.npz", "labels.csv", "frames/frame000001.png"):
+    for k in ("silhouettes.npz", "labels.csv", "frames.avi"):
         assert a[k] != c[k], k
+
+
+def test_rgb_frames_fit_on_disk(s2_small):
+    """Scenario 2 (787 frames) must stay under 150 MB: ≤ 190 KB a frame."""
+    out, _ = s2_small
+    per_frame = (out / "frames.avi").stat().st_size / 6
+    assert per_frame < 190_000, per_frame
+
+
+def test_earlier_png_folders_still_read(s2_small, tmp_path):
+    import shutil
+    import cv2
+    out, res = s2_small
+    old = tmp_path / "old"
+    shutil.copytree(out, old)
+    (old / "frames.avi").unlink()
+    (old / "frames").mkdir()
+    exact = np.asarray(res.frames)
+    for i, f in enumerate(exact):
+        cv2.imwrite(str(old / "frames" / f"frame{i + 1:06d}.png"), cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+    np.testing.assert_array_equal(np.asarray(read_synth(old).frames), exact)
+    from hmmgait.vision.frames import open_frames
+    assert [n for n, _, _ in open_frames(old)] == list(range(1, 7))
 
 
 def test_truncated_run_is_a_prefix_of_the_full_one():

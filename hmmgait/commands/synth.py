@@ -85,13 +85,61 @@ def run(args) -> int:
             n += len(result)
             k += 1
         print(f"wrote {out}: {k} training sequences, {n} frames")
+        print(size_line(out))
         return 0
     else:
         result = generate(args.scenario, height=args.height, seed=args.seed, out=out,
                           progress=progress, frames=args.frames, rgb=args.rgb)
     info = result.info
     _warn_if_tiny(result.masks, info.get("height"))
+    h = info.get("height")
     print(f"wrote {out}: {len(result)} frames ({'RGB + masks' if result.frames is not None else 'masks'}), "
-          f"scenario {info.get('scenario')}, h={info.get('height')} m, "
-          f"graph violations {100 * info.get('graph_violation_rate', 0):.2f} % of transitions")
+          f"scenario {info.get('scenario')}, h={format_height(h)}")
+    print(violation_verdict(info))
+    print(size_line(out))
     return 0
+
+
+def format_height(h) -> str:
+    """A camera height as every command prints it: ``10 m`` (``-`` when unknown)."""
+    if h is None:
+        return "-"
+    h = float(h)
+    return f"{h:g} m"
+
+
+def violation_verdict(info: dict) -> str:
+    """One line saying what the ground truth's graph-violation rate means.
+
+    A violation is a frame-to-frame change of the true state that is not an
+    edge of the paper's transition graph (a view change while the pose stays,
+    or a pose skipped).  No decoder that follows the graph can reproduce it, so
+    the rate bounds the error the graph itself costs on these labels.
+    """
+    rate = 100.0 * float(info.get("graph_violation_rate", 0.0) or 0.0)
+    if rate <= 2.0:
+        verdict = "fine: the ground truth follows the paper's transition graph almost everywhere"
+    elif rate <= 5.0:
+        verdict = ("acceptable: some true transitions (a view change without a pose step, a "
+                   "skipped pose) are off the graph; errors of that size are the graph's, not "
+                   "the decoder's")
+    else:
+        verdict = ("HIGH: the walk changes state faster than the 64-state graph allows (a high "
+                   "cadence or sharp turns); graph-following decoders will be wrong on at least "
+                   "this share of frames")
+    return (f"graph violations {rate:.2f} % of frame-to-frame transitions (not an edge of the "
+            f"paper's graph) — {verdict}")
+
+
+def size_line(out) -> str:
+    """``disk: 61.3 MB in DIR (frames.avi 60.1 MB, …)``: what the folder takes."""
+    out = Path(out)
+    files = [p for p in out.rglob("*") if p.is_file()]
+    total = sum(p.stat().st_size for p in files)
+    big = sorted(((p.stat().st_size, p.relative_to(out).as_posix()) for p in files), reverse=True)[:3]
+    parts = ", ".join(f"{name} {_mb(n)}" for n, name in big)
+    return f"disk: {_mb(total)} in {out} ({parts})"
+
+
+def _mb(n: int) -> str:
+    return f"{n / 1e6:.1f} MB" if n >= 1e5 else f"{n / 1e3:.0f} KB"

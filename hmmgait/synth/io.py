@@ -1,7 +1,8 @@
-"""The synth folder format (DESIGN.md): write and read it back losslessly.
+"""The synth folder format: write it and read it back (ground truth losslessly).
 
     DIR/
-      frames/frame000001.png …   RGB frames (absent for masks-only folders)
+      frames.avi                 RGB frames, Motion-JPEG video (absent for masks-only folders;
+                                 folders written before 2026-12-18 hold frames/frame000001.png …)
       silhouettes.npz            (T, H, W) bool masks as person boxes + packed crops
       labels.csv                 frame,pose,view,state,label,x,y,heading_deg,phase
       camera.json                K, image_size, position+rotation or positions+rotations
@@ -11,6 +12,17 @@
 Floats in labels.csv are written with Python's shortest round-trip repr, so
 reading gives the identical arrays; masks round-trip bit for bit.  No
 pickle anywhere.
+
+Why a video and not PNGs: a rendered 1280×720 frame carries sensor noise
+(σ = 2 grey levels) on a grass texture, which no lossless coder compresses —
+a PNG is ≈ 1.4 MB at any zlib level (1.2 GB for scenario 2's 787 frames).
+Motion-JPEG in an AVI (OpenCV's FFmpeg back end) stores each frame as its
+own JPEG, ≈ 80 KB (≈ 60 MB for scenario 2), with exact seeking, an rms error
+of ≈ 3 grey levels and HOG features that correlate 0.97 with those of the
+exact frames (MPEG-4 ``mp4v`` is 6× smaller but 0.94; OpenCV's own MJPEG
+encoder 0.99 but 217 KB a frame; no H.264 encoder ships with
+opencv-python-headless).  The masks and labels — the ground truth — stay
+lossless.
 """
 from __future__ import annotations
 
@@ -22,12 +34,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from hmmgait.errors import HmmgaitError, reading
+from hmmgait.errors import FrameError, HmmgaitError, reading
 from hmmgait.synth.result import INT_COLUMNS, LABEL_COLUMNS, FrameStack, SynthResult
 
 FRAME_PATTERN = "frame{:06d}.png"
-# fast zlib level and a single cheap filter: writing, not rendering, is the
-# bottleneck of RGB output (a 1280×720 frame is ≈ 1.5 MB either way)
+VIDEO_NAME = "frames.avi"
+VIDEO_FOURCC = "MJPG"
+# PNG (write_frame, earlier folders): fast zlib level and a single cheap filter
+# (a noisy 1280×720 frame is ≈ 1.4 MB at any level)
 PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB]
 
 
@@ -44,25 +58,137 @@ def write_frame(directory, index: int, rgb: np.ndarray) -> Path:
     return p
 
 
-class FrameWriter:
-    """Writes frames on background threads (OpenCV's PNG encoder releases the GIL).
+def video_path(directory) -> Path:
+    """Path of a synth folder's frame video."""
+    return Path(directory) / VIDEO_NAME
 
-    Use as a context manager; :meth:`submit` returns the frame's path, errors
-    surface on exit.  At most ``2 × workers`` frames wait in memory.
+
+class VideoFrameStack:
+    """Read-only sequence of the RGB frames of a synth folder's ``frames.avi``.
+
+    Same interface as :class:`~hmmgait.synth.result.FrameStack` (``len``,
+    ``shape``, integer / slice / index-array access, iteration,
+    ``np.asarray``).  Frames read in order decode sequentially; a jump seeks.
     """
 
-    def __init__(self, directory, workers: int = 2):
+    dtype = np.dtype(np.uint8)
+
+    def __init__(self, path, n_frames: int, image_size=None):
+        self.path = Path(path)
+        self._n = int(n_frames)
+        self._size = tuple(image_size) if image_size is not None else None
+        self._cap = None
+        self._next = 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def shape(self) -> tuple:
+        if self._size is None:
+            h, w = self[0].shape[:2]
+            self._size = (w, h)
+        return (len(self), self._size[1], self._size[0], 3)
+
+    def _read(self, i: int) -> np.ndarray:
+        if self._cap is None or i != self._next:
+            if self._cap is None:
+                self._cap = cv2.VideoCapture(str(self.path))
+            if i != self._next:
+                self._cap.set(cv2.CAP_PROP_POS_FRAMES, i)
+        ok, bgr = self._cap.read() if self._cap.isOpened() else (False, None)
+        if not ok or bgr is None or bgr.ndim != 3:
+            self.close()
+            raise FrameError(f"{self.path}: cannot decode frame {i + 1} of {self._n} "
+                             "(missing or damaged video)", frame=i + 1, path=str(self.path))
+        self._next = i + 1
+        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+    def close(self) -> None:
+        if self._cap is not None:
+            self._cap.release()
+        self._cap, self._next = None, 0
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return np.stack([self._read(i) for i in range(*index.indices(len(self)))])
+        if isinstance(index, (int, np.integer)):
+            i = int(index)
+            if i < 0:
+                i += len(self)
+            if not 0 <= i < len(self):
+                raise IndexError(f"frame index {index} out of range for {len(self)} frames")
+            return self._read(i)
+        idx = np.asarray(index)
+        if idx.dtype == bool:
+            idx = np.flatnonzero(idx)
+        return np.stack([self[int(i)] for i in idx])
+
+    def __iter__(self):
+        for i in range(len(self)):
+            yield self._read(i)
+
+    def __array__(self, dtype=None, copy=None):
+        arr = self[:]
+        return arr if dtype is None else arr.astype(dtype)
+
+    def __getstate__(self):             # picklable for worker processes (no open capture)
+        d = dict(self.__dict__)
+        d["_cap"], d["_next"] = None, 0
+        return d
+
+
+class FrameWriter:
+    """Appends frames to a synth folder's ``frames.avi`` on a background thread
+    (OpenCV's encoder releases the GIL, so rendering and encoding overlap).
+
+    Use as a context manager; frames must be submitted in order (0, 1, 2, …);
+    :meth:`submit` returns the index, errors surface on exit.  At most
+    ``2 × workers`` frames wait in memory.  After exit, :meth:`stack` reads
+    the frames back.
+    """
+
+    def __init__(self, directory, workers: int = 2, fps: float = 30.0):
         from concurrent.futures import ThreadPoolExecutor
         self.directory = Path(directory)
-        self._pool = ThreadPoolExecutor(max_workers=workers)
+        self.path = video_path(self.directory)
+        self.fps = float(fps)
+        # one thread: a video is written in order
+        self._pool = ThreadPoolExecutor(max_workers=1)
         self._pending = []
-        self._limit = 2 * workers
+        self._limit = 2 * max(int(workers), 1)
+        self._writer = None
+        self._size = None
+        self._n = 0
 
-    def submit(self, index: int, rgb: np.ndarray) -> Path:
+    def _write(self, rgb: np.ndarray) -> None:
+        h, w = rgb.shape[:2]
+        if self._writer is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._size = (w, h)
+            # FFmpeg's MJPEG encoder explicitly: OpenCV's own one writes 2.7× larger files
+            self._writer = cv2.VideoWriter(str(self.path), cv2.CAP_FFMPEG,
+                                           cv2.VideoWriter_fourcc(*VIDEO_FOURCC), self.fps, (w, h))
+            if not self._writer.isOpened():
+                raise HmmgaitError(f"{self.path}: OpenCV cannot write an {VIDEO_FOURCC} video")
+        elif (w, h) != self._size:
+            raise HmmgaitError(f"{self.path}: frame is {w}×{h} px, the video's first {self._size[0]}"
+                               f"×{self._size[1]} px")
+        self._writer.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+
+    def submit(self, index: int, rgb: np.ndarray) -> int:
+        if int(index) != self._n:
+            raise HmmgaitError(f"{self.path}: frames must be written in order: got frame "
+                               f"{index + 1}, expected {self._n + 1}")
         while len(self._pending) >= self._limit:
             self._pending.pop(0).result()
-        self._pending.append(self._pool.submit(write_frame, self.directory, index, rgb))
-        return frame_path(self.directory, index)
+        self._pending.append(self._pool.submit(self._write, np.ascontiguousarray(rgb)))
+        self._n += 1
+        return int(index)
+
+    def stack(self) -> VideoFrameStack:
+        """The written frames, read lazily from the video."""
+        return VideoFrameStack(self.path, self._n, self._size)
 
     def __enter__(self):
         return self
@@ -73,6 +199,8 @@ class FrameWriter:
                 f.result()
         finally:
             self._pool.shutdown(wait=True)
+            if self._writer is not None:
+                self._writer.release()
         return False
 
 
@@ -248,10 +376,14 @@ def write_synth(directory, result: SynthResult, *, preview: bool = True) -> Path
     meta = {"fps": float(result.fps), "n_frames": T, **_jsonable(result.info)}
     frames = result.frames
     if frames is not None:
-        on_disk = isinstance(frames, FrameStack) and all(
-            p.resolve() == frame_path(d, i).resolve() for i, p in enumerate(frames.paths))
-        if not on_disk:
-            with FrameWriter(d) as writer:
+        target = video_path(d)
+        if isinstance(frames, VideoFrameStack) and len(frames) == T:
+            # already encoded: keep (or copy) the bytes rather than re-encode (lossy)
+            if frames.path.resolve() != target.resolve():
+                import shutil
+                shutil.copyfile(frames.path, target)
+        else:
+            with FrameWriter(d, fps=float(result.fps)) as writer:
                 for i in range(T):
                     writer.submit(i, np.ascontiguousarray(frames[i]))
     meta["rgb"] = frames is not None
@@ -263,7 +395,8 @@ def write_synth(directory, result: SynthResult, *, preview: bool = True) -> Path
 
 
 def read_synth(directory) -> SynthResult:
-    """Read a synth folder written by :func:`write_synth` (frames lazily from PNGs)."""
+    """Read a synth folder written by :func:`write_synth` (frames lazily from
+    ``frames.avi``, or from ``frames/`` PNGs in earlier folders)."""
     d = Path(directory)
     if not d.is_dir():
         raise HmmgaitError(f"{d}: synth folder not found")
@@ -294,7 +427,9 @@ def read_synth(directory) -> SynthResult:
         has_rgb = meta.pop("rgb", None)
     frames = None
     fdir = d / "frames"
-    if fdir.is_dir() and has_rgb is not False:
+    if video_path(d).is_file() and has_rgb is not False:
+        frames = VideoFrameStack(video_path(d), T, camera["image_size"])
+    elif fdir.is_dir() and has_rgb is not False:
         paths = [frame_path(d, i) for i in range(T)]
         missing = [p for p in paths if not p.is_file()]
         if missing:

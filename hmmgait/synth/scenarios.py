@@ -193,7 +193,7 @@ def _render(setup: _Setup, *, seed: int, rgb: bool, out, progress: bool, desc: s
                 masks[t] = r.silhouette(motion.joints[t], motion.heading[t], t)
     if not rgb:
         return masks, None
-    return masks, (frames if out is None else FrameStack(written, (w, h)))
+    return masks, (frames if out is None else writer.stack())
 
 
 @dataclass
@@ -386,7 +386,7 @@ def _train(seed: int, height: float, n_select, rgb: bool, out, progress: bool) -
             else:
                 masks[t] = r.silhouette(joints[t], heading[t], t)
     if rgb and out is not None:
-        frames = FrameStack(written, (w, h))
+        frames = writer.stack()
     source_rates = [graph_violation_rate(grp.labels["state"]) for grp in groups]
     n_source = int(sum(len(grp.labels["state"]) for grp in groups))
     counts = np.bincount(labels["state"], minlength=sp.n_states)

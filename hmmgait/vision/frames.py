@@ -163,20 +163,39 @@ class FolderSource(_Source):
 
 
 class SynthFolderSource(FolderSource):
-    """A ``hmmgait synth`` folder: ``frames/`` PNGs plus ``labels.csv``,
-    ``silhouettes.npz`` and ``camera.json`` (read on demand)."""
+    """A ``hmmgait synth`` folder: ``frames.avi`` (or, in folders written before
+    2026-12-18, ``frames/`` PNGs) plus ``labels.csv``, ``silhouettes.npz`` and
+    ``camera.json`` (read on demand)."""
 
     def __init__(self, path, skip_bad_frames: bool = False):
         root = Path(path)
-        if not (root / "frames").is_dir():
-            raise NotADirectoryError(f"{root} is not a synth folder (no frames/ subfolder)")
-        super().__init__(root / "frames", skip_bad_frames=skip_bad_frames)
+        video = root / "frames.avi"
+        self._video = None
+        if video.is_file():
+            # the frames are a video: read them as one (errors name frames.avi)
+            self._video = VideoSource(video, skip_bad_frames=skip_bad_frames)
+            self.path, self.files = root, []
+            self.skip_bad_frames = bool(skip_bad_frames)
+        elif (root / "frames").is_dir():
+            super().__init__(root / "frames", skip_bad_frames=skip_bad_frames)
+        else:
+            raise NotADirectoryError(f"{root} is not a synth folder with RGB frames "
+                                     "(no frames.avi or frames/)")
         self.root = root
         meta = root / "meta.json"
         try:
             self.fps = float(json.loads(meta.read_text())["fps"]) if meta.is_file() else None
         except (ValueError, KeyError, TypeError):
             self.fps = None     # an unreadable meta.json only costs the frame rate
+
+    def __len__(self) -> int:
+        return len(self._video) if self._video is not None else super().__len__()
+
+    def __iter__(self):
+        if self._video is not None:
+            self._video.skip_bad_frames = self.skip_bad_frames
+            return iter(self._video)
+        return super().__iter__()
 
     def labels(self) -> dict[str, np.ndarray]:
         """Columns of ``labels.csv`` as arrays (ints where integral)."""
@@ -297,7 +316,7 @@ def open_frames(source, skip_bad_frames: bool = False) -> _Source:
         return ArraySource(source, skip_bad_frames=skip_bad_frames)
     path = Path(source)
     if path.is_dir():
-        if (path / "frames").is_dir():
+        if (path / "frames").is_dir() or (path / "frames.avi").is_file():
             return SynthFolderSource(path, skip_bad_frames=skip_bad_frames)
         from hmmgait.synth.io import is_synth_folder
         if is_synth_folder(path):
