@@ -1,7 +1,8 @@
 """``hmmgait demo``: the whole system on the built-in synthetic benchmark.
 
-1. render the ``train`` preset (silhouettes of every state) and train the
-   bank (C64 + 64 C4s, calibrated) on it;
+1. take the default bank (C64 + 64 C4s, calibrated, trained on the ``train``
+   preset's silhouettes) from the cache every command shares
+   (``$HMMGAIT_CACHE``, default ``~/.cache/hmmgait``), training it on first use;
 2. render test scenarios with other subjects (``s2`` at h = 10 m and, unless
    ``--quick``, the figure-8 ``s3``), segment them and extract HOG features;
 3. run every decoder on the same scores — hard DCS against the soft ones;
@@ -17,19 +18,21 @@ import time
 
 
 def add_arguments(p):
-    p.add_argument("--out", default="hmmgait-demo", help="output folder (default ./hmmgait-demo)")
+    p.add_argument("--out", default="hmmgait-out/demo",
+                   help="output folder (default ./hmmgait-out/demo; hmmgait-out/ is git-ignored)")
     p.add_argument("--quick", action="store_true",
-                   help="a short run (a few minutes): s2 only, its first 300 frames")
+                   help="a short run (about a minute once the default bank is cached): s2 only, "
+                        "its first 300 frames")
     p.add_argument("--seed", type=int, default=0, help="seed for everything (default 0)")
     p.add_argument("--decoders", help="comma-separated decoder names (default: all)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
 def run(args) -> int:
-    from hmmgait.commands.evaluate import _write_outputs, parse_list
+    from hmmgait.commands.evaluate import _write_outputs, parse_list, results_table
     from hmmgait.decode import registry
-    from hmmgait.evaluation.scenarios import decode_and_score, format_table, prepare_scenario
-    from hmmgait.run.workflow import train_bank_on_preset
+    from hmmgait.evaluation.scenarios import decode_and_score, prepare_scenario
+    from hmmgait.run.workflow import default_bank, default_bank_dir
 
     t0 = time.perf_counter()
     from hmmgait.commands._checks import output_folder
@@ -41,7 +44,11 @@ def run(args) -> int:
     decoders = parse_list(args.decoders, "--decoders") or registry.available()
     for d in decoders:
         registry.get(d)
-    bank, train_report = train_bank_on_preset(out / "model", seed=args.seed, progress=progress)
+    # the bank every command uses (evaluate, decode without --models): trained once, cached
+    bank_dir = default_bank_dir("hog", args.seed)
+    cached = (bank_dir / "bank.json").is_file()
+    bank = default_bank(seed=args.seed, progress=progress)
+    train_report = {"bank": str(bank_dir), "cached": cached}
     plan = [("s2", 10.0, 300 if args.quick else None)]
     if not args.quick:
         plan.append(("s3", None, None))
@@ -58,7 +65,7 @@ def run(args) -> int:
               "seconds": time.perf_counter() - t0}
     from hmmgait.util.atomic import write_text
     write_text(out / "report.json", json.dumps(report, indent=1))
-    print(format_table(records))
+    print(results_table(records))
     print(f"[demo] done in {report['seconds']:.0f} s: report {out / 'report.json'}, "
           f"plots and CSVs in {out}/")
     return 0

@@ -38,9 +38,61 @@ def parse_list(text: str | None, name: str, cast=str):
         raise ValueError(f"{name}: cannot read {text!r} as a list of {cast.__name__}") from None
 
 
+def _decoder_line(name: str) -> str:
+    """One line about decoder ``name``, from its configuration class's docstring
+    (the registry is the one list of decoders; this only reads it)."""
+    import re
+
+    from hmmgait.decode import registry
+
+    cls = registry.get(name)
+    doc = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
+    doc = re.sub(r":\w+:", "", doc).replace("``", "").replace("`", "")
+    doc = re.sub(r" and the parameters of .*$", "", doc)
+    # a docstring naming several decoders: "The X's decoders: a (what), b (what)"
+    m = re.search(rf"(?:^|[\s,])({re.escape(name)}) \(((?:[^()]|\([^()]*\))*)\)", doc)
+    if m and doc.count(" (") > 1:
+        model = doc.split(":")[0].replace("decoders", "").replace("exact", "")
+        model = re.sub(r"^The ", "", model).replace("'s", "").strip()
+        return f"{model}: {m.group(2)}"
+    doc = re.sub(r",? ?\(?registry name [\w-]+\)?,?", "", doc)
+    doc = re.sub(rf" ?\({re.escape(name)}\)", "", doc)
+    doc = re.sub(rf"^{re.escape(name)}: ", "", doc)
+    return doc.rstrip(" .,")
+
+
+def help_epilog() -> str:
+    """The scenarios and decoders, one line each (``evaluate --help``)."""
+    import textwrap
+
+    from hmmgait.decode import registry
+    from hmmgait.synth.scenarios import SCENARIOS
+
+    def block(title, items):
+        width = max(len(k) for k, _ in items) + 2
+        lines = [title]
+        for k, text in items:
+            wrapped = textwrap.wrap(text, 96 - width - 2) or [""]
+            lines.append(f"  {k.ljust(width)}{wrapped[0]}")
+            lines += [" " * (width + 2) + w for w in wrapped[1:]]
+        return "\n".join(lines)
+
+    scen = []
+    for name, spec in SCENARIOS.items():
+        h = spec.heights
+        hs = "" if h == (None,) else f" [h = {', '.join(f'{x:g}' for x in h)} m]"
+        scen.append((name, f"{spec.description}; {spec.n_frames} frames{hs}"))
+    decs = [(n, _decoder_line(n)) for n in registry.available()]
+    return (block("scenarios (--scenario):", scen) + "\n\n" + block("decoders (--decoders):", decs)
+            + "\n\nMetrics and report columns: docs/metrics.md in the repository.")
+
+
 def add_arguments(p):
-    p.add_argument("--scenario", help="scenario name(s), comma-separated "
-                   "(mobo, humaneva, s1, s2, s3); optional with --motion")
+    import argparse
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.epilog = help_epilog()
+    p.add_argument("--scenario", help="scenario name(s), comma-separated (listed below); "
+                   "optional with --motion")
     p.add_argument("--motion", help="recorded walk(s) to score like a scenario: .npz motion "
                    "file(s) with 'joints' (T, 13, 3) and 'fps', comma-separated")
     p.add_argument("--distance", type=float, default=30.0, help="with --motion: ground distance "
@@ -75,7 +127,7 @@ def add_arguments(p):
                    "label (e.g. a wrong one, to measure recovery)")
     p.add_argument("--decoder-option", action="append", metavar="DECODER.NAME=VALUE",
                    help="pass an option to one decoder, e.g. beam.width=4 (repeatable)")
-    p.add_argument("--json", help="write the report (DESIGN.md format) to this file")
+    p.add_argument("--json", help="write the report to this file (JSON; format: docs/formats.md)")
     p.add_argument("--out", help="folder for per-decoder CSVs and comparison plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
@@ -148,13 +200,111 @@ def run(args) -> int:
                 records += recs
                 if args.out:
                     _write_outputs(Path(args.out), prepared, decs, trajs)
-    print(format_table(records))
+    print(results_table(records))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         from hmmgait.util.atomic import write_text
-        write_text(args.json, json.dumps({"results": records}, indent=1))
+        report = {"results": records}
+        summary = seed_summary(records)
+        if summary:
+            report["summary"] = summary
+        write_text(args.json, json.dumps(report, indent=1))
         print(f"report: {args.json}")
     return 0
+
+
+#: the figures of a record a table shows (short names: docs/metrics.md)
+TABLE_COLUMNS = ("e_pose_te", "e_pose_no_te", "e_view_te", "e_view_no_te", "trajectory_error",
+                 "recovery_frames", "binary_evaluations_per_frame")
+_SHORT = {"binary_evaluations_per_frame": "svm/frame", "trajectory_error": "traj_err",
+          "recovery_frames": "recover"}
+_GROUP = ("scenario", "height", "features", "perspective", "decoder")
+
+
+def _group_key(r):
+    return tuple(str(r.get(k)) for k in _GROUP)
+
+
+def seed_summary(records) -> list:
+    """Mean and sample sd over seeds of each (scenario, height, features,
+    perspective, decoder) with more than one seed: ``[{…the group's keys…,
+    "seeds": [0, 1, 2], "mean": {figure: value}, "sd": {figure: value}}]``."""
+    import numpy as np
+
+    groups: dict = {}
+    for r in records:
+        groups.setdefault(_group_key(r), []).append(r)
+    out = []
+    for rs in groups.values():
+        if len({r.get("seed") for r in rs}) < 2:
+            continue
+        row = {k: rs[0].get(k) for k in _GROUP}
+        row["seeds"] = [r.get("seed") for r in rs]
+        row["mean"], row["sd"] = {}, {}
+        for c in TABLE_COLUMNS:
+            vals = [float(r[c]) for r in rs if isinstance(r.get(c), (int, float))]
+            if vals:
+                row["mean"][c] = float(np.mean(vals))
+                row["sd"][c] = float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0
+        out.append(row)
+    return out
+
+
+def format_height(h) -> str:
+    """Heights as every table prints them: ``10 m`` (``-``: not a camera height)."""
+    return "-" if h is None else f"{float(h):g} m"
+
+
+def results_table(records) -> str:
+    """The terminal table: one row per record, a ``seed`` column when there are
+    several seeds, and after each group of seeds a ``mean ± sd`` row.
+    Error percentages with one decimal, the trajectory error (m) with three."""
+    def fmt(v, c=None):
+        if v is None:
+            return "-"
+        if isinstance(v, float):
+            if c == "trajectory_error":
+                return f"{v:.3f}"
+            if c in ("recovery_frames", "binary_evaluations_per_frame"):
+                return f"{v:.1f}" if v != int(v) else f"{int(v)}"
+            return f"{v:.1f}" if c else (f"{v:.3f}" if abs(v) < 10 else f"{v:.1f}")
+        return str(v)
+
+    seeds = {r.get("seed") for r in records}
+    with_seed = len(seeds) > 1
+    feats = len({r.get("features") for r in records}) > 1
+    persp = len({r.get("perspective") for r in records}) > 1
+    keys = ["scenario", "height"] + (["features"] if feats else []) + \
+        (["perspective"] if persp else []) + ["decoder"] + (["seed"] if with_seed else [])
+    head = keys + [_SHORT.get(c, c) for c in TABLE_COLUMNS]
+    order = {}
+    for r in records:
+        order.setdefault(_group_key(r), []).append(r)
+    summary = {_group_key(s): s for s in seed_summary(records)}
+    rows = []
+    for g, rs in order.items():
+        for r in rs:
+            rows.append([format_height(r.get(k)) if k == "height" else fmt(r.get(k)) for k in keys]
+                        + [fmt(r.get(c), c) for c in TABLE_COLUMNS])
+        if g in summary:
+            s = summary[g]
+            cells = [format_height(s.get(k)) if k == "height" else
+                     ("mean±sd" if k == "seed" else fmt(s.get(k))) for k in keys]
+            for c in TABLE_COLUMNS:
+                m, sd = s["mean"].get(c), s["sd"].get(c)
+                cells.append("-" if m is None else f"{fmt(m, c)}±{fmt(sd, c)}")
+            rows.append(cells)
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h)
+              for i, h in enumerate(head)]
+    line = lambda cells: "  ".join(c.rjust(w) for c, w in zip(cells, widths))
+    out = [line(head), line(["-" * w for w in widths])]
+    for r in rows:
+        if with_seed and r[keys.index("seed")] == "mean±sd":
+            out.append(line(r))
+            out.append("")
+        else:
+            out.append(line(r))
+    return "\n".join(out).rstrip()
 
 
 def _check_scenarios(scenarios, heights, frames) -> None:
@@ -164,7 +314,7 @@ def _check_scenarios(scenarios, heights, frames) -> None:
     for scen in scenarios:
         if scen not in SCENARIOS:
             raise HmmgaitError(f"--scenario: unknown scenario {scen!r}; choose from "
-                               f"{', '.join(SCENARIOS)}")
+                               f"{', '.join(SCENARIOS)} (see hmmgait evaluate --help)")
     for h in heights:
         if h is not None and not (math.isfinite(h) and h > 0):
             raise HmmgaitError(f"--height must be a positive number of metres, got {h:g}")

@@ -99,10 +99,17 @@ def cached_model(d, load, train, log=print, what: str = "model"):
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
+def default_bank_dir(features: str = "hog", seed: int = 0) -> Path:
+    """The one folder of the default bank for ``features`` (``hog`` / ``cnn``):
+    ``$HMMGAIT_CACHE/bank-<features>-seed<seed>-<code hash>``.  ``demo``,
+    ``evaluate``, ``decode`` without ``--models`` and ``repro`` all use it."""
+    return default_cache_dir() / f"bank-{features}-seed{int(seed)}-{code_fingerprint()}"
+
+
 def default_bank(seed: int = 0, progress: bool = True, log=print):
     """The bank trained on the ``train`` preset, from the cache or trained now."""
     from hmmgait.classify.store import load_bank
-    d = default_cache_dir() / f"bank-hog-seed{seed}-{code_fingerprint()}"
+    d = default_bank_dir("hog", seed)
     return cached_model(d, load_bank,
                         lambda tmp: train_bank_on_preset(tmp, seed=seed, progress=progress,
                                                          log=log),

@@ -28,7 +28,19 @@ _SCORED_SOURCES = ("synth", "vision", "classify", "run/pipeline.py", "run/stream
                    "run/scorefile.py", "run/workflow.py", "run/cnn_workflow.py",
                    "graph/states.py", "evaluation/scenarios.py", "sweep/scored.py")
 
-__all__ = ["scored_scenario", "default_models"]
+__all__ = ["scored_scenario", "default_models", "resolved_height"]
+
+
+def resolved_height(scenario: str, height):
+    """``height`` with the scenario's default filled in (a float, or None for
+    names that are not presets).  Cache keys use it, so ``--scenario s1`` and
+    ``--scenario s1 --height 2`` — the same run — are one entry."""
+    from hmmgait.synth.scenarios import SCENARIOS
+
+    if height is None:
+        spec = SCENARIOS.get(scenario)
+        height = None if spec is None else spec.default_height
+    return None if height is None else float(height)
 
 
 _MODELS: dict = {}
@@ -107,6 +119,7 @@ def scored_scenario(scenario: str, height=None, seed: int = 0, frames: int | Non
 
     root = Path(cache_dir) if cache_dir is not None else _default_root()
     root.mkdir(parents=True, exist_ok=True)
+    height = resolved_height(scenario, height)
     key = _key(scenario=scenario, height=height, seed=int(seed), frames=frames,
                perspective=perspective, features=features,
                bank=None if models is None else _bank_id(features, str(models)))

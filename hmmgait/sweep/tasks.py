@@ -37,10 +37,28 @@ def evaluate_task(scenario: str, height=None, seed: int = 0, frames=None,
 
 
 def evaluate_tasks(scenarios, heights=(None,), seeds=(0,), **common):
-    """The :class:`~hmmgait.sweep.runner.Task` list of a scenario × height × seed grid."""
-    from hmmgait.sweep.runner import Task
+    """The :class:`~hmmgait.sweep.runner.Task` list of a scenario × height × seed grid.
 
-    return [Task("hmmgait.sweep.tasks:evaluate_task",
-                 dict(scenario=s, height=h, seed=int(seed), **common),
-                 label=f"{s}{'' if h is None else f' h{h:g}'} seed {seed}")
-            for s in scenarios for h in heights for seed in seeds]
+    Defaults are resolved before they become a task's arguments (its cache
+    key): a height of None is the scenario's own, and no decoders / no options
+    is every registered decoder with its defaults — so the same run asked for
+    in two spellings is one cached result.
+    """
+    from hmmgait.decode import registry
+    from hmmgait.sweep.runner import Task
+    from hmmgait.sweep.scored import resolved_height
+
+    common = dict(common)
+    if "decoders" in common:
+        common["decoders"] = list(common["decoders"] or registry.available())
+    if "decoder_options" in common:
+        common["decoder_options"] = {k: v for k, v in (common["decoder_options"] or {}).items()
+                                     if v}
+    tasks = []
+    for s in scenarios:
+        for h in dict.fromkeys(resolved_height(s, h) for h in heights):
+            for seed in seeds:
+                tasks.append(Task("hmmgait.sweep.tasks:evaluate_task",
+                                  dict(scenario=s, height=h, seed=int(seed), **common),
+                                  label=f"{s}{'' if h is None else f' h{h:g}'} seed {seed}"))
+    return tasks
