@@ -166,9 +166,49 @@ def run(args) -> int:
             f"{c['before']['ece']:.3f}→{c['after']['ece']:.3f}, Brier "
             f"{c['before']['brier']:.3f}→{c['after']['brier']:.3f}, log loss "
             f"{c['before']['log_loss']:.3f}→{c['after']['log_loss']:.3f}")
+    for line in verdicts(rep):
+        log(line)
     print(f"trained {out}: {len(y)} samples, {bank.c64_n_learners} C64 + "
           f"{rep['c4_learners']} C4 learners in {rep['seconds_fit']:.1f} s "
           f"(with calibration{' and refit' if rep['refit_on_all'] else ''} "
           f"{rep['seconds_fit_calibrate_refit']:.1f} s; features {t_feat:.1f} s), "
           f"{report['model_bytes'] / 1e6:.1f} MB")
     return 0
+
+
+def verdicts(rep: dict) -> list:
+    """What the held-out figures mean, one line each (definitions: docs/metrics.md).
+
+    Accuracy is judged against chance (1/64 for the C64, 1/4 for a C4) and
+    against what the built-in benchmark gives (C64 ≈ 50 %: neighbouring poses
+    and the mirrored view look alike from one frame, which is why the paper
+    decodes sequences); calibration by the expected calibration error (ECE,
+    the gap between the stated probability and the observed frequency:
+    < 0.05 good, < 0.10 fair).  τ is the temperature that turns SVM losses
+    into probabilities, fitted on the held-out split; it has no good or bad
+    value of its own.
+    """
+    out = []
+
+    def ece_word(e):
+        return "good" if e < 0.05 else ("fair" if e < 0.10 else "POOR: probabilities overstate or understate")
+
+    if "c64" in rep:
+        c = rep["c64"]["after"]
+        acc = 100 * c["accuracy"]
+        if acc >= 35:
+            word = ("fine: single frames of neighbouring poses look alike; the decoders use "
+                    "the sequence and do much better")
+        elif acc >= 15:
+            word = "low: expect weak decoding (too few samples per class?)"
+        else:
+            word = "ALARMING: near chance — wrong labels, features or data"
+        out.append(f"[train] verdict: C64 held-out accuracy {acc:.1f} % vs chance 1.6 % — {word}; "
+                   f"calibration (ECE {c['ece']:.3f}) {ece_word(c['ece'])}")
+    if "c4" in rep and "c4_heldout_accuracy_mean" in rep:
+        acc = 100 * rep["c4_heldout_accuracy_mean"]
+        word = ("fine" if acc >= 60 else "low" if acc >= 35 else "ALARMING: near chance")
+        e = rep["c4"]["after"]["ece"]
+        out.append(f"[train] verdict: C4 held-out accuracy {acc:.1f} % vs chance 25 % (the four "
+                   f"successors of a state) — {word}; calibration (ECE {e:.3f}) {ece_word(e)}")
+    return out

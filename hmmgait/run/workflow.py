@@ -22,9 +22,10 @@ def default_cache_dir() -> Path:
 
 
 def train_bank_on_preset(out_dir, seed: int = 0, frames: int | None = None, features: str = "hog",
-                         progress: bool = True, log=print):
+                         progress: bool = True, log=print, shown_as=None):
     """Render the ``train`` preset (masks only), featurise, fit, calibrate and
-    save a bank to ``out_dir``.  Returns ``(bank, report dict)``."""
+    save a bank to ``out_dir``.  Returns ``(bank, report dict)``.  ``shown_as``:
+    the folder named in the log (``out_dir`` may be a temporary one renamed later)."""
     from hmmgait.classify.bank import ClassifierBank
     from hmmgait.classify.store import describe_features, save_bank
     from hmmgait.run.pipeline import features_from_masks
@@ -56,7 +57,8 @@ def train_bank_on_preset(out_dir, seed: int = 0, frames: int | None = None, feat
     report = {"samples": int(keep.sum()), "dropped": int((~keep).sum()),
               "fit_seconds": fit_s, "total_seconds": time.perf_counter() - t0,
               "classes_covered": int(len(set(states.tolist())))}
-    log(f"[train] done in {report['total_seconds']:.1f} s (fit {fit_s:.1f} s) → {out_dir}")
+    log(f"[train] done in {report['total_seconds']:.1f} s (fit {fit_s:.1f} s) → "
+        f"{out_dir if shown_as is None else shown_as}")
     return bank, report
 
 
@@ -112,5 +114,5 @@ def default_bank(seed: int = 0, progress: bool = True, log=print):
     d = default_bank_dir("hog", seed)
     return cached_model(d, load_bank,
                         lambda tmp: train_bank_on_preset(tmp, seed=seed, progress=progress,
-                                                         log=log),
+                                                         log=log, shown_as=d),
                         log, "default bank")

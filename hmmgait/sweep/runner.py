@@ -246,14 +246,26 @@ def _timed(fn, kwargs, path):
     return out, time.perf_counter() - t0
 
 
+#: library warnings that say nothing about the user's run: loky's "A worker
+#: stopped while some jobs were given to the executor … memory leak" is
+#: printed when it retires an idle worker, which is routine at the end of a
+#: sweep (one result per task is checked, so nothing is lost)
+QUIET_WARNINGS = (r"A worker stopped while some jobs were given to the executor",)
+
+
 def _run_joblib(tasks, todo, workers, finish, path_head):
+    import warnings
+
     from joblib import Parallel, delayed
 
     # unordered: each result is cached the moment it arrives
     par = Parallel(n_jobs=int(workers), return_as="generator_unordered", backend="loky")
     jobs = (delayed(_indexed)(i, tasks[i].fn, tasks[i].kwargs, path_head) for i in todo)
-    for i, out, seconds in par(jobs):
-        finish(i, out, seconds)
+    with warnings.catch_warnings():
+        for message in QUIET_WARNINGS:
+            warnings.filterwarnings("ignore", message=message)
+        for i, out, seconds in par(jobs):
+            finish(i, out, seconds)
 
 
 def _indexed(i, fn, kwargs, path):
