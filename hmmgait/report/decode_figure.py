@@ -50,7 +50,7 @@ def _draw_skeleton(ax, sk, color="k", lw=1.5, three_d=False, proj=None):
 
 def plot_decode(path, decoding, trajectory, frame=None, silhouette=None, bbox=None,
                 frame_index: int | None = None, skeletons=None, title: str | None = None,
-                max_skeletons: int = 24) -> Path:
+                max_skeletons: int = 24, window: int = 150) -> Path:
     """Write the decode figure to ``path`` (PNG).
 
     Parameters
@@ -63,6 +63,7 @@ def plot_decode(path, decoding, trajectory, frame=None, silhouette=None, bbox=No
     frame_index : 0-based frame the first three panels show (default: last)
     skeletons : (8, 13, 3) or None — default :func:`pose_skeletons`
     max_skeletons : at most this many skeletons along the path
+    window : frames of the pose panel (those up to ``frame_index``)
     """
     import matplotlib
 
@@ -145,26 +146,50 @@ def plot_decode(path, decoding, trajectory, frame=None, silhouette=None, bbox=No
     ax3.set_zlim(0, height)
     # true proportions: a path of 20 steps along x and 5 across looks like one
     ax3.set_box_aspect((hi[0] - lo[0], hi[1] - lo[1], height), zoom=1.35)
-    ax3.set_xlabel("x (steps, image right)")
-    ax3.set_ylabel("y (steps, away from camera)")
+    # Algorithm 2 advances one fixed step per pose change: its unit is a step, not a metre
+    ax3.set_xlabel("x (steps; +x = image right)")
+    ax3.set_ylabel("y (steps; +y = away from camera)")
     ax3.set_zticks([])
     ax3.view_init(elev=28, azim=-80)
     ax3.legend(loc="upper left", fontsize=8)
     ax3.set_title("trajectory (Algorithm 2) with estimated poses")
 
-    ax = fig.add_subplot(gs[1, 3])
+    # view over the whole video (it changes slowly: readable at any length) and
+    # pose in a window of at most `window` frames ending at the frame shown (a
+    # 1 650-frame pose sawtooth is a black band); pose and view on their own axes
     frames = np.arange(1, T + 1)
-    ax.step(frames, poses, where="mid", label="pose P", color="k")
-    ax.step(frames, views + 8.5, where="mid", label="view V (+8.5)", color="tab:green")
+    sub = gs[1, 3].subgridspec(2, 1, height_ratios=[1, 1.3], hspace=0.55)
+    axv = fig.add_subplot(sub[0])
+    axv.step(frames, views, where="mid", color="tab:green", lw=1)
     if decoding.missing.any():
-        ax.scatter(frames[decoding.missing], poses[decoding.missing], marker="x",
-                   color="tab:orange", label="missing", zorder=3)
-    ax.set_yticks(list(range(1, 9)) + [v + 8.5 for v in range(1, 9)])
-    ax.set_yticklabels([f"P{p}" for p in range(1, 9)] + [f"V{v}" for v in range(1, 9)],
-                       fontsize=7)
-    ax.set_xlabel("frame")
-    ax.set_title(f"{decoding.decoder}: {decoding.pose_changes} pose changes")
-    ax.legend(fontsize=7, loc="lower right")
+        axv.plot(frames[decoding.missing], np.full(int(decoding.missing.sum()), 0.6), "|",
+                 color="tab:orange", ms=5, label="missing")
+        axv.legend(fontsize=7, loc="upper right", frameon=False)
+    nv, npo = decoding.state_space.n_views, decoding.state_space.n_poses
+    axv.set_ylim(0.4, nv + 0.6)
+    axv.set_yticks(range(1, nv + 1))
+    axv.set_yticklabels([f"V{v}" for v in range(1, nv + 1)], fontsize=7)
+    axv.set_xlabel("frame", fontsize=8)
+    axv.tick_params(axis="x", labelsize=7)
+    axv.set_title(f"{decoding.decoder}: view, all {T} frames", fontsize=10)
+    lo = max(0, t + 1 - window)
+    zs = slice(lo, t + 1)
+    if lo > 0:
+        axv.axvspan(lo + 0.5, t + 1.5, color="0.85", zorder=0)
+    axp = fig.add_subplot(sub[1])
+    axp.step(frames[zs], poses[zs], where="mid", color="k", lw=1)
+    miss = np.flatnonzero(decoding.missing[zs])
+    if miss.size:
+        axp.scatter(frames[zs][miss], poses[zs][miss], marker="x", color="tab:orange",
+                    label="missing", zorder=3, s=14)
+        axp.legend(fontsize=7, loc="lower right", frameon=False)
+    axp.set_ylim(0.4, npo + 0.6)
+    axp.set_yticks(range(1, npo + 1))
+    axp.set_yticklabels([f"P{p}" for p in range(1, npo + 1)], fontsize=7)
+    axp.set_xlabel("frame", fontsize=8)
+    axp.tick_params(axis="x", labelsize=7)
+    axp.set_title(f"pose, frames {lo + 1}–{t + 1} ({decoding.pose_changes} changes in all)",
+                  fontsize=9)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
