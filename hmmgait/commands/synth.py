@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from hmmgait.commands._checks import output_folder
+from hmmgait.commands.evaluate import format_height
 from hmmgait.errors import HmmgaitError
 
 
@@ -98,14 +99,6 @@ def run(args) -> int:
     print(violation_verdict(info))
     print(size_line(out))
     return 0
-
-
-def format_height(h) -> str:
-    """A camera height as every command prints it: ``10 m`` (``-`` when unknown)."""
-    if h is None:
-        return "-"
-    h = float(h)
-    return f"{h:g} m"
 
 
 def violation_verdict(info: dict) -> str:
