@@ -39,3 +39,27 @@ def test_metrics_page_defines_every_table_column():
         assert f"`{c}`" in text, c
     for short in _SHORT.values():
         assert f"`{short}`" in text, short
+
+
+def test_default_outputs_are_git_ignored(tmp_path):
+    """`demo`'s default folder and the tour's outputs are covered by .gitignore
+    (checked by git itself, on a copy of the .gitignore in a fresh repository)."""
+    import argparse
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None:
+        pytest.skip("git is not installed")
+    from hmmgait.commands import demo
+    p = argparse.ArgumentParser()
+    demo.add_arguments(p)
+    out = p.parse_args([]).out
+    assert Path(out).parts[0] == "hmmgait-out"
+    shutil.copy(ROOT / ".gitignore", tmp_path / ".gitignore")
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    for rel in (f"{out}/report.json", "hmmgait-out/data/s2/frames.avi", "hmmgait-repro/repro.json",
+                "hmmgait-demo/report.json", "hmmgait/__pycache__/x.pyc"):
+        r = subprocess.run(["git", "-C", str(tmp_path), "check-ignore", "-q", rel])
+        assert r.returncode == 0, f"{rel} is not git-ignored"
+    r = subprocess.run(["git", "-C", str(tmp_path), "check-ignore", "-q", "hmmgait/cli.py"])
+    assert r.returncode == 1
