@@ -22,10 +22,11 @@ import numpy as np
 from hmmgait.util.atomic import atomic_path
 from hmmgait.graph.states import DEFAULT_STATE_SPACE
 
-#: 20 colours (tab20 reordered: the dark shades first, so the first ten differ most)
+#: 20 strong colours, none grey (grey is the truth): tab10 without its grey,
+#: then darker and saturated ones
 _COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
-            "#7f7f7f", "#bcbd22", "#17becf", "#aec7e8", "#ffbb78", "#98df8a", "#ff9896",
-            "#c5b0d5", "#c49c94", "#f7b6d2", "#c7c7c7", "#dbdb8d", "#9edae5")
+            "#17becf", "#bcbd22", "#000000", "#00008b", "#8b008b", "#b8860b", "#006400",
+            "#ff1493", "#4b0082", "#8b0000", "#556b2f", "#00ced1", "#ff4500")
 #: 16 distinct dash patterns
 _DASHES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1)), (0, (1, 1)), (0, (6, 3)),
            (0, (3, 3, 1, 3)), (0, (3, 1, 1, 1, 1, 1)), (0, (8, 2)), (0, (2, 2)),
