@@ -181,42 +181,214 @@ def _minimum_jerk(x):
     return x ** 3 * (10 - 15 * x + 6 * x ** 2)
 
 
+# Normative sagittal joint angles of level walking at a comfortable speed,
+# degrees against the limb's own gait cycle (% from its initial contact),
+# hand-transcribed (±3°) from Perry J. & Burnfield J. M., *Gait Analysis:
+# Normal and Pathological Function*, 2nd ed., SLACK 2010, ch. 4–5: the
+# motion at the end of each gait phase (loading response 0–12 %, mid-stance
+# to 31 %, terminal stance to 50 %, pre-swing to 62 % = toe-off, initial
+# swing to 75 %, mid-swing to 87 %, terminal swing to 100 %).  Knee:
+# flexion; thigh: the thigh's angle from the vertical, forward positive
+# (Perry's "hip" in the sagittal plane).  Stance points are placed against
+# the subject's own stance fraction (0.62 in the source).
+NORMATIVE_STANCE_FRACTION = 0.62
+NORMATIVE_KNEE_DEG = ((0.00, 5.0), (0.12, 18.0), (0.31, 7.0), (0.50, 5.0), (0.62, 38.0),
+                      (0.73, 62.0), (0.87, 25.0), (1.00, 5.0))
+NORMATIVE_THIGH_DEG = ((0.00, 20.0), (0.12, 20.0), (0.31, 2.0), (0.50, -18.0), (0.62, -10.0),
+                       (0.75, 17.0), (0.87, 25.0), (1.00, 20.0))
+
+
+def _warp_cycle(c, beta):
+    """Map a limb cycle with stance fraction ``beta`` onto the normative one (stance 0.62)."""
+    b0 = NORMATIVE_STANCE_FRACTION
+    return np.where(c < beta, c * b0 / beta, b0 + (c - beta) * (1 - b0) / (1 - beta))
+
+
+def normative_curve(c, table, beta=NORMATIVE_STANCE_FRACTION):
+    """A normative angle curve (degrees) at limb-cycle positions ``c`` (periodic, C¹).
+
+    ``table`` is one of :data:`NORMATIVE_KNEE_DEG`, :data:`NORMATIVE_THIGH_DEG`;
+    ``beta`` the stance fraction the curve is stretched to (toe-off at ``beta``).
+    Monotone cubic (PCHIP) through the points, so no overshoot between them.
+    """
+    from scipy.interpolate import PchipInterpolator
+    x = np.array([t for t, _ in table])
+    y = np.array([v for _, v in table])
+    # one period either side, so the interpolant is smooth across the strike
+    xx = np.concatenate([x[:-1] - 1, x[:-1], x + 1])
+    yy = np.concatenate([y[:-1], y[:-1], y])
+    f = PchipInterpolator(xx, yy)
+    return f(_warp_cycle(np.mod(c, 1.0), beta))
+
+
+def _ball_roll(rise, ankle_h, ball):
+    """Forward shift (m) of an ankle raised by ``rise`` as the foot rolls over its ball.
+
+    The foot pivots about the ball of the foot (``ball`` m ahead of the
+    ankle, on the ground); the ankle, ``ankle_h`` m up when flat, moves on a
+    circle about it.
+    """
+    R = np.hypot(ball, ankle_h)
+    a0 = np.arctan2(ankle_h, ball)
+    a = np.arcsin(np.clip((ankle_h + np.maximum(rise, 0.0)) / R, -1.0, 1.0))
+    a = np.maximum(a, a0)
+    return ball - R * np.cos(a)
+
+
+def _leg_reach(knee_deg, l1, l2):
+    """Hip-to-ankle distance (m) of a leg with thigh ``l1``, shank ``l2`` and knee flexion."""
+    k = np.deg2rad(knee_deg)
+    return np.sqrt(l1 ** 2 + l2 ** 2 + 2 * l1 * l2 * np.cos(k))
+
+
 def _foot_local(c, subj: Subject):
-    """Foot (ankle) position relative to the pelvis for cycle positions ``c``.
+    """Ankle path relative to the pelvis before the pelvis height is known.
 
     ``c`` is measured from this foot's own strike (0…1).  Returns
-    ``(du, dz)``: forward offset from the pelvis (m) and ankle height (m).
+    ``(du, dz, swing)``: the forward offset from the pelvis (m) a flat,
+    planted foot has in stance (the foot swings by
+    :func:`_swing_ankle`), the flat ankle height (m) and the swing mask.
     """
     s, beta = subj.step_length, subj.stance_fraction
     a = 0.5 * s                      # strike this far ahead of the pelvis
     ankle = subj.ankle_frac * subj.height
-    heel_lift = 0.10 * subj.scale
-    roll = 0.5 * subj.foot_length    # the ankle rolls forward over the forefoot
     c = np.mod(c, 1.0)
-    stance = c < beta
-    u01 = (c - beta) / (1 - beta)
-    rolled = roll * _minimum_jerk((c - 0.3) / (beta - 0.3))
-    # swing: real feet move forward early in swing (knee flexed, heel up)
-    # and decelerate through terminal swing; ``swing_skew`` < 1 does that
-    progress = _minimum_jerk(np.clip(u01, 0.0, 1.0) ** subj.swing_skew)
-    du = np.where(stance, a - 2 * s * c + rolled,
-                  a - 2 * s * beta + roll + (2 * s - roll) * progress - 2 * s * (c - beta))
-    heel = heel_lift * _minimum_jerk((c - 0.35) / (beta - 0.35))
-    swing_z = heel_lift * (1 - np.clip(u01, 0, 1)) ** 2 + \
-        subj.clearance_m * np.sin(np.pi * np.clip(u01, 0, 1) ** 0.75)
-    dz = ankle + np.where(stance, heel, swing_z)
-    return du, dz
+    du = a - 2 * s * c
+    return du, np.full_like(c, ankle), c >= beta
 
 
-def strike_offset(subj: Subject) -> float:
-    """Cycle position (in (−0.5, 0.5]) of the foot's furthest-ahead instant, from its landing.
+def _thigh_gain(subj: Subject, l1, l2) -> float:
+    """Scale of the normative thigh excursion that lands the foot half a step ahead.
 
-    :func:`_foot_local` lands the foot at ``c = 0``; the coordinate-based
-    heel strike (furthest ahead of the pelvis) comes slightly earlier.
+    The normative thigh is 20° forward at initial contact for a typical
+    step; a longer step (relative to the leg) swings the thigh further.
     """
-    c = np.linspace(-0.25, 0.25, 2001)
-    du, _ = _foot_local(c, subj)
-    return float(c[int(np.argmax(du))])
+    a = 0.5 * subj.step_length
+    th = np.deg2rad(np.linspace(0.0, 60.0, 601))
+    k0 = np.deg2rad(NORMATIVE_KNEE_DEG[0][1])
+    du = l1 * np.sin(th) + l2 * np.sin(th - k0)
+    return float(th[int(np.argmin(np.abs(du - a)))] / np.deg2rad(NORMATIVE_THIGH_DEG[0][1]))
+
+
+def _leg_angles(u, zr, l1, l2):
+    """Thigh angle from the vertical and knee flexion (radians) that put the ankle at (u, zr).
+
+    ``u`` forward of and ``zr`` (negative) below the hip; the knee bends forward.
+    """
+    d = np.clip(np.hypot(u, zr), abs(l1 - l2) + 1e-6, (l1 + l2) * (1 - 1e-9))
+    knee = np.pi - np.arccos(np.clip((l1 ** 2 + l2 ** 2 - d ** 2) / (2 * l1 * l2), -1, 1))
+    gamma = np.arccos(np.clip((l1 ** 2 + d ** 2 - l2 ** 2) / (2 * l1 * d), -1, 1))
+    return np.arctan2(u, -zr) + gamma, knee
+
+
+def _swing_ankle(c, subj: Subject, hip_z, start, end, l1, l2):
+    """Swing ankle (du, z) from the normative thigh and knee angles (forward kinematics).
+
+    The normative angle curves are shifted — fully at toe-off, fading out
+    with a minimum-jerk weight, and the same towards landing — so that the
+    foot leaves and lands where the stance says: ``start`` and ``end`` are
+    the ankle (du, dz) relative to the hip at those instants; ``hip_z`` is
+    the hip height (T,).  Leg lengths stay exact.
+    """
+    beta = subj.stance_fraction
+    gain = _thigh_gain(subj, l1, l2)
+
+    def norm(cc):
+        return (gain * np.deg2rad(normative_curve(cc, NORMATIVE_THIGH_DEG, beta)),
+                np.deg2rad(normative_curve(cc, NORMATIVE_KNEE_DEG, beta)))
+
+    th, kn = norm(c)
+    (th0, kn0), (th1, kn1) = norm(np.array([beta])), norm(np.array([0.0]))
+    ts, ks = _leg_angles(start[0], start[1], l1, l2)
+    te, ke = _leg_angles(end[0], end[1], l1, l2)
+    w = _minimum_jerk((np.mod(c, 1.0) - beta) / (1 - beta))
+    th = th + (1 - w) * (ts - th0) + w * (te - th1)
+    kn = kn + (1 - w) * (ks - kn0) + w * (ke - kn1)
+    du = l1 * np.sin(th) + l2 * np.sin(th - kn)
+    z = hip_z - (l1 * np.cos(th) + l2 * np.cos(th - kn))
+    # the swing foot clears the ground (the toe hangs below the ankle)
+    z = np.maximum(z, subj.ankle_frac * subj.height + subj.clearance_m * np.sin(np.pi * w) ** 2)
+    return du, z
+
+
+def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w):
+    """Both ankles and the pelvis height from normative knee targets (see :func:`local_walk`).
+
+    Pelvis height: the leg in the first half of its stance (loading
+    response to terminal stance) carries it, at the height its planted
+    ankle and its normative knee flexion give (loading-response flexion
+    included), capped at ``leg_extension`` of the full reach.  The other
+    foot, from terminal stance on, lifts its heel and rolls over its ball
+    as far as its knee, at the normative flexion, needs to reach the ground
+    from that pelvis — so both feet agree with one pelvis (heel rise and
+    roll-off) — then swings by :func:`_swing_ankle`.
+    """
+    l1, l2 = leg_lengths
+    H = subj.height
+    beta, s = subj.stance_fraction, subj.step_length
+    ankle_h = subj.ankle_frac * H
+    ball = 0.55 * subj.foot_length
+    z_nominal = ankle_h + subj.leg_extension * (l1 + l2)
+
+    def knee_t(c):
+        return normative_curve(c, NORMATIVE_KNEE_DEG, beta)
+
+    def carried(c, du, horiz_lat2):
+        """Pelvis height a planted leg at cycle c (first half of stance) carries."""
+        reach = _leg_reach(knee_t(c), l1, l2)
+        return ankle_h + np.sqrt(np.maximum(reach ** 2 - du ** 2 - horiz_lat2, 0.0))
+
+    R, a0 = np.hypot(ball, ankle_h), np.arctan2(ankle_h, ball)
+
+    def rolled(c, du, hip_z, lat2):
+        """Ankle (u, z) of a planted foot whose heel rises as far as the leg needs.
+
+        The foot pitches about its ball by the least angle (bisection) at
+        which the leg, at its target knee flexion, reaches the ankle.
+        """
+        reach2 = _leg_reach(knee_t(c), l1, l2) ** 2
+
+        def ankle(theta):
+            return du + ball - R * np.cos(a0 + theta), R * np.sin(a0 + theta)
+        lo, hi = np.zeros_like(du), np.full_like(du, 0.5 * np.pi - a0)
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            u, z = ankle(mid)
+            far = u ** 2 + (hip_z - z) ** 2 + lat2 > reach2
+            lo, hi = np.where(far, mid, lo), np.where(far, hi, mid)
+        u0, z0 = ankle(np.zeros_like(du))
+        fits = u0 ** 2 + (hip_z - z0) ** 2 + lat2 <= reach2
+        theta = np.where((c < 0.3) | fits, 0.0, hi)
+        return ankle(theta)
+
+    cs = (np.mod(phase_r + 0.5, 1.0), np.mod(phase_r, 1.0))          # left, right
+    legs = []
+    for c, off, dz, fw in zip(cs, hip_off, (-drop, drop), (foot_w, -foot_w)):
+        du = _foot_local(c, subj)[0] - off[:, 0]                      # from the hip joint
+        lat2 = (fw - (off[:, 1] + sway)) ** 2
+        legs.append((c, du, lat2, dz))
+    heights = [np.where(c < 0.5, carried(c, du, lat2) - dz, np.inf) for c, du, lat2, dz in legs]
+    z_pelvis = np.minimum(z_nominal, np.minimum(*heights))
+
+    # hip heights at this leg's toe-off and landing, for the swing's end points
+    lat0 = (foot_w - subj.hip_half_width) ** 2
+    one = np.ones(1)
+
+    def hip_when_other_at(c_other):
+        du_o = _foot_local(one * c_other, subj)[0]
+        return np.minimum(z_nominal, carried(one * c_other, du_o, lat0))
+    hip_to, hip_land = hip_when_other_at(beta - 0.5), hip_when_other_at(0.0)
+    u_to, z_to = rolled(one * beta, _foot_local(one * beta, subj)[0], hip_to, lat0)
+    start = (u_to, z_to - hip_to)
+    end = (0.5 * s * one, ankle_h - hip_land)
+    feet = []
+    for (c, du, lat2, dz), off in zip(legs, hip_off):
+        hip_z = z_pelvis + dz
+        u, z = rolled(c, du, hip_z, lat2)
+        su, sz = _swing_ankle(c, subj, hip_z, start, end, l1, l2)
+        sw = c >= beta
+        feet.append((np.where(sw, su, u) + off[:, 0], np.where(sw, sz, z)))
+    return feet, z_pelvis
 
 
 def _rot_z(angle):
@@ -265,19 +437,28 @@ def local_walk(phase, subj: Subject, curvature=None):
     # the foot decelerates), so that walker and motion capture share one
     # definition of the event.
     phase = np.asarray(phase, dtype=np.float64) + 0.5 + strike_offset(subj)
+    return _local_walk_internal(phase, subj, curvature)
+
+
+def strike_offset(subj: Subject) -> float:
+    """Cycle position (in (−0.25, 0.25)) of the foot's furthest-ahead instant, from its landing.
+
+    The swing foot lands at ``c = 0`` of its own cycle; the coordinate-based
+    heel strike (furthest ahead of the pelvis) comes slightly earlier.
+    """
+    c = np.linspace(-0.25, 0.25, 1001)
+    J = _local_walk_internal(c, subj, None)
+    return float(c[int(np.argmax(J[:, 1, 0] - (J[:, 4, 0] + J[:, 5, 0]) / 2))])
+
+
+def _local_walk_internal(phase, subj: Subject, curvature):
+    """:func:`local_walk` on the internal cycle (right foot lands at integer ``phase``)."""
     T = phase.shape[0]
     kappa = np.zeros(T) if curvature is None else np.asarray(curvature, float)
     H, sc = subj.height, subj.scale
     two_pi_phi = 2 * np.pi * phase
     thigh = (subj.hip_frac - subj.knee_frac) * H
     shank = (subj.knee_frac - subj.ankle_frac) * H
-
-    # feet (internal cycle): right strikes at 0, left at 0.5
-    du_r, z_r = _foot_local(phase, subj)
-    du_l, z_l = _foot_local(phase + 0.5, subj)
-    foot_w = subj.step_width_frac * subj.hip_half_width
-    right_foot = np.stack([du_r, np.full(T, -foot_w), z_r], -1)
-    left_foot = np.stack([du_l, np.full(T, foot_w), z_l], -1)
 
     # pelvis: rotation (right hip forward at the right strike), obliquity, sway
     yaw = np.deg2rad(subj.pelvis_rotation_deg) * np.cos(two_pi_phi)
@@ -286,23 +467,12 @@ def local_walk(phase, subj: Subject, curvature=None):
     Rz = _rot_z(yaw)
     hip_off_l = Rz @ np.array([0.0, subj.hip_half_width, 0.0])
     hip_off_r = Rz @ np.array([0.0, -subj.hip_half_width, 0.0])
-    leg = thigh + shank
-    z_nominal = subj.ankle_frac * H + subj.leg_extension * leg
-    # the pelvis may rise only as far as the loaded leg(s) reach — from the
-    # foot's strike to the other foot's strike: the walking bob.  In
-    # pre-swing the foot rolls onto its toe instead (its ankle rises).
-    limits = []
-    c_feet = (np.mod(phase + 0.5, 1.0), np.mod(phase, 1.0))
-    feet_off = ((left_foot, hip_off_l, -drop), (right_foot, hip_off_r, drop))
-    for (foot, off, dz), c in zip(feet_off, c_feet):
-        horiz = np.hypot(foot[:, 0] - off[:, 0], foot[:, 1] - (sway + off[:, 1]))
-        reach = np.sqrt(np.maximum((0.999 * leg) ** 2 - horiz ** 2, 0.0))
-        limits.append(np.where(c < 0.5, foot[:, 2] + reach - dz, np.inf))
-    z_pelvis = np.minimum(z_nominal, np.minimum(*limits))
-    for (foot, off, dz), c in zip(feet_off, c_feet):
-        horiz = np.hypot(foot[:, 0] - off[:, 0], foot[:, 1] - (sway + off[:, 1]))
-        reach = np.sqrt(np.maximum((0.998 * leg) ** 2 - horiz ** 2, 0.0))
-        foot[:, 2] = np.maximum(foot[:, 2], z_pelvis + dz - reach)
+    # feet and pelvis height (internal cycle: right strikes at 0, left at 0.5)
+    foot_w = subj.step_width_frac * subj.hip_half_width
+    ((du_l, z_l), (du_r, z_r)), z_pelvis = _leg_paths(
+        phase, subj, (hip_off_l, hip_off_r), drop, sway, (thigh, shank), foot_w)
+    right_foot = np.stack([du_r, np.full(T, -foot_w), z_r], -1)
+    left_foot = np.stack([du_l, np.full(T, foot_w), z_l], -1)
     pelvis = np.stack([np.zeros(T), sway, z_pelvis], -1)
     left_hip = pelvis + hip_off_l + np.stack([np.zeros(T), np.zeros(T), -drop], -1)
     right_hip = pelvis + hip_off_r + np.stack([np.zeros(T), np.zeros(T), drop], -1)
