@@ -47,11 +47,31 @@ def test_path_from_points_recovers_a_circle():
         paths.from_points(np.zeros((5, 3)))
 
 
+def test_ankles_at_the_ground_are_lifted_to_the_ankle_height():
+    from hmmgait.synth.motion import ANKLE_HEIGHT_FRAC, ankles_above_ground, recorded_stature
+    subj = Subject(height=1.70)
+    m = walk_path(paths.straight(20.0), subj, 120, 30.0)
+    same, lifted = ankles_above_ground(m.joints)
+    assert not lifted and np.array_equal(same, m.joints)      # the walker's feet are on the ground
+    # a BVH-style conversion: the ground put at the ankle joints
+    low = m.joints.copy()
+    low[..., 2] -= np.percentile(low[:, :2, 2], 5)
+    fixed, lifted = ankles_above_ground(low)
+    assert lifted
+    H = recorded_stature(fixed)
+    assert np.percentile(fixed[:, :2, 2], 5) == pytest.approx(ANKLE_HEIGHT_FRAC * H, rel=1e-6)
+    # the lift restores the walker's own ankle height within a centimetre
+    np.testing.assert_allclose(fixed[..., 2], m.joints[..., 2], atol=0.01)
+
+
 def test_recorded_stature_and_head_joint_on_the_walker():
     from hmmgait.synth.motion import head_to_centre, recorded_stature
     subj = Subject(height=1.62)
     m = walk_path(paths.straight(20.0), subj, 120, 30.0)
-    assert recorded_stature(m.joints) == pytest.approx(1.62, rel=0.03)
+    # the walker's pelvis sinks in double support (normative knee flexion,
+    # the leading leg half a step ahead): its median hip height is ≈ 0.965 of
+    # standing, the stature heuristic assumes 0.99
+    assert recorded_stature(m.joints) == pytest.approx(1.62, rel=0.04)
     same, moved = head_to_centre(m.joints)
     assert not moved and np.array_equal(same, m.joints)
     # a BVH-like head joint at the skull base, 6 cm above the shoulders

@@ -58,9 +58,14 @@ def test_high_camera_shrinks_the_silhouette_vertically():
         rows = np.flatnonzero(mask.any(1))
         rng_m = np.hypot(30.0, h)
         heights.append((rows[-1] - rows[0] + 1) * rng_m / c.K[1, 1])   # metres at range
-    # foreshortening: seen at elevation φ a vertical body of height H spans ≈ H cos φ
+    # foreshortening: seen at elevation φ a body of height H and depth D along
+    # the line of sight (here its width: it walks across the view) spans
+    # H cos φ + D sin φ; from 2 m up (φ ≈ 4°) it spans ≈ H
     phi = np.arctan2(40.0, 30.0)
-    assert heights[1] / heights[0] == pytest.approx(np.cos(phi), abs=0.08)
+    depth = np.ptp(m.joints[0, :, 1]) + 2 * 0.08          # joints' spread + limb radii
+    ratio = heights[1] / heights[0]
+    assert np.cos(phi) - 0.03 < ratio < np.cos(phi) + depth / heights[0] * np.sin(phi)
+    assert ratio < 0.75
 
 
 def test_rgb_person_darker_than_grass_and_markers_bright():
@@ -148,8 +153,10 @@ def test_legs_separate_at_double_support_and_pass_in_mid_swing(height):
     subj = Subject()
     c = cam.hovering((0.0, 0.0), height, 30.0, 1)
     r = Renderer(c, _shape(subj))
-    # legs pass ≈ 0.32 of a cycle after a (furthest-ahead) heel strike
-    for phase, n_legs in ((0.0, 2), (0.5, 2), (0.32, 1), (0.82, 1)):
+    # the swing foot passes the stance foot at ≈ 75 % of its own cycle (end of
+    # initial swing, Perry & Burnfield): ≈ 0.27 of a cycle after the other
+    # foot's (furthest-ahead) heel strike
+    for phase, n_legs in ((0.0, 2), (0.5, 2), (0.27, 1), (0.78, 1)):
         m = walk_path(paths.straight(6.0, start=(-3.0, 0.0)), subj, 1, 30.0, phase0=phase, start=3.0)
         mask = r.silhouette(m.joints[0], m.heading[0], 0)
         rows = np.flatnonzero(mask.any(1))

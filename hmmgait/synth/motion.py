@@ -204,6 +204,36 @@ def recorded_stature(joints: np.ndarray) -> float:
     return float(hip / (0.53 * 0.99))
 
 
+#: Ankle-joint height above the ground with the foot flat, as a share of
+#: stature (the walker's ``ankle_frac``; the lateral malleolus is at about
+#: 0.039 of stature, Drillis & Contini 1966).
+ANKLE_HEIGHT_FRAC = 0.040
+_HIP_SHARE = 0.53 * 0.99               # hip joints / stature in walking (recorded_stature)
+
+
+def ankles_above_ground(joints: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Joints lifted so the ankle joints stand at the ankle's height, if the ground is at them.
+
+    Motion converted from BVH often has its ground at the ankle *joints*
+    (the skeleton's lowest joints), which leaves the drawn feet half
+    underground and makes the body, and the stature estimated from the
+    hips, about 4 % short.  If the stance ankles (5th percentile of the
+    ankle heights) sit below half the expected ankle height, the whole
+    motion is lifted to put them at ``ANKLE_HEIGHT_FRAC`` × stature (stature
+    from the lifted hips).  Returns ``(joints, lifted)``.
+    """
+    j = np.array(joints, float)
+    floor = float(np.percentile(j[:, :2, 2], 5))
+    hip = float(np.median((j[:, 4, 2] + j[:, 5, 2]) / 2))
+    a = ANKLE_HEIGHT_FRAC / _HIP_SHARE
+    if floor >= 0.5 * a * (hip - floor):
+        return j, False
+    # lift l: floor + l = a · (hip + l)
+    lift = (a * hip - floor) / (1 - a)
+    j[..., 2] += lift
+    return j, True
+
+
 def head_to_centre(joints: np.ndarray, stature: float | None = None) -> tuple[np.ndarray, bool]:
     """Joints with the head joint moved to the head's centre if it sits at the skull base.
 

@@ -51,6 +51,7 @@ from hmmgait.synth.walker import Motion, Subject, draw_subject, walk_path, walk_
 FPS = 30.0
 TRAIN_SUBJECTS = 6
 TRAIN_VARIED = 60
+TRAIN_ELEVATION_DEG = (10.0, 45.0)     # the varied walks' camera elevations
 TRAIN_PER_CLASS = 32
 TEST_CADENCE = (92.0, 126.0)
 TRAIN_CADENCE = (100.0, 118.0)
@@ -208,6 +209,21 @@ class _TrainGroup:
     kind: str                      # "circle r=5 m" (the paper's set-up) or the varied path
     markers: np.ndarray
     distance: float                # m, ground distance of the camera south of the walk's centre
+    in_view: np.ndarray | None = None   # (T,) bool: the whole body inside the image
+
+
+def _in_view(motion: Motion, camera: cam.CameraTrack, margin: float = 0.03) -> np.ndarray:
+    """(T,) frames whose joints all project inside the image, ``margin`` × size from its edges.
+
+    A near camera (high elevation) sees part of a long walk cut off by the
+    image border; such frames are no training samples.
+    """
+    uv, z = camera.project(motion.joints.reshape(-1, 3), 0)
+    uv = uv.reshape(len(motion), -1, 2)
+    w, h = camera.image_size
+    mu, mv = margin * w, margin * h
+    ok = (uv[..., 0] > mu) & (uv[..., 0] < w - mu) & (uv[..., 1] > mv) & (uv[..., 1] < h - mv)
+    return ok.all(1) & (z.reshape(len(motion), -1) > 0.5).all(1)
 
 
 def _varied_path(rng: np.random.Generator, subj: Subject):
@@ -242,8 +258,9 @@ def _train_groups(seed: int, height: float) -> list:
     * Varied walks (``TRAIN_VARIED`` of them): walkers at 0.7–2.2 m/s with
       the gait that goes with the speed (:func:`draw_walker`) on tight and
       wide circles, figure 8s, straight lines in every direction and random
-      curves, each seen from a hovering camera ``height`` m up at a ground
-      distance of 25–40 m south of the walk (elevations 14–22° at h=10).
+      curves, each seen from a hovering camera ``height`` m up, south of the
+      walk, at an elevation of 10–45° over its centre (``TRAIN_ELEVATION_DEG``;
+      ground distance ``height / tan(elevation)``: 10–57 m at h = 10 m).
     """
     from hmmgait.synth.walker import draw_walker
     groups = []
@@ -265,11 +282,14 @@ def _train_groups(seed: int, height: float) -> list:
         n = int(np.ceil(length / subj.speed * FPS)) + 1
         m = walk_path(p, subj, n, FPS, phase0=rng.uniform(0, 1))
         centre = (m.position.min(0) + m.position.max(0)) / 2
-        distance = float(rng.uniform(25.0, 40.0))
+        # elevation 10–45° over the walk's centre (the authors' "h = 10 m"
+        # frames are at ≈ 36°); the same draw as the 25–40 m distance it replaced
+        elevation = float(rng.uniform(*TRAIN_ELEVATION_DEG))
+        distance = height / np.tan(np.deg2rad(elevation))
         camera = cam.hovering(centre, height, distance, 1)
         lab = labels_table(m.phase, m.heading, m.position, np.tile(camera.positions[0, :2], (n, 1)))
         groups.append(_TrainGroup(subj, clockwise, m, lab, camera, kind, np.zeros((0, 2)),
-                                  distance))
+                                  distance, _in_view(m, camera)))
     return groups
 
 
@@ -331,7 +351,8 @@ def _train(seed: int, height: float, n_select, rgb: bool, out, progress: bool) -
     for s in range(sp.n_states):
         cands = []
         for g, grp in enumerate(groups):
-            idx = np.flatnonzero(grp.labels["state"] == s)
+            here = grp.labels["state"] == s
+            idx = np.flatnonzero(here if grp.in_view is None else here & grp.in_view)
             cands += [(g, int(i)) for i in idx]
         if not cands:
             continue
@@ -538,8 +559,9 @@ def generate_motion(joints, fps: float, *, height: float = 10.0, distance: float
     on the recording's own path and timing (:func:`motion_control`), through
     the same camera.
     """
-    from hmmgait.synth.motion import motion_from_joints
-    joints = np.asarray(joints, float)
+    from hmmgait.synth.motion import ankles_above_ground, motion_from_joints
+    # feet on the ground (a BVH conversion may put the ground at the ankle joints)
+    joints, ankles_lifted = ankles_above_ground(np.asarray(joints, float))
     motion = motion_from_joints(joints, fps)
     if not np.all(np.isfinite(motion.phase)):
         raise HmmgaitError(f"{source}: fewer than two foot strikes found; cannot derive the gait phase")
@@ -572,6 +594,8 @@ def generate_motion(joints, fps: float, *, height: float = 10.0, distance: float
             "phase_method": "heel strikes, coordinate-based (hmmgait.synth.motion)",
             "stature_m": stature, "head_joint": "moved from the skull base to the head's centre"
             if head_moved else "as recorded",
+            "ankle_joints": "lifted from the ground to the ankle's height" if ankles_lifted
+            else "as recorded",
             "transitions": transition_summary(labels["state"]),
             "graph_violation_rate": graph_violation_rate(labels["state"])}
     result = SynthResult(masks=masks, frames=fr, labels=labels, camera=camera.to_dict(),

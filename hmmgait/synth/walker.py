@@ -198,6 +198,11 @@ NORMATIVE_THIGH_DEG = ((0.00, 20.0), (0.12, 20.0), (0.31, 2.0), (0.50, -18.0), (
                        (0.75, 17.0), (0.87, 25.0), (1.00, 20.0))
 
 
+#: Share of the step by which the landing foot is ahead of the pelvis (the
+#: rest is the trailing foot behind it).
+LANDING_SHARE = 0.5
+
+
 def _warp_cycle(c, beta):
     """Map a limb cycle with stance fraction ``beta`` onto the normative one (stance 0.62)."""
     b0 = NORMATIVE_STANCE_FRACTION
@@ -250,7 +255,7 @@ def _foot_local(c, subj: Subject):
     :func:`_swing_ankle`), the flat ankle height (m) and the swing mask.
     """
     s, beta = subj.step_length, subj.stance_fraction
-    a = 0.5 * s                      # strike this far ahead of the pelvis
+    a = LANDING_SHARE * s            # the foot lands this far ahead of the pelvis
     ankle = subj.ankle_frac * subj.height
     c = np.mod(c, 1.0)
     du = a - 2 * s * c
@@ -263,7 +268,7 @@ def _thigh_gain(subj: Subject, l1, l2) -> float:
     The normative thigh is 20° forward at initial contact for a typical
     step; a longer step (relative to the leg) swings the thigh further.
     """
-    a = 0.5 * subj.step_length
+    a = LANDING_SHARE * subj.step_length
     th = np.deg2rad(np.linspace(0.0, 60.0, 601))
     k0 = np.deg2rad(NORMATIVE_KNEE_DEG[0][1])
     du = l1 * np.sin(th) + l2 * np.sin(th - k0)
@@ -367,10 +372,7 @@ def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w)
         du = _foot_local(c, subj)[0] - off[:, 0]                      # from the hip joint
         lat2 = (fw - (off[:, 1] + sway)) ** 2
         legs.append((c, du, lat2, dz))
-    heights = [np.where(c < 0.5, carried(c, du, lat2) - dz, np.inf) for c, du, lat2, dz in legs]
-    z_pelvis = np.minimum(z_nominal, np.minimum(*heights))
-
-    # hip heights at this leg's toe-off and landing, for the swing's end points
+    # hip heights at a leg's toe-off and landing, for the swing's end points
     lat0 = (foot_w - subj.hip_half_width) ** 2
     one = np.ones(1)
 
@@ -378,9 +380,15 @@ def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w)
         du_o = _foot_local(one * c_other, subj)[0]
         return np.minimum(z_nominal, carried(one * c_other, du_o, lat0))
     hip_to, hip_land = hip_when_other_at(beta - 0.5), hip_when_other_at(0.0)
+    # in terminal stance the heel rises rather than let the pelvis sink
+    # below the height the next landing leg will carry it at
+    heights = [np.where(c < 0.5, np.maximum(carried(c, du, lat2),
+                                            np.where(c >= 0.3, hip_land, 0.0)) - dz, np.inf)
+               for c, du, lat2, dz in legs]
+    z_pelvis = np.minimum(z_nominal, np.minimum(*heights))
     u_to, z_to = rolled(one * beta, _foot_local(one * beta, subj)[0], hip_to, lat0)
     start = (u_to, z_to - hip_to)
-    end = (0.5 * s * one, ankle_h - hip_land)
+    end = (LANDING_SHARE * s * one, ankle_h - hip_land)
     feet = []
     for (c, du, lat2, dz), off in zip(legs, hip_off):
         hip_z = z_pelvis + dz
