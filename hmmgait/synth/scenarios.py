@@ -51,7 +51,8 @@ from hmmgait.synth.walker import Motion, Subject, draw_subject, walk_path, walk_
 FPS = 30.0
 TRAIN_SUBJECTS = 6
 TRAIN_VARIED = 60
-TRAIN_ELEVATION_DEG = (10.0, 45.0)     # the varied walks' camera elevations
+TRAIN_ELEVATION_DEG = (10.0, 45.0)     # the varied walks' camera elevations …
+TRAIN_ELEVATION_CORE_DEG = (14.0, 22.0)  # … half of them here (the paper's d = 25–40 m at h = 10)
 TRAIN_PER_CLASS = 32
 TEST_CADENCE = (92.0, 126.0)
 TRAIN_CADENCE = (100.0, 118.0)
@@ -259,8 +260,10 @@ def _train_groups(seed: int, height: float) -> list:
       the gait that goes with the speed (:func:`draw_walker`) on tight and
       wide circles, figure 8s, straight lines in every direction and random
       curves, each seen from a hovering camera ``height`` m up, south of the
-      walk, at an elevation of 10–45° over its centre (``TRAIN_ELEVATION_DEG``;
-      ground distance ``height / tan(elevation)``: 10–57 m at h = 10 m).
+      walk, at an elevation over its centre of 14–22° for half of them
+      (``TRAIN_ELEVATION_CORE_DEG``, the paper's set-up) and 10–45° for the
+      other half (``TRAIN_ELEVATION_DEG``); ground distance
+      ``height / tan(elevation)``: 10–57 m at h = 10 m.
     """
     from hmmgait.synth.walker import draw_walker
     groups = []
@@ -282,9 +285,12 @@ def _train_groups(seed: int, height: float) -> list:
         n = int(np.ceil(length / subj.speed * FPS)) + 1
         m = walk_path(p, subj, n, FPS, phase0=rng.uniform(0, 1))
         centre = (m.position.min(0) + m.position.max(0)) / 2
-        # elevation 10–45° over the walk's centre (the authors' "h = 10 m"
-        # frames are at ≈ 36°); the same draw as the 25–40 m distance it replaced
-        elevation = float(rng.uniform(*TRAIN_ELEVATION_DEG))
+        # elevation over the walk's centre: half the walks at the paper's
+        # 14–22° (d = 25–40 m at h = 10), half over 10–45° (the authors' "h =
+        # 10 m" frames are at ≈ 36°); one draw, as the distance it replaced
+        u = float(rng.uniform(0.0, 1.0))
+        lo, hi = TRAIN_ELEVATION_DEG if u >= 0.5 else TRAIN_ELEVATION_CORE_DEG
+        elevation = lo + (hi - lo) * (2 * u - (1.0 if u >= 0.5 else 0.0))
         distance = height / np.tan(np.deg2rad(elevation))
         camera = cam.hovering(centre, height, distance, 1)
         lab = labels_table(m.phase, m.heading, m.position, np.tile(camera.positions[0, :2], (n, 1)))

@@ -75,7 +75,7 @@ class Subject:
     lateral_sway_m: float = 0.02
     trunk_lean_deg: float = 3.0
     clearance_m: float = 0.05
-    step_width_frac: float = 0.8    # feet's lateral offset from the midline / hip half-width
+    step_width_frac: float = 0.6    # feet's lateral offset from the midline / hip half-width
     elbow_flex_deg: float = 20.0    # resting elbow flexion (more when walking fast)
     arm_centre_deg: float = 0.0     # mean forward angle of the upper arm (negative: held back)
     arm_lead: float = 0.0           # cycles by which the arm swing leads the opposite leg
@@ -156,7 +156,7 @@ def draw_walker(rng: np.random.Generator, *, speed_range=(0.7, 2.2)) -> Subject:
     return replace(
         base,
         hip_half_width=float(rng.uniform(0.08, 0.11)) * sc,
-        shoulder_half_width=float(rng.uniform(0.17, 0.23)) * sc,
+        shoulder_half_width=float(rng.uniform(0.15, 0.21)) * sc,
         thickness=float(rng.uniform(0.85, 1.35)),
         looseness=float(rng.uniform(0.0, 0.4)),
         cadence=60.0 * v / step,
@@ -172,7 +172,9 @@ def draw_walker(rng: np.random.Generator, *, speed_range=(0.7, 2.2)) -> Subject:
         trunk_lean_deg=float(np.clip(2 + 5 * x + rng.normal(0, 1.5), 0, 10)),
         lateral_sway_m=float(rng.uniform(0.01, 0.035)),
         clearance_m=float(rng.uniform(0.03, 0.08)),
-        step_width_frac=float(rng.uniform(0.5, 1.3)),
+        # step width (ankle to ankle) 0.05–0.16 m: adults walk with their feet
+        # about 0.1 m apart, closer than their hip joints (0.16–0.22 m)
+        step_width_frac=float(rng.uniform(0.3, 0.85)),
     )
 
 
@@ -201,6 +203,8 @@ NORMATIVE_THIGH_DEG = ((0.00, 20.0), (0.12, 20.0), (0.31, 2.0), (0.50, -18.0), (
 #: Share of the step by which the landing foot is ahead of the pelvis (the
 #: rest is the trailing foot behind it).
 LANDING_SHARE = 0.5
+#: the trailing foot's greatest roll onto its ball before toe-off (degrees)
+MAX_ROLL_DEG = 60.0
 
 
 def _warp_cycle(c, beta):
@@ -379,13 +383,25 @@ def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w)
     def hip_when_other_at(c_other):
         du_o = _foot_local(one * c_other, subj)[0]
         return np.minimum(z_nominal, carried(one * c_other, du_o, lat0))
-    hip_to, hip_land = hip_when_other_at(beta - 0.5), hip_when_other_at(0.0)
+    def preswing_reach(c, du, lat2):
+        theta = np.deg2rad(MAX_ROLL_DEG)
+        u, z = du + ball - R * np.cos(a0 + theta), R * np.sin(a0 + theta)
+        reach = _leg_reach(knee_t(c), l1, l2)
+        return z + np.sqrt(np.maximum(reach ** 2 - u ** 2 - lat2, 0.0))
+    hip_land = hip_when_other_at(0.0)
+    hip_to = np.minimum(hip_when_other_at(beta - 0.5),
+                        preswing_reach(one * beta, _foot_local(one * beta, subj)[0], lat0))
     # in terminal stance the heel rises rather than let the pelvis sink
     # below the height the next landing leg will carry it at
     heights = [np.where(c < 0.5, np.maximum(carried(c, du, lat2),
                                             np.where(c >= 0.3, hip_land, 0.0)) - dz, np.inf)
                for c, du, lat2, dz in legs]
-    z_pelvis = np.minimum(z_nominal, np.minimum(*heights))
+    # in pre-swing the pelvis stays low enough for the trailing leg to reach
+    # its foot, rolled at most MAX_ROLL_DEG onto the ball, at its target knee
+    # flexion (long, fast steps: the leading knee flexes more in loading)
+    heights += [np.where((c >= 0.5) & (c < beta), preswing_reach(c, du, lat2) - dz, np.inf)
+                for c, du, lat2, dz in legs]
+    z_pelvis = np.minimum(z_nominal, np.minimum.reduce(heights))
     u_to, z_to = rolled(one * beta, _foot_local(one * beta, subj)[0], hip_to, lat0)
     start = (u_to, z_to - hip_to)
     end = (LANDING_SHARE * s * one, ankle_h - hip_land)

@@ -1,0 +1,165 @@
+"""Walker kinematics against real gait: do the walker's knee and thigh move like a person's?
+
+Question: binned by each limb's own gait phase (20 bins, heel strike at 0,
+DESIGN.md's coordinate-based strike), how far are the walker's knee-flexion
+and thigh-angle curves from the two shared motion captures and from a
+published normative curve (Perry & Burnfield 2010, hand-transcribed in
+hmmgait/synth/walker.py) — does the walker have one swing knee peak near
+φ ≈ 0.7 and a loading-response flexion near φ ≈ 0.15?
+
+Set-up: the default walker (Subject(): 1.75 m, 110 steps/min, 0.70 m
+steps) and 20 walkers drawn by draw_walker (seed 0; 0.7–2.2 m/s) on a
+straight line with their exact phase; the shared figure-8 capture and the
+shared straight walk (phase from their heel strikes, heading from the
+hips; ../shared/reference/mocap, test material only: nothing is fitted to
+them); the normative curves as transcribed.  RMS differences in degrees
+over the 20 bins; the knee's swing peak (bins 0.5–1) and loading-response
+peak (bins 0–0.3) with their bin starts.  No bank, no rendering: seconds.
+
+Answer (run of 2026-12-18): the walker now has one swing knee peak (≈ 60°
+at φ 0.70–0.75; the previous walker peaked twice, ≈ 50° at 0.55–0.6 and
+≈ 60° at 0.85) and a loading-response flexion of ≈ 19° at φ 0.10–0.15 (was
+none: 7°).  RMS knee difference to the figure-8 capture per phase bin:
+default walker 6.8° (previous walker 16.0°), the 20 drawn walkers 5.9–8.6°
+(median 7.0°); to the normative curve 4.6°.  The straight capture
+("youthful" style) keeps its knee bent more through stance (≥ 13°, a 39°
+loading peak): 7.7° from the figure-8 capture, 12.9° from the norm.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+import sys
+import time
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from experiments._common import finish, header_answer, header_question, parser  # noqa: E402
+
+NAME = "walker_realism"
+N_BINS = 20
+N_DRAWN = 20
+FIGURE = ROOT / "docs" / "figures" / "walker-joint-angles.png"
+CAPTURES = {"figure-8 capture": "figure8_walk_13joints_30fps.npz",
+            "straight capture": "straight_walk_youthful_13joints_30fps_metric.npz"}
+
+
+def normative_curves(n_bins: int = N_BINS) -> dict:
+    """The transcribed normative curves at the bins' centres (degrees)."""
+    from hmmgait.synth.walker import NORMATIVE_KNEE_DEG, NORMATIVE_THIGH_DEG, normative_curve
+    c = (np.arange(n_bins) + 0.5) / n_bins
+    return {"knee": normative_curve(c, NORMATIVE_KNEE_DEG),
+            "thigh": normative_curve(c, NORMATIVE_THIGH_DEG)}
+
+
+def curves() -> dict:
+    """name → {"knee", "thigh"} (n_bins,) for the walkers, the captures and the norm."""
+    from hmmgait.synth.gait_angles import motion_curves, walker_curves
+    from hmmgait.synth.motion import load_motion
+    from hmmgait.synth.walker import Subject, draw_walker
+    from hmmgait.util.reference import reference_dir
+
+    out = {"walker (default)": walker_curves(Subject(), N_BINS)}
+    rng = np.random.default_rng(0)
+    drawn = [walker_curves(draw_walker(rng), N_BINS) for _ in range(N_DRAWN)]
+    out[f"walkers drawn (mean of {N_DRAWN})"] = {k: np.mean([d[k] for d in drawn], 0)
+                                                 for k in ("knee", "thigh")}
+    out["_drawn"] = drawn
+    ref = reference_dir()
+    for name, fn in CAPTURES.items():
+        path = None if ref is None else Path(ref) / "mocap" / fn
+        if path is not None and path.is_file():
+            out[name] = motion_curves(*load_motion(path), N_BINS)
+    out["normative (Perry & Burnfield 2010)"] = normative_curves()
+    return out
+
+
+def summary_rows(cs: dict) -> list:
+    from hmmgait.synth.gait_angles import rms_difference
+    target = cs.get("figure-8 capture")
+    norm = cs["normative (Perry & Burnfield 2010)"]
+    starts = np.arange(N_BINS) / N_BINS
+    rows = []
+    for name, c in cs.items():
+        if name.startswith("_"):
+            continue
+        knee = c["knee"]
+        swing = starts >= 0.5
+        load = starts < 0.3
+        rows.append({
+            "curve": name,
+            "knee_rms_vs_capture": None if target is None else rms_difference(knee, target["knee"]),
+            "thigh_rms_vs_capture": None if target is None else rms_difference(c["thigh"], target["thigh"]),
+            "knee_rms_vs_normative": rms_difference(knee, norm["knee"]),
+            "swing_peak_deg": float(np.nanmax(knee[swing])),
+            "swing_peak_phase": float(starts[swing][int(np.nanargmax(knee[swing]))]),
+            "loading_peak_deg": float(np.nanmax(knee[load])),
+            "loading_peak_phase": float(starts[load][int(np.nanargmax(knee[load]))])})
+    if target is not None:
+        drawn = [rms_difference(d["knee"], target["knee"]) for d in cs["_drawn"]]
+        rows.append({"curve": f"walkers drawn, knee RMS vs capture: min / median / max",
+                     "knee_rms_vs_capture": float(np.median(drawn)),
+                     "thigh_rms_vs_capture": None, "knee_rms_vs_normative": None,
+                     "swing_peak_deg": float(np.min(drawn)), "swing_peak_phase": None,
+                     "loading_peak_deg": float(np.max(drawn)), "loading_peak_phase": None})
+    return rows
+
+
+def figure(cs: dict):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    x = (np.arange(N_BINS) + 0.5) / N_BINS
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    styles = {"walker (default)": dict(color="C0", lw=2.2),
+              f"walkers drawn (mean of {N_DRAWN})": dict(color="C0", lw=1.2, ls="--"),
+              "figure-8 capture": dict(color="C3", lw=2.0),
+              "straight capture": dict(color="C1", lw=1.5),
+              "normative (Perry & Burnfield 2010)": dict(color="k", lw=1.2, ls=":")}
+    for ax, key, label in zip(axes, ("knee", "thigh"),
+                              ("knee flexion (°)", "thigh from vertical, forward + (°)")):
+        for d in cs["_drawn"]:
+            ax.plot(x, d[key], color="C0", alpha=0.12, lw=0.8)
+        for name, c in cs.items():
+            if not name.startswith("_"):
+                ax.plot(x, c[key], label=name, **styles.get(name, {}))
+        ax.set_xlabel("limb's own gait phase (heel strike at 0)")
+        ax.set_ylabel(label)
+        ax.axvline(0.62, color="grey", lw=0.6)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper left")
+    axes[0].set_title("knee: walker vs captures vs normative (20 phase bins)")
+    axes[1].set_title("thigh (grey line: normative toe-off)")
+    fig.tight_layout()
+    return fig
+
+
+def main(argv=None):
+    p = parser(__doc__)
+    p.add_argument("--figure", default=str(FIGURE), help=f"joint-angle figure (default {FIGURE})")
+    args = p.parse_args(argv)
+    t0 = time.perf_counter()
+    cs = curves()
+    rows = summary_rows(cs)
+    fig = figure(cs)
+    Path(args.figure).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.figure, dpi=110, bbox_inches="tight")
+    return finish(args.out, NAME, argv if argv is not None else sys.argv[1:],
+                  time.perf_counter() - t0, question=header_question(__doc__),
+                  setup=" ".join(__doc__.split("Set-up:", 1)[1].split("Answer")[0].split()),
+                  answer=header_answer(__doc__), rows=rows,
+                  columns=["curve", "knee_rms_vs_capture", "thigh_rms_vs_capture",
+                           "knee_rms_vs_normative", "swing_peak_deg", "swing_peak_phase",
+                           "loading_peak_deg", "loading_peak_phase"],
+                  headers=["curve", "knee RMS vs fig-8 (°)", "thigh RMS vs fig-8 (°)",
+                           "knee RMS vs norm (°)", "swing knee peak (°)", "at φ",
+                           "loading peak (°)", "at φ"],
+                  figure=fig, extra={"curves": {k: v for k, v in cs.items()
+                                                if not k.startswith("_")}})
+
+
+if __name__ == "__main__":
+    main()
