@@ -137,9 +137,88 @@ def figure(cs: dict):
     return fig
 
 
+SILHOUETTES = ROOT / "docs" / "figures" / "straight-walk-silhouettes.png"
+
+
+def _leg_gap_share(sil: np.ndarray, lo: int, hi: int) -> float:
+    """Share of rows lo…hi px above the silhouette's bottom that cross two legs."""
+    out = []
+    for x in sil:
+        rows = np.flatnonzero(x.any(1))
+        if rows.size == 0:
+            continue
+        b = rows[-1]
+        for k in range(lo, hi):
+            r = np.diff(np.concatenate([[0], x[b - k].astype(np.int8), [0]]))
+            out.append(np.count_nonzero(r == 1) >= 2)
+    return float(np.mean(out)) if out else float("nan")
+
+
+def straight_walk_silhouettes(path):
+    """The shared straight walk and our walker on its path (the same-path control),
+    away (as recorded) and towards (turned 180° about z), through the ``--motion``
+    camera at h = 10 m, d = 30 m: 160×96 silhouettes (T, 160, 96) and pose labels."""
+    from hmmgait.run.pipeline import features_from_masks
+    from hmmgait.synth.motion import load_motion
+    from hmmgait.synth.scenarios import generate_motion
+    from hmmgait.vision.segment import SegmentParams
+    joints, fps = load_motion(path)
+    out = {}
+    for direction, j in (("away", joints), ("towards", joints * np.array([-1.0, -1.0, 1.0]))):
+        for who, control in (("capture", False), ("our walker", True)):
+            r = generate_motion(j, fps, height=10.0, distance=30.0, rgb=False, progress=False,
+                                control=control)
+            fs = features_from_masks(r.masks, SegmentParams(), progress=False)
+            out[(direction, who)] = (fs.silhouettes, r.labels["pose"])
+    return out
+
+
+def silhouette_rows_and_figure(sils):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rows = []
+    fig, axes = plt.subplots(2, 5, figsize=(13, 6.5),
+                             gridspec_kw={"width_ratios": [1, 1, 1, 1, 2.2]})
+    for i, ((direction, who), (sil, pose)) in enumerate(sils.items()):
+        T = len(sil)
+        mid = np.arange(T // 4, 3 * T // 4)
+        tiles = []
+        for P in (1, 3, 5, 7):
+            idx = mid[pose[mid] == P]
+            tiles.append(sil[idx[0]] if idx.size else np.zeros_like(sil[0]))
+        ax = axes[i // 2, 2 * (i % 2)]
+        ax.imshow(np.hstack(tiles[:2]), cmap="gray")
+        ax.set_title(f"{who}, {direction}: P1, P3", fontsize=8)
+        ax.axis("off")
+        ax = axes[i // 2, 2 * (i % 2) + 1]
+        ax.imshow(np.hstack(tiles[2:]), cmap="gray")
+        ax.set_title("P5, P7", fontsize=8)
+        ax.axis("off")
+        width = sil.astype(float).sum(2).mean(0)
+        axes[i // 2 if False else (0 if direction == "away" else 1), 4].plot(
+            width, np.arange(len(width)), label=who, lw=1.8 if who == "capture" else 1.2)
+        rows.append({"walk": f"{who}, {direction}",
+                     "shoulder_row_width_px": float(width[55:75].mean()),
+                     "hip_row_width_px": float(width[76:92].mean()),
+                     "leg_gap_share_mid": _leg_gap_share(sil, 15, 30),
+                     "leg_gap_share_low": _leg_gap_share(sil, 30, 45)})
+    for ax, direction in zip(axes[:, 4], ("away", "towards")):
+        ax.invert_yaxis()
+        ax.set_xlabel("mean width (px) of the 160×96 silhouette row")
+        ax.set_ylabel("row")
+        ax.set_title(f"width profile, {direction}", fontsize=9)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return rows, fig
+
+
 def main(argv=None):
     p = parser(__doc__)
     p.add_argument("--figure", default=str(FIGURE), help=f"joint-angle figure (default {FIGURE})")
+    p.add_argument("--silhouettes", action="store_true", help="also render the shared straight "
+                   f"walk and its control both ways: width profiles, leg gaps, {SILHOUETTES.name}")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
     cs = curves()
@@ -147,6 +226,14 @@ def main(argv=None):
     fig = figure(cs)
     Path(args.figure).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.figure, dpi=110, bbox_inches="tight")
+    extra = {}
+    from hmmgait.util.reference import reference_dir
+    ref = reference_dir()
+    straight = None if ref is None else Path(ref) / "mocap" / CAPTURES["straight capture"]
+    if args.silhouettes and straight is not None and straight.is_file():
+        sil_rows, sil_fig = silhouette_rows_and_figure(straight_walk_silhouettes(straight))
+        sil_fig.savefig(SILHOUETTES, dpi=100, bbox_inches="tight")
+        extra["straight_walk_silhouettes"] = sil_rows
     return finish(args.out, NAME, argv if argv is not None else sys.argv[1:],
                   time.perf_counter() - t0, question=header_question(__doc__),
                   setup=" ".join(__doc__.split("Set-up:", 1)[1].split("Answer")[0].split()),
@@ -157,8 +244,8 @@ def main(argv=None):
                   headers=["curve", "knee RMS vs fig-8 (°)", "thigh RMS vs fig-8 (°)",
                            "knee RMS vs norm (°)", "swing knee peak (°)", "at φ",
                            "loading peak (°)", "at φ"],
-                  figure=fig, extra={"curves": {k: v for k, v in cs.items()
-                                                if not k.startswith("_")}})
+                  figure=fig, extra={**extra, "curves": {k: v for k, v in cs.items()
+                                                         if not k.startswith("_")}})
 
 
 if __name__ == "__main__":
