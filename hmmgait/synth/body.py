@@ -1,7 +1,7 @@
 """Body volume around the 13 joints: each body part is the convex hull of a few spheres.
 
 A limb is the hull of two spheres (a tapered capsule), the torso the hull of
-six (hips, shoulders, chest and the base of the neck, so the shoulders slope), the head of two (a vertical ellipsoid-like capsule), a foot of three
+five, the head of two (a vertical ellipsoid-like capsule), a foot of three
 (ankle, heel, toe: a foot stands flat on its sole, with the heel behind the
 ankle, and pitches about its ball as the heel rises).  Projecting the
 sphere surface points through a pinhole camera and taking the 2-D convex
@@ -19,9 +19,8 @@ import numpy as np
 
 # part name, colour group, anchors (see _anchors), radii (m, for a 1.75 m build)
 _PARTS = (
-    ("torso", "shirt", ("l_hip_out", "r_hip_out", "l_shoulder", "r_shoulder", "chest",
-                        "neck_base"),
-     (0.095, 0.095, 0.065, 0.065, 0.115, 0.060)),
+    ("torso", "shirt", ("l_hip_out", "r_hip_out", "l_shoulder", "r_shoulder", "chest"),
+     (0.095, 0.095, 0.065, 0.065, 0.115)),
     ("l_thigh", "trousers", ("l_hip", "l_knee"), (0.080, 0.058)),
     ("r_thigh", "trousers", ("r_hip", "r_knee"), (0.080, 0.058)),
     ("l_shank", "trousers", ("l_knee", "l_ankle"), (0.056, 0.042)),
@@ -38,9 +37,7 @@ _PARTS = (
 PART_NAMES = tuple(p[0] for p in _PARTS)
 _LOOSE = {"torso", "l_thigh", "r_thigh", "l_upper_arm", "r_upper_arm", "l_forearm", "r_forearm",
           "l_shank", "r_shank"}
-_MAX_ANCHORS = 6
-#: neck base (C7) above the shoulder joints' midpoint, m for a 1.75 m build
-NECK_BASE_ABOVE_SHOULDERS_M = 0.05
+_MAX_ANCHORS = 5
 #: ankle joint height / stature with the foot flat (the walker's ``ankle_frac``)
 ANKLE_HEIGHT_FRAC = 0.040
 #: the foot's greatest pitch (heel up, toes down) and the ball's place on the foot
@@ -102,11 +99,6 @@ def _anchors(joints: np.ndarray, heading: np.ndarray, shape: BodyShape) -> dict:
     a["l_hip_out"] = j[:, 4] + 0.45 * (j[:, 4] - hip_c)
     a["r_hip_out"] = j[:, 5] + 0.45 * (j[:, 5] - hip_c)
     a["chest"] = hip_c + 0.68 * (sh_c - hip_c)
-    # the base of the neck (C7) stands ≈ 0.03 of stature above the shoulder
-    # joints: the trapezius slopes from it down to the shoulders, as real
-    # shoulders do (not a square box with the head on top)
-    sc = shape.head_half_height / 0.035
-    a["neck_base"] = sh_c + NECK_BASE_ABOVE_SHOULDERS_M * sc * up
     for side, k in (("l", 0), ("r", 1)):
         heel, toe = _foot_points(j[:, k], hip_c, fwd, shape)
         a[f"{side}_heel"], a[f"{side}_toe"] = heel, toe

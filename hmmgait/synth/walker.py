@@ -156,10 +156,7 @@ def draw_walker(rng: np.random.Generator, *, speed_range=(0.7, 2.2)) -> Subject:
     return replace(
         base,
         hip_half_width=float(rng.uniform(0.08, 0.11)) * sc,
-        # shoulder joints 0.11–0.21 m from the midline (× stature / 1.75 m): slim
-        # to broad, and the arm joints of motion-capture skeletons, some of
-        # which sit near the clavicle (the shared straight walk's: 0.10 m)
-        shoulder_half_width=float(rng.uniform(0.11, 0.21)) * sc,
+        shoulder_half_width=float(rng.uniform(0.15, 0.21)) * sc,
         thickness=float(rng.uniform(0.85, 1.35)),
         looseness=float(rng.uniform(0.0, 0.4)),
         cadence=60.0 * v / step,
