@@ -17,13 +17,17 @@ over the 20 bins; the knee's swing peak (bins 0.5–1) and loading-response
 peak (bins 0–0.3) with their bin starts.  No bank, no rendering: seconds.
 
 Answer (run of 2026-12-18): the walker now has one swing knee peak (≈ 60°
-at φ 0.70–0.75; the previous walker peaked twice, ≈ 50° at 0.55–0.6 and
-≈ 60° at 0.85) and a loading-response flexion of ≈ 19° at φ 0.10–0.15 (was
-none: 7°).  RMS knee difference to the figure-8 capture per phase bin:
-default walker 6.8° (previous walker 16.0°), the 20 drawn walkers 5.9–8.6°
-(median 7.0°); to the normative curve 4.6°.  The straight capture
-("youthful" style) keeps its knee bent more through stance (≥ 13°, a 39°
-loading peak): 7.7° from the figure-8 capture, 12.9° from the norm.
+in the φ 0.70–0.80 bins; the previous walker peaked twice, ≈ 50° at
+0.55–0.6 and ≈ 60° at 0.85) and a loading-response flexion of ≈ 18° at
+φ 0.10–0.15 (was none: 7°).  RMS knee difference to the figure-8 capture
+per phase bin: default walker 7.3° (previous walker 16.0°), the 20 drawn
+walkers 5.8–9.4° (median 7.0°); to the normative curve 5.9°.  The straight
+capture ("youthful" style) keeps its knee bent more through stance (≥ 13°,
+a 39° loading peak): 7.7° from the figure-8 capture, 12.9° from the norm.
+Silhouettes (--silhouettes, h = 10 m, d = 30 m, 160×96): the capture's
+shoulder rows are 7–8 px narrower than our walker's on its path (33–34 vs
+41 px: its skeleton's arm joints are 0.10 m from the midline) and its legs
+show a gap on 29–34 % of the shin rows (our walker: 6–7 %).
 """
 from __future__ import annotations
 

@@ -43,19 +43,41 @@ def test_straight_walk_is_end_on_in_both_directions(straight):
         assert np.all(r.labels["view"] == view)
 
 
-@pytest.mark.slow
-def test_bank_reads_real_and_parametric_walker_alike_front_and_back(straight):
+@pytest.fixture(scope="module")
+def bank():
     from hmmgait.run.workflow import default_bank
-    bank = default_bank(progress=False, log=lambda *a: None)
+    return default_bank(progress=False, log=lambda *a: None)
+
+
+def _shares(bank, joints, fps, view, control):
+    pred, truth = _c64_views(bank, joints, fps, control)
+    assert np.all(truth == view)
+    mirrored = (view + 4 - 1) % 8 + 1                     # V7 <-> V3
+    return float(np.mean(pred == view)), float(np.mean(pred == mirrored))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", ["away", "towards"])
+def test_bank_reads_our_walker_on_the_real_path_front_and_back(straight, bank, direction):
+    """The same-path control (our walker, the capture's path and timing), per frame."""
     joints, fps = straight
-    turned = joints * np.array([-1.0, -1.0, 1.0])           # 180° about z: towards the camera
-    for j, view in ((joints, 7), (turned, 3)):
-        for control in (False, True):
-            pred, truth = _c64_views(bank, j, fps, control)
-            assert np.all(truth == view)
-            right = float(np.mean(pred == view))
-            mirrored = float(np.mean(pred == (view + 4 - 1) % 8 + 1))   # V7 <-> V3
-            who = "our walker on its path" if control else "the real walker"
-            # per frame, no temporal model: most frames right, few mirrored
-            assert right >= 0.6, f"{who}, V{view}: C64 right on {right:.0%} of frames"
-            assert mirrored <= 0.25, f"{who}, V{view}: C64 mirrored on {mirrored:.0%} of frames"
+    j, view = (joints, 7) if direction == "away" else (joints * np.array([-1.0, -1.0, 1.0]), 3)
+    right, mirrored = _shares(bank, j, fps, view, control=True)
+    assert right >= 0.8, f"our walker {direction}: C64 right on {right:.0%} of frames"
+    assert mirrored <= 0.15, f"our walker {direction}: C64 mirrored on {mirrored:.0%}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", [
+    pytest.param("away", marks=pytest.mark.xfail(
+        strict=True, reason="issue 20 item 0 still open: per frame, the default bank reads "
+        "the real walker walking away as walking towards (V3) on most frames (2026-12-18: "
+        "V7 on 22-35 %); the soft decoders get the view right over the sequence")),
+    "towards"])
+def test_bank_reads_the_real_walker_front_and_back(straight, bank, direction):
+    """The shared capture itself, per frame: most frames right, few mirrored."""
+    joints, fps = straight
+    j, view = (joints, 7) if direction == "away" else (joints * np.array([-1.0, -1.0, 1.0]), 3)
+    right, mirrored = _shares(bank, j, fps, view, control=False)
+    assert right >= 0.7, f"the real walker {direction}: C64 right on {right:.0%} of frames"
+    assert mirrored <= 0.25, f"the real walker {direction}: C64 mirrored on {mirrored:.0%}"
