@@ -1,0 +1,258 @@
+"""Compiled recursions of :mod:`hmmgait.graph.cadence` (numba).
+
+The expanded chain has ~1000 states and a few thousand edges; a frame is a
+gather over the edges.  Forward, backward, the expected edge counts and
+fixed-lag smoothing run in probability space with per-frame scaling
+(emission rows divided by their maximum, so no exp/log inside the loops);
+they return None when a frame's total underflows and the caller falls back
+to the numpy log-space reference.  Viterbi runs in log space (max-plus
+never underflows).  Same conventions as the reference: expanded state e
+has base state e // M; edges sorted by destination (``in_*``) or by source
+(``out_*``) with CSR pointers.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+def _arrays(graph):
+    ins, outs = graph.in_order, graph.out_order
+    return (np.ascontiguousarray(graph.src[ins]), np.ascontiguousarray(np.exp(graph.log_p[ins])),
+            np.ascontiguousarray(graph.log_p[ins]), graph.in_ptr,
+            np.ascontiguousarray(graph.dst[outs]), np.ascontiguousarray(np.exp(graph.log_p[outs])),
+            graph.out_ptr, outs)
+
+
+def _scaled_emit(emit):
+    m = emit.max(axis=1)
+    if not np.all(np.isfinite(m)):
+        return None, 0.0
+    return np.ascontiguousarray(np.exp(emit - m[:, None])), float(m.sum())
+
+
+def _scaled_init(li):
+    mi = float(np.max(li))
+    return np.ascontiguousarray(np.exp(li - mi)), mi
+
+
+@njit(cache=True, nogil=True)
+def _forward_loop(in_src, in_p, in_ptr, M, E, init, alpha, scale):  # pragma: no cover
+    T = E.shape[0]
+    N = init.shape[0]
+    c = 0.0
+    for j in range(N):
+        v = init[j] * E[0, j // M]
+        alpha[0, j] = v
+        c += v
+    if not (c > 0.0 and c < np.inf):
+        return False
+    for j in range(N):
+        alpha[0, j] /= c
+    scale[0] = c
+    for t in range(1, T):
+        c = 0.0
+        for j in range(N):
+            acc = 0.0
+            for e in range(in_ptr[j], in_ptr[j + 1]):
+                acc += alpha[t - 1, in_src[e]] * in_p[e]
+            v = acc * E[t, j // M]
+            alpha[t, j] = v
+            c += v
+        if not (c > 0.0 and c < np.inf):
+            return False
+        inv = 1.0 / c
+        for j in range(N):
+            alpha[t, j] *= inv
+        scale[t] = c
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _beta_step(out_dst, out_p, out_ptr, M, Et, beta_next, beta, w):  # pragma: no cover
+    """beta[i] ∝ Σ_{e: i→j} p_e E_t(j) β_next(j), normalised; False on underflow."""
+    N = beta.shape[0]
+    for j in range(N):
+        w[j] = Et[j // M] * beta_next[j]
+    c = 0.0
+    for i in range(N):
+        acc = 0.0
+        for e in range(out_ptr[i], out_ptr[i + 1]):
+            acc += out_p[e] * w[out_dst[e]]
+        beta[i] = acc
+        c += acc
+    if not (c > 0.0 and c < np.inf):
+        return False
+    inv = 1.0 / c
+    for i in range(N):
+        beta[i] *= inv
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _smooth_loop(in_src, in_p, in_ptr, out_dst, out_p, out_ptr, M, E, init, gamma,
+                 counts, want_counts):  # pragma: no cover
+    """Forward into ``gamma``, then backward row by row turning it into α·β
+    normalised and accumulating the expected counts of each edge (out-edge
+    order) into ``counts``.  Returns Σ log scale (NaN on underflow)."""
+    T = E.shape[0]
+    N = init.shape[0]
+    scale = np.empty(T)
+    if not _forward_loop(in_src, in_p, in_ptr, M, E, init, gamma, scale):
+        return np.nan
+    ll = 0.0
+    for t in range(T):
+        ll += np.log(scale[t])
+    beta = np.full(N, 1.0)
+    nb = np.empty(N)
+    w = np.empty(N)
+    for t in range(T - 1, -1, -1):
+        if t < T - 1 and want_counts:
+            # ξ_t(e) ∝ α_t(i) p_e E_{t+1}(j) β_{t+1}(j): beta holds β_{t+1}
+            for j in range(N):
+                w[j] = E[t + 1, j // M] * beta[j]
+            tot = 0.0
+            for i in range(N):
+                a = gamma[t, i]
+                for e in range(out_ptr[i], out_ptr[i + 1]):
+                    tot += a * out_p[e] * w[out_dst[e]]
+            if not (tot > 0.0):
+                return np.nan
+            inv = 1.0 / tot
+            for i in range(N):
+                a = gamma[t, i] * inv
+                for e in range(out_ptr[i], out_ptr[i + 1]):
+                    counts[e] += a * out_p[e] * w[out_dst[e]]
+        if t < T - 1:
+            if not _beta_step(out_dst, out_p, out_ptr, M, E[t + 1], beta, nb, w):
+                return np.nan
+            for i in range(N):
+                beta[i] = nb[i]
+        c = 0.0
+        for j in range(N):
+            g = gamma[t, j] * beta[j]
+            gamma[t, j] = g
+            c += g
+        if not (c > 0.0):
+            return np.nan
+        inv = 1.0 / c
+        for j in range(N):
+            gamma[t, j] *= inv
+    return ll
+
+
+@njit(cache=True, nogil=True)
+def _viterbi_loop(in_src, in_lp, in_ptr, M, emit, li, path):  # pragma: no cover
+    T = emit.shape[0]
+    N = li.shape[0]
+    back = np.empty((T, N), np.int64)
+    d = np.empty(N)
+    nd = np.empty(N)
+    for j in range(N):
+        d[j] = li[j] + emit[0, j // M]
+    for t in range(1, T):
+        for j in range(N):
+            best = -np.inf
+            arg = in_src[in_ptr[j]]
+            for e in range(in_ptr[j], in_ptr[j + 1]):
+                c = d[in_src[e]] + in_lp[e]
+                if c > best:
+                    best = c
+                    arg = in_src[e]
+            nd[j] = best + emit[t, j // M]
+            back[t, j] = arg
+        for j in range(N):
+            d[j] = nd[j]
+    b = 0
+    for j in range(1, N):
+        if d[j] > d[b]:
+            b = j
+    path[T - 1] = b
+    for t in range(T - 1, 0, -1):
+        path[t - 1] = back[t, path[t]]
+    return d[b]
+
+
+@njit(cache=True, nogil=True)
+def _fixed_lag_loop(out_dst, out_p, out_ptr, M, E, alpha, lag, out):  # pragma: no cover
+    T, N = alpha.shape
+    beta = np.empty(N)
+    nb = np.empty(N)
+    w = np.empty(N)
+    for t in range(T):
+        for i in range(N):
+            beta[i] = 1.0
+        end = min(t + lag, T - 1)
+        for u in range(end, t, -1):
+            if not _beta_step(out_dst, out_p, out_ptr, M, E[u], beta, nb, w):
+                return False
+            for i in range(N):
+                beta[i] = nb[i]
+        c = 0.0
+        for j in range(N):
+            g = alpha[t, j] * beta[j]
+            out[t, j] = g
+            c += g
+        if not (c > 0.0):
+            return False
+        for j in range(N):
+            out[t, j] /= c
+    return True
+
+
+# ------------------------------------------------------------- wrappers
+def forward(graph, emit, li):
+    """(alpha (T, N) normalised rows, log-likelihood) or None on underflow."""
+    in_src, in_p, _, in_ptr, *_ = _arrays(graph)
+    E, shift = _scaled_emit(emit)
+    if E is None:
+        return None
+    init, mi = _scaled_init(li)
+    T, N = E.shape[0], li.shape[0]
+    alpha, scale = np.empty((T, N)), np.empty(T)
+    if not _forward_loop(in_src, in_p, in_ptr, graph.n_sub, E, init, alpha, scale):
+        return None
+    return alpha, float(np.log(scale).sum() + shift + mi)
+
+
+def smooth(graph, emit, li, want_counts=True):
+    """(gamma (T, N), edge counts (E,) in the graph's edge order (zeros unless
+    ``want_counts``), log-likelihood) or None."""
+    in_src, in_p, _, in_ptr, out_dst, out_p, out_ptr, outs = _arrays(graph)
+    E, shift = _scaled_emit(emit)
+    if E is None:
+        return None
+    init, mi = _scaled_init(li)
+    T, N = E.shape[0], li.shape[0]
+    gamma = np.empty((T, N))
+    c_out = np.zeros(out_dst.size)
+    ll = _smooth_loop(in_src, in_p, in_ptr, out_dst, out_p, out_ptr, graph.n_sub, E, init,
+                      gamma, c_out, bool(want_counts))
+    if not np.isfinite(ll):
+        return None
+    counts = np.empty_like(c_out)
+    counts[outs] = c_out
+    return gamma, counts, float(ll + shift + mi)
+
+
+def viterbi(graph, emit, li):
+    """(expanded path (T,), log P(path, y))."""
+    in_src, _, in_lp, in_ptr, *_ = _arrays(graph)
+    path = np.empty(emit.shape[0], np.int64)
+    lp = _viterbi_loop(in_src, in_lp, in_ptr, graph.n_sub, np.ascontiguousarray(emit),
+                       np.ascontiguousarray(li), path)
+    return path, float(lp)
+
+
+def fixed_lag(graph, emit, li, lag):
+    """(T, N) fixed-lag posteriors or None on underflow."""
+    res = forward(graph, emit, li)
+    if res is None:
+        return None
+    alpha, _ = res
+    _, _, _, _, out_dst, out_p, out_ptr, _ = _arrays(graph)
+    E, _ = _scaled_emit(emit)
+    out = np.empty_like(alpha)
+    if not _fixed_lag_loop(out_dst, out_p, out_ptr, graph.n_sub, E, alpha, int(lag), out):
+        return None
+    return out
