@@ -394,7 +394,7 @@ register("cond-smooth", Conditional, mode="smooth")
 # ------------------------------------------------------------------- beam
 def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPACE,
                 log_init=None, prior_log=None, combine="conditional", alpha=1.0, w=0.0,
-                init_state=None):
+                init_state=None, log_emit=None):
     """Beam search of width B over the conditional model, C4s evaluated lazily.
 
     Every hypothesis asks for its own C4 at each observed frame
@@ -413,6 +413,9 @@ def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPAC
         when they are all equal (a uniform start).
     init_state : the state before frame 1 (as ``dcs``); overrides ``log_init``.
     prior_log : (S, 4) graph prior, needed only when ``combine`` uses it.
+    log_emit : (T, S) or None — a per-frame state score added to every
+        hypothesis on that frame (the C64 term, ``c64_weight``; 0 on missing
+        frames); None: the bare conditional model.
 
     Returns
     -------
@@ -436,7 +439,15 @@ def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPAC
         # else a uniform start: keeping the B lowest indices would be arbitrary,
         # so every state stays in the first beam and frame 2's scores prune it
         # (that frame costs S C4s, as for cond-viterbi)
+        if log_emit is not None:
+            # the C64 term re-ranks frame 1 too (ties: lower index first, as above)
+            order = np.argsort(-(log_init + log_emit[0]), kind="stable")
+            order = order[np.isfinite(log_init[order])]
+            if np.ptp(log_init[order] + log_emit[0][order]) > 0:
+                order = order[:B]
         states, score = order.astype(np.int64), log_init[order]
+        if log_emit is not None:
+            score = score + log_emit[0][order]
         parents, history, sizes, first = [np.full(states.size, -1)], [states], [states.size], 1
     missing = np.asarray(scores.missing, bool)
     if prior_log is None:
@@ -450,8 +461,10 @@ def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPAC
         lp = np.stack([combine_row(np.asarray(scores.conditional_log_probs_one(t, int(s)), float),
                                    prior_log[s], combine, alpha, w) for s in states])   # (n, 4)
         n = states.size
-        total = (score[:, None] + lp).ravel()
         child = succ[states].ravel()
+        total = (score[:, None] + lp).ravel()
+        if log_emit is not None:
+            total = total + log_emit[t][child]
         parent = np.repeat(np.arange(n), 4)
         col = np.tile(np.arange(4), n)
         # lexsort: last key is primary
@@ -479,15 +492,25 @@ class Beam(_ConditionalFields):
     ``cond-viterbi``'s path on videos without missing frames (beam holds the
     state on a missing frame, as DCS does; cond-viterbi uses the prior row).
     Other fields as :class:`Conditional` (``evidence_weight`` must be a number).
+
+    ``c64_weight`` β (default 0: the bare conditional model, so B = 1 stays
+    DCS): every hypothesis also scores β · (log P_C64(s | x_t) − log prior(s))
+    on each frame, as ``cond-viterbi`` does — the C64 tells a chain settled on
+    the mirrored view (end-on walks) that it is wrong, which the C4s never
+    do.  It costs the C64 on every observed frame (2016 binary learners),
+    counted.  ``"auto"``: :data:`C64_WEIGHT` where the scores have a C64.
     """
 
     width: int = 8
+    c64_weight: float | str = 0.0
 
     name = "beam"
 
     def __post_init__(self):
         super().__post_init__()
         self._set("width", positive_int(self.width, "width"))
+        if self.c64_weight != "auto":
+            self._set("c64_weight", non_negative(self.c64_weight, "c64_weight"))
         if self.evidence_weight == "auto":
             raise HmmgaitError("beam evaluates C4s lazily: give a number for evidence_weight "
                                "(e.g. the one cond-smooth chose, in its info)")
@@ -507,10 +530,22 @@ class Beam(_ConditionalFields):
             how = "C64 losses of frame 1 (DCS's start)"
         else:
             log_init, how = _start(meter, init_state, self.start, ss.n_states)
+        beta = self.c64_weight
+        if beta == "auto":
+            beta = C64_WEIGHT if meter.has_c64 else 0.0
+        log_emit = None
+        if beta > 0:
+            if not meter.has_c64:
+                raise HmmgaitError(f"beam: c64_weight={beta:g} needs scores with a C64 (the "
+                                   "authors' release has none): use c64_weight=0")
+            missing = np.asarray(meter.missing, bool)
+            e = meter.emission_log_probs()            # charges the C64 on every observed frame
+            log_emit = np.where(missing[:, None], 0.0, beta * np.nan_to_num(e, nan=0.0))
         t0 = time.perf_counter()
         path, lp, sizes = beam_search(meter, self.width, ss, log_init,
                                       self.prior().log_probs(ss), self.combine,
-                                      self.evidence_weight, self.prior_weight, init_state)
+                                      self.evidence_weight, self.prior_weight, init_state,
+                                      log_emit)
         seconds = time.perf_counter() - t0
         return Decoding(decoder="beam", states=path, missing=np.asarray(scores.missing, bool),
                         log_prob=lp, binary_evaluations=meter.binary_evaluations,
@@ -519,7 +554,7 @@ class Beam(_ConditionalFields):
                               "evidence_weight": self.evidence_weight,
                               "prior_weight": self.prior_weight, "start": how,
                               "log_prob": "log P(path | scores) of the best hypothesis",
-                              "max_hypotheses": int(sizes.max())})
+                              "max_hypotheses": int(sizes.max()), "c64_weight": beta})
 
 
 register("beam", Beam)

@@ -14,6 +14,18 @@ Optional re-initialisation (the paper's proposed improvement): classify by
 C64 instead every ``reinit_every`` frames, or whenever C4's winning margin
 (second-best loss − best loss) is below ``reinit_margin``.
 
+C64 re-entry (option ``reentry``, for end-on walks): from V3 (front) the
+C4 chain reaches V7 (back) only through side views its C4s reject, so a
+chain that settled on the mirrored view stays there.  ``"off"`` (the paper,
+the default) never re-enters; an integer N asks C64 every N frames and
+takes its state; ``"auto"`` watches the chosen C4's margin (second-best −
+best loss, the mean over the last :data:`REENTRY_WINDOW` C4 frames) and,
+when it falls below :data:`REENTRY_MARGIN`, asks C64 — at most once per
+window — and re-enters at C64's state only when its view is at least two
+bins from the chain's (a view the chain cannot reach through one C4); the
+C4's own choice stands otherwise.  Every C64 call is charged (2016 binary
+learners for the one-versus-one C64).
+
 Every classifier call goes through a cost meter private to the run, which
 counts the binary-learner evaluations per frame (6 per one-versus-one C4
 frame) for the ``Decoding``.
@@ -36,7 +48,14 @@ from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
-__all__ = ["DCS", "C64", "decode_dcs", "decode_c64"]
+__all__ = ["DCS", "C64", "decode_dcs", "decode_c64", "check_reentry", "REENTRY_MARGIN",
+           "REENTRY_WINDOW"]
+
+#: ``reentry="auto"``: C4 frames over which the margin is averaged, and the
+#: mean margin (loss units) below which C64 is asked (chosen on the end-on
+#: scenarios, module docstring)
+REENTRY_WINDOW = 5
+REENTRY_MARGIN = 0.1
 
 _NO_C64 = ("the scores have no C64 classifier (e.g. the authors' release): give an initial "
            "state (init_state=…, or --init-label L with the MATLAB label 1…64 of the state "
@@ -55,6 +74,23 @@ def _fill_leading(states: np.ndarray, known: np.ndarray) -> None:
         states[:first] = states[first]
 
 
+def check_reentry(value):
+    """``"off"``, ``"auto"`` or a positive number of frames."""
+    if value in ("off", "auto"):
+        return value
+    if isinstance(value, str):
+        try:
+            value = int(value)
+        except ValueError:
+            raise HmmgaitError(f"reentry must be 'off', 'auto' or a positive number of frames, "
+                               f"got {value!r}") from None
+    try:
+        return positive_int(value, "reentry")
+    except HmmgaitError:
+        raise HmmgaitError(f"reentry must be 'off', 'auto' or a positive number of frames, "
+                           f"got {value!r}") from None
+
+
 @dataclass(frozen=True)
 class DCS(DecoderConfig):
     """Algorithm 1 (hard-gated dynamic classifier selection), registry name ``dcs``.
@@ -65,11 +101,14 @@ class DCS(DecoderConfig):
     reinit_every : int or None — re-initialise by C64 every this many frames.
     reinit_margin : float or None — re-initialise by C64 when C4's
         (second-best − best) loss is below this.
+    reentry : "off" (default, the paper), "auto" or int N — C64 re-entry
+        (module docstring): when the C4 margin collapses, or every N frames.
     """
 
     q: int = 1
     reinit_every: int | None = None
     reinit_margin: float | None = None
+    reentry: str | int = "off"
 
     name = "dcs"
 
@@ -77,12 +116,13 @@ class DCS(DecoderConfig):
         self._set("q", positive_int(self.q, "q"))
         self._set("reinit_every", optional(positive_int, self.reinit_every, "reinit_every"))
         self._set("reinit_margin", optional(non_negative, self.reinit_margin, "reinit_margin"))
+        self._set("reentry", check_reentry(self.reentry))
 
     def decode(self, scores, *, init_state=None) -> Decoding:
         ss = check_scores(scores)
         return decode_dcs(scores, state_space=ss, init_state=check_init_state(init_state, ss),
                           q=self.q, reinit_every=self.reinit_every,
-                          reinit_margin=self.reinit_margin)
+                          reinit_margin=self.reinit_margin, reentry=self.reentry)
 
 
 @dataclass(frozen=True)
@@ -101,7 +141,8 @@ register("c64", C64)
 
 
 def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-               q: int = 1, reinit_every=None, reinit_margin=None) -> Decoding:
+               q: int = 1, reinit_every=None, reinit_margin=None, reentry="off",
+               reentry_margin: float | None = None) -> Decoding:
     """Algorithm 1 on a score source.
 
     Parameters
@@ -116,6 +157,9 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
         Re-initialise by C64 every this many frames.
     reinit_margin : float or None
         Re-initialise by C64 when C4's (second-best − best) loss < this.
+    reentry : "off", "auto" or int
+        C64 re-entry (module docstring); ``reentry_margin`` overrides
+        :data:`REENTRY_MARGIN` for ``"auto"`` (for measuring it).
 
     Returns
     -------
@@ -132,12 +176,21 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
         raise HmmgaitError(f"q must be ≥ 1, got {q}")
     if reinit_every is not None and int(reinit_every) < 1:
         raise HmmgaitError(f"reinit_every must be ≥ 1 frame, got {reinit_every}")
+    reentry = check_reentry(reentry)
     wants_c64 = init_state is None or reinit_every is not None or reinit_margin is not None
     if wants_c64 and not scores.has_c64:
         if init_state is None:
             raise HmmgaitError(_NO_C64)
         raise HmmgaitError("re-initialisation (reinit_every / reinit_margin) needs a C64, and "
                          "these scores have none")
+    if reentry != "off" and not scores.has_c64:
+        raise HmmgaitError(f"reentry={reentry!r} needs a C64, and these scores have none: use "
+                           "reentry='off'")
+    tau = REENTRY_MARGIN if reentry_margin is None else float(reentry_margin)
+    margins: list[float] = []             # the last C4 margins ("auto")
+    since_check = 0                       # C4 frames since the last re-entry check (or start)
+    reentry_frames: list[int] = []        # 1-based frames where C64 was asked for re-entry
+    reentered: list[int] = []             # … and where its state was taken
     states = np.zeros(T, dtype=np.int64)
     known = np.zeros(T, dtype=bool)         # a real estimate exists at or before t
     c64_frames: list[int] = []
@@ -163,6 +216,11 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
             if not use_c64:
                 prev = int(state_space.successors[prev, k])
                 since_c64 += 1
+                if reentry != "off":
+                    prev, checked = _reenter(scores, t, prev, loss, reentry, tau, margins,
+                                             state_space, since_check, reentry_frames,
+                                             reentered)
+                    since_check = 0 if checked else since_check + 1
         if use_c64:
             prev = int(np.argmin(scores.c64_loss_one(t)))
             c64_frames.append(t + 1)
@@ -177,10 +235,38 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
                      f"state {int(init_state)} (label {int(init_state) + 1}) before frame 1"),
             "q": q, "c64_frames": c64_frames, "reinit_every": reinit_every,
             "reinit_margin": reinit_margin}
+    if reentry != "off":
+        info.update({"reentry": reentry, "reentry_checks": reentry_frames,
+                     "reentered": reentered})
+        if reentry == "auto":
+            info["reentry_margin"] = tau
+            info["reentry_window"] = REENTRY_WINDOW
     return Decoding("dcs", states, missing, confidence=None,
                     binary_evaluations=scores.binary_evaluations.copy(),
                     kernel_seconds=time.perf_counter() - t0, info=info,
                     state_space=state_space)
+
+
+def _reenter(scores, t, state, loss, reentry, tau, margins, ss, since_check, checks, entered):
+    """``(state, checked)``: the state after frame ``t``'s C4 step, possibly
+    replaced by C64's (re-entry), and whether C64 was asked."""
+    if reentry == "auto":
+        best2 = np.partition(np.asarray(loss, float), 1)[:2]
+        margins.append(float(best2[1] - best2[0]))
+        del margins[:-REENTRY_WINDOW]
+        # a full window of collapsed margins, at most one C64 per window
+        if len(margins) < REENTRY_WINDOW or since_check + 1 < REENTRY_WINDOW \
+                or np.mean(margins) >= tau:
+            return state, False
+    elif since_check + 1 < int(reentry):          # every N C4 frames
+        return state, False
+    checks.append(t + 1)
+    c64 = int(np.argmin(scores.c64_loss_one(t)))
+    if reentry == "auto" and ss.view_distance(ss.view(c64), ss.view(state)) < 2:
+        return state, True            # the chain can reach C64's view itself: keep the C4
+    if c64 != state:
+        entered.append(t + 1)
+    return c64, True
 
 
 def decode_c64(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE,

@@ -13,7 +13,8 @@ import dataclasses
 from hmmgait.errors import HmmgaitError
 
 DECODER_NAMES = ("c64", "dcs", "hmm-viterbi", "hmm-smooth", "hmm-filter", "hmm-lag",
-                 "cond-viterbi", "cond-smooth", "beam", "pf", "pf-heading", "pf-heading-lag")
+                 "cond-viterbi", "cond-smooth", "beam", "pf", "pf-heading", "pf-heading-lag",
+                 "cadence-viterbi", "cadence-smooth", "cadence-lag")
 
 _REGISTRY: dict[str, tuple[type, dict]] = {}
 
@@ -27,7 +28,7 @@ def register(name: str, cls: type, **fixed) -> None:
 
 def _load():
     # importing the decoder modules registers them (they import this module)
-    from hmmgait.decode import conditional, dcs, hmm, particle  # noqa: F401
+    from hmmgait.decode import cadence, conditional, dcs, hmm, particle  # noqa: F401
 
 
 def available() -> list[str]:

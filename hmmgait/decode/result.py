@@ -39,6 +39,11 @@ class Decoding:
         heading is the view's bin centre.
     info : dict
         Decoder-specific extras (JSON-serialisable).
+    cadence_steps_per_s : (T,) float or None
+        Posterior mean cadence per frame in steps per second (two steps per
+        gait cycle; ``cadence-*``); None for decoders without a cadence.
+    cadence_interval_steps_per_s : (T, 2) float or None
+        Its 5 % and 95 % posterior quantiles.
     """
 
     decoder: str
@@ -52,6 +57,8 @@ class Decoding:
     heading_deg: np.ndarray | None = None
     info: dict = field(default_factory=dict)
     state_space: StateSpace = DEFAULT_STATE_SPACE
+    cadence_steps_per_s: np.ndarray | None = None
+    cadence_interval_steps_per_s: np.ndarray | None = None
 
     def __post_init__(self):
         states = np.asarray(self.states, dtype=np.int64)
@@ -62,6 +69,14 @@ class Decoding:
         if self.binary_evaluations is None:
             object.__setattr__(self, "binary_evaluations", np.zeros(states.shape, np.int64))
         self.state_space.check_state(states, "states")
+        for name, tail in (("cadence_steps_per_s", ()), ("cadence_interval_steps_per_s", (2,))):
+            v = getattr(self, name)
+            if v is not None:
+                v = np.asarray(v, dtype=float)
+                if v.shape != states.shape + tail:
+                    raise ValueError(f"{name} must have shape {states.shape + tail}, got "
+                                     f"{v.shape}")
+                object.__setattr__(self, name, v)
 
     @property
     def n_frames(self) -> int:

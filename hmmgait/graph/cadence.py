@@ -136,7 +136,7 @@ class CadenceModel:
         """Bins evenly spaced over ``cadence_range`` (Hz) at ``fps``.
 
         ``regularity`` ρ ∈ (0, 1] sets how many sub-steps a pose has:
-        D_k = clip(round(ρ · m_k), 1, ⌊m_k⌋, ``max_substeps``) where m_k is the
+        D_k = clip(⌈ρ · m_k⌉, 1, ⌊m_k⌋, ``max_substeps``) where m_k is the
         mean pose duration in frames, so ρ → 0 is the HMM's geometric duration
         and ρ = 1 an (almost) fixed one; q_k = D_k / m_k keeps the mean.
         """
@@ -155,7 +155,9 @@ class CadenceModel:
             raise HmmgaitError(f"{fps:g} fps is too slow for a cadence of {c.max():g} Hz: a "
                                f"pose would last {m.min():.2f} frames (the graph advances one "
                                "pose per frame at most)")
-        d = np.clip(np.round(rho * m), 1, np.minimum(np.floor(m), max_substeps)).astype(int)
+        # ceil, not round: a bin whose mean is just above an integer n (3.1
+        # frames) then gets n near-deterministic stages rather than n − 1 loose ones
+        d = np.clip(np.ceil(rho * m - 1e-9), 1, np.minimum(np.floor(m), max_substeps)).astype(int)
         return cls(tuple(c), tuple(d), tuple(np.minimum(d / m, 1.0)), p_change, p_turn, p_turn,
                    None, fps)
 

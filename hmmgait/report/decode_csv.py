@@ -4,7 +4,10 @@ Header ``frame,pose,view,state,label,x,y,missing`` (+ ``confidence`` for
 soft decoders): frame 1-based, pose/view 1-based, state 0-based, label the
 MATLAB label (state + 1), x/y the trajectory position after that frame,
 missing = 1 where the frame gave no observation (the row still carries the
-decoder's estimate for it).
+decoder's estimate for it).  A decoder with a cadence posterior
+(``cadence-*``) adds ``cadence_steps_per_s`` (posterior mean, steps per
+second) and its 5–95 % interval ``cadence_lo_steps_per_s``,
+``cadence_hi_steps_per_s``.
 """
 from __future__ import annotations
 
@@ -14,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 COLUMNS = ("frame", "pose", "view", "state", "label", "x", "y", "missing")
+CADENCE_COLUMNS = ("cadence_steps_per_s", "cadence_lo_steps_per_s", "cadence_hi_steps_per_s")
 INT_COLUMNS = ("frame", "pose", "view", "state", "label", "missing")
 
 
@@ -36,7 +40,9 @@ def write_decode_csv(path, decoding, trajectory, frame_numbers=None) -> Path:
     if frames.shape != (T,):
         raise ValueError(f"frame_numbers must have {T} entries, got {frames.shape}")
     conf = decoding.confidence
-    header = list(COLUMNS) + (["confidence"] if conf is not None else [])
+    cad = getattr(decoding, "cadence_steps_per_s", None)
+    header = list(COLUMNS) + (["confidence"] if conf is not None else []) + \
+        (list(CADENCE_COLUMNS) if cad is not None else [])
     path.parent.mkdir(parents=True, exist_ok=True)
     poses, views, labels = decoding.poses, decoding.views, decoding.labels
     from hmmgait.util.atomic import atomic_open
@@ -49,6 +55,9 @@ def write_decode_csv(path, decoding, trajectory, frame_numbers=None) -> Path:
                    int(bool(decoding.missing[t]))]
             if conf is not None:
                 row.append(f"{float(conf[t]):.6f}")
+            if cad is not None:
+                lo, hi = decoding.cadence_interval_steps_per_s[t]
+                row += [f"{float(cad[t]):.4f}", f"{float(lo):.4f}", f"{float(hi):.4f}"]
             w.writerow(row)
     return path
 
@@ -63,7 +72,10 @@ def read_decode_csv(path) -> dict[str, np.ndarray]:
     if not rows:
         raise ValueError(f"{path}: empty file, expected the header {','.join(COLUMNS)}")
     header = rows[0]
-    if tuple(header[:len(COLUMNS)]) != COLUMNS or header[len(COLUMNS):] not in ([], ["confidence"]):
+    extra = header[len(COLUMNS):]
+    if extra[-len(CADENCE_COLUMNS):] == list(CADENCE_COLUMNS):
+        extra = extra[:-len(CADENCE_COLUMNS)]
+    if tuple(header[:len(COLUMNS)]) != COLUMNS or extra not in ([], ["confidence"]):
         raise ValueError(f"{path}: header {','.join(header)!r} is not a decode CSV header "
                          f"({','.join(COLUMNS)}[,confidence])")
     out = {}

@@ -1,0 +1,102 @@
+"""The cadence-* decoders through the registry: options, outputs, cadence estimate, CSV."""
+import numpy as np
+import pytest
+from scipy.special import log_softmax
+
+from hmmgait.decode import registry
+from hmmgait.decode.scores import ArrayScores
+from hmmgait.errors import HmmgaitError
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.report.decode_csv import read_decode_csv, write_decode_csv
+
+
+def walk_scores(frames_per_pose=4, T=240, seed=0, strength=1.5, missing_frac=0.1):
+    """C64 log-probabilities along a straight walk, one pose every
+    ``frames_per_pose`` frames (30 fps: cadence = 30 / (8 · frames_per_pose) Hz)."""
+    rng = np.random.default_rng(seed)
+    poses = (np.arange(T) // frames_per_pose) % 8 + 1
+    truth = SS.index(poses, np.full(T, 5))
+    logit = rng.normal(size=(T, 64))
+    logit[np.arange(T), truth] += strength
+    missing = rng.random(T) < missing_frac
+    return ArrayScores(c64_log_proba=log_softmax(logit, axis=1), missing=missing), truth
+
+
+def test_registered_with_their_options():
+    names = registry.available()
+    for n in ("cadence-viterbi", "cadence-smooth", "cadence-lag"):
+        assert n in names
+    assert "lag" in registry.options_of("cadence-lag")
+    assert "lag" not in registry.options_of("cadence-smooth")
+    with pytest.raises(HmmgaitError, match="n_bins"):
+        registry.config("cadence-smooth", n_bins=0)
+    with pytest.raises(HmmgaitError, match="unknown option"):
+        registry.config("cadence-smooth", lag=3)
+    with pytest.raises(HmmgaitError, match="too slow"):
+        registry.config("cadence-smooth", fps=6)
+
+
+@pytest.mark.parametrize("fpp,hz", [(3, 1.25), (5, 0.75)])
+def test_cadence_estimate_brackets_the_true_cadence(fpp, hz):
+    sc, truth = walk_scores(frames_per_pose=fpp)
+    d = registry.decode("cadence-smooth", sc, fps=30.0)
+    video = d.info["cadence_steps_per_s"]
+    # within the interval, give or take half a bin (0.1 Hz = 0.2 steps/s wide)
+    assert video["q05"] - 0.1 <= 2 * hz <= video["q95"] + 0.1
+    assert abs(video["median"] - 2 * hz) < 0.25
+    assert d.cadence_steps_per_s.shape == (len(truth),)
+    lo, hi = d.cadence_interval_steps_per_s.T
+    assert np.all(lo <= d.cadence_steps_per_s + 1e-9) and np.all(d.cadence_steps_per_s <= hi + 1e-9)
+    assert np.mean(d.states == truth) > 0.8
+
+
+def test_viterbi_stays_on_the_mask_lag_is_online_and_all_are_deterministic():
+    sc, truth = walk_scores()
+    v = registry.decode("cadence-viterbi", sc)
+    assert SS.path_violations(v.states).size == 0
+    assert v.log_prob <= v.info["log_likelihood"]        # one path ≤ all paths
+    again = registry.decode("cadence-viterbi", sc)
+    np.testing.assert_array_equal(v.states, again.states)
+    s1, s2 = registry.decode("cadence-smooth", sc), registry.decode("cadence-smooth", sc)
+    np.testing.assert_array_equal(s1.marginals, s2.marginals)
+    # fixed lag L: frame t's row depends on frames ≤ t + L only
+    full = registry.decode("cadence-lag", sc, lag=6)
+    n = 100
+    cut = ArrayScores(c64_log_proba=sc.c64_log_proba()[:n + 6], missing=sc.missing[:n + 6])
+    pre = registry.decode("cadence-lag", cut, lag=6)
+    np.testing.assert_allclose(pre.marginals[:n], full.marginals[:n], atol=1e-12)
+    np.testing.assert_allclose(pre.cadence_steps_per_s[:n], full.cadence_steps_per_s[:n],
+                               atol=1e-12)
+
+
+def test_numpy_backend_and_em_through_the_decoder():
+    sc, _ = walk_scores(T=120)
+    a = registry.decode("cadence-smooth", sc)
+    b = registry.decode("cadence-smooth", sc, backend="numpy")
+    np.testing.assert_allclose(a.marginals, b.marginals, atol=1e-9)
+    e = registry.decode("cadence-smooth", sc, em_iters=3)
+    hist = e.info["em_log_likelihoods"]
+    assert np.all(np.diff(hist) >= -1e-7)
+    assert e.info["model"]["p_change"] != a.info["model"]["p_change"]
+
+
+def test_needs_a_c64_and_decodes_from_an_init_state():
+    with pytest.raises(HmmgaitError, match="C64"):
+        registry.decode("cadence-smooth", ArrayScores(c4_loss=np.zeros((5, 64, 4))))
+    sc, truth = walk_scores(T=60, missing_frac=0.0)
+    d = registry.decode("cadence-viterbi", sc, init_state=int(SS.index(8, 5)))
+    assert SS.path_violations(np.r_[SS.index(8, 5), d.states]).size == 0
+
+
+def test_decode_csv_gets_the_cadence_columns(tmp_path):
+    from hmmgait.path.trajectory import integrate_states
+    sc, _ = walk_scores(T=50)
+    d = registry.decode("cadence-smooth", sc)
+    traj = integrate_states(d.states)
+    p = write_decode_csv(tmp_path / "c.csv", d, traj)
+    cols = read_decode_csv(p)
+    np.testing.assert_allclose(cols["cadence_steps_per_s"], d.cadence_steps_per_s, atol=1e-4)
+    assert np.all(cols["cadence_lo_steps_per_s"] <= cols["cadence_hi_steps_per_s"])
+    h = registry.decode("hmm-smooth", sc)
+    header = open(write_decode_csv(tmp_path / "h.csv", h, integrate_states(h.states))).readline()
+    assert "cadence" not in header
