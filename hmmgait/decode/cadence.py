@@ -10,6 +10,16 @@ chain, reported as its 64-state path: it never leaves the mask),
 ``cadence-smooth`` (per-frame arg-max of the smoothed 64-state marginals)
 and ``cadence-lag`` (fixed-lag smoother, ``lag`` frames late: online).
 
+Sub-bin heading (option ``view_cells`` R): each 45° view bin is split
+into R heading cells (the graph on 8R headings: a pose advance moves the
+heading by at most one cell, so the view by at most one bin — the 64-state
+path stays on the mask); a cell's emission is the C64 log score
+interpolated between the view bins at the cell's centre by a Catmull-Rom
+cubic (as ``pf-heading`` does for its continuous heading), so a walker
+between two bins is seen as such, and a view change is timed by where the
+heading crosses the bin edge rather than by which bin's score is larger on
+one frame.  R = 1 is the plain 64-state mask.
+
 Every decoder also returns the posterior over cadence: per frame the
 posterior mean in steps per second (two steps per gait cycle) and its
 5–95 % interval (``Decoding.cadence_steps_per_s``,
@@ -35,7 +45,8 @@ from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph import cadence as C
-from hmmgait.graph.transitions import DEFAULT_FPS, DEFAULT_P_TURN
+from hmmgait.graph.states import StateSpace
+from hmmgait.graph.transitions import DEFAULT_FPS
 
 __all__ = ["Cadence", "CADENCE_MODES", "cadence_summary"]
 
@@ -57,6 +68,55 @@ def cadence_summary(cadence_post, cadences_hz):
     return mean, interval, video
 
 
+#: far-off scores are floored this far (nats) below the frame's best before
+#: interpolation, so one hopeless view cannot fling the cubic (as pf-heading)
+LOG_FLOOR = 30.0
+
+
+def cell_state_space(ss: StateSpace, cells: int) -> StateSpace:
+    """The graph on ``n_views · cells`` headings (same poses)."""
+    return ss if cells == 1 else StateSpace(ss.n_poses, ss.n_views * cells)
+
+
+def cell_emissions(emit, ss: StateSpace, cells: int):
+    """(T, n_poses · n_views · R) log scores of the heading cells.
+
+    Cell h = j·R + r of view j (0-based) is centred at view coordinate
+    u = j − ½ + (r + ½)/R; its score is the Catmull-Rom cubic through the
+    (floored) log scores of views ⌊u⌋−1 … ⌊u⌋+2 at u (exact at bin centres,
+    so R = 1 returns ``emit``).  Layout as a :class:`StateSpace` with
+    n_views·R views: index n_poses·h + (pose − 1).
+    """
+    if cells == 1:
+        return emit
+    T = emit.shape[0]
+    n_p, n_v = ss.n_poses, ss.n_views
+    e = emit.reshape(T, n_v, n_p)
+    e = np.maximum(e, e.max(axis=(1, 2), keepdims=True) - LOG_FLOOR)
+    h = np.arange(n_v * cells)
+    u = h // cells - 0.5 + (h % cells + 0.5) / cells
+    v0 = np.floor(u).astype(int)
+    f = (u - v0)[None, :, None]
+    p0, p1, p2, p3 = (e[:, (v0 + d) % n_v, :] for d in (-1, 0, 1, 2))
+    out = p1 + 0.5 * f * ((p2 - p0) + f * ((2 * p0 - 5 * p1 + 4 * p2 - p3)
+                                           + f * (3 * (p1 - p2) + p3 - p0)))
+    return out.reshape(T, n_v * cells * n_p)
+
+
+def to_views(x, ss: StateSpace, cells: int):
+    """(T, n_poses · n_views · R) cell marginals → (T, S) state marginals."""
+    if cells == 1:
+        return x
+    T = x.shape[0]
+    return x.reshape(T, ss.n_views, cells, ss.n_poses).sum(2).reshape(T, ss.n_states)
+
+
+def cell_state_to_state(fine, ss: StateSpace, cells: int):
+    """Heading-cell state indices → 64-state indices."""
+    fine = np.asarray(fine, np.int64)
+    return ss.n_poses * ((fine // ss.n_poses) // cells) + fine % ss.n_poses
+
+
 @dataclass(frozen=True)
 class Cadence(DecoderConfig):
     """The cadence-aware HMM's decoders (``cadence-viterbi``, ``cadence-smooth``,
@@ -71,7 +131,8 @@ class Cadence(DecoderConfig):
     regularity : float in (0, 1] — sub-steps per pose D_k ≈ ρ · mean frames
         per pose (0 → geometric durations as the HMM, 1 → nearly fixed).
     p_change : P(cadence bin ±1) at a pose advance.
-    p_turn_minus, p_turn_plus : P(view ⊟1 / ⊞1) given the pose advances.
+    p_turn_minus, p_turn_plus : P(heading cell −1 / +1) given the pose advances.
+    view_cells : int — heading cells R per view bin (module docstring).
     evidence_weight : the C64 emissions' exponent (tempering: consecutive
         frames' classifier errors are correlated, so each frame is worth
         less than an independent observation).
@@ -87,11 +148,12 @@ class Cadence(DecoderConfig):
     n_bins: int = 7
     regularity: float = 0.8
     p_change: float = 0.1
-    p_turn_minus: float = DEFAULT_P_TURN
-    p_turn_plus: float = DEFAULT_P_TURN
-    evidence_weight: float = 0.5
+    p_turn_minus: float = 0.2
+    p_turn_plus: float = 0.2
+    view_cells: int = 3
+    evidence_weight: float = 0.3
     em_iters: int = 0
-    lag: int = 20
+    lag: int = 4
     backend: str = "numba"
 
     #: fields a mode does not use (not offered as options of that name)
@@ -109,6 +171,7 @@ class Cadence(DecoderConfig):
                                f"{self.cadence_range!r}") from None
         self._set("cadence_range", (lo, hi))
         self._set("n_bins", positive_int(self.n_bins, "n_bins"))
+        self._set("view_cells", positive_int(self.view_cells, "view_cells"))
         self._set("regularity", fraction(self.regularity, "regularity"))
         if self.regularity <= 0:
             raise HmmgaitError("regularity must be > 0 (ρ → 0 is the geometric HMM: use hmm-*)")
@@ -146,11 +209,17 @@ class Cadence(DecoderConfig):
         model = self.model()
         info = {}
         t0 = time.perf_counter()
+        R = self.view_cells
+        fss = cell_state_space(ss, R)
+        emit = cell_emissions(emit, ss, R)
+        if init_state is not None:      # every heading cell of the state's view
+            p, v = ss.pose(init_state), ss.view(init_state)
+            init_state = [fss.index(p, (v - 1) * R + r + 1) for r in range(R)]
         if self.em_iters > 0:
-            model, hist = C.fit_em(model, ss, emit, observed, init_state=init_state,
+            model, hist = C.fit_em(model, fss, emit, observed, init_state=init_state,
                                    n_iter=self.em_iters, backend=self.backend)
             info["em_log_likelihoods"] = hist
-        graph = C.build_graph(model, ss)
+        graph = C.build_graph(model, fss)
         li = C.expanded_init(model, graph, init_state=init_state)
         if self.mode == "lag":
             post = C.fixed_lag(graph, emit, observed, li, self.lag, self.backend)
@@ -158,10 +227,10 @@ class Cadence(DecoderConfig):
         else:
             post = C.smooth(graph, emit, observed, li, self.backend, edge_counts=False)
             ll = post.log_likelihood
-        marg = np.asarray(post.marginals, float)
+        marg = to_views(np.asarray(post.marginals, float), ss, R)
         if self.mode == "viterbi":
             vit = C.viterbi(graph, emit, observed, li, self.backend)
-            states, lp = vit.states, vit.log_prob
+            states, lp = cell_state_to_state(vit.states, ss, R), vit.log_prob
             # the MAP path's own cadence bin per frame, in steps per second
             info["path_steps_per_s"] = [round(2.0 * float(model.cadences_hz[k]), 4)
                                         for k in vit.cadence_bins]
@@ -171,6 +240,7 @@ class Cadence(DecoderConfig):
         mean, interval, video = cadence_summary(post.cadence, model.cadences_hz)
         info.update({"model": model.as_dict(), "expanded_states": graph.n_states,
                      "edges": graph.n_edges, "evidence_weight": self.evidence_weight,
+                     "view_cells": R,
                      "backend": self.backend, "log_likelihood": ll,
                      "cadence_steps_per_s": video,
                      "log_prob": ("log P(path, scores)" if self.mode == "viterbi" else

@@ -15,6 +15,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+#: probabilities below this (relative to the frame's total) are set to 0: far
+#: from the evidence the expanded chain's mass decays into subnormal numbers,
+#: whose arithmetic is ~100× slower, for a change far below 1e-200 relative
+TINY = 1e-200
+
 
 def _arrays(graph):
     ins, outs = graph.in_order, graph.out_order
@@ -63,7 +68,8 @@ def _forward_loop(in_src, in_p, in_ptr, M, E, init, alpha, scale):  # pragma: no
             return False
         inv = 1.0 / c
         for j in range(N):
-            alpha[t, j] *= inv
+            v = alpha[t, j] * inv
+            alpha[t, j] = v if v > TINY else 0.0
         scale[t] = c
     return True
 
@@ -85,7 +91,8 @@ def _beta_step(out_dst, out_p, out_ptr, M, Et, beta_next, beta, w):  # pragma: n
         return False
     inv = 1.0 / c
     for i in range(N):
-        beta[i] *= inv
+        v = beta[i] * inv
+        beta[i] = v if v > TINY else 0.0
     return True
 
 
@@ -145,7 +152,7 @@ def _smooth_loop(in_src, in_p, in_ptr, out_dst, out_p, out_ptr, M, E, init, gamm
 def _viterbi_loop(in_src, in_lp, in_ptr, M, emit, li, path):  # pragma: no cover
     T = emit.shape[0]
     N = li.shape[0]
-    back = np.empty((T, N), np.int64)
+    back = np.empty((T, N), np.int32)       # half the memory of int64 (N < 2**31)
     d = np.empty(N)
     nd = np.empty(N)
     for j in range(N):

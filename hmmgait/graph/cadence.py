@@ -287,8 +287,8 @@ def expanded_init(model: CadenceModel, graph: CadenceGraph, log_base_init=None,
 
     ``log_base_init`` (S,) over the base states (uniform when None) times the
     cadence prior, spread over sub-steps; or, with ``init_state`` (the base
-    state *before* frame 1, as ``dcs``), that state's sub-states weighted so,
-    moved one step along the chain.
+    state *before* frame 1, as ``dcs``; a sequence of states: equally likely),
+    that state's sub-states weighted so, moved one step along the chain.
     """
     S, M = graph.n_base, graph.n_sub
     sub = _sub_log_weights(model)
@@ -299,7 +299,9 @@ def expanded_init(model: CadenceModel, graph: CadenceGraph, log_base_init=None,
             raise HmmgaitError(f"log_base_init must have shape ({S},), got {lb.shape}")
         return (lb[:, None] + sub[None, :]).ravel()
     x = np.full(S * M, -np.inf)
-    x[int(init_state) * M:(int(init_state) + 1) * M] = sub
+    starts = np.atleast_1d(np.asarray(init_state, np.int64))
+    for s0 in starts:
+        x[int(s0) * M:(int(s0) + 1) * M] = sub - np.log(starts.size)
     out = np.full(S * M, -np.inf)
     ok = np.isfinite(x[graph.src])
     np.logaddexp.at(out, graph.dst[ok], x[graph.src[ok]] + graph.log_p[ok])
@@ -414,10 +416,8 @@ def _reduce(graph, gamma):
     T = gamma.shape[0]
     g = gamma.reshape(T, graph.n_base, graph.n_sub)
     K = int(graph.bin_of_sub.max()) + 1
-    by_sub = g.sum(1)
-    cad = np.zeros((T, K))
-    np.add.at(cad.T, graph.bin_of_sub, by_sub.T)
-    return g.sum(2), cad
+    onehot = (graph.bin_of_sub[:, None] == np.arange(K)[None, :]).astype(float)   # (M, K)
+    return g.sum(2), g.sum(1) @ onehot
 
 
 def forward(graph, log_emit, observed, log_init, backend="numba"):
@@ -616,8 +616,10 @@ def cadence_quantiles(weights, cadences_hz, qs=(0.05, 0.5, 0.95)) -> np.ndarray:
     cdf = np.concatenate([np.zeros(w.shape[:-1] + (1,)), np.cumsum(w, -1)], -1)
     flat = cdf.reshape(-1, cdf.shape[-1])
     out = np.empty((flat.shape[0], len(qs)))
-    for i, row in enumerate(flat):
-        # np.interp needs increasing x: make the CDF strictly increasing by a hair
-        x = row + np.arange(row.size) * 1e-15
-        out[i] = np.interp(qs, x, edges)
+    for j, q in enumerate(qs):
+        # the bin the quantile falls in, then linear within it (uniform mass)
+        k = np.clip((flat < q).sum(1) - 1, 0, c.size - 1)
+        lo, hi = flat[np.arange(flat.shape[0]), k], flat[np.arange(flat.shape[0]), k + 1]
+        frac = np.where(hi > lo, (q - lo) / np.where(hi > lo, hi - lo, 1.0), 0.5)
+        out[:, j] = edges[k] + np.clip(frac, 0.0, 1.0) * (edges[k + 1] - edges[k])
     return out.reshape(w.shape[:-1] + (len(qs),))
