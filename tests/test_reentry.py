@@ -5,7 +5,7 @@ import pytest
 
 from hmmgait.commands.evaluate import parse_decoder_options
 from hmmgait.decode import registry
-from hmmgait.decode.dcs import REENTRY_WINDOW
+from hmmgait.decode.dcs import REENTRY_POOL, REENTRY_WINDOW
 from hmmgait.decode.registry import decode
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import HmmgaitError
@@ -92,7 +92,7 @@ def test_reentry_auto_escapes_a_mirrored_view_start():
     assert view_error(off.states, truth) == 1.0             # the paper's DCS stays on V3
     auto = decode("dcs", sc, init_state=init, reentry="auto")
     first = auto.info["reentered"][0]
-    assert first <= REENTRY_WINDOW + 1
+    assert first <= REENTRY_WINDOW + REENTRY_POOL
     assert view_error(auto.states[first:], truth[first:]) == 0.0
     np.testing.assert_array_equal(auto.states[first - 1:], truth[first - 1:])
     assert SS.path_violations(auto.states[first - 1:]).size == 0
@@ -101,8 +101,8 @@ def test_reentry_auto_escapes_a_mirrored_view_start():
     want = np.full(len(truth), 6)
     want[np.asarray(checks) - 1] += 2016
     np.testing.assert_array_equal(auto.binary_evaluations, want)
-    # once on track the margin is wide: no more C64 calls
-    assert checks == [first]
+    # C64 asked on the pool's frames; once on track the margin is wide: no more calls
+    assert checks == list(range(first - REENTRY_POOL + 1, first + 1))
 
 
 def test_reentry_auto_keeps_the_c4_when_c64_agrees_on_the_view():

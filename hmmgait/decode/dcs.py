@@ -20,10 +20,14 @@ chain that settled on the mirrored view stays there.  ``"off"`` (the paper,
 the default) never re-enters; an integer N asks C64 every N frames and
 takes its state; ``"auto"`` watches the chosen C4's margin (second-best −
 best loss, the mean over the last :data:`REENTRY_WINDOW` C4 frames) and,
-when it falls below :data:`REENTRY_MARGIN`, asks C64 — at most once per
-window — and re-enters at C64's state only when its view is at least two
-bins from the chain's (a view the chain cannot reach through one C4); the
-C4's own choice stands otherwise.  Every C64 call is charged (2016 binary
+when it falls below :data:`REENTRY_MARGIN`, asks C64 on the next
+:data:`REENTRY_POOL` frames (one frame's C64 is itself fooled by the
+mirrored view on some walks: measured, ``experiments/durations.py``),
+pools its per-view evidence (the best loss over poses, summed), and
+re-enters — at C64's best state of the pooled view — only when that view is
+at least two bins from the chain's (a view the chain cannot reach through
+one C4); the C4's own choice stands otherwise.  At most one check per
+window.  Every C64 call is charged (2016 binary
 learners for the one-versus-one C64).
 
 Every classifier call goes through a cost meter private to the run, which
@@ -49,13 +53,21 @@ from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["DCS", "C64", "decode_dcs", "decode_c64", "check_reentry", "REENTRY_MARGIN",
-           "REENTRY_WINDOW"]
+           "REENTRY_WINDOW", "REENTRY_POOL"]
 
 #: ``reentry="auto"``: C4 frames over which the margin is averaged, and the
-#: mean margin (loss units) below which C64 is asked (chosen on the end-on
-#: scenarios, module docstring)
-REENTRY_WINDOW = 5
-REENTRY_MARGIN = 0.1
+#: mean margin (loss units) below which C64 is asked.  Measured on toward /
+#: away seeds 0-7 (experiments/durations.py's set-up; window, pool, margin):
+#: (5, 3, 0.1) leaves away-0 on the mirrored view (100 %) and pulls away-2
+#: onto it (one frame's C64 is fooled too); the worst walk's e_view with TE
+#: was 39 % at (5, 3, 0.5), 35 % at (10, 5, 0.5), 25 % at (8, 8, 1.0), 39 %
+#: at (15, 15, 1.0), mean cost 860 / 720 / 1080 / 1020 binary learners per
+#: frame.  On these walks the C4 margin is below 1.0 almost always, so
+#: "auto" here amounts to a pooled C64 check every 8 C4 frames.
+REENTRY_WINDOW = 8
+REENTRY_MARGIN = 1.0
+#: frames of C64 evidence pooled before a re-entry is decided
+REENTRY_POOL = 8
 
 _NO_C64 = ("the scores have no C64 classifier (e.g. the authors' release): give an initial "
            "state (init_state=…, or --init-label L with the MATLAB label 1…64 of the state "
@@ -187,8 +199,7 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
         raise HmmgaitError(f"reentry={reentry!r} needs a C64, and these scores have none: use "
                            "reentry='off'")
     tau = REENTRY_MARGIN if reentry_margin is None else float(reentry_margin)
-    margins: list[float] = []             # the last C4 margins ("auto")
-    since_check = 0                       # C4 frames since the last re-entry check (or start)
+    st = {"margins": [], "since": 0, "pool": None}      # re-entry state (see _reenter)
     reentry_frames: list[int] = []        # 1-based frames where C64 was asked for re-entry
     reentered: list[int] = []             # … and where its state was taken
     states = np.zeros(T, dtype=np.int64)
@@ -217,10 +228,8 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
                 prev = int(state_space.successors[prev, k])
                 since_c64 += 1
                 if reentry != "off":
-                    prev, checked = _reenter(scores, t, prev, loss, reentry, tau, margins,
-                                             state_space, since_check, reentry_frames,
-                                             reentered)
-                    since_check = 0 if checked else since_check + 1
+                    prev = _reenter(scores, t, prev, loss, reentry, tau, st, state_space,
+                                    reentry_frames, reentered)
         if use_c64:
             prev = int(np.argmin(scores.c64_loss_one(t)))
             c64_frames.append(t + 1)
@@ -247,26 +256,47 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
                     state_space=state_space)
 
 
-def _reenter(scores, t, state, loss, reentry, tau, margins, ss, since_check, checks, entered):
-    """``(state, checked)``: the state after frame ``t``'s C4 step, possibly
-    replaced by C64's (re-entry), and whether C64 was asked."""
-    if reentry == "auto":
-        best2 = np.partition(np.asarray(loss, float), 1)[:2]
-        margins.append(float(best2[1] - best2[0]))
-        del margins[:-REENTRY_WINDOW]
-        # a full window of collapsed margins, at most one C64 per window
-        if len(margins) < REENTRY_WINDOW or since_check + 1 < REENTRY_WINDOW \
-                or np.mean(margins) >= tau:
-            return state, False
-    elif since_check + 1 < int(reentry):          # every N C4 frames
-        return state, False
+def _reenter(scores, t, state, loss, reentry, tau, st, ss, checks, entered):
+    """The state after frame ``t``'s C4 step, possibly replaced by a C64 re-entry.
+
+    ``st`` is the run's re-entry state: ``margins`` (the last C4 margins),
+    ``since`` (C4 frames since the last check) and ``pool`` (per-view C64
+    evidence being gathered, or None).
+    """
+    st["since"] += 1
+    if reentry != "auto":
+        if st["since"] < int(reentry):              # every N C4 frames
+            return state
+        st["since"] = 0
+        checks.append(t + 1)
+        c64 = int(np.argmin(scores.c64_loss_one(t)))
+        if c64 != state:
+            entered.append(t + 1)
+        return c64
+    best2 = np.partition(np.asarray(loss, float), 1)[:2]
+    st["margins"].append(float(best2[1] - best2[0]))
+    del st["margins"][:-REENTRY_WINDOW]
+    if st["pool"] is None:
+        # a full window of collapsed margins, at most one check per window
+        if len(st["margins"]) < REENTRY_WINDOW or st["since"] < REENTRY_WINDOW \
+                or np.mean(st["margins"]) >= tau:
+            return state
+        st["pool"] = np.zeros(ss.n_views)
+        st["pooled"] = 0
+    # one frame's C64 is often fooled by the mirrored view too: pool the
+    # per-view evidence (best loss over poses) over REENTRY_POOL frames
     checks.append(t + 1)
-    c64 = int(np.argmin(scores.c64_loss_one(t)))
-    if reentry == "auto" and ss.view_distance(ss.view(c64), ss.view(state)) < 2:
-        return state, True            # the chain can reach C64's view itself: keep the C4
-    if c64 != state:
-        entered.append(t + 1)
-    return c64, True
+    c64 = np.asarray(scores.c64_loss_one(t), float).reshape(ss.n_views, ss.n_poses)
+    st["pool"] += c64.min(axis=1)
+    st["pooled"] += 1
+    if st["pooled"] < REENTRY_POOL:
+        return state
+    view = int(np.argmin(st["pool"])) + 1
+    st["pool"], st["since"] = None, 0
+    if ss.view_distance(view, ss.view(state)) < 2:
+        return state                  # the chain can reach that view itself: keep the C4
+    entered.append(t + 1)
+    return int(ss.index(int(np.argmin(c64[view - 1])) + 1, view))
 
 
 def decode_c64(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE,
