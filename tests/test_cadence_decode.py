@@ -100,3 +100,19 @@ def test_decode_csv_gets_the_cadence_columns(tmp_path):
     h = registry.decode("hmm-smooth", sc)
     header = open(write_decode_csv(tmp_path / "h.csv", h, integrate_states(h.states))).readline()
     assert "cadence" not in header
+
+
+def test_durations_experiment_tables_its_records():
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from experiments import durations as X
+    rec = [{"scenario": "s2", "decoder": d, "seed": s, "e_pose_te": e + s, "e_view_te": 2.0,
+            "e_pose_no_te": 0.0, "pose_changes": 10, "true_pose_changes": 12,
+            "kernel_seconds": 0.1}
+           for d, e in (("hmm-smooth", 14.0), ("cadence-smooth", 6.0)) for s in (0, 2)]
+    rows = X.rows_from(rec, ["s2"], X.DECODERS)
+    assert [r["decoder"] for r in rows] == ["hmm-smooth", "cadence-smooth"]
+    assert rows[0]["durations"] == "geometric" and rows[1]["durations"] == "cadence"
+    assert rows[1]["e_pose_te"]["mean"] == 7.0 and rows[1]["e_pose_te"]["n"] == 2
+    assert "cadence-smooth 7.0/2.0" in X.answer_text(rows)
