@@ -8,6 +8,7 @@ import pytest
 from hmmgait.cli import main
 
 REQUIRED = ["hog.silhouettes_per_s", "front_end.ratio_to_jpeg_decode", "decode.frames_per_s",
+            "cadence.smooth_frames_per_s", "cadence.ratio_to_hmm_smooth",
             "dcs_vs_c64.binary_evals_per_frame.dcs", "dcs_vs_c64.binary_evals_per_frame.c64",
             "viterbi.speedup_vs_hmmlearn", "forward_backward.speedup_vs_hmmlearn",
             "viterbi.speedup_vs_dynamax", "forward_backward.speedup_vs_dynamax",

@@ -116,3 +116,32 @@ def test_durations_experiment_tables_its_records():
     assert rows[0]["durations"] == "geometric" and rows[1]["durations"] == "cadence"
     assert rows[1]["e_pose_te"]["mean"] == 7.0 and rows[1]["e_pose_te"]["n"] == 2
     assert "cadence-smooth 7.0/2.0" in X.answer_text(rows)
+
+
+def test_heading_cells_read_the_catmull_rom_cubic_between_views():
+    from hmmgait.decode.cadence import cell_emissions, cell_state_to_state, to_views
+    rng = np.random.default_rng(0)
+    e = rng.normal(size=(20, 64))
+    out = cell_emissions(e, SS, 3).reshape(20, 24, 8)
+    ef = e.reshape(20, 8, 8)                       # within 30 nats: no flooring here
+    np.testing.assert_allclose(out[:, 1::3, :], ef, atol=1e-12)     # centre cells = the views
+    # cell 0 (view V1, a third of a bin below its centre) against the cubic written out
+    u = -0.5 + 0.5 / 3
+    v0 = int(np.floor(u))
+    f = u - v0
+    p0, p1, p2, p3 = (ef[:, (v0 + d) % 8, :] for d in (-1, 0, 1, 2))
+    want = p1 + 0.5 * f * ((p2 - p0) + f * ((2 * p0 - 5 * p1 + 4 * p2 - p3)
+                                            + f * (3 * (p1 - p2) + p3 - p0)))
+    np.testing.assert_allclose(out[:, 0, :], want, atol=1e-12)
+    # a quadratic log profile over views is reproduced exactly between bins
+    views = np.arange(8.0)
+    q = -(views - 3.3) ** 2
+    e2 = np.repeat(q, 8)[None, :]                  # same for every pose
+    cells = cell_emissions(e2, SS, 3).reshape(24, 8)[6:12, 0]       # views V3, V4 (0-based 2, 3)
+    u = np.array([2 - 1 / 3, 2, 2 + 1 / 3, 3 - 1 / 3, 3, 3 + 1 / 3])
+    np.testing.assert_allclose(cells, -(u - 3.3) ** 2, atol=1e-12)
+    # cells map back onto their view
+    fine = np.arange(192)
+    np.testing.assert_array_equal(SS.view(cell_state_to_state(fine, SS, 3)),
+                                  (fine // 8) // 3 + 1)
+    np.testing.assert_allclose(to_views(np.ones((2, 192)), SS, 3), 3.0)

@@ -93,13 +93,17 @@ def cell_emissions(emit, ss: StateSpace, cells: int):
     n_p, n_v = ss.n_poses, ss.n_views
     e = emit.reshape(T, n_v, n_p)
     e = np.maximum(e, e.max(axis=(1, 2), keepdims=True) - LOG_FLOOR)
+    # the cubic is linear in its four nodes: one (8R × 8) interpolation matrix
     h = np.arange(n_v * cells)
     u = h // cells - 0.5 + (h % cells + 0.5) / cells
     v0 = np.floor(u).astype(int)
-    f = (u - v0)[None, :, None]
-    p0, p1, p2, p3 = (e[:, (v0 + d) % n_v, :] for d in (-1, 0, 1, 2))
-    out = p1 + 0.5 * f * ((p2 - p0) + f * ((2 * p0 - 5 * p1 + 4 * p2 - p3)
-                                           + f * (3 * (p1 - p2) + p3 - p0)))
+    f = u - v0
+    w = np.stack([0.5 * (-f + 2 * f ** 2 - f ** 3), 1 + 0.5 * (-5 * f ** 2 + 3 * f ** 3),
+                  0.5 * (f + 4 * f ** 2 - 3 * f ** 3), 0.5 * (-f ** 2 + f ** 3)])   # (4, 8R)
+    W = np.zeros((n_v * cells, n_v))
+    for d in range(4):
+        np.add.at(W, (h, (v0 + d - 1) % n_v), w[d])
+    out = np.einsum("hv,tvp->thp", W, e)
     return out.reshape(T, n_v * cells * n_p)
 
 
@@ -144,8 +148,8 @@ class Cadence(DecoderConfig):
 
     mode: str = "smooth"
     fps: float | None = None
-    cadence_range: tuple = (0.7, 1.3)
-    n_bins: int = 7
+    cadence_range: tuple = (0.75, 1.25)
+    n_bins: int = 5
     regularity: float = 0.8
     p_change: float = 0.1
     p_turn_minus: float = 0.2

@@ -207,6 +207,23 @@ def _fixed_lag_loop(out_dst, out_p, out_ptr, M, E, alpha, lag, out):  # pragma: 
     return True
 
 
+@njit(cache=True, nogil=True)
+def reduce_loop(gamma, M, bin_of_sub, n_bins, base, cad):  # pragma: no cover
+    """(T, S·M) expanded posteriors → ``base`` (T, S) and ``cad`` (T, K) sums."""
+    T, N = gamma.shape
+    S = N // M
+    for t in range(T):
+        for k in range(n_bins):
+            cad[t, k] = 0.0
+        for s in range(S):
+            acc = 0.0
+            for m in range(M):
+                g = gamma[t, s * M + m]
+                acc += g
+                cad[t, bin_of_sub[m]] += g
+            base[t, s] = acc
+
+
 # ------------------------------------------------------------- wrappers
 def forward(graph, emit, li):
     """(alpha (T, N) normalised rows, log-likelihood) or None on underflow."""

@@ -413,11 +413,13 @@ def _backward_np(graph, emit):
 
 def _reduce(graph, gamma):
     """(T, N) expanded posteriors → (T, S) base and (T, K) cadence marginals."""
+    from hmmgait.graph import _cadence_loops as L
     T = gamma.shape[0]
-    g = gamma.reshape(T, graph.n_base, graph.n_sub)
     K = int(graph.bin_of_sub.max()) + 1
-    onehot = (graph.bin_of_sub[:, None] == np.arange(K)[None, :]).astype(float)   # (M, K)
-    return g.sum(2), g.sum(1) @ onehot
+    base, cad = np.empty((T, graph.n_base)), np.empty((T, K))
+    L.reduce_loop(np.ascontiguousarray(gamma), graph.n_sub,
+                  np.ascontiguousarray(graph.bin_of_sub, dtype=np.int64), K, base, cad)
+    return base, cad
 
 
 def forward(graph, log_emit, observed, log_init, backend="numba"):
