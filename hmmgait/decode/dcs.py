@@ -63,7 +63,12 @@ __all__ = ["DCS", "C64", "decode_dcs", "decode_c64", "check_reentry", "REENTRY_M
 #: was 39 % at (5, 3, 0.5), 35 % at (10, 5, 0.5), 25 % at (8, 8, 1.0), 39 %
 #: at (15, 15, 1.0), mean cost 860 / 720 / 1080 / 1020 binary learners per
 #: frame.  On these walks the C4 margin is below 1.0 almost always, so
-#: "auto" here amounts to a pooled C64 check every 8 C4 frames.
+#: "auto" here amounts to a pooled C64 check every 8 C4 frames.  Result
+#: (toward / away seeds 0-7, e_view with TE): the paper's dcs is on the
+#: mirrored view for a whole walk on 1 + 1 of 16; with reentry="auto" no
+#: toward walk is above 5 %, away seed 0 is 25 % and away seed 7 80 % (the
+#: C64 itself reads the back view as the front one there: cond-*, hmm-smooth
+#: are 100 % wrong on that walk too), at 1081 binary learners per frame.
 REENTRY_WINDOW = 8
 REENTRY_MARGIN = 1.0
 #: frames of C64 evidence pooled before a re-entry is decided
