@@ -1,6 +1,6 @@
 """Geometric against cadence-aware pose durations, per scenario, with the particle filters beside.
 
-Question: the HMM keeps a pose with a fixed probability per frame, so a
+Question: The HMM keeps a pose with a fixed probability per frame, so a
 pose lasts a geometric number of frames and the exact decoders can sit on
 one pose for 15–25 frames where the C64 is confidently wrong; pf-heading's
 cadence state forbids that.  Does an exact model whose pose durations are
