@@ -42,6 +42,12 @@ a filter lags and so scores better on the view (cadence-lag lag 0: 8.1/3.8,
 lag 4: 6.7/3.9, lag 10: 6.2/5.2; smoother 5.8/5.5) — ``lag`` is 4.
 EM (em_iters 3) changes little (5.4/5.0 against 5.6/5.0) at 3× the time.
 ``experiments/durations.py`` has the per-scenario comparison.
+
+Measured on s2 h = 10 m seeds 0–2: the video's cadence (median [5 %, 95 %],
+steps/s) 1.75 [1.63, 1.87], 1.74 [1.50, 1.87], 1.73 [1.46, 1.86] against
+the walkers' true 1.82, 1.73, 1.71 (from the labels' phase); untempered
+(evidence_weight 1, view_cells 1) the model's log-likelihood of the C64
+scores is 105–110 nats above the geometric HMM's on each 787-frame video.
 """
 from __future__ import annotations
 
