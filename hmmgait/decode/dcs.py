@@ -14,6 +14,22 @@ Optional re-initialisation (the paper's proposed improvement): classify by
 C64 instead every ``reinit_every`` frames, or whenever C4's winning margin
 (second-best loss − best loss) is below ``reinit_margin``.
 
+C64 re-entry (option ``reentry``, for end-on walks): from V3 (front) the
+C4 chain reaches V7 (back) only through side views its C4s reject, so a
+chain that settled on the mirrored view stays there.  ``"off"`` (the paper,
+the default) never re-enters; an integer N asks C64 every N frames and
+takes its state; ``"auto"`` watches the chosen C4's margin (second-best −
+best loss, the mean over the last :data:`REENTRY_WINDOW` C4 frames) and,
+when it falls below :data:`REENTRY_MARGIN`, asks C64 on the next
+:data:`REENTRY_POOL` frames (one frame's C64 is itself fooled by the
+mirrored view on some walks: measured, ``experiments/durations.py``),
+pools its per-view evidence (the best loss over poses, summed), and
+re-enters — at C64's best state of the pooled view — only when that view is
+at least two bins from the chain's (a view the chain cannot reach through
+one C4); the C4's own choice stands otherwise.  At most one check per
+window.  Every C64 call is charged (2016 binary
+learners for the one-versus-one C64).
+
 Every classifier call goes through a cost meter private to the run, which
 counts the binary-learner evaluations per frame (6 per one-versus-one C4
 frame) for the ``Decoding``.
@@ -36,7 +52,27 @@ from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
-__all__ = ["DCS", "C64", "decode_dcs", "decode_c64"]
+__all__ = ["DCS", "C64", "decode_dcs", "decode_c64", "check_reentry", "REENTRY_MARGIN",
+           "REENTRY_WINDOW", "REENTRY_POOL"]
+
+#: ``reentry="auto"``: C4 frames over which the margin is averaged, and the
+#: mean margin (loss units) below which C64 is asked.  Measured on toward /
+#: away seeds 0-7 (experiments/durations.py's set-up; window, pool, margin):
+#: (5, 3, 0.1) leaves away-0 on the mirrored view (100 %) and pulls away-2
+#: onto it (one frame's C64 is fooled too); the worst walk's e_view with TE
+#: was 39 % at (5, 3, 0.5), 35 % at (10, 5, 0.5), 25 % at (8, 8, 1.0), 39 %
+#: at (15, 15, 1.0), mean cost 860 / 720 / 1080 / 1020 binary learners per
+#: frame.  On these walks the C4 margin is below 1.0 almost always, so
+#: "auto" here amounts to a pooled C64 check every 8 C4 frames.  Result
+#: (toward / away seeds 0-7, e_view with TE): the paper's dcs is on the
+#: mirrored view for a whole walk on 1 + 1 of 16; with reentry="auto" no
+#: toward walk is above 5 %, away seed 0 is 25 % and away seed 7 80 % (the
+#: C64 itself reads the back view as the front one there: cond-*, hmm-smooth
+#: are 100 % wrong on that walk too), at 1081 binary learners per frame.
+REENTRY_WINDOW = 8
+REENTRY_MARGIN = 1.0
+#: frames of C64 evidence pooled before a re-entry is decided
+REENTRY_POOL = 8
 
 _NO_C64 = ("the scores have no C64 classifier (e.g. the authors' release): give an initial "
            "state (init_state=…, or --init-label L with the MATLAB label 1…64 of the state "
@@ -55,6 +91,23 @@ def _fill_leading(states: np.ndarray, known: np.ndarray) -> None:
         states[:first] = states[first]
 
 
+def check_reentry(value):
+    """``"off"``, ``"auto"`` or a positive number of frames."""
+    if value in ("off", "auto"):
+        return value
+    if isinstance(value, str):
+        try:
+            value = int(value)
+        except ValueError:
+            raise HmmgaitError(f"reentry must be 'off', 'auto' or a positive number of frames, "
+                               f"got {value!r}") from None
+    try:
+        return positive_int(value, "reentry")
+    except HmmgaitError:
+        raise HmmgaitError(f"reentry must be 'off', 'auto' or a positive number of frames, "
+                           f"got {value!r}") from None
+
+
 @dataclass(frozen=True)
 class DCS(DecoderConfig):
     """Algorithm 1 (hard-gated dynamic classifier selection), registry name ``dcs``.
@@ -65,11 +118,14 @@ class DCS(DecoderConfig):
     reinit_every : int or None — re-initialise by C64 every this many frames.
     reinit_margin : float or None — re-initialise by C64 when C4's
         (second-best − best) loss is below this.
+    reentry : "off" (default, the paper), "auto" or int N — C64 re-entry
+        (module docstring): when the C4 margin collapses, or every N frames.
     """
 
     q: int = 1
     reinit_every: int | None = None
     reinit_margin: float | None = None
+    reentry: str | int = "off"
 
     name = "dcs"
 
@@ -77,12 +133,13 @@ class DCS(DecoderConfig):
         self._set("q", positive_int(self.q, "q"))
         self._set("reinit_every", optional(positive_int, self.reinit_every, "reinit_every"))
         self._set("reinit_margin", optional(non_negative, self.reinit_margin, "reinit_margin"))
+        self._set("reentry", check_reentry(self.reentry))
 
     def decode(self, scores, *, init_state=None) -> Decoding:
         ss = check_scores(scores)
         return decode_dcs(scores, state_space=ss, init_state=check_init_state(init_state, ss),
                           q=self.q, reinit_every=self.reinit_every,
-                          reinit_margin=self.reinit_margin)
+                          reinit_margin=self.reinit_margin, reentry=self.reentry)
 
 
 @dataclass(frozen=True)
@@ -101,7 +158,8 @@ register("c64", C64)
 
 
 def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,
-               q: int = 1, reinit_every=None, reinit_margin=None) -> Decoding:
+               q: int = 1, reinit_every=None, reinit_margin=None, reentry="off",
+               reentry_margin: float | None = None) -> Decoding:
     """Algorithm 1 on a score source.
 
     Parameters
@@ -116,6 +174,9 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
         Re-initialise by C64 every this many frames.
     reinit_margin : float or None
         Re-initialise by C64 when C4's (second-best − best) loss < this.
+    reentry : "off", "auto" or int
+        C64 re-entry (module docstring); ``reentry_margin`` overrides
+        :data:`REENTRY_MARGIN` for ``"auto"`` (for measuring it).
 
     Returns
     -------
@@ -132,12 +193,20 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
         raise HmmgaitError(f"q must be ≥ 1, got {q}")
     if reinit_every is not None and int(reinit_every) < 1:
         raise HmmgaitError(f"reinit_every must be ≥ 1 frame, got {reinit_every}")
+    reentry = check_reentry(reentry)
     wants_c64 = init_state is None or reinit_every is not None or reinit_margin is not None
     if wants_c64 and not scores.has_c64:
         if init_state is None:
             raise HmmgaitError(_NO_C64)
         raise HmmgaitError("re-initialisation (reinit_every / reinit_margin) needs a C64, and "
                          "these scores have none")
+    if reentry != "off" and not scores.has_c64:
+        raise HmmgaitError(f"reentry={reentry!r} needs a C64, and these scores have none: use "
+                           "reentry='off'")
+    tau = REENTRY_MARGIN if reentry_margin is None else float(reentry_margin)
+    st = {"margins": [], "since": 0, "pool": None}      # re-entry state (see _reenter)
+    reentry_frames: list[int] = []        # 1-based frames where C64 was asked for re-entry
+    reentered: list[int] = []             # … and where its state was taken
     states = np.zeros(T, dtype=np.int64)
     known = np.zeros(T, dtype=bool)         # a real estimate exists at or before t
     c64_frames: list[int] = []
@@ -163,6 +232,9 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
             if not use_c64:
                 prev = int(state_space.successors[prev, k])
                 since_c64 += 1
+                if reentry != "off":
+                    prev = _reenter(scores, t, prev, loss, reentry, tau, st, state_space,
+                                    reentry_frames, reentered)
         if use_c64:
             prev = int(np.argmin(scores.c64_loss_one(t)))
             c64_frames.append(t + 1)
@@ -177,10 +249,59 @@ def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_st
                      f"state {int(init_state)} (label {int(init_state) + 1}) before frame 1"),
             "q": q, "c64_frames": c64_frames, "reinit_every": reinit_every,
             "reinit_margin": reinit_margin}
+    if reentry != "off":
+        info.update({"reentry": reentry, "reentry_checks": reentry_frames,
+                     "reentered": reentered})
+        if reentry == "auto":
+            info["reentry_margin"] = tau
+            info["reentry_window"] = REENTRY_WINDOW
     return Decoding("dcs", states, missing, confidence=None,
                     binary_evaluations=scores.binary_evaluations.copy(),
                     kernel_seconds=time.perf_counter() - t0, info=info,
                     state_space=state_space)
+
+
+def _reenter(scores, t, state, loss, reentry, tau, st, ss, checks, entered):
+    """The state after frame ``t``'s C4 step, possibly replaced by a C64 re-entry.
+
+    ``st`` is the run's re-entry state: ``margins`` (the last C4 margins),
+    ``since`` (C4 frames since the last check) and ``pool`` (per-view C64
+    evidence being gathered, or None).
+    """
+    st["since"] += 1
+    if reentry != "auto":
+        if st["since"] < int(reentry):              # every N C4 frames
+            return state
+        st["since"] = 0
+        checks.append(t + 1)
+        c64 = int(np.argmin(scores.c64_loss_one(t)))
+        if c64 != state:
+            entered.append(t + 1)
+        return c64
+    best2 = np.partition(np.asarray(loss, float), 1)[:2]
+    st["margins"].append(float(best2[1] - best2[0]))
+    del st["margins"][:-REENTRY_WINDOW]
+    if st["pool"] is None:
+        # a full window of collapsed margins, at most one check per window
+        if len(st["margins"]) < REENTRY_WINDOW or st["since"] < REENTRY_WINDOW \
+                or np.mean(st["margins"]) >= tau:
+            return state
+        st["pool"] = np.zeros(ss.n_views)
+        st["pooled"] = 0
+    # one frame's C64 is often fooled by the mirrored view too: pool the
+    # per-view evidence (best loss over poses) over REENTRY_POOL frames
+    checks.append(t + 1)
+    c64 = np.asarray(scores.c64_loss_one(t), float).reshape(ss.n_views, ss.n_poses)
+    st["pool"] += c64.min(axis=1)
+    st["pooled"] += 1
+    if st["pooled"] < REENTRY_POOL:
+        return state
+    view = int(np.argmin(st["pool"])) + 1
+    st["pool"], st["since"] = None, 0
+    if ss.view_distance(view, ss.view(state)) < 2:
+        return state                  # the chain can reach that view itself: keep the C4
+    entered.append(t + 1)
+    return int(ss.index(int(np.argmin(c64[view - 1])) + 1, view))
 
 
 def decode_c64(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE,

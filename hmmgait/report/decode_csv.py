@@ -7,7 +7,10 @@ missing = 1 where the frame gave no observation (the row still carries the
 decoder's estimate for it), inferred = 1 inside a gap of missing
 observations longer than about a second (the path holds there; the
 confidence of a soft decoder is NaN: nothing was seen to support it).
-Files written before ``inferred`` existed are still read.
+Files written before ``inferred`` existed are still read.  A decoder with
+a cadence posterior (``cadence-*``) adds ``cadence_steps_per_s``
+(posterior mean, steps per second) and its 5–95 % interval
+``cadence_lo_steps_per_s``, ``cadence_hi_steps_per_s``.
 """
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ import numpy as np
 
 COLUMNS = ("frame", "pose", "view", "state", "label", "x", "y", "missing", "inferred")
 INT_COLUMNS = ("frame", "pose", "view", "state", "label", "missing", "inferred")
+CADENCE_COLUMNS = ("cadence_steps_per_s", "cadence_lo_steps_per_s", "cadence_hi_steps_per_s")
 #: the header before ``inferred`` (read, never written)
 _OLD_COLUMNS = COLUMNS[:-1]
 
@@ -46,7 +50,9 @@ def write_decode_csv(path, decoding, trajectory, frame_numbers=None, inferred=No
     if inferred.shape != (T,):
         raise ValueError(f"inferred must have {T} entries, got {inferred.shape}")
     conf = decoding.confidence
-    header = list(COLUMNS) + (["confidence"] if conf is not None else [])
+    cad = getattr(decoding, "cadence_steps_per_s", None)
+    header = list(COLUMNS) + (["confidence"] if conf is not None else []) + \
+        (list(CADENCE_COLUMNS) if cad is not None else [])
     path.parent.mkdir(parents=True, exist_ok=True)
     poses, views, labels = decoding.poses, decoding.views, decoding.labels
     from hmmgait.util.atomic import atomic_open
@@ -59,6 +65,9 @@ def write_decode_csv(path, decoding, trajectory, frame_numbers=None, inferred=No
                    int(bool(decoding.missing[t])), int(inferred[t])]
             if conf is not None:
                 row.append(f"{float(conf[t]):.6f}")
+            if cad is not None:
+                lo, hi = decoding.cadence_interval_steps_per_s[t]
+                row += [f"{float(cad[t]):.4f}", f"{float(lo):.4f}", f"{float(hi):.4f}"]
             w.writerow(row)
     return path
 
@@ -74,7 +83,10 @@ def read_decode_csv(path) -> dict[str, np.ndarray]:
         raise ValueError(f"{path}: empty file, expected the header {','.join(COLUMNS)}")
     header = rows[0]
     base = COLUMNS if tuple(header[:len(COLUMNS)]) == COLUMNS else _OLD_COLUMNS
-    if tuple(header[:len(base)]) != base or header[len(base):] not in ([], ["confidence"]):
+    extra = header[len(base):]
+    if extra[-len(CADENCE_COLUMNS):] == list(CADENCE_COLUMNS):
+        extra = extra[:-len(CADENCE_COLUMNS)]
+    if tuple(header[:len(base)]) != base or extra not in ([], ["confidence"]):
         raise ValueError(f"{path}: header {','.join(header)!r} is not a decode CSV header "
                          f"({','.join(COLUMNS)}[,confidence])")
     out = {}

@@ -1,0 +1,281 @@
+"""Cadence-aware exact decoders: ``cadence-viterbi``, ``cadence-smooth``, ``cadence-lag``.
+
+The model (:mod:`hmmgait.graph.cadence`): the HMM's 64-state mask and its
+calibrated C64 emissions (``scores.emission_log_probs()``, as ``hmm-*``),
+with each (pose, view) expanded into (cadence bin, sub-step) sub-states so
+that a pose lasts an Erlang number of frames set by the walker's cadence
+instead of a geometric one, and the cadence drifts by at most one bin per
+pose.  Exact inference: ``cadence-viterbi`` (MAP path over the expanded
+chain, reported as its 64-state path: it never leaves the mask),
+``cadence-smooth`` (per-frame arg-max of the smoothed 64-state marginals)
+and ``cadence-lag`` (fixed-lag smoother, ``lag`` frames late: online).
+
+Sub-bin heading (option ``view_cells`` R): each 45° view bin is split
+into R heading cells (the graph on 8R headings: a pose advance moves the
+heading by at most one cell, so the view by at most one bin — the 64-state
+path stays on the mask); a cell's emission is the C64 log score
+interpolated between the view bins at the cell's centre by a Catmull-Rom
+cubic (as ``pf-heading`` does for its continuous heading), so a walker
+between two bins is seen as such, and a view change is timed by where the
+heading crosses the bin edge rather than by which bin's score is larger on
+one frame.  R = 1 is the plain 64-state mask.
+
+Every decoder also returns the posterior over cadence: per frame the
+posterior mean in steps per second (two steps per gait cycle) and its
+5–95 % interval (``Decoding.cadence_steps_per_s``,
+``cadence_interval_steps_per_s``), and for the whole video the same from
+the frames' pooled posterior (``info["cadence_steps_per_s"]``).  The
+log-likelihood of the scores under the model is ``info["log_likelihood"]``
+(for comparing models; ``log_prob`` is the path's for Viterbi).
+
+How the defaults were chosen (default HOG bank, cadence-smooth, e_pose /
+e_view with TE %, s2 h = 10 m seeds 0–1 unless said): evidence_weight 0.5
+→ 6.2/6.1, 1.0 → 6.4/5.8 (seed 0), 0.3 → 5.8/6.1; regularity 0.5 → 10.4
+(seed 0: durations too loose), 0.8 → 5.8, 1.0 → 5.8; p_turn 0.02–0.1 no
+change on one view cell; view_cells 1 → 6.2/6.1, 2 → 5.5/5.9, 3 → 5.8/5.5
+(p_turn 0.2: 5.8/5.6); with view_cells 3, p_turn 0.2, weight 0.3: 5.5/5.1.
+7 bins over 0.7–1.3 Hz against 5 over 0.75–1.25 (pf-heading's range), s2
+seeds 0–2 + s3 seed 0: 5.6/5.0 against 5.6/4.9, so 5 (3264 expanded
+states, 12480 edges).  The view errors left are almost all one bin ahead
+of the truth on the circle (the C64 leads the hips' heading in a turn):
+a filter lags and so scores better on the view (cadence-lag lag 0: 8.1/3.8,
+lag 4: 6.7/3.9, lag 10: 6.2/5.2; smoother 5.8/5.5) — ``lag`` is 4.
+EM (em_iters 3) changes little (5.4/5.0 against 5.6/5.0) at 3× the time.
+``experiments/durations.py`` has the per-scenario comparison.
+
+Measured on s2 h = 10 m seeds 0–2: the video's cadence (median [5 %, 95 %],
+steps/s) 1.75 [1.63, 1.87], 1.74 [1.50, 1.87], 1.73 [1.46, 1.86] against
+the walkers' true 1.82, 1.73, 1.71 (from the labels' phase); untempered
+(evidence_weight 1, view_cells 1) the model's log-likelihood of the C64
+scores is 105–110 nats above the geometric HMM's on each 787-frame video.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from hmmgait.decode.base import (DecoderConfig, check_init_state, check_scores, choice,
+                                 fraction, non_negative, non_negative_int, positive_int)
+from hmmgait.decode.registry import register
+from hmmgait.decode.result import Decoding
+from hmmgait.decode.scores import CostMeter
+from hmmgait.errors import HmmgaitError
+from hmmgait.graph import cadence as C
+from hmmgait.graph.states import StateSpace
+from hmmgait.graph.transitions import DEFAULT_FPS
+
+__all__ = ["Cadence", "CADENCE_MODES", "cadence_summary"]
+
+CADENCE_MODES = ("viterbi", "smooth", "lag")
+#: the interval reported with every cadence estimate
+INTERVAL = (0.05, 0.95)
+
+
+def cadence_summary(cadence_post, cadences_hz):
+    """Per-frame posterior mean and 5–95 % interval (steps/s), and the video's
+    pooled estimate ``{"mean", "median", "q05", "q95"}`` (steps/s)."""
+    c = np.asarray(cadences_hz, float)
+    mean = 2.0 * cadence_post @ c
+    interval = 2.0 * C.cadence_quantiles(cadence_post, c, INTERVAL)
+    pooled = cadence_post.mean(0)
+    q = 2.0 * C.cadence_quantiles(pooled, c, (INTERVAL[0], 0.5, INTERVAL[1]))
+    video = {"mean": float(2.0 * pooled @ c), "median": float(q[1]), "q05": float(q[0]),
+             "q95": float(q[2])}
+    return mean, interval, video
+
+
+#: far-off scores are floored this far (nats) below the frame's best before
+#: interpolation, so one hopeless view cannot fling the cubic (as pf-heading)
+LOG_FLOOR = 30.0
+
+
+def cell_state_space(ss: StateSpace, cells: int) -> StateSpace:
+    """The graph on ``n_views · cells`` headings (same poses)."""
+    return ss if cells == 1 else StateSpace(ss.n_poses, ss.n_views * cells)
+
+
+def cell_emissions(emit, ss: StateSpace, cells: int):
+    """(T, n_poses · n_views · R) log scores of the heading cells.
+
+    Cell h = j·R + r of view j (0-based) is centred at view coordinate
+    u = j − ½ + (r + ½)/R; its score is the Catmull-Rom cubic through the
+    (floored) log scores of views ⌊u⌋−1 … ⌊u⌋+2 at u (exact at bin centres,
+    so R = 1 returns ``emit``).  Layout as a :class:`StateSpace` with
+    n_views·R views: index n_poses·h + (pose − 1).
+    """
+    if cells == 1:
+        return emit
+    T = emit.shape[0]
+    n_p, n_v = ss.n_poses, ss.n_views
+    e = emit.reshape(T, n_v, n_p)
+    e = np.maximum(e, e.max(axis=(1, 2), keepdims=True) - LOG_FLOOR)
+    # the cubic is linear in its four nodes: one (8R × 8) interpolation matrix
+    h = np.arange(n_v * cells)
+    u = h // cells - 0.5 + (h % cells + 0.5) / cells
+    v0 = np.floor(u).astype(int)
+    f = u - v0
+    w = np.stack([0.5 * (-f + 2 * f ** 2 - f ** 3), 1 + 0.5 * (-5 * f ** 2 + 3 * f ** 3),
+                  0.5 * (f + 4 * f ** 2 - 3 * f ** 3), 0.5 * (-f ** 2 + f ** 3)])   # (4, 8R)
+    W = np.zeros((n_v * cells, n_v))
+    for d in range(4):
+        np.add.at(W, (h, (v0 + d - 1) % n_v), w[d])
+    out = np.einsum("hv,tvp->thp", W, e)
+    return out.reshape(T, n_v * cells * n_p)
+
+
+def to_views(x, ss: StateSpace, cells: int):
+    """(T, n_poses · n_views · R) cell marginals → (T, S) state marginals."""
+    if cells == 1:
+        return x
+    T = x.shape[0]
+    return x.reshape(T, ss.n_views, cells, ss.n_poses).sum(2).reshape(T, ss.n_states)
+
+
+def cell_state_to_state(fine, ss: StateSpace, cells: int):
+    """Heading-cell state indices → 64-state indices."""
+    fine = np.asarray(fine, np.int64)
+    return ss.n_poses * ((fine // ss.n_poses) // cells) + fine % ss.n_poses
+
+
+@dataclass(frozen=True)
+class Cadence(DecoderConfig):
+    """The cadence-aware HMM's decoders (``cadence-viterbi``, ``cadence-smooth``,
+    ``cadence-lag``).
+
+    Parameters
+    ----------
+    mode : {"viterbi", "smooth", "lag"}
+    fps : frames per second (None: the source's, else 30).
+    cadence_range : (lo, hi) gait cycles per second covered by the bins.
+    n_bins : int — cadence bins K (evenly spaced over ``cadence_range``).
+    regularity : float in (0, 1] — sub-steps per pose D_k ≈ ρ · mean frames
+        per pose (0 → geometric durations as the HMM, 1 → nearly fixed).
+    p_change : P(cadence bin ±1) at a pose advance.
+    p_turn_minus, p_turn_plus : P(heading cell −1 / +1) given the pose advances.
+    view_cells : int — heading cells R per view bin (module docstring).
+    evidence_weight : the C64 emissions' exponent (tempering: consecutive
+        frames' classifier errors are correlated, so each frame is worth
+        less than an independent observation).
+    em_iters : int — EM iterations of the cadence prior and ``p_change`` on
+        this video before decoding (0: none).
+    lag : int — frames of look-ahead (``cadence-lag`` only).
+    backend : {"numba", "numpy"} — compiled loops or the numpy reference.
+    """
+
+    mode: str = "smooth"
+    fps: float | None = None
+    cadence_range: tuple = (0.75, 1.25)
+    n_bins: int = 5
+    regularity: float = 0.8
+    p_change: float = 0.1
+    p_turn_minus: float = 0.2
+    p_turn_plus: float = 0.2
+    view_cells: int = 3
+    evidence_weight: float = 0.3
+    em_iters: int = 0
+    lag: int = 4
+    backend: str = "numba"
+
+    #: fields a mode does not use (not offered as options of that name)
+    hidden_fields = {m: ("lag",) for m in ("viterbi", "smooth")}
+
+    def __post_init__(self):
+        choice(self.mode, "mode", CADENCE_MODES)
+        choice(self.backend, "backend", ("numba", "numpy"))
+        if self.fps is not None:
+            self._set("fps", non_negative(self.fps, "fps") or None)
+        try:
+            lo, hi = (float(x) for x in self.cadence_range)
+        except (TypeError, ValueError):
+            raise HmmgaitError(f"cadence_range must be two numbers (lo, hi) in Hz, got "
+                               f"{self.cadence_range!r}") from None
+        self._set("cadence_range", (lo, hi))
+        self._set("n_bins", positive_int(self.n_bins, "n_bins"))
+        self._set("view_cells", positive_int(self.view_cells, "view_cells"))
+        self._set("regularity", fraction(self.regularity, "regularity"))
+        if self.regularity <= 0:
+            raise HmmgaitError("regularity must be > 0 (ρ → 0 is the geometric HMM: use hmm-*)")
+        for name in ("p_change", "p_turn_minus", "p_turn_plus"):
+            self._set(name, fraction(getattr(self, name), name))
+        self._set("evidence_weight", non_negative(self.evidence_weight, "evidence_weight"))
+        self._set("em_iters", non_negative_int(self.em_iters, "em_iters"))
+        self._set("lag", non_negative_int(self.lag, "lag"))
+        self.model()                      # every value checked now, not at decode time
+
+    @property
+    def name(self) -> str:
+        return f"cadence-{self.mode}"
+
+    def model(self, fps: float | None = None) -> C.CadenceModel:
+        """The cadence model at the configured (or the source's) frame rate."""
+        rate = self.fps or fps or DEFAULT_FPS
+        m = C.CadenceModel.from_gait(rate, self.cadence_range, self.n_bins, self.regularity,
+                                     self.p_change, self.p_turn_minus)
+        from dataclasses import replace
+        return replace(m, p_turn_plus=self.p_turn_plus)
+
+    def decode(self, scores, *, init_state=None) -> Decoding:
+        ss = check_scores(scores)
+        init_state = check_init_state(init_state, ss)
+        meter = CostMeter(scores)
+        if not meter.has_c64:
+            raise HmmgaitError(f"{self.name} needs C64 scores for its emissions, and these "
+                               "scores have no C64 (e.g. the authors' release): use "
+                               "cond-viterbi / cond-smooth")
+        observed = ~np.asarray(meter.missing, bool)
+        emit = meter.emission_log_probs()
+        emit = np.where(observed[:, None], self.evidence_weight * np.nan_to_num(emit, nan=0.0),
+                        0.0)
+        model = self.model()
+        info = {}
+        t0 = time.perf_counter()
+        R = self.view_cells
+        fss = cell_state_space(ss, R)
+        emit = cell_emissions(emit, ss, R)
+        if init_state is not None:      # every heading cell of the state's view
+            p, v = ss.pose(init_state), ss.view(init_state)
+            init_state = [fss.index(p, (v - 1) * R + r + 1) for r in range(R)]
+        if self.em_iters > 0:
+            model, hist = C.fit_em(model, fss, emit, observed, init_state=init_state,
+                                   n_iter=self.em_iters, backend=self.backend)
+            info["em_log_likelihoods"] = hist
+        graph = C.build_graph(model, fss)
+        li = C.expanded_init(model, graph, init_state=init_state)
+        if self.mode == "lag":
+            post = C.fixed_lag(graph, emit, observed, li, self.lag, self.backend)
+            ll = None
+        else:
+            post = C.smooth(graph, emit, observed, li, self.backend, edge_counts=False)
+            ll = post.log_likelihood
+        marg = to_views(np.asarray(post.marginals, float), ss, R)
+        if self.mode == "viterbi":
+            vit = C.viterbi(graph, emit, observed, li, self.backend)
+            states, lp = cell_state_to_state(vit.states, ss, R), vit.log_prob
+            # the MAP path's own cadence bin per frame, in steps per second
+            info["path_steps_per_s"] = [round(2.0 * float(model.cadences_hz[k]), 4)
+                                        for k in vit.cadence_bins]
+        else:
+            states, lp = np.argmax(marg, axis=1), ll
+        seconds = time.perf_counter() - t0
+        mean, interval, video = cadence_summary(post.cadence, model.cadences_hz)
+        info.update({"model": model.as_dict(), "expanded_states": graph.n_states,
+                     "edges": graph.n_edges, "evidence_weight": self.evidence_weight,
+                     "view_cells": R,
+                     "backend": self.backend, "log_likelihood": ll,
+                     "cadence_steps_per_s": video,
+                     "log_prob": ("log P(path, scores)" if self.mode == "viterbi" else
+                                  None if self.mode == "lag" else
+                                  "log-likelihood of the (tempered) scores")})
+        if self.mode == "lag":
+            info["lag"] = self.lag
+        return Decoding(decoder=self.name, states=states, missing=~observed,
+                        confidence=marg[np.arange(len(states)), states], marginals=marg,
+                        log_prob=lp, binary_evaluations=meter.binary_evaluations,
+                        kernel_seconds=seconds, info=info, state_space=ss,
+                        cadence_steps_per_s=mean, cadence_interval_steps_per_s=interval)
+
+
+for _mode in CADENCE_MODES:
+    register(f"cadence-{_mode}", Cadence, mode=_mode)

@@ -1,0 +1,147 @@
+"""The cadence-* decoders through the registry: options, outputs, cadence estimate, CSV."""
+import numpy as np
+import pytest
+from scipy.special import log_softmax
+
+from hmmgait.decode import registry
+from hmmgait.decode.scores import ArrayScores
+from hmmgait.errors import HmmgaitError
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.report.decode_csv import read_decode_csv, write_decode_csv
+
+
+def walk_scores(frames_per_pose=4, T=240, seed=0, strength=1.5, missing_frac=0.1):
+    """C64 log-probabilities along a straight walk, one pose every
+    ``frames_per_pose`` frames (30 fps: cadence = 30 / (8 · frames_per_pose) Hz)."""
+    rng = np.random.default_rng(seed)
+    poses = (np.arange(T) // frames_per_pose) % 8 + 1
+    truth = SS.index(poses, np.full(T, 5))
+    logit = rng.normal(size=(T, 64))
+    logit[np.arange(T), truth] += strength
+    missing = rng.random(T) < missing_frac
+    return ArrayScores(c64_log_proba=log_softmax(logit, axis=1), missing=missing), truth
+
+
+def test_registered_with_their_options():
+    names = registry.available()
+    for n in ("cadence-viterbi", "cadence-smooth", "cadence-lag"):
+        assert n in names
+    assert "lag" in registry.options_of("cadence-lag")
+    assert "lag" not in registry.options_of("cadence-smooth")
+    with pytest.raises(HmmgaitError, match="n_bins"):
+        registry.config("cadence-smooth", n_bins=0)
+    with pytest.raises(HmmgaitError, match="unknown option"):
+        registry.config("cadence-smooth", lag=3)
+    with pytest.raises(HmmgaitError, match="too slow"):
+        registry.config("cadence-smooth", fps=6)
+
+
+@pytest.mark.parametrize("fpp,hz", [(3, 1.25), (5, 0.75)])
+def test_cadence_estimate_brackets_the_true_cadence(fpp, hz):
+    sc, truth = walk_scores(frames_per_pose=fpp)
+    d = registry.decode("cadence-smooth", sc, fps=30.0)
+    video = d.info["cadence_steps_per_s"]
+    # within the interval, give or take half a bin (0.1 Hz = 0.2 steps/s wide)
+    assert video["q05"] - 0.1 <= 2 * hz <= video["q95"] + 0.1
+    assert abs(video["median"] - 2 * hz) < 0.25
+    assert d.cadence_steps_per_s.shape == (len(truth),)
+    lo, hi = d.cadence_interval_steps_per_s.T
+    assert np.all(lo <= d.cadence_steps_per_s + 1e-9) and np.all(d.cadence_steps_per_s <= hi + 1e-9)
+    assert np.mean(d.states == truth) > 0.8
+
+
+def test_viterbi_stays_on_the_mask_lag_is_online_and_all_are_deterministic():
+    sc, truth = walk_scores()
+    v = registry.decode("cadence-viterbi", sc)
+    assert SS.path_violations(v.states).size == 0
+    assert v.log_prob <= v.info["log_likelihood"]        # one path ≤ all paths
+    again = registry.decode("cadence-viterbi", sc)
+    np.testing.assert_array_equal(v.states, again.states)
+    s1, s2 = registry.decode("cadence-smooth", sc), registry.decode("cadence-smooth", sc)
+    np.testing.assert_array_equal(s1.marginals, s2.marginals)
+    # fixed lag L: frame t's row depends on frames ≤ t + L only
+    full = registry.decode("cadence-lag", sc, lag=6)
+    n = 100
+    cut = ArrayScores(c64_log_proba=sc.c64_log_proba()[:n + 6], missing=sc.missing[:n + 6])
+    pre = registry.decode("cadence-lag", cut, lag=6)
+    np.testing.assert_allclose(pre.marginals[:n], full.marginals[:n], atol=1e-12)
+    np.testing.assert_allclose(pre.cadence_steps_per_s[:n], full.cadence_steps_per_s[:n],
+                               atol=1e-12)
+
+
+def test_numpy_backend_and_em_through_the_decoder():
+    sc, _ = walk_scores(T=120)
+    a = registry.decode("cadence-smooth", sc)
+    b = registry.decode("cadence-smooth", sc, backend="numpy")
+    np.testing.assert_allclose(a.marginals, b.marginals, atol=1e-9)
+    e = registry.decode("cadence-smooth", sc, em_iters=3)
+    hist = e.info["em_log_likelihoods"]
+    assert np.all(np.diff(hist) >= -1e-7)
+    assert e.info["model"]["p_change"] != a.info["model"]["p_change"]
+
+
+def test_needs_a_c64_and_decodes_from_an_init_state():
+    with pytest.raises(HmmgaitError, match="C64"):
+        registry.decode("cadence-smooth", ArrayScores(c4_loss=np.zeros((5, 64, 4))))
+    sc, truth = walk_scores(T=60, missing_frac=0.0)
+    d = registry.decode("cadence-viterbi", sc, init_state=int(SS.index(8, 5)))
+    assert SS.path_violations(np.r_[SS.index(8, 5), d.states]).size == 0
+
+
+def test_decode_csv_gets_the_cadence_columns(tmp_path):
+    from hmmgait.path.trajectory import integrate_states
+    sc, _ = walk_scores(T=50)
+    d = registry.decode("cadence-smooth", sc)
+    traj = integrate_states(d.states)
+    p = write_decode_csv(tmp_path / "c.csv", d, traj)
+    cols = read_decode_csv(p)
+    np.testing.assert_allclose(cols["cadence_steps_per_s"], d.cadence_steps_per_s, atol=1e-4)
+    assert np.all(cols["cadence_lo_steps_per_s"] <= cols["cadence_hi_steps_per_s"])
+    h = registry.decode("hmm-smooth", sc)
+    header = open(write_decode_csv(tmp_path / "h.csv", h, integrate_states(h.states))).readline()
+    assert "cadence" not in header
+
+
+def test_durations_experiment_tables_its_records():
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from experiments import durations as X
+    rec = [{"scenario": "s2", "decoder": d, "seed": s, "e_pose_te": e + s, "e_view_te": 2.0,
+            "e_pose_no_te": 0.0, "pose_changes": 10, "true_pose_changes": 12,
+            "kernel_seconds": 0.1}
+           for d, e in (("hmm-smooth", 14.0), ("cadence-smooth", 6.0)) for s in (0, 2)]
+    rows = X.rows_from(rec, ["s2"], X.DECODERS)
+    assert [r["decoder"] for r in rows] == ["hmm-smooth", "cadence-smooth"]
+    assert rows[0]["durations"] == "geometric" and rows[1]["durations"] == "cadence"
+    assert rows[1]["e_pose_te"]["mean"] == 7.0 and rows[1]["e_pose_te"]["n"] == 2
+    assert "cadence-smooth 7.0/2.0" in X.answer_text(rows)
+
+
+def test_heading_cells_read_the_catmull_rom_cubic_between_views():
+    from hmmgait.decode.cadence import cell_emissions, cell_state_to_state, to_views
+    rng = np.random.default_rng(0)
+    e = rng.normal(size=(20, 64))
+    out = cell_emissions(e, SS, 3).reshape(20, 24, 8)
+    ef = e.reshape(20, 8, 8)                       # within 30 nats: no flooring here
+    np.testing.assert_allclose(out[:, 1::3, :], ef, atol=1e-12)     # centre cells = the views
+    # cell 0 (view V1, a third of a bin below its centre) against the cubic written out
+    u = -0.5 + 0.5 / 3
+    v0 = int(np.floor(u))
+    f = u - v0
+    p0, p1, p2, p3 = (ef[:, (v0 + d) % 8, :] for d in (-1, 0, 1, 2))
+    want = p1 + 0.5 * f * ((p2 - p0) + f * ((2 * p0 - 5 * p1 + 4 * p2 - p3)
+                                            + f * (3 * (p1 - p2) + p3 - p0)))
+    np.testing.assert_allclose(out[:, 0, :], want, atol=1e-12)
+    # a quadratic log profile over views is reproduced exactly between bins
+    views = np.arange(8.0)
+    q = -(views - 3.3) ** 2
+    e2 = np.repeat(q, 8)[None, :]                  # same for every pose
+    cells = cell_emissions(e2, SS, 3).reshape(24, 8)[6:12, 0]       # views V3, V4 (0-based 2, 3)
+    u = np.array([2 - 1 / 3, 2, 2 + 1 / 3, 3 - 1 / 3, 3, 3 + 1 / 3])
+    np.testing.assert_allclose(cells, -(u - 3.3) ** 2, atol=1e-12)
+    # cells map back onto their view
+    fine = np.arange(192)
+    np.testing.assert_array_equal(SS.view(cell_state_to_state(fine, SS, 3)),
+                                  (fine // 8) // 3 + 1)
+    np.testing.assert_allclose(to_views(np.ones((2, 192)), SS, 3), 3.0)
