@@ -106,6 +106,11 @@ class DecoderConfig:
     """Base of every decoder configuration (frozen: build a new one with
     :func:`dataclasses.replace`)."""
 
+    #: the scores a decoder may ask for: ``"c64"`` and/or ``"c4"`` (each class
+    #: declares its own; a scoring pass keeps the C4s only for a decoder that
+    #: needs them)
+    needs = frozenset({"c64", "c4"})
+
     @property
     def name(self) -> str:            # pragma: no cover - every subclass sets it
         raise NotImplementedError

@@ -92,7 +92,6 @@ from scipy.special import log_softmax
 from hmmgait.decode.base import (TransitionFields, check_init_state, check_scores, choice,
                                  non_negative, positive_int)
 from hmmgait.decode.hmm import after_state, kernel_decoding, kernel_module
-from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
@@ -319,6 +318,9 @@ class _ConditionalFields(TransitionFields):
     prior_weight: float = 0.0
     start: str = "auto"
 
+    #: the scores this decoder may ask for (what a scoring pass must keep)
+    needs = frozenset({"c64", "c4"})   # C4s; C64 for the start
+
     def __post_init__(self):
         super().__post_init__()
         combine, alpha, w = check_weights(self.combine, self.evidence_weight, self.prior_weight)
@@ -387,8 +389,6 @@ class Conditional(_ConditionalFields):
                                (succ, lt, emit, observed, log_init), info)
 
 
-register("cond-viterbi", Conditional, mode="viterbi")
-register("cond-smooth", Conditional, mode="smooth")
 
 
 # ------------------------------------------------------------------- beam
@@ -520,6 +520,3 @@ class Beam(_ConditionalFields):
                               "prior_weight": self.prior_weight, "start": how,
                               "log_prob": "log P(path | scores) of the best hypothesis",
                               "max_hypotheses": int(sizes.max())})
-
-
-register("beam", Beam)

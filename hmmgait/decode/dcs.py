@@ -30,7 +30,6 @@ import numpy as np
 
 from hmmgait.decode.base import (DecoderConfig, check_init_state, check_scores, non_negative,
                                  optional, positive_int)
-from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
@@ -72,6 +71,8 @@ class DCS(DecoderConfig):
     reinit_margin: float | None = None
 
     name = "dcs"
+    #: the scores this decoder may ask for (what a scoring pass must keep)
+    needs = frozenset({"c64", "c4"})   # C64 for the first q frames, then C4s
 
     def __post_init__(self):
         self._set("q", positive_int(self.q, "q"))
@@ -90,14 +91,14 @@ class C64(DecoderConfig):
     """Per-frame arg-min of the C64 losses (no temporal model), registry name ``c64``."""
 
     name = "c64"
+    #: the scores this decoder may ask for (what a scoring pass must keep)
+    needs = frozenset({"c64"})
 
     def decode(self, scores, *, init_state=None) -> Decoding:
         ss = check_scores(scores)
         return decode_c64(scores, state_space=ss, init_state=check_init_state(init_state, ss))
 
 
-register("dcs", DCS)
-register("c64", C64)
 
 
 def decode_dcs(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE, init_state=None,

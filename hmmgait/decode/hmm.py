@@ -34,7 +34,6 @@ import numpy as np
 
 from hmmgait.decode.base import (TransitionFields, check_init_state, check_scores, choice,
                                  non_negative_int)
-from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.graph import kernels as K
@@ -204,6 +203,8 @@ class HMM(TransitionFields):
 
     #: fields a mode does not use (not offered as options of that name)
     hidden_fields = {m: ("lag",) for m in ("viterbi", "smooth", "filter")}
+    #: the scores this decoder may ask for (what a scoring pass must keep)
+    needs = frozenset({"c64"})
 
     def __post_init__(self):
         super().__post_init__()
@@ -246,7 +247,3 @@ def kernel_decoding(name, mode, backend, meter, state_space, inputs, info, lag=N
                     confidence=marg[np.arange(len(states)), states], marginals=marg,
                     log_prob=lp, binary_evaluations=meter.binary_evaluations,
                     kernel_seconds=seconds, info=info, state_space=state_space)
-
-
-for _mode in HMM_MODES:
-    register(f"hmm-{_mode}", HMM, mode=_mode)

@@ -1,7 +1,9 @@
 """Decoders by name (DESIGN.md: ``c64``, ``dcs``, ``hmm-viterbi`` …).
 
-Each name maps to a configuration class (:mod:`hmmgait.decode.base`) and the
-fields the name fixes (``"hmm-viterbi"`` → ``HMM(mode="viterbi")``).
+:data:`DECODERS` is the one table: each name maps to a configuration class
+(:mod:`hmmgait.decode.base`) and the fields the name fixes (``"hmm-viterbi"`` →
+``HMM(mode="viterbi")``); what scores a decoder needs is declared by its class
+(``needs``), never read from its name.
 :func:`config` builds a configuration from options (unknown ones are refused
 with the list of the decoder's fields; values are checked by the class);
 :func:`decode` builds one and runs it.
@@ -10,44 +12,53 @@ from __future__ import annotations
 
 import dataclasses
 
+from hmmgait.decode.conditional import Beam, Conditional
+from hmmgait.decode.dcs import C64, DCS
+from hmmgait.decode.hmm import HMM
+from hmmgait.decode.particle.discrete import ParticleFilter
+from hmmgait.decode.particle.heading import HeadingFilter, HeadingSmoother
 from hmmgait.errors import HmmgaitError
 
-DECODER_NAMES = ("c64", "dcs", "hmm-viterbi", "hmm-smooth", "hmm-filter", "hmm-lag",
-                 "cond-viterbi", "cond-smooth", "beam", "pf", "pf-heading", "pf-heading-lag")
-
-_REGISTRY: dict[str, tuple[type, dict]] = {}
-
-
-def register(name: str, cls: type, **fixed) -> None:
-    """Make configuration class ``cls`` (with ``fixed`` fields) decoder ``name``."""
-    if name in _REGISTRY and _REGISTRY[name] != (cls, fixed):
-        raise ValueError(f"decoder {name!r} registered twice")
-    _REGISTRY[name] = (cls, fixed)
-
-
-def _load():
-    # importing the decoder modules registers them (they import this module)
-    from hmmgait.decode import conditional, dcs, hmm, particle  # noqa: F401
+#: name → (configuration class, the fields the name fixes), in DESIGN.md's order;
+#: the one list of decoders (a new decoder is one row here)
+DECODERS: dict[str, tuple[type, dict]] = {
+    "c64": (C64, {}),
+    "dcs": (DCS, {}),
+    "hmm-viterbi": (HMM, {"mode": "viterbi"}),
+    "hmm-smooth": (HMM, {"mode": "smooth"}),
+    "hmm-filter": (HMM, {"mode": "filter"}),
+    "hmm-lag": (HMM, {"mode": "lag"}),
+    "cond-viterbi": (Conditional, {"mode": "viterbi"}),
+    "cond-smooth": (Conditional, {"mode": "smooth"}),
+    "beam": (Beam, {}),
+    "pf": (ParticleFilter, {}),
+    "pf-heading": (HeadingFilter, {}),
+    "pf-heading-lag": (HeadingSmoother, {}),
+}
+DECODER_NAMES = tuple(DECODERS)
 
 
 def available() -> list[str]:
-    """Registered decoder names, in DESIGN.md's order."""
-    _load()
-    return [n for n in DECODER_NAMES if n in _REGISTRY] + sorted(set(_REGISTRY) - set(DECODER_NAMES))
+    """Decoder names, in DESIGN.md's order."""
+    return list(DECODER_NAMES)
 
 
 def get(name: str) -> type:
     """The configuration class of decoder ``name`` (``ValueError`` if unknown)."""
-    _load()
-    if name not in _REGISTRY:
+    if name not in DECODERS:
         raise ValueError(f"unknown decoder {name!r}; available: {', '.join(available())}")
-    return _REGISTRY[name][0]
+    return DECODERS[name][0]
+
+
+def needs(name: str) -> frozenset:
+    """The scores decoder ``name`` may ask for (``{"c64"}``, ``{"c64", "c4"}``):
+    the configuration class's declared ``needs``."""
+    return get(name).needs
 
 
 def options_of(name: str) -> list[str]:
     """The option names decoder ``name`` accepts."""
-    get(name)
-    cls, fixed = _REGISTRY[name]
+    cls, fixed = get(name), DECODERS[name][1]
     hidden = set(fixed) | set(getattr(cls, "hidden_fields", {}).get(fixed.get("mode"), ()))
     return [f for f in cls.field_names() if f not in hidden]
 
@@ -59,7 +70,7 @@ def config(name: str, **options):
     listing the decoder's options, or the class's own message for a bad value.
     """
     cls = get(name)
-    _, fixed = _REGISTRY[name]
+    fixed = DECODERS[name][1]
     allowed = options_of(name)
     unknown = sorted(set(options) - set(allowed))
     if unknown:

@@ -342,9 +342,11 @@ def _params_dict(params: SegmentParams) -> dict:
 
 
 def needs_c4(decoder: str) -> bool:
-    """Whether a registered decoder may ask for C4 scores (only ``c64`` and
-    the ``hmm-*`` decoders are known to need nothing but the C64)."""
-    return not (decoder == "c64" or decoder.startswith("hmm-"))
+    """Whether decoder ``decoder`` (a registry name) may ask for C4 scores: what
+    its configuration class declares (``needs``)."""
+    from hmmgait.decode.registry import needs
+
+    return "c4" in needs(decoder)
 
 
 def scored_from_feature_set(fs, bank) -> ScoredVideo:

@@ -47,7 +47,6 @@ from hmmgait.decode.particle._common import (check_fraction, check_init_state,
                                              resample_indices)
 from hmmgait.decode.base import (TransitionFields, choice, flag, fraction, non_negative_int,
                                  optional, positive_int)
-from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.graph.transitions import Transitions
@@ -421,6 +420,8 @@ class ParticleFilter(TransitionFields):
     path: str = "graph"
 
     name = "pf"
+    #: the scores this decoder may ask for (what a scoring pass must keep)
+    needs = frozenset({"c64", "c4"})   # evidence="auto": C64 if present, else C4s
 
     def __post_init__(self):
         super().__post_init__()
@@ -484,6 +485,3 @@ class ParticleFilter(TransitionFields):
                   "resample_count": int(res.resampled.sum()),
                   "mean_ess": float(res.ess.mean()), "smooth": self.smooth, "path": self.path,
                   "seed": self.seed})
-
-
-register("pf", ParticleFilter)

@@ -65,7 +65,6 @@ from hmmgait.decode.particle._common import (check_init_state, check_resampler,
                                              log_normalise, resample_indices)
 from hmmgait.decode.base import (DecoderConfig, choice, fraction, non_negative,
                                  non_negative_int, positive_int)
-from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.graph.heading import heading_bin
@@ -413,6 +412,8 @@ class HeadingFilter(DecoderConfig):
     lag: int = 0
 
     name = "pf-heading"
+    #: the scores this decoder may ask for (what a scoring pass must keep)
+    needs = frozenset({"c64", "c4"})   # evidence="auto": C64 if present, else C4s
 
     def __post_init__(self):
         self._set("seed", non_negative_int(self.seed, "seed"))
@@ -503,7 +504,3 @@ class HeadingSmoother(HeadingFilter):
     lag: int = 20
 
     name = "pf-heading-lag"
-
-
-register("pf-heading", HeadingFilter)
-register("pf-heading-lag", HeadingSmoother)
