@@ -39,6 +39,9 @@ LAYERS = {
     "commands": 8,
     "cli": 9, "__main__": 10,
 }
+#: lower packages a package must still not import (the front end and the reports
+#: work on any footage, not only on the synthetic benchmark)
+FORBIDDEN = {("vision", "synth"), ("report", "synth")}
 #: packages outside hmmgait that stand above it and must never be imported by it
 ABOVE = ("paper_repro", "experiments", "benchmarks")
 
@@ -133,7 +136,7 @@ def _upward(graph):
             them = _layer(d)
             if me is None or them is None or me[0] == them[0]:
                 continue
-            if them[1] >= me[1]:
+            if them[1] >= me[1] or (me[0], them[0]) in FORBIDDEN:
                 bad.append((mod, d))
     return sorted(bad)
 
@@ -154,8 +157,10 @@ def test_function_level_imports_count(tmp_path):
 def test_upward_finder_finds_a_planted_upward_import():
     assert _upward({"hmmgait.run.a": {"hmmgait.evaluation.b", "hmmgait.graph.c"},
                     "hmmgait.vision.a": {"hmmgait.synth.b"},
+                    "hmmgait.report.a": {"hmmgait.synth.b", "hmmgait.path.c"},
                     "hmmgait.run.c": {"hmmgait.run.a"}}) == [
-        ("hmmgait.run.a", "hmmgait.evaluation.b"), ("hmmgait.vision.a", "hmmgait.synth.b")]
+        ("hmmgait.report.a", "hmmgait.synth.b"), ("hmmgait.run.a", "hmmgait.evaluation.b"),
+        ("hmmgait.vision.a", "hmmgait.synth.b")]
 
 
 def test_every_package_has_a_layer():

@@ -162,7 +162,7 @@ def test_score_then_decode_scores_equals_decode_frames(bank, folder, tmp_path, c
 
 @pytest.mark.slow
 def test_scenario_scored_while_streaming_gives_the_in_memory_records(bank, tmp_path):
-    from hmmgait.commands.evaluate import _write_outputs
+    from hmmgait.evaluation.outputs import write_scenario_outputs
     from hmmgait.evaluation.scenarios import decode_and_score, prepare_scenario
     from hmmgait.run.scorefile import load_scores
 
@@ -181,7 +181,7 @@ def test_scenario_scored_while_streaming_gives_the_in_memory_records(bank, tmp_p
     for name in decoders:
         np.testing.assert_array_equal(d_mem[name].states, d_str[name].states)
     # the evaluation output holds the scenario's scores in the score-cache format
-    _write_outputs(tmp_path, streamed, d_str, t_str)
+    write_scenario_outputs(tmp_path, streamed, d_str, t_str)
     back = load_scores(tmp_path / "s2-h10-scores.npz", bank=bank)
     np.testing.assert_array_equal(back.arrays.c4_loss, streamed.scored.arrays.c4_loss)
 

@@ -8,6 +8,7 @@ raise :class:`~hmmgait.errors.HmmgaitError` from ``run``.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 from pathlib import Path
 
@@ -125,3 +126,31 @@ def segment_params(args):
     if args.threshold is not None:
         kw["threshold"] = args.threshold
     return SegmentParams(**kw)
+
+
+def parse_decoder_options(items) -> dict:
+    """``["beam.width=4", "hmm-lag.lag=10"]`` → ``{"beam": {"width": 4}, …}``."""
+    out: dict = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        name, dot, opt = key.rpartition(".")
+        if not sep or not dot or not name or not opt:
+            raise ValueError(f"--decoder-option must look like DECODER.NAME=VALUE, got {item!r}")
+        try:
+            parsed = json.loads(value)
+        except json.JSONDecodeError:
+            parsed = value
+        out.setdefault(name, {})[opt] = parsed
+    return out
+
+
+def parse_list(text: str | None, name: str, cast=str):
+    if text is None:
+        return None
+    items = [t.strip() for t in str(text).split(",") if t.strip()]
+    if not items:
+        raise ValueError(f"{name} must be a comma-separated list, got {text!r}")
+    try:
+        return [cast(t) for t in items]
+    except ValueError:
+        raise ValueError(f"{name}: cannot read {text!r} as a list of {cast.__name__}") from None

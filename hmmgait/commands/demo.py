@@ -26,8 +26,9 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from hmmgait.commands.evaluate import _write_outputs, parse_list
+    from hmmgait.commands._checks import parse_list
     from hmmgait.decode import registry
+    from hmmgait.evaluation.outputs import write_scenario_outputs
     from hmmgait.evaluation.scenarios import decode_and_score, format_table, prepare_scenario
     from hmmgait.run.workflow import train_bank_on_preset
 
@@ -53,7 +54,7 @@ def run(args) -> int:
                                     progress=progress, bank=bank)
         recs, decs, trajs = decode_and_score(prepared, bank, decoders, seed=args.seed)
         records += recs
-        _write_outputs(out, prepared, decs, trajs)
+        write_scenario_outputs(out, prepared, decs, trajs)
     report = {"results": records, "training": train_report,
               "seconds": time.perf_counter() - t0}
     from hmmgait.util.atomic import write_text

@@ -6,36 +6,10 @@ import math
 from pathlib import Path
 
 from hmmgait.commands._checks import (check_label, decoder_options, input_folder, label_arg,
-                                      output_file, output_folder)
+                                      output_file, output_folder, parse_decoder_options,
+                                      parse_list)
 from hmmgait.errors import HmmgaitError
-
-
-def parse_decoder_options(items) -> dict:
-    """``["beam.width=4", "hmm-lag.lag=10"]`` → ``{"beam": {"width": 4}, …}``."""
-    out: dict = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        name, dot, opt = key.rpartition(".")
-        if not sep or not dot or not name or not opt:
-            raise ValueError(f"--decoder-option must look like DECODER.NAME=VALUE, got {item!r}")
-        try:
-            parsed = json.loads(value)
-        except json.JSONDecodeError:
-            parsed = value
-        out.setdefault(name, {})[opt] = parsed
-    return out
-
-
-def parse_list(text: str | None, name: str, cast=str):
-    if text is None:
-        return None
-    items = [t.strip() for t in str(text).split(",") if t.strip()]
-    if not items:
-        raise ValueError(f"{name} must be a comma-separated list, got {text!r}")
-    try:
-        return [cast(t) for t in items]
-    except ValueError:
-        raise ValueError(f"{name}: cannot read {text!r} as a list of {cast.__name__}") from None
+from hmmgait.sweep.args import add_sweep_arguments, sweep_arguments
 
 
 def add_arguments(p):
@@ -54,12 +28,8 @@ def add_arguments(p):
                    "timing), to separate the cost of real motion from the cost of the path")
     p.add_argument("--height", help="camera height(s) in m, comma-separated (s2: 10,20,30,40)")
     p.add_argument("--seed", type=int, default=0, help="scenario seed (default 0)")
-    p.add_argument("--seeds", help="several scenario seeds, comma-separated (e.g. 0,1,2; "
-                   "overrides --seed): one run per scenario × height × seed")
-    p.add_argument("--workers", type=int, default=1, help="processes for the scenario runs "
-                   "(default 1)")
-    p.add_argument("--dask", metavar="ADDRESS", help="run the scenario runs on a Dask cluster "
-                   "(a scheduler address, or 'local' for a LocalCluster of --workers processes)")
+    add_sweep_arguments(p, seeds=None, seeds_help="several scenario seeds, comma-separated "
+                        "(e.g. 0,1,2; overrides --seed): one run per scenario × height × seed")
     p.add_argument("--no-cache", action="store_true", help="run every scenario again instead "
                    "of reusing the cached results of an identical earlier run")
     p.add_argument("--frames", type=int, help="render only the first N frames (quick runs)")
@@ -82,6 +52,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     from hmmgait.decode import registry
+    from hmmgait.evaluation.outputs import write_scenario_outputs
     from hmmgait.evaluation.scenarios import decode_and_score, format_table, prepare_motion
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
@@ -119,9 +90,9 @@ def run(args) -> int:
         output_folder(args.out, "--out")
     if args.models is not None:
         input_folder(args.models, "--models", "a bank saved by `hmmgait train`")
-    seeds = parse_list(args.seeds, "--seeds", int) or [args.seed]
-    if args.workers < 1:
-        raise HmmgaitError(f"--workers must be ≥ 1, got {args.workers}")
+    sweep = sweep_arguments(args)
+    seeds = sweep["seeds"] or [args.seed]
+    args.workers = sweep["workers"]
     if args.dask is not None and motions and not scenarios:
         raise HmmgaitError("--dask runs scenario runs; --motion runs in this process")
     init_state = None if args.init_label is None else SS.from_label(args.init_label)
@@ -147,7 +118,7 @@ def run(args) -> int:
                                                      motion_cue=args.motion_cue)
                 records += recs
                 if args.out:
-                    _write_outputs(Path(args.out), prepared, decs, trajs)
+                    write_scenario_outputs(Path(args.out), prepared, decs, trajs)
     print(format_table(records))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -181,36 +152,6 @@ def _check_motion(path) -> None:
     load_motion(path)
 
 
-def _write_outputs(out: Path, prepared, decodings, trajectories, with_seed: bool = False):
-    import numpy as np
-
-    from hmmgait.evaluation import metrics
-    from hmmgait.evaluation.plots import plot_comparison, plot_confusions
-    from hmmgait.report.decode_csv import write_decode_csv
-
-    tag = prepared.scenario.replace(":", "-") + ("" if prepared.height is None
-                                                 else f"-h{prepared.height:g}")
-    if with_seed:                     # several seeds: one set of files each
-        tag += f"-seed{prepared.seed}"
-    out.mkdir(parents=True, exist_ok=True)
-    for name, dec in decodings.items():
-        write_decode_csv(out / f"{tag}-{name}.csv", dec, trajectories[name])
-    if getattr(prepared, "scored", None) is not None:     # the score cache's format
-        from hmmgait.run.scorefile import save_scores
-
-        save_scores(out / f"{tag}-scores.npz", prepared.scored,
-                    bank_id=prepared.scored.info["bank"])
-    true = prepared.true_states
-    true_xy = np.stack([prepared.labels["x"], prepared.labels["y"]], 1)
-    plot_comparison(out / f"{tag}-decoders.png", true, true_xy, decodings, trajectories,
-                    title=f"{tag}: decoders vs ground truth")
-    for name, dec in decodings.items():
-        plot_confusions(out / f"{tag}-{name}-confusion.png",
-                        metrics.pose_confusion(true, dec.states, missing=dec.missing),
-                        metrics.view_confusion(true, dec.states, missing=dec.missing),
-                        title=f"{tag} {name}")
-
-
 def _scenario_records(args, scenarios, heights, seeds, decoders, options, feats, models,
                       init_state, progress):
     """The scenario × height × seed runs, through the sweep runner (cached per run).
@@ -239,6 +180,7 @@ def _scenario_records(args, scenarios, heights, seeds, decoders, options, feats,
                         desc="evaluate", resume=not args.no_cache)
     records = [r for rs in results for r in rs]
     if args.out:
+        from hmmgait.evaluation.outputs import write_scenario_outputs
         from hmmgait.evaluation.scenarios import decode_and_score
         from hmmgait.sweep.scored import default_models
         bank, _ = default_models(feats, models)
@@ -250,5 +192,6 @@ def _scenario_records(args, scenarios, heights, seeds, decoders, options, feats,
             _, decs, trajs = decode_and_score(prepared, bank, decoders, options,
                                               init_state=init_state, seed=0,
                                               motion_cue=args.motion_cue)
-            _write_outputs(Path(args.out), prepared, decs, trajs, with_seed=len(seeds) > 1)
+            write_scenario_outputs(Path(args.out), prepared, decs, trajs,
+                                   with_seed=len(seeds) > 1)
     return records

@@ -15,6 +15,8 @@ missing frames are reported beside them (``missing_*``), with both counts.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
@@ -225,3 +227,38 @@ def recovery_frames(true_states, pred_states, run: int = 15,
     window = np.convolve(ok.astype(int), np.ones(run, int), mode="valid")
     hits = np.flatnonzero(window == run)
     return int(hits[0]) if hits.size else None
+
+
+# ------------------------------------------------ one run against ground truth
+@dataclass(frozen=True)
+class GroundTruth:
+    """What a run is scored against (T frames).
+
+    states : (T,) int — true 0-based states.
+    xy : (T, 2) float — true positions (the trajectory's units).
+    heading_deg : (T,) float — true heading relative to the line of sight.
+    """
+
+    states: np.ndarray
+    xy: np.ndarray
+    heading_deg: np.ndarray
+
+
+def score_run(decoding, trajectory, truth: GroundTruth) -> dict:
+    """Report figures of one run against ground truth (DESIGN.md report fields)."""
+    ss = decoding.state_space
+    true = np.asarray(truth.states, np.int64)
+    rec = dict(error_rates(true, decoding.states, decoding.missing, ss))
+    rec["by_view"] = errors_by_true_view(true, decoding.states, decoding.missing, ss)
+    terr = trajectory_error(trajectory.xy, np.asarray(truth.xy, float))
+    # both headings are relative to the line of sight: compare directly
+    heading_err = float(np.abs(wrap_deg(trajectory.heading_deg
+                                        - np.asarray(truth.heading_deg, float))).mean())
+    rec.update({"trajectory_error": terr["trajectory_error"],
+                "heading_error_deg": heading_err,
+                "pose_changes": decoding.pose_changes,
+                "true_pose_changes": int(np.count_nonzero(np.diff(ss.pose(true)))),
+                "binary_evaluations_per_frame": float(np.mean(decoding.binary_evaluations)),
+                "kernel_seconds": float(decoding.kernel_seconds),
+                "recovery_frames": recovery_frames(true, decoding.states, state_space=ss)})
+    return rec

@@ -16,7 +16,8 @@ import numpy as np
 from hmmgait.decode.scores import precompute_scores
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 from hmmgait.evaluation.metrics import recovery_frames  # noqa: F401 (re-export)
-from hmmgait.run.decoder import GroundTruth, run_decoder
+from hmmgait.evaluation.metrics import GroundTruth, score_run
+from hmmgait.run.decoder import run_decoder
 
 
 @dataclass(frozen=True)
@@ -206,13 +207,13 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
     records, decodings, trajectories = [], {}, {}
     for name in decoders:
         run = run_decoder(scores, name, options=decoder_options.get(name, {}),
-                          init_state=init_state, seed=seed, fps=src.fps, step=step, truth=truth)
+                          init_state=init_state, seed=seed, fps=src.fps, step=step)
         rec = {"scenario": prepared.scenario, "height": prepared.height, "seed": prepared.seed,
                "features": prepared.features_name, "perspective": prepared.perspective,
                "decoder": name}
         if motion_cue > 0:
             rec["motion_cue"] = float(motion_cue)
-        figures = dict(run.metrics)
+        figures = score_run(run.decoding, run.trajectory, truth)
         recovery = figures.pop("recovery_frames")
         rec.update(figures)
         rec.update({"scoring_seconds": scoring_seconds, "recovery_frames": recovery,

@@ -5,9 +5,11 @@ estimated pose skeleton of that frame, and the path (Algorithm 2) in 3-D
 with the estimated pose skeletons standing along it and foot-strike
 markers at P1 (left heel strike, blue) and P5 (right, red), as the paper draws them.
 
-Skeletons come from :func:`hmmgait.synth.walker.canonical_pose_skeletons`
-(not from the authors' ``skel3D.mat``, which names the feet the other way
-round: DESIGN.md).
+Skeletons are the walker's canonical poses
+(:func:`hmmgait.synth.walker.canonical_pose_skeletons`, kept as data in
+:mod:`hmmgait.report._skeletons` so that reports do not import the synthetic
+benchmark), not the authors' ``skel3D.mat``, which names the feet the other way
+round (DESIGN.md).
 """
 from __future__ import annotations
 
@@ -22,11 +24,16 @@ _LEFT = {(0, 2), (2, 4), (10, 8), (8, 6)}
 _RIGHT = {(1, 3), (3, 5), (11, 9), (9, 7)}
 
 
-def pose_skeletons(n_poses: int = 8) -> np.ndarray | None:
-    """(n_poses, 13, 3) skeletons walking along +x (z up)."""
-    from hmmgait.synth.walker import canonical_pose_skeletons
+def pose_skeletons(n_poses: int = 8) -> np.ndarray:
+    """(n_poses, 13, 3) skeletons walking along +x (z up); the paper's 8 poses
+    (another count: pass ``skeletons=`` to :func:`plot_decode`, e.g.
+    ``canonical_pose_skeletons(n)``)."""
+    from hmmgait.report._skeletons import POSE_SKELETONS_8
 
-    return np.asarray(canonical_pose_skeletons(n_poses), dtype=float)
+    if int(n_poses) != 8:
+        raise ValueError(f"the built-in skeletons are the paper's 8 poses, got n_poses = "
+                         f"{n_poses}: pass skeletons=(n_poses, 13, 3)")
+    return np.asarray(POSE_SKELETONS_8, dtype=float)
 
 
 def _draw_skeleton(ax, sk, color="k", lw=1.5, three_d=False, proj=None):

@@ -24,6 +24,7 @@ import numpy as np
 
 from hmmgait.errors import HmmgaitError, reading
 from hmmgait.synth.result import INT_COLUMNS, LABEL_COLUMNS, FrameStack, SynthResult
+from hmmgait.util.folders import is_synth_folder  # noqa: F401 (the predicate lives below vision/)
 
 FRAME_PATTERN = "frame{:06d}.png"
 # fast zlib level and a single cheap filter: writing, not rendering, is the
@@ -228,12 +229,6 @@ def _parses(v, c):
                           else np.float64) is not None
     except (ValueError, OverflowError):
         return False
-
-
-def is_synth_folder(directory) -> bool:
-    """True when ``directory`` holds a synth folder (labels.csv + silhouettes.npz)."""
-    d = Path(directory)
-    return d.is_dir() and (d / "labels.csv").is_file() and (d / "silhouettes.npz").is_file()
 
 
 def write_synth(directory, result: SynthResult, *, preview: bool = True) -> Path:

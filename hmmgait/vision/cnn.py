@@ -250,6 +250,87 @@ def alexnet_from_arrays(arrays: dict, source="<arrays>"):
     return set_layer_arrays(skeleton(AlexNet, arch), arrays, _alexnet_layers())
 
 
+# ------------------------------------------- hmmgait's small CNN (training: cnn_small)
+# its architecture and weight layout (``arch = "small-v1"``; see cnn_small's docstring)
+SMALL_ARCH = "small-v1"
+SMALL_INPUT = (64, 64)
+SMALL_CONV = [(16, 3, 5, 2), (32, 16, 3, 1), (64, 32, 3, 1), (64, 64, 3, 1)]   # out, in, k, pad
+SMALL_N_FEATURES = 256
+SMALL_N_CLASSES = 64
+SMALL_LAYERS = {**{f"conv{k}": (lambda m, i=k - 1: m.convs[i]) for k in range(1, 5)},
+                "fc1": lambda m: m.fc1, "fc2": lambda m: m.fc2}
+
+
+def small_shapes(n_classes: int = SMALL_N_CLASSES) -> dict:
+    shapes = {}
+    for k, (o, i, ks, _) in enumerate(SMALL_CONV, 1):
+        shapes[f"conv{k}.weight"] = (o, i, ks, ks)
+        shapes[f"conv{k}.bias"] = (o,)
+    flat = SMALL_CONV[-1][0] * (SMALL_INPUT[0] // 16) * (SMALL_INPUT[1] // 16)
+    shapes.update({"fc1.weight": (SMALL_N_FEATURES, flat), "fc1.bias": (SMALL_N_FEATURES,),
+                   "fc2.weight": (n_classes, SMALL_N_FEATURES), "fc2.bias": (n_classes,)})
+    return shapes
+
+
+def check_small_arrays(arrays: dict, source) -> None:
+    # the class count is read from fc2 itself (a network may be trained on views only)
+    n = np.shape(arrays["fc2.bias"])[0] if "fc2.bias" in arrays else SMALL_N_CLASSES
+    check_arrays(arrays, small_shapes(int(n)), source, SMALL_ARCH)
+
+
+def _build_small():
+    import equinox as eqx
+    import jax
+
+    class SmallCNN(eqx.Module):
+        """(3, 64, 64) normalised RGB → (256,) features; :meth:`logits` for training."""
+
+        convs: list
+        fc1: eqx.nn.Linear
+        fc2: eqx.nn.Linear
+
+        def __init__(self, n_classes: int = SMALL_N_CLASSES, *, key):
+            keys = jax.random.split(key, len(SMALL_CONV) + 2)
+            self.convs = [eqx.nn.Conv2d(i, o, k, padding=p, key=kk)
+                          for (o, i, k, p), kk in zip(SMALL_CONV, keys)]
+            flat = SMALL_CONV[-1][0] * (SMALL_INPUT[0] // 16) * (SMALL_INPUT[1] // 16)
+            self.fc1 = eqx.nn.Linear(flat, SMALL_N_FEATURES, key=keys[-2])
+            self.fc2 = eqx.nn.Linear(SMALL_N_FEATURES, n_classes, key=keys[-1])
+
+        def __call__(self, x):
+            pool = eqx.nn.MaxPool2d(2, 2)
+            for conv in self.convs:
+                x = pool(jax.nn.relu(conv(x)))
+            return jax.nn.relu(self.fc1(x.reshape(-1)))
+
+        def logits(self, x):
+            return self.fc2(self(x))
+
+    return SmallCNN
+
+
+_SMALL_CLASS = None
+
+
+def SmallCNN(n_classes: int = SMALL_N_CLASSES, *, key):          # noqa: N802 — class factory
+    global _SMALL_CLASS
+    if _SMALL_CLASS is None:
+        _SMALL_CLASS = _build_small()
+    return _SMALL_CLASS(n_classes, key=key)
+
+
+def small_extractor(arrays: dict, source="<arrays>", info: dict | None = None) -> CNNExtractor:
+    """A :class:`CNNExtractor` over a small-CNN weight file's arrays."""
+    if str(arrays.get("arch")) != SMALL_ARCH:
+        raise ModelFileError(f"{source}: arch {arrays.get('arch')!r} is not {SMALL_ARCH!r}")
+    check_small_arrays(arrays, source)
+    n = int(np.shape(arrays["fc2.bias"])[0])
+    model = set_layer_arrays(skeleton(SmallCNN, n), arrays, SMALL_LAYERS)
+    return CNNExtractor(model, SMALL_ARCH, SMALL_INPUT, np.asarray(arrays["mean"], float),
+                        np.asarray(arrays["std"], float),
+                        info=dict(info or {"source": str(source)}), batch_size=128)
+
+
 # ------------------------------------------------------------------ the crop
 def person_crop(rgb: np.ndarray, bbox, size, grow: float = CROP_GROW) -> np.ndarray:
     """The square RGB crop around a person box, resized to ``size``.
@@ -373,7 +454,6 @@ class CNNExtractor:
         if self.arch in ALEXNET_VARIANTS:
             arrays = layer_arrays(self.model, _alexnet_layers())
         else:
-            from hmmgait.vision.cnn_small import SMALL_LAYERS
             arrays = layer_arrays(self.model, SMALL_LAYERS)
         arrays.update({k: np.asarray(v) for k, v in (self.extra or {}).items()})
         arrays.update(arch=np.array(self.arch), mean=np.asarray(self.mean, np.float64),
@@ -441,7 +521,6 @@ def load_weights(path) -> dict:
     if arch in ALEXNET_VARIANTS:
         check_arrays(arrays, alexnet_shapes(arch), path, arch)
     else:
-        from hmmgait.vision.cnn_small import check_small_arrays
         check_small_arrays(arrays, path)
     _check_norm(arrays, path)
     return arrays
@@ -462,7 +541,6 @@ def load_extractor(path) -> CNNExtractor:
         ext = alexnet_extractor(arrays, path)
         ext.info.update(info)
         return ext
-    from hmmgait.vision.cnn_small import small_extractor
     return small_extractor(arrays, path, info=info)
 
 

@@ -31,88 +31,12 @@ import time
 
 import numpy as np
 
-from hmmgait.errors import ModelFileError
-from hmmgait.vision.cnn import CNNExtractor, check_arrays, set_layer_arrays
-
-ARCH = "small-v1"
-INPUT = (64, 64)
-CONV = [(16, 3, 5, 2), (32, 16, 3, 1), (64, 32, 3, 1), (64, 64, 3, 1)]   # out, in, k, pad
-N_FEATURES = 256
-N_CLASSES = 64
-SMALL_LAYERS = {**{f"conv{k}": (lambda m, i=k - 1: m.convs[i]) for k in range(1, 5)},
-                "fc1": lambda m: m.fc1, "fc2": lambda m: m.fc2}
-
-
-def small_shapes(n_classes: int = N_CLASSES) -> dict:
-    shapes = {}
-    for k, (o, i, ks, _) in enumerate(CONV, 1):
-        shapes[f"conv{k}.weight"] = (o, i, ks, ks)
-        shapes[f"conv{k}.bias"] = (o,)
-    flat = CONV[-1][0] * (INPUT[0] // 16) * (INPUT[1] // 16)
-    shapes.update({"fc1.weight": (N_FEATURES, flat), "fc1.bias": (N_FEATURES,),
-                   "fc2.weight": (n_classes, N_FEATURES), "fc2.bias": (n_classes,)})
-    return shapes
-
-
-def check_small_arrays(arrays: dict, source) -> None:
-    # the class count is read from fc2 itself (a network may be trained on views only)
-    n = np.shape(arrays["fc2.bias"])[0] if "fc2.bias" in arrays else N_CLASSES
-    check_arrays(arrays, small_shapes(int(n)), source, ARCH)
-
-
-def _build():
-    import equinox as eqx
-    import jax
-
-    class SmallCNN(eqx.Module):
-        """(3, 64, 64) normalised RGB → (256,) features; :meth:`logits` for training."""
-
-        convs: list
-        fc1: eqx.nn.Linear
-        fc2: eqx.nn.Linear
-
-        def __init__(self, n_classes: int = N_CLASSES, *, key):
-            keys = jax.random.split(key, len(CONV) + 2)
-            self.convs = [eqx.nn.Conv2d(i, o, k, padding=p, key=kk)
-                          for (o, i, k, p), kk in zip(CONV, keys)]
-            flat = CONV[-1][0] * (INPUT[0] // 16) * (INPUT[1] // 16)
-            self.fc1 = eqx.nn.Linear(flat, N_FEATURES, key=keys[-2])
-            self.fc2 = eqx.nn.Linear(N_FEATURES, n_classes, key=keys[-1])
-
-        def __call__(self, x):
-            pool = eqx.nn.MaxPool2d(2, 2)
-            for conv in self.convs:
-                x = pool(jax.nn.relu(conv(x)))
-            return jax.nn.relu(self.fc1(x.reshape(-1)))
-
-        def logits(self, x):
-            return self.fc2(self(x))
-
-    return SmallCNN
-
-
-_CLASS = None
-
-
-def SmallCNN(n_classes: int = N_CLASSES, *, key):          # noqa: N802 — class factory
-    global _CLASS
-    if _CLASS is None:
-        _CLASS = _build()
-    return _CLASS(n_classes, key=key)
-
-
-def small_extractor(arrays: dict, source="<arrays>", info: dict | None = None) -> CNNExtractor:
-    """A :class:`CNNExtractor` over a small-CNN weight file's arrays."""
-    from hmmgait.vision.cnn import skeleton
-    if str(arrays.get("arch")) != ARCH:
-        raise ModelFileError(f"{source}: arch {arrays.get('arch')!r} is not {ARCH!r}")
-    check_small_arrays(arrays, source)
-    n = int(np.shape(arrays["fc2.bias"])[0])
-    model = set_layer_arrays(skeleton(SmallCNN, n), arrays, SMALL_LAYERS)
-    return CNNExtractor(model, ARCH, INPUT, np.asarray(arrays["mean"], float),
-                        np.asarray(arrays["std"], float),
-                        info=dict(info or {"source": str(source)}), batch_size=128)
-
+# the architecture, its weight layout and its extractor are in cnn.py (beside AlexNet's),
+# so that cnn.py reads every weight file without importing this module
+from hmmgait.vision.cnn import (CNNExtractor, SMALL_ARCH as ARCH, SMALL_CONV as CONV,  # noqa: F401
+                                SMALL_INPUT as INPUT, SMALL_LAYERS, SMALL_N_CLASSES as N_CLASSES,
+                                SMALL_N_FEATURES as N_FEATURES, SmallCNN, check_small_arrays,
+                                small_extractor, small_shapes)
 
 def _augment(key, x):
     """Random shift (±4 px, edge-replicated) and brightness/contrast jitter of one

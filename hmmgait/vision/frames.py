@@ -299,7 +299,7 @@ def open_frames(source, skip_bad_frames: bool = False) -> _Source:
     if path.is_dir():
         if (path / "frames").is_dir():
             return SynthFolderSource(path, skip_bad_frames=skip_bad_frames)
-        from hmmgait.synth.io import is_synth_folder
+        from hmmgait.util.folders import is_synth_folder
         if is_synth_folder(path):
             # without this check the folder's preview.png would be read as a 1-frame video
             raise ValueError(f"{path} is a synth folder without RGB frames (rendered with "
