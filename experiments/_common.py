@@ -24,6 +24,9 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from hmmgait.errors import HmmgaitError  # noqa: E402 (after the path set-up)
+from hmmgait.sweep.args import add_sweep_arguments, sweep_arguments  # noqa: E402
+
 #: (scenario, height m, frames) of the standard bed, and its seeds
 BED = ("s2", 10.0, 787)
 SEEDS = (0, 1, 2)
@@ -34,13 +37,9 @@ def parser(doc: str) -> argparse.ArgumentParser:
     """The common arguments: --seeds, --frames, --workers, --dask, --out, --quick, --no-progress."""
     p = argparse.ArgumentParser(description=doc.strip().splitlines()[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=doc)
-    p.add_argument("--seeds", default=",".join(map(str, SEEDS)),
-                   help="comma-separated scenario seeds (default 0,1,2)")
+    add_sweep_arguments(p, seeds=",".join(map(str, SEEDS)))
     p.add_argument("--frames", type=int, default=None,
                    help=f"frames per scenario (default: the bed's {BED[2]})")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
-    p.add_argument("--dask", default=None, metavar="ADDRESS",
-                   help="run the tasks on a Dask cluster ('local' starts a LocalCluster)")
     p.add_argument("--out", default=str(DEFAULT_OUT), help="output folder")
     p.add_argument("--quick", action="store_true", help="one seed, 120 frames: a smoke run")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -50,11 +49,11 @@ def parser(doc: str) -> argparse.ArgumentParser:
 def bed_args(args) -> dict:
     """``seeds`` and ``frames`` after --quick: what the script's grid runs over."""
     try:
-        seeds = [int(s) for s in str(args.seeds).split(",") if s.strip()]
-    except ValueError:
-        raise SystemExit(f"--seeds must be comma-separated integers, got {args.seeds!r}")
-    if not seeds:
-        raise SystemExit("--seeds is empty")
+        sweep = sweep_arguments(args)
+    except HmmgaitError as exc:
+        raise SystemExit(str(exc))
+    seeds = sweep["seeds"]
+    args.workers = sweep["workers"]
     frames = args.frames if args.frames is not None else BED[2]
     if args.quick:
         seeds, frames = seeds[:1], min(frames, 120)

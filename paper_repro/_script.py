@@ -12,23 +12,22 @@ from paper_repro import cells as C
 def table_main(table: str, doc: str, argv=None) -> int:
     """``python -m paper_repro.tableN``: run one table's cells, print its Markdown,
     write ``<out>/<tableN>.json`` and ``.md``."""
-    from hmmgait.commands.repro import parse_seeds
     from hmmgait.errors import HmmgaitError
+    from hmmgait.sweep.args import add_sweep_arguments, sweep_arguments
     from hmmgait.util.atomic import write_text
     from paper_repro.markdown import table_markdown
     from paper_repro.run import sweep_rows
 
     p = argparse.ArgumentParser(description=doc.strip().splitlines()[0])
-    p.add_argument("--seeds", default="0,1,2", help="scenario seeds (default 0,1,2)")
+    add_sweep_arguments(p)
     p.add_argument("--quick", action="store_true", help="one seed, 40 frames per cell")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
-    p.add_argument("--dask", default=None, metavar="ADDRESS", help="Dask scheduler or 'local'")
     p.add_argument("--out", default="hmmgait-repro", help="output folder")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     try:
-        rows, absent, runner = sweep_rows([table], quick=a.quick, seeds=parse_seeds(a.seeds),
-                                          workers=a.workers, dask=a.dask,
+        sweep = sweep_arguments(a)
+        rows, absent, runner = sweep_rows([table], quick=a.quick, seeds=sweep["seeds"],
+                                          workers=sweep["workers"], dask=sweep["dask"],
                                           progress=not a.no_progress)
     except HmmgaitError as exc:
         raise SystemExit(f"{Path(sys.argv[0]).name}: error: {exc}")

@@ -1,7 +1,8 @@
 """The whole reproduction: Tables 1–3 through one sweep, then figures, findings, Markdown.
 
-``hmmgait repro`` calls :func:`run_repro`; ``python -m paper_repro.run``
-does the same with the same arguments.  Output folder:
+``hmmgait repro`` runs this file as a script and calls :func:`run_from_args`
+(:func:`run_repro`, then the findings); ``python -m paper_repro.run`` does the
+same with the same arguments.  Output folder:
 
 * ``repro.json`` — ``rows`` (one per paper table row: ``paper`` beside
   ``ours``), ``view_confusions``, ``gains`` (best soft decoder vs DCS),
@@ -22,7 +23,7 @@ from hmmgait.errors import HmmgaitError
 
 from paper_repro import cells as C
 
-__all__ = ["run_repro", "cnn_status", "best_soft", "gains", "main"]
+__all__ = ["run_repro", "run_from_args", "cnn_status", "best_soft", "gains", "main"]
 
 #: the scenarios of the figures (the paper's straight walk, circle, figure 8)
 FIGURE_SCENARIOS = ("s1", "s2", "s3")
@@ -206,23 +207,34 @@ def run_repro(out, quick: bool = False, seeds=C.DEFAULT_SEEDS, workers: int = 1,
     return doc
 
 
+def run_from_args(args, cached_only: bool = False) -> int:
+    """Run the reproduction for parsed ``hmmgait repro`` arguments and print the
+    findings (what ``hmmgait repro`` calls)."""
+    from hmmgait.sweep.args import sweep_arguments
+
+    from paper_repro.markdown import findings_markdown
+
+    sweep = sweep_arguments(args)
+    doc = run_repro(args.out, quick=args.quick, seeds=sweep["seeds"], workers=sweep["workers"],
+                    dask=sweep["dask"], progress=not args.no_progress,
+                    figures=not args.no_figures, cached_only=cached_only)
+    print(findings_markdown(doc["findings"]))
+    return 0
+
+
 def main(argv=None) -> int:
     """``python -m paper_repro.run`` = ``hmmgait repro``; with ``--from-cache`` first,
     nothing runs: the rows are assembled from the tasks the sweep cache holds
     (for a run that was stopped), the figures and findings drawn from them."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["--from-cache"]:
-        import argparse
+    from hmmgait.cli import build_parser, main as cli_main
 
-        from hmmgait.commands.repro import add_arguments, parse_seeds
-        p = argparse.ArgumentParser(prog="python -m paper_repro.run --from-cache")
-        add_arguments(p)
-        a = p.parse_args(argv[1:])
-        run_repro(a.out, quick=a.quick, seeds=parse_seeds(a.seeds), workers=a.workers or 1,
-                  dask=a.dask, progress=not a.no_progress, figures=not a.no_figures,
-                  cached_only=True)
-        return 0
-    from hmmgait.cli import main as cli_main
+    if argv[:1] == ["--from-cache"]:
+        a = build_parser().parse_args(["repro", *argv[1:]])
+        try:
+            return run_from_args(a, cached_only=True)
+        except HmmgaitError as exc:
+            raise SystemExit(f"python -m paper_repro.run: error: {exc}")
     return cli_main(["repro", *argv])
 
 
