@@ -6,8 +6,8 @@ video: Scenario 3), against hmmlearn and dynamax on the same scores.
   two implementations ("log" and "scaling", dense 64×64 transitions with
   zeros off the graph) and against dynamax (``hmm_posterior_mode``,
   ``hmm_smoother``, jit-compiled, dense);
-* ``batch.frames_per_s``: batched JAX Viterbi over many padded videos;
-* ``pf_heading.particles_1000.frames_per_s``: the continuous particle filter.
+* ``batch.frames_per_s``: batched JAX Viterbi over many padded videos
+  (the particle filters: :mod:`hmmgait.bench.particle`).
 
 Every time is the best of N runs; a ratio > 1 means hmmgait is faster.
 Kernel names follow hmmgait.graph.kernels_jax as of this writing.
@@ -21,8 +21,7 @@ from hmmgait.bench._timing import best_of
 
 def make_problem(T: int, seed: int = 0):
     """(StateSpace, Transitions, (T, 64) log-emissions): emissions shaped like
-    calibrated C64 scores along a noisy walk on the graph (shared with
-    ``benchmarks/bench_decoders.py``)."""
+    calibrated C64 scores along a noisy walk on the graph."""
     from hmmgait.graph.states import StateSpace
     from hmmgait.graph.transitions import Transitions
 
@@ -136,13 +135,5 @@ def run(quick: bool = False) -> dict:
     out["batch.videos"] = videos
     out["batch.frames_per_s"] = float(lengths.sum() / tb)
 
-    from hmmgait.decode.particle.heading import heading_filter
-    from hmmgait.decode.scores import ArrayScores
-
-    from scipy.special import log_softmax
-    E = ArrayScores(c64_log_proba=log_softmax(emit, axis=1)).emission_log_probs()
-    heading_filter(E[:50], n_particles=1000)
-    tp, _ = best_of(lambda: heading_filter(E, n_particles=1000), 1 if quick else 3)
-    out["pf_heading.particles_1000.frames_per_s"] = T / tp
     out["jax.version"] = jax.__version__
     return out

@@ -39,7 +39,7 @@ precomputed Gram matrix.  For HOG features (32292 values, ~1000 samples,
 shared by every learner, and the primal weights of all learners,
 w = Σ_i α_i y_i x_i, come out of one sparse (n_learners × n_samples) × dense
 product: ~10× faster than liblinear on the raw features
-(``benchmarks/bench_train.py``).  Any
+(``hmmgait bench --only train``: ``bank.speedup_vs_liblinear``).  Any
 scikit-learn binary classifier may be plugged in instead (``estimator=``);
 learners that expose a linear ``coef_`` are stacked into :attr:`coef_`.
 """

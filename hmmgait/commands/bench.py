@@ -12,7 +12,7 @@ import json
 import platform
 import time
 
-MODULES = ("front_end", "pipeline", "kernels", "train", "memory")
+MODULES = ("front_end", "pipeline", "kernels", "particle", "train", "synth", "memory")
 
 
 def add_arguments(p):

@@ -36,7 +36,7 @@ __all__ = ["forward_filter", "backward", "smooth", "marginals", "viterbi", "fixe
            "fixed_lag_smooth_batch"]
 
 
-#: Scan unrolling.  Measured with benchmarks/bench_decoders.py on CPU:
+#: Scan unrolling.  Measured with the (since folded) benchmarks/bench_decoders.py on CPU:
 #: unroll 8 was no faster than 1 and compiled ~1.5× slower, so 1.
 UNROLL = 1
 

@@ -38,6 +38,7 @@ import numpy as np
 
 from hmmgait.util.progress import progress as progress_bar
 from hmmgait.errors import HmmgaitError
+from hmmgait.graph.heading import view_heading_deg, wrap_deg
 from hmmgait.graph.states import DEFAULT_STATE_SPACE
 from hmmgait.synth import camera as cam
 from hmmgait.synth import paths
@@ -335,9 +336,8 @@ def _train(seed: int, height: float, n_select, rgb: bool, out, progress: bool) -
             cands += [(g, int(i)) for i in idx]
         if not cands:
             continue
-        v = sp.view(s)
-        centre = (v - 5) * 45.0
-        offs = [((groups[g].labels["heading_deg"][i] - centre + 180) % 360) - 180 for g, i in cands]
+        centre = view_heading_deg(sp.view(s), sp.n_views)
+        offs = [float(wrap_deg(groups[g].labels["heading_deg"][i] - centre)) for g, i in cands]
         sub = np.clip(((np.asarray(offs) + 22.5) // 11.25).astype(int), 0, 3)
         buckets = [[c for c, b in zip(cands, sub) if b == k] for k in range(4)]
         for b in buckets:

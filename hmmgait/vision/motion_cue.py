@@ -32,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from hmmgait.errors import HmmgaitError
+from hmmgait.graph.heading import view_heading_deg
 
 #: Assumed stature (m) to turn pixels at the person into metres.
 STATURE_M = 1.7
@@ -75,7 +76,7 @@ def view_log_evidence(bboxes, missing, fps: float, *, n_views: int = 8,
             height[t] = h
     half = max(int(round(window_s * fps / 2)), 1)
     sin_e = np.sin(np.deg2rad(elevation_deg))
-    psi_v = np.deg2rad((np.arange(1, n_views + 1) - n_views // 2 - 1) * 360.0 / n_views)
+    psi_v = np.deg2rad(view_heading_deg(np.arange(1, n_views + 1), n_views))
     out = np.zeros((T, n_views))
     tt = np.arange(T, dtype=float)
     for t in range(T):
