@@ -466,7 +466,9 @@ def test_fuzz_matlab_model(tmp_path):
 
     def read(w, rel):
         m = load_matlab_ecoc(w / rel)
-        assert np.all(np.isfinite(m.coef_)) or True     # weights may be any floats
+        # a damaged file is refused or read to finite weights: NaN/inf weights would
+        # turn every loss into NaN (silent garbage)
+        assert np.all(np.isfinite(m.coef_)), "non-finite weights accepted"
         return m
     _fuzz(tmp_path, "matlab .mat", make, ["classifier37.mat"], read)
 

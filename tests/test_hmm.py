@@ -46,7 +46,9 @@ def test_leak_matrix():
     np.testing.assert_allclose(A.sum(1), 1.0)
     off = ~SS.mask
     np.testing.assert_allclose(A[off], 0.06 / 60)
-    np.testing.assert_allclose(A[0, SS.successors[0]], 0.94 * tr.row() / 0.94)
+    # by hand: stay 0.6, advance 0.4·(1 − 0.05 − 0.05), turns 0.4·0.05 each, all × (1 − leak)
+    np.testing.assert_allclose(A[0, SS.successors[0]],
+                               0.94 * np.array([0.6, 0.4 * 0.9, 0.4 * 0.05, 0.4 * 0.05]))
     succ, lt = tr.table(SS)
     assert succ.shape == (64, 64)
     np.testing.assert_allclose(np.exp(lt), A)

@@ -41,8 +41,9 @@ FAST = {"pf": {"n_particles": 64}, "pf-heading": {"n_particles": 64},
 
 
 @st.composite
-def score_arrays(draw, max_frames=10, frames=None, allow_inf=True):
-    """(kwargs for ArrayScores, init_state or None)."""
+def score_arrays(draw, max_frames=10, frames=None, allow_inf=True, c64=None):
+    """(kwargs for ArrayScores, init_state or None); ``c64``: True/False forces a
+    C64 (or none), None draws it."""
     T = draw(st.integers(1, max_frames)) if frames is None else frames
     rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
     style = draw(st.sampled_from(["normal", "ties", "equal", "peaked"]))
@@ -69,7 +70,7 @@ def score_arrays(draw, max_frames=10, frames=None, allow_inf=True):
     kw = {"c4_loss": losses((T, S, 4))}
     if draw(st.booleans()):
         kw["c4_log_proba"] = log_probs(kw["c4_loss"])
-    has_c64 = draw(st.booleans())
+    has_c64 = draw(st.booleans()) if c64 is None else bool(c64)
     if has_c64:
         kw["c64_loss"] = losses((T, S))
         if draw(st.booleans()):
@@ -139,11 +140,10 @@ def _hmm_path_score(kw, init, path):
 
 
 @SETTINGS
-@given(score_arrays(allow_inf=False))
+@given(score_arrays(allow_inf=False, c64=True))     # the HMM runs on the C64
 def test_hmm_viterbi_beats_every_other_on_graph_path(args):
     kw, init = args
-    if "c64_loss" not in kw:
-        return
+    assert "c64_loss" in kw
     vit = run("hmm-viterbi", kw, init)
     assert vit.log_prob == pytest.approx(_hmm_path_score(kw, init, vit.states), abs=1e-6)
     for other in ("dcs", "beam", "pf", "hmm-smooth", "cond-viterbi"):
@@ -174,15 +174,13 @@ def test_wide_beam_reaches_cond_viterbi(args, init):
 
 @settings(max_examples=6, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
-@given(score_arrays(frames=8, allow_inf=False),
+@given(score_arrays(frames=8, allow_inf=False, c64=True),
        # together these run every JAX kernel (viterbi, marginals, filter, lag) on both
        # models; one frame count so each compiles once
        st.sampled_from(["hmm-viterbi", "hmm-filter", "hmm-lag", "cond-smooth"]))
 def test_jax_backend_agrees_with_numpy(args, name):
     pytest.importorskip("jax")
     kw, init = args
-    if name.startswith("hmm") and "c64_loss" not in kw:
-        return
     a = run(name, kw, init)
     b = run(name, kw, init, backend="jax")
     np.testing.assert_allclose(np.asarray(b.marginals), np.asarray(a.marginals), atol=2e-4)
