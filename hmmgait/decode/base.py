@@ -17,7 +17,8 @@ import numbers
 import numpy as np
 
 from hmmgait.errors import HmmgaitError
-from hmmgait.graph.states import StateSpace
+from hmmgait.graph.model import GaitModel
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 from hmmgait.graph.transitions import DEFAULT_FPS, Transitions, stay_probability
 
 __all__ = ["DecoderConfig", "positive_int", "non_negative_int", "fraction", "non_negative",
@@ -165,3 +166,9 @@ class TransitionFields(DecoderConfig):
             if rate != DEFAULT_FPS or self.cadence_hz != 1.0:
                 fields["p_stay"] = stay_probability(rate, self.cadence_hz)
         return Transitions(**fields)
+
+    def model(self, fps: float | None = None,
+              state_space: StateSpace = DEFAULT_STATE_SPACE) -> GaitModel:
+        """The :class:`~hmmgait.graph.model.GaitModel` this configuration decodes
+        with: the state space and :meth:`prior`."""
+        return GaitModel(state_space, self.prior(fps))

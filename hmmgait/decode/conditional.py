@@ -95,6 +95,7 @@ from hmmgait.decode.hmm import after_state, kernel_decoding, kernel_module
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
+from hmmgait.graph.model import GaitModel
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["Conditional", "Beam", "conditional_transitions", "conditional_inputs",
@@ -274,7 +275,7 @@ def conditional_inputs(scores, state_space, init_state, cfg, backend="numpy"):
     used = missing[1:] if init_state is None else missing
     c4 = (scores.conditional_log_probs() if not used.all()
           else np.full((T, S, 4), np.nan))
-    prior_log = prior.log_probs(state_space)
+    prior_log = GaitModel(state_space, prior).log_kinds()
 
     def start_for(a):
         if log_init is not None:

@@ -37,6 +37,7 @@ from hmmgait.decode.base import (TransitionFields, check_init_state, check_score
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.graph import kernels as K
+from hmmgait.graph.model import GaitModel, after_state  # noqa: F401 (after_state: re-export)
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 from hmmgait.graph.transitions import (DEFAULT_P_TURN, Transitions, fit_supervised,
@@ -122,33 +123,27 @@ def fit_transitions_em(log_emits, observed=None, init: GraphTransitions | None =
 
 
 # ---------------------------------------------------------------- decoders
-def after_state(state, row, successors):
-    """(S,) log-distribution of the next frame given ``state`` and its (K,) row."""
-    out = np.full(successors.shape[0], -np.inf)
-    np.logaddexp.at(out, successors[state], row)
-    return out
-
-
 def hmm_inputs(scores, state_space, init_state, tr: Transitions, em_iters: int, name):
     """(successors, log_trans, log_emit, observed, log_init, info) for the kernels."""
     if not scores.has_c64:
         raise HmmgaitError(f"{name} needs C64 scores for its emissions, and these scores have "
                            "no C64 (e.g. the authors' release): use cond-viterbi / cond-smooth")
-    emit = scores.emission_log_probs()
+    model = GaitModel(state_space, tr)
+    emit = scores.emission_log_probs()          # = model.hmm_emissions(C64 posteriors, prior)
     observed = ~np.asarray(scores.missing, bool)
     info = {}
     if em_iters > 0:
         li = (None if init_state is None else
-              after_state(init_state, tr.log_probs(state_space)[init_state],
-                          state_space.successors))
+              model.after_state(init_state, model.log_kinds()[init_state]))
         fitted, hist = fit_transitions_em(emit, observed, init=replace(tr, leak=0.0),
                                           state_space=state_space, log_init=li, n_iter=em_iters)
-        tr = replace(fitted, leak=tr.leak)         # EM fits the graph part; the leak is kept
+        # EM fits the graph part; the leak is kept
+        model = model.with_transitions(replace(fitted, leak=tr.leak))
         info["em_log_likelihoods"] = [float(h) for h in hist]
-    succ, lt = tr.table(state_space)
+    succ, lt = model.table()
     # init_state is the state *before* frame 1 (as dcs and the authors' start.m)
-    log_init = None if init_state is None else after_state(init_state, lt[init_state], succ)
-    info["transitions"] = tr.as_dict()
+    log_init = None if init_state is None else model.after_state(init_state)
+    info["transitions"] = model.transitions.as_dict()
     return succ, lt, emit, observed, log_init, info
 
 

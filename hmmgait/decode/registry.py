@@ -87,18 +87,33 @@ def with_source_rate(cfg, fps):
     return cfg if cfg.fps is not None else dataclasses.replace(cfg, fps=float(fps))
 
 
+def run_config(decoder, options: dict | None = None, *, seed=None, fps=None):
+    """The configuration a run decodes with — the one place where a run's seed and
+    the source's frame rate reach a decoder: ``decoder`` is a name (built from
+    ``options``) or a ready configuration; ``seed`` goes to the decoders that
+    draw random numbers unless an option sets it, ``fps`` to those that use the
+    frame rate unless the configuration sets it."""
+    from hmmgait.decode.base import DecoderConfig
+
+    if isinstance(decoder, DecoderConfig):
+        if options:
+            raise ValueError("give options or a ready configuration, not both")
+        cfg = decoder
+    else:
+        opts = dict(options or {})
+        if seed is not None and "seed" in options_of(decoder):
+            opts.setdefault("seed", seed)
+        cfg = config(decoder, **opts)
+    return with_source_rate(cfg, fps)
+
+
 def decode(name: str, scores, *, state_space=None, init_state=None, seed=None, fps=None,
            **options):
     """Run decoder ``name`` on a score source; returns a :class:`Decoding`.
 
-    ``seed`` goes to the decoders that draw random numbers (ignored by the
-    others), ``fps`` to those that use the frame rate (unless an option sets
-    it); ``state_space`` must match the scores'.
+    ``seed`` and ``fps`` as :func:`run_config`; ``state_space`` must match the scores'.
     """
-    cls = get(name)
-    if seed is not None and "seed" in cls.field_names() and "seed" not in options:
-        options["seed"] = seed
-    cfg = with_source_rate(config(name, **options), fps)
+    cfg = run_config(name, options, seed=seed, fps=fps)
     if state_space is not None and scores.state_space != state_space:
         raise HmmgaitError(f"scores use {scores.state_space}, the decoder was given "
                            f"{state_space}")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["view_heading_deg", "heading_to_view", "heading_bin", "wrap_deg"]
+__all__ = ["view_heading_deg", "heading_to_view", "heading_bin", "wrap_deg", "pose_bin"]
 
 
 def wrap_deg(angle):
@@ -51,3 +51,10 @@ def heading_to_view(heading_deg, n_views: int = 8):
                          f"at index {bad}")
     v = heading_bin(h, n_views) + 1
     return int(v) if v.ndim == 0 else v
+
+
+def pose_bin(phase, n_poses: int = 8) -> np.ndarray:
+    """0-based pose index (P − 1) of gait phases in cycles (DESIGN.md: P =
+    (round(8φ) mod 8) + 1), no input checks: the one phase → pose conversion of
+    the ground truth and the particle filters (numpy rounding, half to even)."""
+    return np.rint(np.asarray(phase, float) * n_poses).astype(np.int64) % n_poses

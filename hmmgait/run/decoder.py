@@ -31,17 +31,9 @@ def decoder_config(decoder, options: dict | None = None, *, fps=None,
                    seed: int | None = None) -> DecoderConfig:
     """A decoder configuration from a registry name and options (or a ready
     configuration), with the source's frame rate and the run's seed where
-    the decoder takes them and was not told otherwise."""
-    if isinstance(decoder, DecoderConfig):
-        if options:
-            raise ValueError("give options or a ready configuration, not both")
-        cfg = decoder
-    else:
-        opts = dict(options or {})
-        if seed is not None and "seed" in registry.options_of(decoder):
-            opts.setdefault("seed", seed)
-        cfg = registry.config(decoder, **opts)
-    return registry.with_source_rate(cfg, fps)
+    the decoder takes them and was not told otherwise
+    (:func:`hmmgait.decode.registry.run_config`, the one place that does this)."""
+    return registry.run_config(decoder, options, seed=seed, fps=fps)
 
 
 def run_decoder(scores, decoder, *, options: dict | None = None, init_state=None,

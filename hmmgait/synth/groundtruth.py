@@ -12,13 +12,14 @@ from __future__ import annotations
 import numpy as np
 
 from hmmgait.graph.heading import heading_to_view as view_from_heading  # noqa: F401 (one conversion)
+from hmmgait.graph.heading import pose_bin
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 
 def pose_from_phase(phase, n_poses: int = 8) -> np.ndarray:
     """1-based pose of gait phase(s) (cycles; only the fractional part matters)."""
     phi = np.mod(np.asarray(phase, float), 1.0)
-    return (np.round(n_poses * phi).astype(np.int64) % n_poses) + 1
+    return pose_bin(phi, n_poses) + 1
 
 
 def relative_heading_deg(heading_world, walker_xy, camera_xy) -> np.ndarray:

@@ -67,7 +67,7 @@ from hmmgait.decode.base import (DecoderConfig, choice, fraction, non_negative,
                                  non_negative_int, positive_int)
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
-from hmmgait.graph.heading import heading_bin
+from hmmgait.graph.heading import heading_bin, pose_bin
 from hmmgait.graph.transitions import DEFAULT_FPS
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
@@ -144,7 +144,7 @@ def _report(t, w, phase, heading, cadence, cyc, out_phase, out_cycles, out_headi
     """Write frame ``t``'s reported phase/heading/cadence from weighted particles;
     returns (the frame's state marginals (S,), the unwrapped reported cycles)."""
     two_pi = 2 * np.pi
-    pidx = np.rint(phase * n_p).astype(np.int64) % n_p
+    pidx = pose_bin(phase, n_p)
     state = n_p * heading_bin(heading, n_v) + pidx
     marg = np.bincount(state, weights=w, minlength=S)
     mean_phase = (_circ_mean(w, two_pi * phase) / two_pi) % 1.0
@@ -278,7 +278,7 @@ def heading_filter(log_evidence, observed=None, config: "HeadingFilter | None" =
                 phase[lost] = rng.random(lost.size)
                 heading[lost] = rng.random(lost.size) * 360.0 - 180.0
                 turn[lost] = 0.0
-        pidx = np.rint(phase * n_p).astype(np.int64) % n_p
+        pidx = pose_bin(phase, n_p)
         u = heading / vw + half
         if obs[t]:
             v0 = np.floor(u)
@@ -325,7 +325,7 @@ def heading_filter(log_evidence, observed=None, config: "HeadingFilter | None" =
         for r in range(T - lag, T):
             marginals[r], cyc = report_lagged(r, w)
 
-    poses0 = np.rint(out_cycles * n_p).astype(np.int64) % n_p
+    poses0 = pose_bin(out_cycles, n_p)
     target_views = heading_bin(out_heading, n_v)
     views0 = np.empty(T, dtype=np.int64)
     views0[0] = target_views[0]
