@@ -154,12 +154,14 @@ def test_bad_training_input_is_named():
 
 
 def test_unsupervised_temperature_matches_supervised_fit_on_a_walk():
-    from hmmgait.classify.calibration import fit_temperature, graph_log_transition
+    from hmmgait.classify.calibration import fit_temperature
+    from hmmgait.graph.model import DEFAULT_MODEL
     X, y = toy(noise=2.0)
     bank = ClassifierBank().fit(X, y, progress=False)
     # an unlabelled "video": a walk on the graph with the prior the fit assumes
+    # (the decoders' own, DEFAULT_MODEL)
     rng = np.random.default_rng(5)
-    p = np.exp(graph_log_transition(0.5, 0.05))
+    p = DEFAULT_MODEL.transitions.row()
     walk = [0]
     for _ in range(299):
         walk.append(SPACE.successors[walk[-1], rng.choice(4, p=p)])

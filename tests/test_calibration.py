@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 from scipy.special import log_softmax, logsumexp
 
+from hmmgait.graph.model import DEFAULT_MODEL, GaitModel
+from hmmgait.graph.transitions import Transitions
 from hmmgait.classify.calibration import (bank_sequence_loglik, calibrate_classifier,
                                           fit_temperature, fit_temperature_unsupervised,
-                                          graph_log_transition, reliability,
+                                          reliability,
                                           successor_forward_loglik, temperature_nll)
 from hmmgait.classify.ecoc import ECOCClassifier
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
@@ -96,9 +98,10 @@ def test_successor_forward_matches_brute_force_enumeration():
     assert got2 == pytest.approx(want2)
 
 
-def _graph_walk(T, stay=0.5, turn=0.05, seed=0):
+def _graph_walk(T, model=DEFAULT_MODEL, seed=0):
+    # a walk under the prior the calibration assumes: the decoders' own (one model)
     rng = np.random.default_rng(seed)
-    p = np.exp(graph_log_transition(stay, turn))
+    p = model.transitions.row()
     s = [0]
     for _ in range(T - 1):
         s.append(DEFAULT_STATE_SPACE.successors[s[-1], rng.choice(4, p=p)])
@@ -110,7 +113,10 @@ def test_unsupervised_temperature_recovers_truth_on_a_graph_hmm(sigma):
     # o_t = e_{s_t} + N(0, σ²): log p(o | s) = o_s / σ² + c, so with L = −o the
     # true posterior is softmax(−L / τ*) with τ* = σ²
     S = 64
-    s, rng = _graph_walk(400)
+    # 1600 frames: under the decoders' prior (p_stay 0.733: fewer moves than the
+    # 0.5 this test once assumed) the C4 fit's spread over seeds at 400 frames was
+    # up to 42 %, at 1600 within 10 % (measured, seeds 0-2, both σ)
+    s, rng = _graph_walk(1600)
     L = -(np.eye(S)[s] + rng.normal(scale=sigma, size=(len(s), S)))
     bank = SimpleNamespace(state_space=DEFAULT_STATE_SPACE, c64_loss=lambda X: X,
                            class_log_prior_=np.full(S, -np.log(S)),
@@ -120,7 +126,8 @@ def test_unsupervised_temperature_recovers_truth_on_a_graph_hmm(sigma):
     tau4 = fit_temperature_unsupervised(bank_sequence_loglik(bank, L, which="c4"))
     assert abs(tau4 / sigma ** 2 - 1) < 0.35, tau4
     # documented limitation: with a uniform graph prior the C4 likelihood is flat (= 0)
-    flat = bank_sequence_loglik(bank, L, which="c4", stay=0.25, turn=0.25)
+    uniform = GaitModel(transitions=Transitions.from_kind_probabilities(0.25, 0.25))
+    flat = bank_sequence_loglik(bank, L, which="c4", model=uniform)
     assert flat(0.01) == pytest.approx(0.0, abs=1e-9) and flat(3.0) == pytest.approx(0.0, abs=1e-9)
 
 
@@ -130,7 +137,7 @@ def test_bad_calibration_input():
     with pytest.raises(ValueError, match="positions"):
         fit_temperature(np.zeros((2, 3)), np.array([0, 3]))
     with pytest.raises(ValueError, match="stay"):
-        graph_log_transition(stay=0.9, turn=0.1)
+        Transitions.from_kind_probabilities(stay=0.9, turn=0.1)
     with pytest.raises(ValueError, match="which"):
         bank_sequence_loglik(SimpleNamespace(state_space=DEFAULT_STATE_SPACE), np.zeros((2, 3)),
                              which="c8")

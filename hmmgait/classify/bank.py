@@ -353,14 +353,14 @@ class ClassifierBank(BaseEstimator):
         report["c4_heldout_accuracy_mean"] = float(np.mean(acc))
         report["c4_heldout_accuracy_worst"] = float(np.min(acc))
 
-    def fit_temperature_unsupervised(self, X, missing=None, which="auto", stay=0.5,
-                                     turn=0.05):
+    def fit_temperature_unsupervised(self, X, missing=None, which="auto", model=None):
         """Fit temperatures on an unlabelled video (imported models: no training data).
 
         Maximises the video's likelihood under the decoders' HMM on the
         successor graph (:func:`hmmgait.classify.calibration.bank_sequence_loglik`)
-        with the transition prior ``stay`` / ``turn`` (probability that the
-        pose stays, that the view turns each way).  ``which``: ``"c64"``
+        under ``model`` (a :class:`~hmmgait.graph.model.GaitModel`; default the
+        decoders' own prior, so the temperature is fitted under the model that
+        decodes with it).  ``which``: ``"c64"``
         fits ``c64_temperature_`` (from C64 emissions), ``"c4"`` one shared
         ``c4_temperature_`` (from C4 moves), ``"auto"``: both where present.
         Returns self; the fitted values are in ``unsupervised_temperatures_``
@@ -376,7 +376,7 @@ class ClassifierBank(BaseEstimator):
         kinds = (["c64"] if self.has_c64 else []) + ["c4"] if which == "auto" else [which]
         fitted = {}
         for kind in kinds:
-            f = bank_sequence_loglik(self, X, which=kind, missing=missing, stay=stay, turn=turn)
+            f = bank_sequence_loglik(self, X, which=kind, missing=missing, model=model)
             tau = fit_temperature_unsupervised(f)
             fitted[kind] = tau
             if kind == "c64":

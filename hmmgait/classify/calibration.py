@@ -30,7 +30,7 @@ from scipy.special import log_softmax
 
 from hmmgait.classify.ecoc import is_one_vs_one
 from hmmgait.graph.kernels import forward_filter
-from hmmgait.graph.transitions import Transitions
+from hmmgait.graph.model import DEFAULT_MODEL, GaitModel
 
 #: Search range of the temperature (the hinge losses live in [0, 1]).
 TEMPERATURE_BOUNDS = (1e-3, 1e2)
@@ -174,36 +174,42 @@ def successor_forward_loglik(log_emission, log_transition, successors, log_init=
 
 
 def bank_sequence_loglik(bank, X, *, which: str = "c64", missing=None,
-                         stay: float = 0.5, turn: float = 0.05) -> Callable[[float], float]:
+                         model: GaitModel | None = None) -> Callable[[float], float]:
     """τ ↦ log-likelihood of an unlabelled video under the decoders' model.
 
     The losses are computed once; the returned function only rescales them.
 
-    ``which="c64"``: the generative HMM of :mod:`hmmgait.decode` — masked
-    transitions with the prior :func:`graph_log_transition` (``stay``,
-    ``turn``) and scaled-likelihood emissions log_softmax(−L64/τ) − log P(s).
+    ``model``: the :class:`~hmmgait.graph.model.GaitModel` (default: the
+    decoders' own, :data:`~hmmgait.graph.model.DEFAULT_MODEL` on the bank's
+    state space — the prior every decoder uses unless told otherwise).
+
+    ``which="c64"``: the generative HMM of :mod:`hmmgait.decode` — the model's
+    masked transitions and scaled-likelihood emissions log_softmax(−L64/τ) − log P(s).
 
     ``which="c4"`` (banks without C64, e.g. the authors'): the C4 of the
     previous state supplies the emission of the move, as a scaled
     likelihood P_τ(k | s, x_t) / ¼ (¼: a C4's classes are trained balanced),
     times the graph prior.  With a uniform graph prior this likelihood is
     exactly 1 for every τ (each C4 is normalised), so the fit is only
-    informative through a non-uniform prior (``stay``/``turn``) and
-    inherits its bias: prefer labelled held-out data when there is any.
+    informative through a non-uniform prior and inherits its bias: prefer
+    labelled held-out data when there is any.
     """
     S = bank.state_space.n_states
+    model = GaitModel(bank.state_space, DEFAULT_MODEL.transitions) if model is None else model
+    if model.state_space != bank.state_space:
+        raise ValueError(f"the model's {model.state_space} is not the bank's {bank.state_space}")
     succ = bank.state_space.successors
     miss = np.zeros(len(X), bool) if missing is None else np.asarray(missing, bool)
     idx = np.flatnonzero(~miss)
-    prior = graph_log_transition(stay, turn)
+    prior = model.log_kinds()
     if which == "c64":
         L = np.zeros((len(X), S))
         if idx.size:
             L[idx] = bank.c64_loss(np.asarray(X)[idx])
 
         def loglik(tau):
-            E = log_softmax(-L / tau, axis=1) - bank.class_log_prior_
-            return successor_forward_loglik(E, np.broadcast_to(prior, (S, 4)), succ, missing=miss)
+            E = model.hmm_emissions(log_softmax(-L / tau, axis=1), bank.class_log_prior_)
+            return successor_forward_loglik(E, prior, succ, missing=miss)
         return loglik
     if which == "c4":
         L = np.zeros((len(X), S, 4))
@@ -229,15 +235,6 @@ def fit_temperature_unsupervised(loglik_of_temperature: Callable[[float], float]
     """
     return _minimise_log_scale(lambda tau: -float(loglik_of_temperature(tau)), bounds, n_grid,
                                1e-3)
-
-
-def graph_log_transition(stay: float = 0.5, turn: float = 0.05) -> np.ndarray:
-    """(4,) log transition prior over (stay, advance, turn−, turn+) — the graph
-    layer's :class:`~hmmgait.graph.transitions.Transitions` with absolute
-    per-frame probabilities ``stay`` (the pose does not change; high frame
-    rates: ≈ 1 − cadence·8 / fps) and ``turn`` (each turn)."""
-    with np.errstate(divide="ignore"):
-        return np.log(Transitions.from_kind_probabilities(stay, turn).row())
 
 
 # ------------------------------------------- pairwise coupling (one-versus-one)
