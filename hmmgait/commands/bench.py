@@ -12,7 +12,8 @@ import json
 import platform
 import time
 
-MODULES = ("front_end", "pipeline", "kernels", "train", "memory", "people", "cadence")
+MODULES = ("front_end", "pipeline", "kernels", "particle", "train", "synth", "memory", "people",
+           "cadence")
 
 
 def add_arguments(p):

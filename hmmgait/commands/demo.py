@@ -29,9 +29,11 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from hmmgait.commands.evaluate import _write_outputs, parse_list, results_table
+    from hmmgait.commands._checks import parse_list
     from hmmgait.decode import registry
+    from hmmgait.evaluation.outputs import write_scenario_outputs
     from hmmgait.evaluation.scenarios import decode_and_score, prepare_scenario
+    from hmmgait.evaluation.tables import results_table
     from hmmgait.run.workflow import default_bank, default_bank_dir
 
     t0 = time.perf_counter()
@@ -60,7 +62,7 @@ def run(args) -> int:
                                     progress=progress, bank=bank)
         recs, decs, trajs = decode_and_score(prepared, bank, decoders, seed=args.seed)
         records += recs
-        _write_outputs(out, prepared, decs, trajs)
+        write_scenario_outputs(out, prepared, decs, trajs)
     report = {"results": records, "training": train_report,
               "seconds": time.perf_counter() - t0}
     from hmmgait.util.atomic import write_text

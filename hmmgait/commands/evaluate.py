@@ -6,36 +6,11 @@ import math
 from pathlib import Path
 
 from hmmgait.commands._checks import (check_label, decoder_options, input_folder, label_arg,
-                                      output_file, output_folder)
+                                      output_file, output_folder, parse_decoder_options,
+                                      parse_list)
 from hmmgait.errors import HmmgaitError
-
-
-def parse_decoder_options(items) -> dict:
-    """``["beam.width=4", "hmm-lag.lag=10"]`` → ``{"beam": {"width": 4}, …}``."""
-    out: dict = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        name, dot, opt = key.rpartition(".")
-        if not sep or not dot or not name or not opt:
-            raise ValueError(f"--decoder-option must look like DECODER.NAME=VALUE, got {item!r}")
-        try:
-            parsed = json.loads(value)
-        except json.JSONDecodeError:
-            parsed = value
-        out.setdefault(name, {})[opt] = parsed
-    return out
-
-
-def parse_list(text: str | None, name: str, cast=str):
-    if text is None:
-        return None
-    items = [t.strip() for t in str(text).split(",") if t.strip()]
-    if not items:
-        raise ValueError(f"{name} must be a comma-separated list, got {text!r}")
-    try:
-        return [cast(t) for t in items]
-    except ValueError:
-        raise ValueError(f"{name}: cannot read {text!r} as a list of {cast.__name__}") from None
+from hmmgait.evaluation.tables import results_table, seed_summary
+from hmmgait.sweep.args import add_sweep_arguments, sweep_arguments
 
 
 def _decoder_line(name: str) -> str:
@@ -106,12 +81,8 @@ def add_arguments(p):
                    "timing), to separate the cost of real motion from the cost of the path")
     p.add_argument("--height", help="camera height(s) in m, comma-separated (s2: 10,20,30,40)")
     p.add_argument("--seed", type=int, default=0, help="scenario seed (default 0)")
-    p.add_argument("--seeds", help="several scenario seeds, comma-separated (e.g. 0,1,2; "
-                   "overrides --seed): one run per scenario × height × seed")
-    p.add_argument("--workers", type=int, default=1, help="processes for the scenario runs "
-                   "(default 1)")
-    p.add_argument("--dask", metavar="ADDRESS", help="run the scenario runs on a Dask cluster "
-                   "(a scheduler address, or 'local' for a LocalCluster of --workers processes)")
+    add_sweep_arguments(p, seeds=None, seeds_help="several scenario seeds, comma-separated "
+                        "(e.g. 0,1,2; overrides --seed): one run per scenario × height × seed")
     p.add_argument("--no-cache", action="store_true", help="run every scenario again instead "
                    "of reusing the cached results of an identical earlier run")
     p.add_argument("--frames", type=int, help="render only the first N frames (quick runs)")
@@ -134,7 +105,8 @@ def add_arguments(p):
 
 def run(args) -> int:
     from hmmgait.decode import registry
-    from hmmgait.evaluation.scenarios import decode_and_score, format_table, prepare_motion
+    from hmmgait.evaluation.outputs import write_scenario_outputs
+    from hmmgait.evaluation.scenarios import decode_and_score, prepare_motion
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 
     scenarios = parse_list(args.scenario, "--scenario") or []
@@ -171,9 +143,9 @@ def run(args) -> int:
         output_folder(args.out, "--out")
     if args.models is not None:
         input_folder(args.models, "--models", "a bank saved by `hmmgait train`")
-    seeds = parse_list(args.seeds, "--seeds", int) or [args.seed]
-    if args.workers < 1:
-        raise HmmgaitError(f"--workers must be ≥ 1, got {args.workers}")
+    sweep = sweep_arguments(args)
+    seeds = sweep["seeds"] or [args.seed]
+    args.workers = sweep["workers"]
     if args.dask is not None and motions and not scenarios:
         raise HmmgaitError("--dask runs scenario runs; --motion runs in this process")
     init_state = None if args.init_label is None else SS.from_label(args.init_label)
@@ -199,7 +171,7 @@ def run(args) -> int:
                                                      motion_cue=args.motion_cue)
                 records += recs
                 if args.out:
-                    _write_outputs(Path(args.out), prepared, decs, trajs)
+                    write_scenario_outputs(Path(args.out), prepared, decs, trajs)
     print(results_table(records))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -211,100 +183,6 @@ def run(args) -> int:
         write_text(args.json, json.dumps(report, indent=1))
         print(f"report: {args.json}")
     return 0
-
-
-#: the figures of a record a table shows (short names: docs/metrics.md)
-TABLE_COLUMNS = ("e_pose_te", "e_pose_no_te", "e_view_te", "e_view_no_te", "trajectory_error",
-                 "recovery_frames", "binary_evaluations_per_frame")
-_SHORT = {"binary_evaluations_per_frame": "svm/frame", "trajectory_error": "traj_err",
-          "recovery_frames": "recover"}
-_GROUP = ("scenario", "height", "features", "perspective", "decoder")
-
-
-def _group_key(r):
-    return tuple(str(r.get(k)) for k in _GROUP)
-
-
-def seed_summary(records) -> list:
-    """Mean and sample sd over seeds of each (scenario, height, features,
-    perspective, decoder) with more than one seed: ``[{…the group's keys…,
-    "seeds": [0, 1, 2], "mean": {figure: value}, "sd": {figure: value}}]``."""
-    import numpy as np
-
-    groups: dict = {}
-    for r in records:
-        groups.setdefault(_group_key(r), []).append(r)
-    out = []
-    for rs in groups.values():
-        if len({r.get("seed") for r in rs}) < 2:
-            continue
-        row = {k: rs[0].get(k) for k in _GROUP}
-        row["seeds"] = [r.get("seed") for r in rs]
-        row["mean"], row["sd"] = {}, {}
-        for c in TABLE_COLUMNS:
-            vals = [float(r[c]) for r in rs if isinstance(r.get(c), (int, float))]
-            if vals:
-                row["mean"][c] = float(np.mean(vals))
-                row["sd"][c] = float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0
-        out.append(row)
-    return out
-
-
-def format_height(h) -> str:
-    """Heights as every table prints them: ``10 m`` (``-``: not a camera height)."""
-    return "-" if h is None else f"{float(h):g} m"
-
-
-def results_table(records) -> str:
-    """The terminal table: one row per record, a ``seed`` column when there are
-    several seeds, and after each group of seeds a ``mean ± sd`` row.
-    Error percentages with one decimal, the trajectory error (m) with three."""
-    def fmt(v, c=None):
-        if v is None:
-            return "-"
-        if isinstance(v, float):
-            if c == "trajectory_error":
-                return f"{v:.3f}"
-            if c in ("recovery_frames", "binary_evaluations_per_frame"):
-                return f"{v:.1f}" if v != int(v) else f"{int(v)}"
-            return f"{v:.1f}" if c else (f"{v:.3f}" if abs(v) < 10 else f"{v:.1f}")
-        return str(v)
-
-    seeds = {r.get("seed") for r in records}
-    with_seed = len(seeds) > 1
-    feats = len({r.get("features") for r in records}) > 1
-    persp = len({r.get("perspective") for r in records}) > 1
-    keys = ["scenario", "height"] + (["features"] if feats else []) + \
-        (["perspective"] if persp else []) + ["decoder"] + (["seed"] if with_seed else [])
-    head = keys + [_SHORT.get(c, c) for c in TABLE_COLUMNS]
-    order = {}
-    for r in records:
-        order.setdefault(_group_key(r), []).append(r)
-    summary = {_group_key(s): s for s in seed_summary(records)}
-    rows = []
-    for g, rs in order.items():
-        for r in rs:
-            rows.append([format_height(r.get(k)) if k == "height" else fmt(r.get(k)) for k in keys]
-                        + [fmt(r.get(c), c) for c in TABLE_COLUMNS])
-        if g in summary:
-            s = summary[g]
-            cells = [format_height(s.get(k)) if k == "height" else
-                     ("mean±sd" if k == "seed" else fmt(s.get(k))) for k in keys]
-            for c in TABLE_COLUMNS:
-                m, sd = s["mean"].get(c), s["sd"].get(c)
-                cells.append("-" if m is None else f"{fmt(m, c)}±{fmt(sd, c)}")
-            rows.append(cells)
-    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h)
-              for i, h in enumerate(head)]
-    line = lambda cells: "  ".join(c.rjust(w) for c, w in zip(cells, widths))
-    out = [line(head), line(["-" * w for w in widths])]
-    for r in rows:
-        if with_seed and r[keys.index("seed")] == "mean±sd":
-            out.append(line(r))
-            out.append("")
-        else:
-            out.append(line(r))
-    return "\n".join(out).rstrip()
 
 
 def _check_scenarios(scenarios, heights, frames) -> None:
@@ -329,36 +207,6 @@ def _check_motion(path) -> None:
         raise HmmgaitError(f"--motion: no such file {path} (expected an .npz with 'joints' "
                            f"(T, 13, 3) and 'fps')")
     load_motion(path)
-
-
-def _write_outputs(out: Path, prepared, decodings, trajectories, with_seed: bool = False):
-    import numpy as np
-
-    from hmmgait.evaluation import metrics
-    from hmmgait.evaluation.plots import plot_comparison, plot_confusions
-    from hmmgait.report.decode_csv import write_decode_csv
-
-    tag = prepared.scenario.replace(":", "-") + ("" if prepared.height is None
-                                                 else f"-h{prepared.height:g}")
-    if with_seed:                     # several seeds: one set of files each
-        tag += f"-seed{prepared.seed}"
-    out.mkdir(parents=True, exist_ok=True)
-    for name, dec in decodings.items():
-        write_decode_csv(out / f"{tag}-{name}.csv", dec, trajectories[name])
-    if getattr(prepared, "scored", None) is not None:     # the score cache's format
-        from hmmgait.run.scorefile import save_scores
-
-        save_scores(out / f"{tag}-scores.npz", prepared.scored,
-                    bank_id=prepared.scored.info["bank"])
-    true = prepared.true_states
-    true_xy = np.stack([prepared.labels["x"], prepared.labels["y"]], 1)
-    plot_comparison(out / f"{tag}-decoders.png", true, true_xy, decodings, trajectories,
-                    title=f"{tag}: decoders vs ground truth")
-    for name, dec in decodings.items():
-        plot_confusions(out / f"{tag}-{name}-confusion.png",
-                        metrics.pose_confusion(true, dec.states, missing=dec.missing),
-                        metrics.view_confusion(true, dec.states, missing=dec.missing),
-                        title=f"{tag} {name}")
 
 
 def _scenario_records(args, scenarios, heights, seeds, decoders, options, feats, models,
@@ -389,6 +237,7 @@ def _scenario_records(args, scenarios, heights, seeds, decoders, options, feats,
                         desc="evaluate", resume=not args.no_cache)
     records = [r for rs in results for r in rs]
     if args.out:
+        from hmmgait.evaluation.outputs import write_scenario_outputs
         from hmmgait.evaluation.scenarios import decode_and_score
         from hmmgait.sweep.scored import default_models
         bank, _ = default_models(feats, models)
@@ -400,5 +249,6 @@ def _scenario_records(args, scenarios, heights, seeds, decoders, options, feats,
             _, decs, trajs = decode_and_score(prepared, bank, decoders, options,
                                               init_state=init_state, seed=0,
                                               motion_cue=args.motion_cue)
-            _write_outputs(Path(args.out), prepared, decs, trajs, with_seed=len(seeds) > 1)
+            write_scenario_outputs(Path(args.out), prepared, decs, trajs,
+                                   with_seed=len(seeds) > 1)
     return records

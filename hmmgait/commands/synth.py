@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from hmmgait.commands._checks import output_folder
-from hmmgait.commands.evaluate import format_height
+from hmmgait.evaluation.tables import format_height
 from hmmgait.errors import HmmgaitError
 
 

@@ -17,7 +17,8 @@ import numbers
 import numpy as np
 
 from hmmgait.errors import HmmgaitError
-from hmmgait.graph.states import StateSpace
+from hmmgait.graph.model import GaitModel
+from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 from hmmgait.graph.transitions import DEFAULT_FPS, Transitions, stay_probability
 
 __all__ = ["DecoderConfig", "positive_int", "non_negative_int", "fraction", "non_negative",
@@ -106,6 +107,11 @@ class DecoderConfig:
     """Base of every decoder configuration (frozen: build a new one with
     :func:`dataclasses.replace`)."""
 
+    #: the scores a decoder may ask for: ``"c64"`` and/or ``"c4"`` (each class
+    #: declares its own; a scoring pass keeps the C4s only for a decoder that
+    #: needs them)
+    needs = frozenset({"c64", "c4"})
+
     @property
     def name(self) -> str:            # pragma: no cover - every subclass sets it
         raise NotImplementedError
@@ -160,3 +166,9 @@ class TransitionFields(DecoderConfig):
             if rate != DEFAULT_FPS or self.cadence_hz != 1.0:
                 fields["p_stay"] = stay_probability(rate, self.cadence_hz)
         return Transitions(**fields)
+
+    def model(self, fps: float | None = None,
+              state_space: StateSpace = DEFAULT_STATE_SPACE) -> GaitModel:
+        """The :class:`~hmmgait.graph.model.GaitModel` this configuration decodes
+        with: the state space and :meth:`prior`."""
+        return GaitModel(state_space, self.prior(fps))

@@ -58,7 +58,6 @@ import numpy as np
 
 from hmmgait.decode.base import (DecoderConfig, check_init_state, check_scores, choice,
                                  fraction, non_negative, non_negative_int, positive_int)
-from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
@@ -180,6 +179,8 @@ class Cadence(DecoderConfig):
 
     #: fields a mode does not use (not offered as options of that name)
     hidden_fields = {m: ("lag",) for m in ("viterbi", "smooth")}
+    # emissions from the C64 only (no C4 conditional term)
+    needs = frozenset({"c64"})
 
     def __post_init__(self):
         choice(self.mode, "mode", CADENCE_MODES)
@@ -276,6 +277,3 @@ class Cadence(DecoderConfig):
                         kernel_seconds=seconds, info=info, state_space=ss,
                         cadence_steps_per_s=mean, cadence_interval_steps_per_s=interval)
 
-
-for _mode in CADENCE_MODES:
-    register(f"cadence-{_mode}", Cadence, mode=_mode)

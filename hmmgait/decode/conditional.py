@@ -92,10 +92,10 @@ from scipy.special import log_softmax
 from hmmgait.decode.base import (TransitionFields, check_init_state, check_scores, choice,
                                  non_negative, positive_int)
 from hmmgait.decode.hmm import after_state, kernel_decoding, kernel_module
-from hmmgait.decode.registry import register
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
+from hmmgait.graph.model import GaitModel
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["Conditional", "Beam", "conditional_transitions", "conditional_inputs",
@@ -275,7 +275,7 @@ def conditional_inputs(scores, state_space, init_state, cfg, backend="numpy"):
     used = missing[1:] if init_state is None else missing
     c4 = (scores.conditional_log_probs() if not used.all()
           else np.full((T, S, 4), np.nan))
-    prior_log = prior.log_probs(state_space)
+    prior_log = GaitModel(state_space, prior).log_kinds()
 
     def start_for(a):
         if log_init is not None:
@@ -318,6 +318,9 @@ class _ConditionalFields(TransitionFields):
     evidence_weight: float | str = 1.0
     prior_weight: float = 0.0
     start: str = "auto"
+
+    #: the scores this decoder may ask for (what a scoring pass must keep)
+    needs = frozenset({"c64", "c4"})   # C4s; C64 for the start
 
     def __post_init__(self):
         super().__post_init__()
@@ -387,8 +390,6 @@ class Conditional(_ConditionalFields):
                                (succ, lt, emit, observed, log_init), info)
 
 
-register("cond-viterbi", Conditional, mode="viterbi")
-register("cond-smooth", Conditional, mode="smooth")
 
 
 # ------------------------------------------------------------------- beam
@@ -555,6 +556,3 @@ class Beam(_ConditionalFields):
                               "prior_weight": self.prior_weight, "start": how,
                               "log_prob": "log P(path | scores) of the best hypothesis",
                               "max_hypotheses": int(sizes.max()), "c64_weight": beta})
-
-
-register("beam", Beam)

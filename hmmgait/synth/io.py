@@ -36,6 +36,7 @@ import numpy as np
 
 from hmmgait.errors import FrameError, HmmgaitError, reading
 from hmmgait.synth.result import INT_COLUMNS, LABEL_COLUMNS, FrameStack, SynthResult
+from hmmgait.util.folders import is_synth_folder  # noqa: F401 (the predicate lives below vision/)
 
 FRAME_PATTERN = "frame{:06d}.png"
 VIDEO_NAME = "frames.avi"
@@ -356,12 +357,6 @@ def _parses(v, c):
                           else np.float64) is not None
     except (ValueError, OverflowError):
         return False
-
-
-def is_synth_folder(directory) -> bool:
-    """True when ``directory`` holds a synth folder (labels.csv + silhouettes.npz)."""
-    d = Path(directory)
-    return d.is_dir() and (d / "labels.csv").is_file() and (d / "silhouettes.npz").is_file()
 
 
 def write_synth(directory, result: SynthResult, *, preview: bool = True) -> Path:
