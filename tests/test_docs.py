@@ -33,11 +33,11 @@ def test_every_doc_page_is_linked_from_the_readme():
 
 
 def test_metrics_page_defines_every_table_column():
-    from hmmgait.commands.evaluate import TABLE_COLUMNS, _SHORT
+    from hmmgait.evaluation.tables import SHORT_NAMES, TABLE_COLUMNS
     text = (ROOT / "docs" / "metrics.md").read_text()
     for c in TABLE_COLUMNS:
         assert f"`{c}`" in text, c
-    for short in _SHORT.values():
+    for short in SHORT_NAMES.values():
         assert f"`{short}`" in text, short
 
 

@@ -427,9 +427,11 @@ def test_fuzz_synth_folder_as_frame_source(tmp_path):
     from hmmgait.vision.frames import SynthFolderSource
 
     def read(w, rel):
+        from hmmgait.synth.io import read_labels, read_masks
+
         src = SynthFolderSource(w)
         rows = [n for n, _, _ in src]
-        return rows, src.labels(), src.silhouettes(), src.camera()
+        return rows, read_labels(Path(w) / "labels.csv"), read_masks(Path(w) / "silhouettes.npz"), src.camera()
     _fuzz(tmp_path, "synth frame source", _synth, SYNTH_FILES, read)
 
 

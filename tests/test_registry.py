@@ -52,3 +52,11 @@ def test_needs_is_declared_and_truthful(name):
 def test_unknown_name_lists_the_table():
     with pytest.raises(ValueError, match="available: c64, dcs"):
         registry.get("nope")
+
+
+def test_every_decoder_has_exactly_one_description():
+    from hmmgait.decode import registry
+
+    assert set(registry.DESCRIPTIONS) == set(registry.DECODERS)
+    assert all(registry.describe(n) and "\n" not in registry.describe(n)
+               for n in registry.available())

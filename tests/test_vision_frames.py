@@ -97,11 +97,13 @@ def test_synth_folder_source(tmp_path):
     write_masks(root / "silhouettes.npz", masks)
     src = open_frames(root)
     assert isinstance(src, SynthFolderSource) and len(src) == 3
-    lab = src.labels()
+    from hmmgait.synth.io import read_labels, read_masks
+
+    lab = read_labels(root / "labels.csv")
     np.testing.assert_array_equal(lab["state"], [32, 33, 34])
     assert lab["state"].dtype == np.int64 and lab["phase"].dtype == float
     assert src.camera()["K"][0][0] == 1.0
-    np.testing.assert_array_equal(src.silhouettes(), masks)
+    np.testing.assert_array_equal(read_masks(root / "silhouettes.npz"), masks)
 
 
 def test_video_source_round_trip(tmp_path):

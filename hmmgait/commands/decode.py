@@ -17,24 +17,6 @@ from hmmgait.commands._checks import (check_label, decoder_options, label_arg, o
                                       output_folder, roi_arg, segment_params)
 from hmmgait.errors import HmmgaitError
 
-#: one line per decoder for ``decode --help`` (README's table, shortened)
-DECODER_HELP = {
-    "c64": "per-frame C64, no temporal model",
-    "dcs": "the paper's Algorithm 1: C64 (or --init-label) first, then the C4 of the previous state",
-    "hmm-viterbi": "masked HMM on calibrated C64 posteriors, most likely path",
-    "hmm-smooth": "masked HMM, per-frame smoothed posteriors (offline)",
-    "hmm-filter": "masked HMM, filtered posteriors (online, no look-ahead)",
-    "hmm-lag": "masked HMM, fixed-lag smoothing (online with a delay)",
-    "cond-viterbi": "conditional model over the C4 bank (DCS's model, decoded exactly) + C64",
-    "cond-smooth": "conditional model over the C4 bank, smoothed posteriors",
-    "beam": "beam search of the conditional model (width 1 = DCS)",
-    "pf": "particle filter over the 64 states",
-    "pf-heading": "particle filter over phase, continuous heading and cadence (smooth path)",
-    "pf-heading-lag": "pf-heading reported 20 frames late from its particles' ancestors "
-                      "(the default: best on every table)",
-}
-
-
 def _roi(text: str):
     return roi_arg(text)
 
@@ -54,9 +36,11 @@ def _people(text: str):
 def _epilog() -> str:
     from hmmgait.run.decode_video import DEFAULT_DECODER
 
-    width = max(len(n) for n in DECODER_HELP)
+    from hmmgait.decode import registry
+
+    width = max(len(n) for n in registry.available())
     lines = [f"decoders (--decoder NAME, default {DEFAULT_DECODER}):"]
-    lines += [f"  {n:<{width}}  {h}" for n, h in DECODER_HELP.items()]
+    lines += [f"  {n:<{width}}  {registry.describe(n)}" for n in registry.available()]
     return "\n".join(lines)
 
 

@@ -13,29 +13,6 @@ from hmmgait.evaluation.tables import results_table, seed_summary
 from hmmgait.sweep.args import add_sweep_arguments, sweep_arguments
 
 
-def _decoder_line(name: str) -> str:
-    """One line about decoder ``name``, from its configuration class's docstring
-    (the registry is the one list of decoders; this only reads it)."""
-    import re
-
-    from hmmgait.decode import registry
-
-    cls = registry.get(name)
-    doc = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
-    doc = re.sub(r":\w+:", "", doc).replace("``", "").replace("`", "")
-    doc = re.sub(r" and the parameters of .*$", "", doc)
-    # a docstring naming several decoders: "The X's decoders: a (what), b (what)"
-    m = re.search(rf"(?:^|[\s,])({re.escape(name)}) \(((?:[^()]|\([^()]*\))*)\)", doc)
-    if m and doc.count(" (") > 1:
-        model = doc.split(":")[0].replace("decoders", "").replace("exact", "")
-        model = re.sub(r"^The ", "", model).replace("'s", "").strip()
-        return f"{model}: {m.group(2)}"
-    doc = re.sub(r",? ?\(?registry name [\w-]+\)?,?", "", doc)
-    doc = re.sub(rf" ?\({re.escape(name)}\)", "", doc)
-    doc = re.sub(rf"^{re.escape(name)}: ", "", doc)
-    return doc.rstrip(" .,")
-
-
 def help_epilog() -> str:
     """The scenarios and decoders, one line each (``evaluate --help``)."""
     import textwrap
@@ -57,7 +34,7 @@ def help_epilog() -> str:
         h = spec.heights
         hs = "" if h == (None,) else f" [h = {', '.join(f'{x:g}' for x in h)} m]"
         scen.append((name, f"{spec.description}; {spec.n_frames} frames{hs}"))
-    decs = [(n, _decoder_line(n)) for n in registry.available()]
+    decs = [(n, registry.describe(n)) for n in registry.available()]
     return (block("scenarios (--scenario):", scen) + "\n\n" + block("decoders (--decoders):", decs)
             + "\n\nMetrics and report columns: docs/metrics.md in the repository.")
 

@@ -41,6 +41,33 @@ DECODERS: dict[str, tuple[type, dict]] = {
 }
 DECODER_NAMES = tuple(DECODERS)
 
+#: one line per decoder (``decode --help``, ``evaluate --help``)
+DESCRIPTIONS: dict[str, str] = {
+    "c64": "per-frame C64, no temporal model",
+    "dcs": "the paper's Algorithm 1: C64 (or --init-label) first, then the C4 of the previous "
+           "state (reentry=auto: C64 re-entry when the C4 margin collapses)",
+    "hmm-viterbi": "masked HMM on calibrated C64 posteriors, most likely path",
+    "hmm-smooth": "masked HMM, per-frame smoothed posteriors (offline)",
+    "hmm-filter": "masked HMM, filtered posteriors (online, no look-ahead)",
+    "hmm-lag": "masked HMM, fixed-lag smoothing (online with a delay)",
+    "cond-viterbi": "conditional model over the C4 bank (DCS's model, decoded exactly) + C64",
+    "cond-smooth": "conditional model over the C4 bank, smoothed posteriors",
+    "beam": "beam search of the conditional model (width 1 = DCS)",
+    "pf": "particle filter over the 64 states",
+    "pf-heading": "particle filter over phase, continuous heading and cadence (smooth path)",
+    "pf-heading-lag": "pf-heading reported 20 frames late from its particles' ancestors "
+                      "(decode's default: best on every table)",
+    "cadence-viterbi": "cadence-aware exact HMM (Erlang pose durations), most likely path",
+    "cadence-smooth": "cadence-aware exact HMM, smoothed posteriors and a cadence estimate",
+    "cadence-lag": "cadence-aware exact HMM, fixed-lag smoothing (online with a delay)",
+}
+
+
+def describe(name: str) -> str:
+    """One line about decoder ``name``."""
+    get(name)
+    return DESCRIPTIONS[name]
+
 
 def available() -> list[str]:
     """Decoder names, in DESIGN.md's order."""

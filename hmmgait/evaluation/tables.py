@@ -7,7 +7,7 @@ from __future__ import annotations
 #: the figures of a record a table shows (short names: docs/metrics.md)
 TABLE_COLUMNS = ("e_pose_te", "e_pose_no_te", "e_view_te", "e_view_no_te", "trajectory_error",
                  "recovery_frames", "binary_evaluations_per_frame")
-_SHORT = {"binary_evaluations_per_frame": "svm/frame", "trajectory_error": "traj_err",
+SHORT_NAMES = {"binary_evaluations_per_frame": "svm/frame", "trajectory_error": "traj_err",
           "recovery_frames": "recover"}
 _GROUP = ("scenario", "height", "features", "perspective", "decoder")
 
@@ -67,7 +67,7 @@ def results_table(records) -> str:
     persp = len({r.get("perspective") for r in records}) > 1
     keys = ["scenario", "height"] + (["features"] if feats else []) + \
         (["perspective"] if persp else []) + ["decoder"] + (["seed"] if with_seed else [])
-    head = keys + [_SHORT.get(c, c) for c in TABLE_COLUMNS]
+    head = keys + [SHORT_NAMES.get(c, c) for c in TABLE_COLUMNS]
     order = {}
     for r in records:
         order.setdefault(_group_key(r), []).append(r)

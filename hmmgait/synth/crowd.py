@@ -331,22 +331,11 @@ class CrowdScene:
         return canvas.view(bool)
 
     def source(self):
-        """A frame source (``hmmgait.vision.frames``) that renders frames as they are read."""
-        from hmmgait.vision.frames import _Source
-
-        scene = self
-
-        class SceneSource(_Source):
-            fps = scene.fps
-
-            def __len__(self):
-                return len(scene)
-
-            def __iter__(self):
-                for t in range(len(scene)):
-                    yield t + 1, scene.frame(t), None
-
-        return SceneSource()
+        """A frame source that renders frames as they are read: iterates as the
+        sources of ``hmmgait.vision.frames`` do (``(number, rgb, None)``, and
+        ``iter_timed()`` with 30 fps times).  Duck-typed, so synth/ does not
+        import vision/ (the layers of tests/test_import_graph.py)."""
+        return _SceneSource(self)
 
     # ground truth
     def truth(self) -> PersonTruth:
@@ -553,3 +542,24 @@ def write_people_csv(path, truth: PersonTruth) -> None:
                          f"{truth.pose[t, p]},{truth.view[t, p]},{truth.state[t, p]},"
                          f"{truth.heading_deg[t, p]:.1f},{truth.activity[t, p]}")
     write_text(path, "\n".join(lines) + "\n")
+
+
+class _SceneSource:
+    """A :class:`CrowdScene`'s frames, rendered on demand (see ``CrowdScene.source``)."""
+
+    skip_bad_frames = False
+
+    def __init__(self, scene: CrowdScene):
+        self.scene = scene
+        self.fps = scene.fps
+
+    def __len__(self) -> int:
+        return len(self.scene)
+
+    def __iter__(self):
+        for t in range(len(self.scene)):
+            yield t + 1, self.scene.frame(t), None
+
+    def iter_timed(self):
+        for number, rgb, err in self:
+            yield number, rgb, err, (number - 1) / self.fps

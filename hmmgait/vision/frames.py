@@ -197,19 +197,6 @@ class SynthFolderSource(FolderSource):
             return iter(self._video)
         return super().__iter__()
 
-    def labels(self) -> dict[str, np.ndarray]:
-        """Columns of ``labels.csv`` as arrays (ints where integral)."""
-        from hmmgait.synth.io import read_labels
-        return read_labels(self.root / "labels.csv")
-
-    def silhouettes(self) -> np.ndarray:
-        """(T, H, W) bool ground-truth masks from ``silhouettes.npz``."""
-        p = self.root / "silhouettes.npz"
-        if not p.is_file():
-            raise FileNotFoundError(f"{p} not found")
-        from hmmgait.synth.io import read_masks
-        return read_masks(p)
-
     def camera(self) -> dict:
         p = self.root / "camera.json"
         if not p.is_file():
