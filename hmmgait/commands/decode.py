@@ -31,9 +31,10 @@ def _option(text: str):
 
 
 def add_arguments(p) -> None:
-    p.add_argument("frames", metavar="FRAMES", nargs="?",
+    p.add_argument("frames", metavar="FRAMES", nargs="*",
                    help="video file, folder of images (natural order) or hmmgait synth folder "
-                        "(not needed with --scores)")
+                        "(not needed with --scores); several, a folder of videos or a .txt "
+                        "list of them decode a collection into --out DIR")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--matlab-models", metavar="DIR",
                      help="the authors' classifier folder (classifier01.mat … classifier64.mat)")
@@ -62,7 +63,14 @@ def add_arguments(p) -> None:
                    help="decode a score file written by `hmmgait score` (no frames are read; "
                         "--models/--matlab-models, if given, must be the bank that scored it)")
     p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="processes that read, segment and featurise frames (default 1)")
+                   help="processes that read, segment and featurise frames (default 1); "
+                        "for a collection: videos decoded in parallel")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="a collection on Dask: a scheduler address (tcp://host:8786) or "
+                        "'local' (a LocalCluster of --workers processes)")
+    p.add_argument("--scores-dir", metavar="DIR",
+                   help="a collection: keep every video's score file in DIR (<video>.npz) and "
+                        "reuse them, so other decoders re-run without reading frames")
 
 
 def _load_bank(args):
@@ -137,7 +145,14 @@ def _decode_score_file(args, options):
 
 
 def run(args) -> int:
+    from hmmgait.run.collection import is_collection
     from hmmgait.vision.frames import open_frames
+
+    frames = args.frames if isinstance(args.frames, list) else [args.frames] * bool(args.frames)
+    if is_collection(frames) or args.dask or args.scores_dir:
+        from hmmgait.commands.decode_collection import run as run_collection
+        return run_collection(args, frames)
+    args.frames = frames[0] if frames else None
 
     # ffmpeg (inside OpenCV) otherwise prints its own "[mov @ 0x…] moov atom not found"
     # lines around our one-line error; unreadable frames are reported by us.  Read when

@@ -1,0 +1,77 @@
+"""``hmmgait decode V1 V2 … --out DIR`` (or a folder of videos, or a .txt list):
+the collection path of ``decode`` — argument checks, then
+:func:`hmmgait.run.collection.run_collection` and a one-line summary."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from hmmgait.commands._checks import (check_label, decoder_options, input_folder,
+                                      output_folder, segment_params)
+from hmmgait.errors import HmmgaitError
+
+
+def run(args, frames) -> int:
+    import numpy as np
+
+    from hmmgait.run.collection import expand_inputs, run_collection
+
+    if args.scores is not None:
+        raise HmmgaitError("--scores decodes one score file; for a collection give the videos "
+                           "and --scores-dir DIR")
+    if not frames:
+        raise HmmgaitError("give the collection's videos (paths, a folder of videos or a .txt "
+                           "list) with --dask / --scores-dir")
+    if not args.out:
+        raise HmmgaitError("a collection needs --out DIR (one folder per video is written "
+                           "under it, plus summary.csv and summary.json)")
+    if Path(args.out).suffix.lower() == ".csv":
+        raise HmmgaitError(f"--out {args.out}: a collection writes a folder (DIR/<video>/"
+                           "decode.csv, DIR/summary.csv), not one CSV")
+    output_folder(args.out, "--out")
+    if args.scores_dir:
+        output_folder(args.scores_dir, "--scores-dir")
+    if args.plot:
+        raise HmmgaitError("--plot draws one video; it is not available for a collection "
+                           "(decode the video on its own to plot it)")
+    if args.workers < 1:
+        raise HmmgaitError(f"--workers must be ≥ 1, got {args.workers}")
+    check_label(args.init_label)
+    if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
+        raise HmmgaitError(f"--threshold must be an im2bw level in [0, 1], got {args.threshold:g}")
+    if not (np.isfinite(args.step) and args.step > 0):
+        raise HmmgaitError(f"--step must be a positive trajectory step length, got {args.step:g}")
+    if args.elevation is not None and not (np.isfinite(args.elevation)
+                                           and -89.0 < args.elevation < 89.0):
+        raise HmmgaitError(f"--elevation must be a camera elevation in (−89°, 89°), got "
+                           f"{args.elevation:g}")
+    if args.matlab_models:
+        input_folder(args.matlab_models, "--matlab-models",
+                     "the authors' classifier01.mat … classifier64.mat")
+    if args.models:
+        input_folder(args.models, "--models", "a bank saved by `hmmgait train`")
+    from hmmgait.decode.registry import get as get_decoder
+    try:
+        get_decoder(args.decoder)
+    except ValueError as exc:
+        raise HmmgaitError(f"--decoder: {exc}") from None
+    options = dict(args.decoder_option)
+    decoder_options(args.decoder, options)
+    params = segment_params(args)
+    segment = {}
+    if args.roi is not None:
+        segment["roi"] = list(params.roi)
+    if args.threshold is not None:
+        segment["threshold"] = params.threshold
+    videos = expand_inputs(frames)             # every listed file checked before any work
+    result = run_collection(
+        videos, args.out, models=args.models, matlab_models=args.matlab_models,
+        decoder=args.decoder, options=options,
+        init_state=None if args.init_label is None else args.init_label - 1,
+        segment=segment, elevation=args.elevation, step=args.step,
+        skip_bad_frames=args.skip_bad_frames, scores_dir=args.scores_dir,
+        workers=args.workers, dask=args.dask, progress=not args.quiet)
+    frames_total = sum(int(r["frames"] or 0) for r in result.rows)
+    print(f"{len(videos)} videos ({len(result.decoded)} decoded, {len(result.cached)} already "
+          f"done), {frames_total} frames, decoder {args.decoder}, {result.seconds:.1f} s; "
+          f"summary {Path(args.out) / 'summary.csv'}")
+    return 0

@@ -1,0 +1,67 @@
+"""Fixtures for the collection tests: tiny walking-blob videos (MP4) and a
+random linear bank saved to disk (workers load it by path)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+D = 32292
+OVO4 = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],
+                 [0, 0, -1, 0, -1, -1]])
+
+
+def random_bank(seed=0):
+    """Random linear C4s and a one-versus-all C64: scores vary frame to frame."""
+    from hmmgait.classify.bank import ClassifierBank
+    from hmmgait.classify.ecoc import ECOCClassifier
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
+
+    rng = np.random.default_rng(seed)
+    c4 = [ECOCClassifier.from_linear(np.sort(SS.successors[s]), OVO4,
+                                     rng.normal(0, 0.05, (6, D)), rng.normal(0, 0.1, 6))
+          for s in range(SS.n_states)]
+    ova = 2 * np.eye(64, dtype=int) - 1
+    c64 = ECOCClassifier.from_linear(np.arange(64), ova, rng.normal(0, 0.05, (64, D)),
+                                     rng.normal(0, 0.1, 64))
+    return ClassifierBank.from_models(c4, c64)
+
+
+def save_random_bank(directory, seed=0) -> Path:
+    from hmmgait.classify.store import save_bank
+    return save_bank(random_bank(seed), directory, {"name": "hog"})
+
+
+def walk_frames(n=30, seed=0, blank=(5,), size=(240, 320)):
+    """(n, H, W, 3) uint8: a dark walking blob on a bright ground, legs opening
+    and closing; frames in ``blank`` have nobody (missing observations)."""
+    rng = np.random.default_rng(seed)
+    H, W = size
+    x0 = int(rng.integers(30, 60))
+    speed = float(rng.uniform(2.0, 4.0))
+    out = np.full((n, H, W, 3), 205, np.uint8)
+    for i in range(n):
+        if i in blank:
+            continue
+        x = int(x0 + speed * i)
+        f = out[i]
+        f[60:170, x:x + 26] = 25
+        f[170:215, x - 4 - (i + seed) % 5:x + 6] = 25
+        f[170:215, x + 16:x + 30 + (i + seed) % 7] = 25
+        f[40:60, x + 6:x + 20] = 30
+    return out
+
+
+def write_mp4(path, frames, fps=25.0) -> Path:
+    import cv2
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    H, W = frames.shape[1:3]
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (W, H))
+    if not vw.isOpened():
+        raise RuntimeError(f"OpenCV cannot write {path}")
+    for f in frames:
+        vw.write(np.ascontiguousarray(f[..., ::-1]))
+    vw.release()
+    return path
