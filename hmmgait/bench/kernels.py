@@ -6,7 +6,8 @@ video: Scenario 3), against hmmlearn and dynamax on the same scores.
   two implementations ("log" and "scaling", dense 64×64 transitions with
   zeros off the graph) and against dynamax (``hmm_posterior_mode``,
   ``hmm_smoother``, jit-compiled, dense);
-* ``batch.frames_per_s``: batched JAX Viterbi over many padded videos;
+* ``batch.frames_per_s``: batched Viterbi over many padded videos
+  (:mod:`hmmgait.graph.batch`; the JAX batch as ``batch.jax_frames_per_s``);
 * ``pf_heading.particles_1000.frames_per_s``: the continuous particle filter.
 
 Every time is the best of N runs; a ratio > 1 means hmmgait is faster.
@@ -130,11 +131,24 @@ def run(quick: bool = False) -> dict:
     lengths[0] = T
     e = np.stack([make_problem(T, 2 + b)[2] for b in range(4)])
     batch = e[np.arange(videos) % 4]
-    block(KJ.viterbi_batch(succ, lt, batch, None, li, lengths))
-    tb, _ = best_of(lambda: block(KJ.viterbi_batch(succ, lt, batch, None, li, lengths)),
+    # the batched kernel (hmmgait.graph.batch: numba prange over sequences by
+    # default), checked against the single-video kernel; the JAX batch beside it
+    from hmmgait.graph.batch import viterbi_batch
+    obs = rng.random((videos, T)) > 0.05                # some missing frames
+    got = viterbi_batch(succ, lt, batch, obs, li, lengths)
+    tb, _ = best_of(lambda: viterbi_batch(succ, lt, batch, obs, li, lengths),
+                    2 if quick else 3)
+    one = [K.viterbi(succ, lt, batch[b, :lengths[b]], obs[b, :lengths[b]], li)
+           for b in range(0, videos, max(videos // 8, 1))]
+    out["batch.same_as_single_kernel"] = bool(all(
+        np.array_equal(o.path, got.path[b, :lengths[b]]) and o.log_prob == got.log_prob[b]
+        for o, b in zip(one, range(0, videos, max(videos // 8, 1)))))
+    block(KJ.viterbi_batch(succ, lt, batch, obs, li, lengths))
+    tj, _ = best_of(lambda: block(KJ.viterbi_batch(succ, lt, batch, obs, li, lengths)),
                     2 if quick else 3)
     out["batch.videos"] = videos
     out["batch.frames_per_s"] = float(lengths.sum() / tb)
+    out["batch.jax_frames_per_s"] = float(lengths.sum() / tj)
 
     from hmmgait.decode.particle.heading import heading_filter
     from hmmgait.decode.scores import ArrayScores

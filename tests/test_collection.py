@@ -1,0 +1,236 @@
+"""Decoding a collection of videos (hmmgait.run.collection, `decode V1 V2 …`):
+inputs expanded from paths, folders and .txt lists with clear errors; one
+output folder per video, identical whatever runs it (serially, in processes,
+on Dask); a re-run after a crash or a killed worker decodes only the videos
+whose outputs are missing or damaged; score files reused by other decoders."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from _collection_fixtures import random_bank, save_random_bank, walk_frames, write_mp4
+from hmmgait.errors import HmmgaitError
+from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
+from hmmgait.run import collection
+from hmmgait.run.collection import expand_inputs, is_collection, read_list, run_collection
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _digests(out: Path) -> dict:
+    """SHA-256 of every per-video output (summary.* and the state folder excluded)."""
+    return {p.relative_to(out).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(out.glob("*/*")) if not p.parent.name.startswith(".")}
+
+
+@pytest.fixture(scope="module")
+def videos(tmp_path_factory):
+    d = tmp_path_factory.mktemp("videos")
+    # lengths differ, so the videos finish at different times on a cluster
+    for k, n in enumerate([12, 60, 60]):
+        write_mp4(d / f"walk{k}.mp4", walk_frames(n, seed=k, blank=(5,)))
+    return d
+
+
+@pytest.fixture()
+def memory_bank(monkeypatch):
+    """The bank in this process (serial runs only: workers load banks from disk)."""
+    bank = random_bank(0)
+    monkeypatch.setattr(collection, "load_bank_spec", lambda spec: bank)
+    return bank
+
+
+# ------------------------------------------------------------------ inputs
+def test_txt_list_comments_relative_paths_and_a_missing_file_named_with_its_line(tmp_path,
+                                                                                 videos):
+    lst = tmp_path / "lists" / "videos.txt"
+    lst.parent.mkdir()
+    lst.write_text(f"# the survey\n{videos / 'walk0.mp4'}\n\n"
+                   f"../../{videos.name}/walk1.mp4   # relative to the list\n")
+    os.symlink(videos, tmp_path / videos.name)
+    got = read_list(lst)
+    assert [(p.name, n) for p, n in got] == [("walk0.mp4", 2), ("walk1.mp4", 4)]
+    assert [v.name for v in expand_inputs([lst])] == ["walk0", "walk1"]
+    lst.write_text(f"{videos / 'walk0.mp4'}\nnot-there.mp4\n")
+    with pytest.raises(HmmgaitError, match=r"videos\.txt, line 2: not-there\.mp4 not found"):
+        expand_inputs([lst])
+    (tmp_path / "empty.txt").write_text("# nothing\n\n")
+    with pytest.raises(HmmgaitError, match="names no input"):
+        read_list(tmp_path / "empty.txt")
+
+
+def test_folders_of_videos_synth_folders_and_clashing_names(tmp_path, videos):
+    assert is_collection([videos]) and is_collection(["a", "b"])
+    assert not is_collection([videos / "walk0.mp4"])
+    synth = tmp_path / "s2-h10"
+    (synth / "frames").mkdir(parents=True)
+    (synth / "frames" / "x.mp4").write_bytes(b"")           # frames/ decides: not a collection
+    assert not is_collection([synth])
+    got = expand_inputs([videos, synth, videos / "walk1.mp4"])     # duplicate dropped
+    assert [v.name for v in got] == ["walk0", "walk1", "walk2", "s2-h10"]
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    (other / "walk1.mp4").write_bytes(b"x")
+    with pytest.raises(HmmgaitError, match="same output folder walk1/"):
+        expand_inputs([videos, other / "walk1.mp4"])
+    with pytest.raises(HmmgaitError, match="nope.mp4 not found"):
+        expand_inputs([tmp_path / "nope.mp4"])
+
+
+def test_steps_cadence_and_dominant_view_of_a_hand_made_decoding():
+    from hmmgait.decode.result import Decoding
+    from hmmgait.run.sequence import ScoreArrays, ScoredSequence
+
+    # poses 8 1 1 2 3 4 5 5 6 7 8 1 at view 3, then view 4 for two frames:
+    # heel strikes entering P1 at t=1 and t=11, entering P5 at t=6 → 3 steps
+    poses = np.array([8, 1, 1, 2, 3, 4, 5, 5, 6, 7, 8, 1, 2, 3])
+    views = np.array([3] * 12 + [4, 4])
+    missing = np.zeros(14, bool)
+    missing[[0, 1]] = True                 # two view-3 frames missing: still view 3 by count
+    states = SS.index(poses, views)
+    dec = Decoding("dcs", states, missing)
+    arrays = ScoreArrays(None, None, None, None, np.zeros(64), missing, 6)
+    seq = ScoredSequence(arrays, np.arange(1, 15), [None] * 14, [None] * 14, fps=7.0)
+    row = collection.sequence_row(dec, seq)
+    assert row["steps"] == 3 and row["frames"] == 14 and row["missing"] == 2
+    assert row["cadence_steps_per_s"] == pytest.approx(3 / (14 / 7.0))
+    assert row["dominant_view"] == 3
+    seq = ScoredSequence(arrays, np.arange(1, 15), [None] * 14, [None] * 14, fps=None)
+    assert collection.sequence_row(dec, seq)["cadence_steps_per_s"] is None
+
+
+# ------------------------------------------------------- resume and score files
+def test_rerun_decodes_only_missing_or_damaged_videos(tmp_path, videos, memory_bank):
+    out = tmp_path / "out"
+    first = run_collection([videos], out, decoder="hmm-smooth", progress=False, log=lambda m: 0)
+    assert first.decoded == ["walk0", "walk1", "walk2"] and not first.cached
+    ref = _digests(out)
+    assert set(ref) == {f"walk{k}/{f}" for k in range(3) for f in ("decode.csv", "result.json")}
+    summary = json.loads((out / "summary.json").read_text())["rows"]
+    assert [r["frames"] for r in summary] == [12, 60, 60]
+    assert [r["missing"] for r in summary] == [1, 1, 1]
+    assert all(r["track"] is None and r["status"] == "decoded" for r in summary)
+    # a crash mid-video leaves no result.json; a damaged CSV no longer matches its hash
+    (out / "walk0" / "result.json").unlink()
+    csv = out / "walk2" / "decode.csv"
+    csv.write_text(csv.read_text().replace(",", ";", 3))
+    again = run_collection([videos], out, decoder="hmm-smooth", progress=False, log=lambda m: 0)
+    assert again.decoded == ["walk0", "walk2"] and again.cached == ["walk1"]
+    assert _digests(out) == ref
+    # another decoder is another key: everything is decoded again, into the same folders
+    third = run_collection([videos], out, decoder="dcs", progress=False, log=lambda m: 0)
+    assert third.decoded == ["walk0", "walk1", "walk2"]
+    assert _digests(out) != ref
+
+
+def test_scores_dir_lets_other_decoders_rerun_without_reading_frames(tmp_path, videos,
+                                                                    memory_bank, monkeypatch):
+    scores = tmp_path / "scores"
+    run_collection([videos], tmp_path / "a", decoder="hmm-smooth", scores_dir=scores,
+                   progress=False, log=lambda m: 0)
+    assert sorted(p.name for p in scores.iterdir()) == ["walk0.npz", "walk1.npz", "walk2.npz"]
+    direct = tmp_path / "direct"
+    run_collection([videos], direct, decoder="cond-viterbi", progress=False, log=lambda m: 0)
+
+    def no_frames(*a, **k):
+        raise AssertionError("frames were read although score files were there")
+
+    monkeypatch.setattr(collection, "_score", no_frames)
+    from_scores = tmp_path / "b"
+    run_collection([videos], from_scores, decoder="cond-viterbi", scores_dir=scores,
+                   progress=False, log=lambda m: 0)
+    assert _digests(from_scores) == _digests(direct)
+
+
+def test_a_bad_video_fails_alone_and_the_summary_says_so(tmp_path, videos, memory_bank):
+    bad = tmp_path / "in"
+    bad.mkdir()
+    (bad / "broken.mp4").write_bytes(b"not a video at all")
+    os.symlink(videos / "walk0.mp4", bad / "walk0.mp4")
+    with pytest.raises(HmmgaitError, match=r"1 of 2 videos failed.*broken"):
+        run_collection([bad], tmp_path / "out", progress=False, log=lambda m: 0)
+    rows = json.loads((tmp_path / "out" / "summary.json").read_text())["rows"]
+    assert [r["video"] for r in rows] == ["broken", "walk0"]
+    assert rows[0]["status"].startswith("failed: ") and "OpenCV cannot open" in rows[0]["status"]
+    assert rows[1]["status"] == "decoded" and (tmp_path / "out" / "walk0" / "decode.csv").is_file()
+
+
+def test_cli_collection_errors_are_one_line(tmp_path, videos, capsys):
+    from hmmgait.cli import main
+
+    lst = tmp_path / "l.txt"
+    lst.write_text("missing-video.mp4\n")
+    assert main(["decode", str(lst), "--out", str(tmp_path / "o")]) != 0
+    assert "l.txt, line 1: missing-video.mp4 not found" in capsys.readouterr().err
+    assert main(["decode", str(videos), "--out", str(tmp_path / "o.csv")]) != 0
+    assert "writes a folder" in capsys.readouterr().err
+    assert main(["decode", str(videos)]) != 0
+    assert "needs --out DIR" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------ parallel runs
+@pytest.fixture(scope="module")
+def bank_dir(tmp_path_factory):
+    return save_random_bank(tmp_path_factory.mktemp("bank") / "bank")
+
+
+@pytest.mark.slow
+def test_cli_serial_and_two_workers_write_identical_outputs(tmp_path, videos, bank_dir, capsys):
+    from hmmgait.cli import main
+
+    for name, extra in (("serial", []), ("two", ["--workers", "2"])):
+        assert main(["decode", str(videos), "--models", str(bank_dir), "--decoder", "hmm-smooth",
+                     "--out", str(tmp_path / name), "--quiet"]) == 0
+    assert "3 videos (3 decoded, 0 already done)" in capsys.readouterr().out
+    assert _digests(tmp_path / "serial") == _digests(tmp_path / "two")
+    assert len(_digests(tmp_path / "two")) == 6
+
+
+@pytest.mark.slow
+def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, videos, bank_dir):
+    distributed = pytest.importorskip("distributed")
+    quiet = lambda m: 0  # noqa: E731
+    ref = tmp_path / "serial"
+    run_collection([videos], ref, models=bank_dir, decoder="hmm-smooth", progress=False, log=quiet)
+    out = tmp_path / "dask"
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0")
+    try:
+        client = distributed.Client(cluster)
+        env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        driver = subprocess.Popen(
+            [sys.executable, "-m", "hmmgait", "decode", str(videos), "--models", str(bank_dir),
+             "--decoder", "hmm-smooth", "--out", str(out), "--dask", cluster.scheduler_address,
+             "--quiet"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 300
+        while not list(out.glob("*/result.json")):
+            assert driver.poll() is None, "the driver ended before any video was decoded"
+            assert time.monotonic() < deadline, "no video decoded in 300 s"
+            time.sleep(0.05)
+        pids = client.run(os.getpid)                 # {worker address: pid}
+        os.kill(next(iter(pids.values())), signal.SIGKILL)   # a worker dies mid-run …
+        driver.kill()                                        # … and so does the driver
+        driver.wait()
+        done = {p.parent.name for p in out.glob("*/result.json")}
+        assert done and done != {"walk0", "walk1", "walk2"}, done
+        client.wait_for_workers(2, timeout=120)              # the nanny restarts it
+        again = run_collection([videos], out, models=bank_dir, decoder="hmm-smooth",
+                               dask=cluster.scheduler_address, progress=False, log=quiet)
+        client.close()
+    finally:
+        cluster.close()
+    assert sorted(again.cached) == sorted(done)
+    assert sorted(again.decoded) == sorted({"walk0", "walk1", "walk2"} - done)
+    assert _digests(out) == _digests(ref)
+    rows = json.loads((out / "summary.json").read_text())["rows"]
+    assert {r["video"]: r["status"] for r in rows} == {
+        v: ("cached" if v in done else "decoded") for v in ("walk0", "walk1", "walk2")}
