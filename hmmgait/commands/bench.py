@@ -12,14 +12,17 @@ import json
 import platform
 import time
 
-MODULES = ("front_end", "pipeline", "kernels", "train", "memory")
+MODULES = ("front_end", "pipeline", "kernels", "train", "memory", "collection")
+# names the issues use for groups of figures: --only decode,batch
+ALIASES = {"decode": ("pipeline", "collection"), "batch": ("kernels",)}
 
 
 def add_arguments(p):
     p.add_argument("--quick", action="store_true",
                    help="short runs (about a minute); memory runs are skipped (null)")
     p.add_argument("--json", help="write the figures here")
-    p.add_argument("--only", help=f"comma-separated benchmarks ({', '.join(MODULES)})")
+    p.add_argument("--only", help=f"comma-separated benchmarks ({', '.join(MODULES)}; "
+                                  f"decode = pipeline,collection; batch = kernels)")
     p.add_argument("--list", action="store_true", help="list the benchmarks and exit")
 
 
@@ -62,6 +65,7 @@ def run(args) -> int:
     names = list(MODULES)
     if args.only:
         names = [n.strip() for n in args.only.split(",") if n.strip()]
+        names = list(dict.fromkeys(m for n in names for m in ALIASES.get(n, (n,))))
         unknown = [n for n in names if n not in MODULES]
         if unknown:
             raise ValueError(f"--only: unknown benchmark(s) {', '.join(unknown)}; available: "

@@ -65,6 +65,10 @@ def add_arguments(p) -> None:
     p.add_argument("--workers", type=int, default=1, metavar="N",
                    help="processes that read, segment and featurise frames (default 1); "
                         "for a collection: videos decoded in parallel")
+    p.add_argument("--split-video", action="store_true",
+                   help="with --workers N: each worker reads, segments, featurises and scores "
+                        "its own parts of the video (only scores cross processes; the result "
+                        "is the same)")
     p.add_argument("--dask", metavar="ADDRESS",
                    help="a collection on Dask: a scheduler address (tcp://host:8786) or "
                         "'local' (a LocalCluster of --workers processes)")
@@ -224,6 +228,8 @@ def run(args) -> int:
                 # streaming: features are dropped once scored (memory flat in the
                 # frames); an HMM decoder needs only the C64: the C4s are neither
                 # run nor kept
+                if args.split_video and args.workers > 1:
+                    from hmmgait.run.parallel import score_frames_parallel as score_frames
                 scored = score_frames(source, bank, params, homography=H,
                                       workers=args.workers, progress=not args.quiet,
                                       skip_bad_frames=args.skip_bad_frames,

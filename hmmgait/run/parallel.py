@@ -1,0 +1,248 @@
+"""One long video scored by several processes that each run the whole chunk
+pipeline (read → segment → featurise → score) on their own part of it.
+
+    video ─┬─ part 0: frames [0, n₀)   ─► worker: seek, read, segment, HOG, bank ─► score rows ─┐
+           ├─ part 1: frames [n₀, n₁)  ─► worker: …                                           ├─► in order
+           └─ …                                                                                ┘
+
+:func:`hmmgait.run.streaming.score_frames` with ``workers > 1`` reads the
+video in the main process and ships every decoded frame (2.7 MB at 720p)
+to the workers, then scores in the main process: the parent's reading,
+pickling and scoring are serial, and on two cores two workers were slower
+than one (README bench, 77 against 108 frames/s).  Here nothing but score
+rows (about 1 KB a frame with the C64 only, 5 KB with the C4s) crosses a
+process boundary: each worker opens the video itself, seeks to its part's
+first frame and runs the per-chunk functions of :mod:`hmmgait.run.streaming`
+(``_segment_batch``, ``_score_rows``) on it; the workers start once, load
+the bank once (from its folder, or unpickled once from the parent) and
+take parts from a queue, so a slow worker does not hold the others up.
+
+Parts start on the segmentation's whole-frame keyframes
+(:data:`~hmmgait.vision.segment.KEYFRAME_INTERVAL`), so the result is the
+serial one exactly, whatever the number of workers or parts.  Where that
+cannot be guaranteed — an image-folder source is fine, but a video whose
+frame count the container does not give, or whose seek lands elsewhere
+than asked — the video is scored by :func:`~hmmgait.run.streaming.score_frames`
+instead.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from hmmgait.run.sequence import ScoreArrays, ScoredSequence
+from hmmgait.vision.segment import KEYFRAME_INTERVAL, SegmentParams
+
+__all__ = ["score_frames_parallel", "plan_parts"]
+
+_W: dict = {}           # per worker process: bank, params, homography, what to score
+
+
+def plan_parts(n_frames: int, workers: int, parts_per_worker: int = 4,
+               align: int = KEYFRAME_INTERVAL) -> list[tuple[int, int]]:
+    """``[(start, stop)]`` covering ``0…n_frames`` with every start a multiple of
+    ``align``: about ``workers · parts_per_worker`` parts (each part costs one seek)."""
+    n_frames, align = int(n_frames), max(1, int(align))
+    if n_frames <= 0:
+        return []
+    want = max(1, int(workers) * int(parts_per_worker))
+    size = -(-n_frames // want)
+    size = -(-size // align) * align
+    return [(a, min(a + size, n_frames)) for a in range(0, n_frames, size)]
+
+
+def _init(bank_or_spec, params, homography, c4, blas_threads):
+    if blas_threads is not None:
+        from threadpoolctl import threadpool_limits
+        _W["limits"] = threadpool_limits(limits=int(blas_threads), user_api="blas")
+    if isinstance(bank_or_spec, dict):
+        from hmmgait.run.collection import load_bank_spec
+        bank = load_bank_spec(bank_or_spec)
+    else:
+        bank = bank_or_spec
+    _W.update(bank=bank, params=params, homography=homography, c4=c4)
+
+
+def _video_part(path: str, start: int, stop: int):
+    """(number, rgb, None, None) items of a video's frames start…stop−1."""
+    import cv2
+
+    cap = cv2.VideoCapture(path)
+    try:
+        if start:
+            cap.set(cv2.CAP_PROP_POS_FRAMES, start)
+            got = int(round(cap.get(cv2.CAP_PROP_POS_FRAMES)))
+            if got != start:
+                raise _SeekError(f"seek to frame {start} landed on {got}")
+        for i in range(start, stop):
+            ok, bgr = cap.read()
+            if not ok:
+                raise _SeekError(f"frame {i + 1} could not be read")
+            yield i + 1, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), None, None
+    finally:
+        cap.release()
+
+
+class _SeekError(RuntimeError):
+    """A part of a video cannot be read as the serial reader would read it."""
+
+
+def _work(kind, path, start, stop, files=None):
+    """One part: read, then segment + HOG + score in keyframe-aligned batches
+    (frames are dropped once scored: memory is one batch of frames)."""
+    out = {"numbers": [], "reasons": [], "bboxes": [], "rows": [], "last": None}
+    if kind == "folder":
+        for a in range(start, stop, KEYFRAME_INTERVAL):
+            b = min(a + KEYFRAME_INTERVAL, stop)
+            _batch(out, a, [(i + 1, None, files[i], None) for i in range(a, b)])
+    else:
+        items, a = [], start
+        for item in _video_part(path, start, stop):
+            items.append(item)
+            if len(items) == KEYFRAME_INTERVAL:
+                _batch(out, a, items)
+                a, items = a + KEYFRAME_INTERVAL, []
+        if items:
+            _batch(out, a, items)
+    rows = out.pop("rows")
+    out["rows"] = {k: np.concatenate([r[k] for r in rows]) for k in rows[0]} if rows else {}
+    return out
+
+
+def _batch(out, start, items):
+    from hmmgait.run.streaming import _score_rows, _segment_batch
+
+    w = _W
+    bank = w["bank"]
+    numbers, images, bboxes, reasons, errors, feats = _segment_batch(
+        start, items, w["params"], w["homography"], "hog")
+    present = np.array([im is not None for im in images], bool)
+    for number, img, err in zip(numbers, images, errors):
+        if err is not None:         # the serial reader says what is wrong, and where
+            raise _SeekError(f"frame {number}: {err}")
+        if img is not None:
+            out["last"] = (number, img)
+    feats = feats if feats is not None else np.zeros((0, bank.n_features))
+    rows = _score_rows(bank, feats, present, c4=w["c4"])
+    rows["missing"] = ~present
+    out["numbers"].extend(numbers)
+    out["reasons"].extend(reasons)
+    out["bboxes"].extend(bboxes)
+    out["rows"].append(rows)
+
+
+def score_frames_parallel(source, bank, params: SegmentParams = SegmentParams(),
+                          homography=None, workers: int = 2, c4: bool = True,
+                          bank_spec: dict | None = None, parts_per_worker: int = 4,
+                          blas_threads: int | None = 1, progress: bool = True,
+                          skip_bad_frames: bool = False, log=None) -> ScoredSequence:
+    """Score a long video (or image folder) with ``workers`` processes, each
+    running the whole per-chunk pipeline on its parts (module docstring).
+
+    Parameters
+    ----------
+    source : video file or image folder (a path); anything else — arrays,
+        synth folders with labels are fine too as folders — or a video that
+        cannot be split exactly is scored by
+        :func:`hmmgait.run.streaming.score_frames`.
+    bank : ClassifierBank (HOG features).
+    bank_spec : :func:`hmmgait.run.collection.load_bank_spec` spec the workers
+        load the bank from (cheaper than unpickling a large bank); None: the
+        bank is sent to each worker once.
+    workers : processes (started once for the whole video).
+    c4 : also score the C4s (False: C64 only, enough for the HMM decoders).
+    parts_per_worker : parts per worker (load balance against one seek each).
+    skip_bad_frames : as score_frames (a video with unreadable frames is
+        scored by score_frames, which reports or skips them).
+
+    Returns
+    -------
+    ScoredSequence — equal to ``score_frames(source, bank, params, …)``'s.
+    """
+    from pathlib import Path
+
+    from hmmgait.run.streaming import score_frames
+    from hmmgait.util.progress import progress_bar
+    from hmmgait.vision.frames import FolderSource, VideoSource, open_frames
+
+    def serial(why):
+        if log is not None and why:
+            log(f"[parallel] {why}: scoring in {workers} streaming workers instead")
+        return score_frames(source, bank, params, homography=homography, workers=workers,
+                            progress=progress, c4=c4 or not bank.has_c64,
+                            blas_threads=blas_threads, skip_bad_frames=skip_bad_frames)
+
+    if int(workers) < 1:
+        raise ValueError(f"workers must be ≥ 1, got {workers}")
+    if not c4 and not bank.has_c64:
+        raise ValueError("this bank has no C64: its C4s must be scored (c4=True)")
+    src = open_frames(source)
+    if skip_bad_frames:
+        return serial(None)
+    if isinstance(src, FolderSource):
+        kind, path, files, total = "folder", str(src.path), [str(f) for f in src.files], len(src)
+    elif isinstance(src, VideoSource):
+        kind, path, files, total = "video", str(src.path), None, len(src)
+    else:
+        return serial(None)
+    if total <= 0:
+        return serial("the container gives no frame count")
+    if int(workers) == 1:
+        return serial(None)
+    t0 = time.perf_counter()
+    parts = plan_parts(total, workers, parts_per_worker)
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = mp.get_context("spawn")        # the parent may already run JAX's or BLAS's threads
+    bar = progress_bar(total, "scoring", progress)
+    init = (bank_spec if bank_spec is not None else bank, params, homography, c4, blas_threads)
+    try:
+        with ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx, initializer=_init,
+                                 initargs=init) as pool:
+            futures = [pool.submit(_work, kind, path, a, b, files) for a, b in parts]
+            got = []
+            for f in futures:                     # in order; later parts finish meanwhile
+                got.append(f.result())
+                bar.update(len(got[-1]["numbers"]))
+    except _SeekError as exc:
+        bar.close()
+        return serial(f"{Path(path).name}: {exc}")
+    finally:
+        bar.close()
+    if kind == "video":
+        # frames past the announced count (a container's count is only a hint)
+        import cv2
+        cap = cv2.VideoCapture(path)
+        cap.set(cv2.CAP_PROP_POS_FRAMES, total)
+        ok, _ = cap.read()
+        cap.release()
+        if ok:
+            return serial(f"{Path(path).name} has more frames than the {total} it announces")
+    rows = {k: np.concatenate([g["rows"][k] for g in got if g["rows"]])
+            for k in got[0]["rows"]}
+    numbers = np.asarray([n for g in got for n in g["numbers"]], np.int64)
+    reasons = [r for g in got for r in g["reasons"]]
+    bboxes = [b for g in got for b in g["bboxes"]]
+    images = {}
+    last = [g["last"] for g in got if g["last"] is not None]
+    if last:
+        number, img = last[-1]
+        images[int(np.flatnonzero(numbers == number)[0])] = img
+    S = bank.state_space.n_states
+    arrays = ScoreArrays(
+        c4_loss=rows.get("c4_loss"), c4_log_proba=rows.get("c4_log_proba"),
+        c64_loss=rows.get("c64_loss"), c64_log_proba=rows.get("c64_log_proba"),
+        class_log_prior=np.asarray(bank.class_log_prior_, float), missing=rows["missing"],
+        c4_learners=max(bank.c4_n_learners(s) for s in range(S)),
+        c64_learners=bank.c64_n_learners if bank.has_c64 else None)
+    fps = getattr(src, "fps", None)
+    fps = float(fps) if fps is not None and np.isfinite(fps) and fps > 0 else None
+    from hmmgait.run.streaming import _params_dict
+    info = {"source": str(source), "segment_params": _params_dict(params),
+            "homography": None if homography is None else np.asarray(homography).tolist(),
+            "features": "hog", "scoring_seconds": time.perf_counter() - t0,
+            "parallel": {"workers": int(workers), "parts": len(parts)}}
+    return ScoredSequence(arrays=arrays, frame_numbers=numbers, reasons=reasons, bboxes=bboxes,
+                          fps=fps, images=images, info=info)

@@ -1,0 +1,50 @@
+"""One video split over worker processes (hmmgait.run.parallel) scores
+exactly as the one-process stream does: parts start on keyframes, only
+score rows cross processes."""
+import numpy as np
+import pytest
+from PIL import Image
+
+from _collection_fixtures import random_bank, walk_frames, write_mp4
+from hmmgait.run.parallel import plan_parts, score_frames_parallel
+from hmmgait.run.streaming import score_frames
+from hmmgait.vision.segment import KEYFRAME_INTERVAL
+
+
+@pytest.mark.parametrize("n,workers,per", [(1, 2, 4), (31, 2, 4), (33, 2, 1), (1000, 3, 4),
+                                           (10000, 2, 4), (64, 8, 8)])
+def test_parts_cover_the_video_once_and_start_on_keyframes(n, workers, per):
+    parts = plan_parts(n, workers, per)
+    assert parts[0][0] == 0 and parts[-1][1] == n
+    assert all(b[0] == a[1] for a, b in zip(parts, parts[1:]))
+    assert all(a % KEYFRAME_INTERVAL == 0 and b > a for a, b in parts)
+    assert len(parts) <= workers * per
+    assert plan_parts(0, 2) == []
+
+
+def _same(a, b):
+    for k in ("c4_loss", "c4_log_proba", "c64_loss", "c64_log_proba", "missing"):
+        x, y = getattr(a.arrays, k), getattr(b.arrays, k)
+        assert (x is None and y is None) or np.array_equal(x, y), k
+    np.testing.assert_array_equal(a.frame_numbers, b.frame_numbers)
+    assert a.reasons == b.reasons and a.bboxes == b.bboxes and a.fps == b.fps
+    assert list(a.images) == list(b.images)
+    for t in a.images:
+        np.testing.assert_array_equal(a.images[t], b.images[t])
+
+
+@pytest.mark.slow
+def test_a_split_video_and_folder_score_as_the_stream(tmp_path):
+    bank = random_bank(0)
+    # 150 frames: five parts with 2 workers; people missing at 5 and across a part boundary
+    frames = walk_frames(150, seed=3, blank=(5, 63, 64, 65, 149))
+    video = write_mp4(tmp_path / "walk.mp4", frames)
+    serial = score_frames(video, bank, progress=False)
+    _same(serial, score_frames_parallel(video, bank, workers=2, parts_per_worker=3,
+                                        progress=False))
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for i, f in enumerate(frames[:70]):
+        Image.fromarray(f).save(folder / f"f{i + 1:03d}.png")
+    serial = score_frames(folder, bank, progress=False, c4=False)
+    _same(serial, score_frames_parallel(folder, bank, workers=2, c4=False, progress=False))
