@@ -42,5 +42,8 @@ def test_bench_quick_writes_every_required_figure(tmp_path, capsys):
     assert fig["dcs_vs_c64.binary_evals_per_frame.c64"] == 2016.0
     assert fig["viterbi.same_path_as_hmmlearn"] is True
     assert fig["decode.same_scores_1_and_2_workers"] is True
+    assert fig["decode.parallel_1000_frames.same_scores"] is True
+    assert fig["decode.speedup_2_workers_1000_frames"] > 0
+    assert fig["batch.same_as_single_kernel"] is True
     # flat: every value is a number, a string, a bool, null or a list of names
     assert all(not isinstance(v, dict) for v in fig.values())

@@ -48,3 +48,8 @@ def test_a_split_video_and_folder_score_as_the_stream(tmp_path):
         Image.fromarray(f).save(folder / f"f{i + 1:03d}.png")
     serial = score_frames(folder, bank, progress=False, c4=False)
     _same(serial, score_frames_parallel(folder, bank, workers=2, c4=False, progress=False))
+    # an unreadable frame: the parallel path hands over to the stream, which names it
+    (folder / "f040.png").write_bytes(b"not a png")
+    from hmmgait.errors import FrameError
+    with pytest.raises(FrameError, match="frame 40: f040.png"):
+        score_frames_parallel(folder, bank, workers=2, c4=False, progress=False)

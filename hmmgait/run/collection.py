@@ -505,7 +505,10 @@ def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder:
         key = hashlib.sha1(json.dumps({"input_sha256": digest, "name": v.name, "code": version,
                                        **ident}, sort_keys=True).encode()).hexdigest()[:20]
         keys[v.name] = key
-        task = Task(fn, dict(common, input=str(v.path), name=v.name, out_dir=str(out),
+        # absolute paths: a worker may run in another folder (or on another
+        # machine sharing the file system)
+        task = Task(fn, dict(common, input=str(v.path.resolve()), name=v.name,
+                             out_dir=str(out.resolve()),
                              key=key, input_sha256=digest,
                              scores_dir=None if scores_dir is None
                              else str(Path(scores_dir).resolve())),
@@ -548,7 +551,7 @@ def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder:
     for v in videos:
         rec = records.get(v.name)
         if rec is None:
-            rows.append({"video": v.name, "track": None, "input": str(v.path),
+            rows.append({"video": v.name, "track": None, "input": str(v.path.resolve()),
                          **{c: None for c in SUMMARY_COLUMNS[3:-1]}, "decoder": decoder,
                          "status": "failed: " + failed.get(v.name, "not decoded")})
             continue

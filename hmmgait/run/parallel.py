@@ -198,19 +198,23 @@ def score_frames_parallel(source, bank, params: SegmentParams = SegmentParams(),
     ctx = mp.get_context("spawn")        # the parent may already run JAX's or BLAS's threads
     bar = progress_bar(total, "scoring", progress)
     init = (bank_spec if bank_spec is not None else bank, params, homography, c4, blas_threads)
+    got, failure = [], None
     try:
         with ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx, initializer=_init,
                                  initargs=init) as pool:
             futures = [pool.submit(_work, kind, path, a, b, files) for a, b in parts]
-            got = []
             for f in futures:                     # in order; later parts finish meanwhile
-                got.append(f.result())
+                try:
+                    got.append(f.result())
+                except _SeekError as exc:         # parts not started yet are dropped
+                    failure = exc
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    break
                 bar.update(len(got[-1]["numbers"]))
-    except _SeekError as exc:
-        bar.close()
-        return serial(f"{Path(path).name}: {exc}")
     finally:
         bar.close()
+    if failure is not None:
+        return serial(f"{Path(path).name}: {failure}")
     if kind == "video":
         # frames past the announced count (a container's count is only a hint)
         import cv2
