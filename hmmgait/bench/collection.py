@@ -40,6 +40,12 @@ def write_walk_video(path, n: int, seed: int = 0, fps: float = 30.0):
     return path
 
 
+def _cpu_s() -> float:
+    import resource
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def run(quick: bool = False) -> dict:
     from pathlib import Path
 
@@ -52,18 +58,23 @@ def run(quick: bool = False) -> dict:
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         video = write_walk_video(Path(tmp) / "walk.mp4", n)
-        t0 = time.perf_counter()
+        c0, t0 = _cpu_s(), time.perf_counter()
         one = score_frames(video, bank, progress=False, c4=False)
         decode_scored(one, "hmm-smooth", state_space=bank.state_space)
-        t1 = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        t1, cpu1 = time.perf_counter() - t0, _cpu_s() - c0
+        c0, t0 = _cpu_s(), time.perf_counter()
         two = score_frames_parallel(video, bank, workers=2, c4=False, progress=False)
         decode_scored(two, "hmm-smooth", state_space=bank.state_space)
-        t2 = time.perf_counter() - t0
+        t2, cpu2 = time.perf_counter() - t0, _cpu_s() - c0
     key = f"decode.speedup_2_workers_{n}_frames"
     out[key] = t1 / t2
     out[f"decode.parallel_{n}_frames.seconds_1_worker"] = t1
     out[f"decode.parallel_{n}_frames.seconds_2_workers"] = t2
+    # CPU seconds (this process + its finished workers): on a busy machine the
+    # wall-time ratio measures the load; 2 × cpu_1 / cpu_2 is what two free
+    # cores would give at most
+    out[f"decode.parallel_{n}_frames.cpu_s_1_worker"] = cpu1
+    out[f"decode.parallel_{n}_frames.cpu_s_2_workers"] = cpu2
     out[f"decode.parallel_{n}_frames.same_scores"] = bool(
         np.array_equal(one.arrays.c64_log_proba, two.arrays.c64_log_proba)
         and np.array_equal(one.missing, two.missing))
