@@ -88,48 +88,65 @@ class _SeekError(RuntimeError):
     """A part of a video cannot be read as the serial reader would read it."""
 
 
-def _work(kind, path, start, stop, files=None):
-    """One part: read, then segment + HOG + score in keyframe-aligned batches
-    (frames are dropped once scored: memory is one batch of frames)."""
-    out = {"numbers": [], "reasons": [], "bboxes": [], "rows": [], "last": None}
+def _work(kind, path, start, stop, files=None, chunk: int = 256):
+    """One part: read, segment + HOG in keyframe-aligned batches, score every
+    ``chunk`` frames (as the stream does: one large matrix product reads the
+    bank's weights once for many frames).  Frames are dropped once featurised."""
+    out = {"numbers": [], "reasons": [], "bboxes": [], "rows": [], "last": None,
+           "feats": [], "present": []}
     if kind == "folder":
         for a in range(start, stop, KEYFRAME_INTERVAL):
             b = min(a + KEYFRAME_INTERVAL, stop)
-            _batch(out, a, [(i + 1, None, files[i], None) for i in range(a, b)])
+            _segment(out, a, [(i + 1, None, files[i], None) for i in range(a, b)], chunk)
     else:
         items, a = [], start
         for item in _video_part(path, start, stop):
             items.append(item)
             if len(items) == KEYFRAME_INTERVAL:
-                _batch(out, a, items)
+                _segment(out, a, items, chunk)
                 a, items = a + KEYFRAME_INTERVAL, []
         if items:
-            _batch(out, a, items)
+            _segment(out, a, items, chunk)
+    _flush(out)
     rows = out.pop("rows")
+    del out["feats"], out["present"]
     out["rows"] = {k: np.concatenate([r[k] for r in rows]) for k in rows[0]} if rows else {}
     return out
 
 
-def _batch(out, start, items):
-    from hmmgait.run.streaming import _score_rows, _segment_batch
+def _segment(out, start, items, chunk):
+    from hmmgait.run.streaming import _segment_batch
 
     w = _W
-    bank = w["bank"]
     numbers, images, bboxes, reasons, errors, feats = _segment_batch(
         start, items, w["params"], w["homography"], "hog")
-    present = np.array([im is not None for im in images], bool)
     for number, img, err in zip(numbers, images, errors):
         if err is not None:         # the serial reader says what is wrong, and where
             raise _SeekError(f"frame {number}: {err}")
         if img is not None:
             out["last"] = (number, img)
-    feats = feats if feats is not None else np.zeros((0, bank.n_features))
-    rows = _score_rows(bank, feats, present, c4=w["c4"])
-    rows["missing"] = ~present
     out["numbers"].extend(numbers)
     out["reasons"].extend(reasons)
     out["bboxes"].extend(bboxes)
+    out["present"].extend(im is not None for im in images)
+    if feats is not None:
+        out["feats"].append(feats)
+    if len(out["present"]) >= chunk:
+        _flush(out)
+
+
+def _flush(out):
+    from hmmgait.run.streaming import _score_rows
+
+    if not out["present"]:
+        return
+    bank = _W["bank"]
+    present = np.asarray(out["present"], bool)
+    feats = np.concatenate(out["feats"]) if out["feats"] else np.zeros((0, bank.n_features))
+    rows = _score_rows(bank, feats, present, c4=_W["c4"])
+    rows["missing"] = ~present
     out["rows"].append(rows)
+    out["feats"], out["present"] = [], []
 
 
 def score_frames_parallel(source, bank, params: SegmentParams = SegmentParams(),
