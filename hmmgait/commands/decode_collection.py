@@ -21,6 +21,7 @@ def run(args, frames) -> int:
     if not frames:
         raise HmmgaitError("give the collection's videos (paths, a folder of videos or a .txt "
                            "list) with --dask / --scores-dir")
+    videos = expand_inputs(frames)             # every listed input checked before any work
     if not args.out:
         raise HmmgaitError("a collection needs --out DIR (one folder per video is written "
                            "under it, plus summary.csv and summary.json)")
@@ -62,7 +63,6 @@ def run(args, frames) -> int:
         segment["roi"] = list(params.roi)
     if args.threshold is not None:
         segment["threshold"] = params.threshold
-    videos = expand_inputs(frames)             # every listed file checked before any work
     result = run_collection(
         videos, args.out, models=args.models, matlab_models=args.matlab_models,
         decoder=args.decoder, options=options,

@@ -86,9 +86,10 @@ def read_list(path) -> list[tuple[Path, int]]:
         if not p.is_absolute():
             p = path.parent / p
         if not p.exists():
-            raise HmmgaitError(f"{path}, line {n}: {entry} not found (expected a video file, "
-                               f"an image folder or a synth folder; relative paths are "
-                               f"relative to the list's folder {path.parent})")
+            raise HmmgaitError(f"{path}, line {n}: {entry} not found (a .txt FRAMES is a list "
+                               f"of inputs, one a line: a video file, a folder of images or a "
+                               f"synth folder; relative paths are relative to the list's "
+                               f"folder {path.parent})")
         out.append((p, n))
     if not out:
         raise HmmgaitError(f"{path}: the input list names no input (one video or folder a line)")
@@ -149,8 +150,9 @@ def expand_inputs(items) -> list[CollectionInput]:
                 found.extend((v, where) for v in videos)
                 return
         if not p.exists():
-            raise HmmgaitError(f"{where}: {p} not found (expected a video file, an image folder, "
-                               f"a synth folder, a folder of videos or a .txt list of them)")
+            raise HmmgaitError(f"{where}: {p} not found (expected a video file, a folder of "
+                               f"images, a synth folder, a folder of videos or a .txt list "
+                               f"of them)")
         found.append((p, where))
 
     for item in items:
