@@ -88,6 +88,10 @@ class _SeekError(RuntimeError):
     """A part of a video cannot be read as the serial reader would read it."""
 
 
+class _BadFrame(_SeekError):
+    """An unreadable frame: the one-process stream reports (or skips) it."""
+
+
 def _work(kind, path, start, stop, files=None, chunk: int = 256):
     """One part: read, segment + HOG in keyframe-aligned batches, score every
     ``chunk`` frames (as the stream does: one large matrix product reads the
@@ -122,7 +126,7 @@ def _segment(out, start, items, chunk):
         start, items, w["params"], w["homography"], "hog")
     for number, img, err in zip(numbers, images, errors):
         if err is not None:         # the serial reader says what is wrong, and where
-            raise _SeekError(f"frame {number}: {err}")
+            raise _BadFrame(f"frame {number}: {err}")
         if img is not None:
             out["last"] = (number, img)
     out["numbers"].extend(numbers)
@@ -183,10 +187,10 @@ def score_frames_parallel(source, bank, params: SegmentParams = SegmentParams(),
     from hmmgait.util.progress import progress_bar
     from hmmgait.vision.frames import FolderSource, VideoSource, open_frames
 
-    def serial(why):
+    def serial(why, n_workers=workers):
         if log is not None and why:
-            log(f"[parallel] {why}: scoring in {workers} streaming workers instead")
-        return score_frames(source, bank, params, homography=homography, workers=workers,
+            log(f"[parallel] {why}: scoring in {n_workers} streaming worker(s) instead")
+        return score_frames(source, bank, params, homography=homography, workers=n_workers,
                             progress=progress, c4=c4 or not bank.has_c64,
                             blas_threads=blas_threads, skip_bad_frames=skip_bad_frames)
 
@@ -231,7 +235,10 @@ def score_frames_parallel(source, bank, params: SegmentParams = SegmentParams(),
     finally:
         bar.close()
     if failure is not None:
-        return serial(f"{Path(path).name}: {failure}")
+        # a bad frame: the stream in this process names it (its error path
+        # leaves no worker pool behind)
+        return serial(f"{Path(path).name}: {failure}",
+                      1 if isinstance(failure, _BadFrame) else workers)
     if kind == "video":
         # frames past the announced count (a container's count is only a hint)
         import cv2
