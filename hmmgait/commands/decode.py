@@ -47,7 +47,8 @@ def add_arguments(p) -> None:
                    help="crop every frame first (MATLAB imcrop rectangle, 1-based)")
     p.add_argument("--threshold", type=float, metavar="LEVEL",
                    help="im2bw level in [0, 1] (default 95/255)")
-    p.add_argument("--out", metavar="FILE.csv", help="write the decode CSV")
+    p.add_argument("--out", metavar="FILE.csv|DIR",
+                   help="write the decode CSV (a collection: the folder of per-video outputs)")
     p.add_argument("--plot", metavar="FILE.png", help="write the decode figure")
     p.add_argument("--skip-bad-frames", action="store_true",
                    help="treat unreadable frames as missing observations instead of stopping")
