@@ -154,7 +154,7 @@ def run(args) -> int:
     from hmmgait.vision.frames import open_frames
 
     frames = args.frames if isinstance(args.frames, list) else [args.frames] * bool(args.frames)
-    if is_collection(frames) or args.dask or args.scores_dir:
+    if is_collection(frames) or getattr(args, "dask", None) or getattr(args, "scores_dir", None):
         from hmmgait.commands.decode_collection import run as run_collection
         return run_collection(args, frames)
     args.frames = frames[0] if frames else None
@@ -229,7 +229,7 @@ def run(args) -> int:
                 # streaming: features are dropped once scored (memory flat in the
                 # frames); an HMM decoder needs only the C64: the C4s are neither
                 # run nor kept
-                if args.split_video and args.workers > 1:
+                if getattr(args, "split_video", False) and args.workers > 1:
                     from hmmgait.run.parallel import score_frames_parallel as score_frames
                 scored = score_frames(source, bank, params, homography=H,
                                       workers=args.workers, progress=not args.quiet,

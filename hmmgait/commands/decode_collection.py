@@ -11,9 +11,13 @@ from hmmgait.errors import HmmgaitError
 
 
 def run(args, frames) -> int:
+    import os
+
     import numpy as np
 
     from hmmgait.run.collection import expand_inputs, run_collection
+
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "8")    # our errors, not ffmpeg's lines
 
     if args.scores is not None:
         raise HmmgaitError("--scores decodes one score file; for a collection give the videos "
