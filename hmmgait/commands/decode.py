@@ -60,9 +60,10 @@ def add_arguments(p) -> None:
 
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.epilog = _epilog()
-    p.add_argument("frames", metavar="FRAMES", nargs="?",
+    p.add_argument("frames", metavar="FRAMES", nargs="*",
                    help="video file, folder of images (natural order) or hmmgait synth folder "
-                        "(not needed with --scores)")
+                        "(not needed with --scores); several, a folder of videos or a .txt "
+                        "list of them decode a collection into --out DIR")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--matlab-models", metavar="DIR",
                      help="the authors' classifier folder (classifier01.mat … classifier64.mat)")
@@ -94,7 +95,7 @@ def add_arguments(p) -> None:
                    help="write the video with boxes, ids, pose/view and the path so far")
     p.add_argument("--out", metavar="FILE.csv|DIR",
                    help="write the decode CSV (a folder with several people: track-<id>.csv "
-                        "and track-<id>.png each)")
+                        "and track-<id>.png each; a collection: the folder of per-video outputs)")
     p.add_argument("--plot", metavar="FILE.png", help="write the decode figure")
     p.add_argument("--skip-bad-frames", action="store_true",
                    help="treat unreadable frames as missing observations instead of stopping")
@@ -110,12 +111,30 @@ def add_arguments(p) -> None:
                    help="decode a score file written by `hmmgait score` (no frames are read; "
                         "--models/--matlab-models, if given, must be the bank that scored it)")
     p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="processes that read, segment and featurise frames (default 1)")
+                   help="processes that read, segment and featurise frames (default 1); "
+                        "for a collection: videos decoded in parallel")
+    p.add_argument("--split-video", action="store_true",
+                   help="with --workers N: each worker reads, segments, featurises and scores "
+                        "its own parts of the video (only scores cross processes; the result "
+                        "is the same)")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="a collection on Dask: a scheduler address (tcp://host:8786) or "
+                        "'local' (a LocalCluster of --workers processes)")
+    p.add_argument("--scores-dir", metavar="DIR",
+                   help="a collection: keep every video's score file in DIR (<video>.npz) and "
+                        "reuse them, so other decoders re-run without reading frames")
 
 
 def run(args) -> int:
     from hmmgait.run.decode_outputs import summary_lines, write_outputs
     from hmmgait.run.decode_video import DecodeRequest, decode_video
+    from hmmgait.run.collection import is_collection
+
+    frames = args.frames if isinstance(args.frames, list) else [args.frames] * bool(args.frames)
+    if is_collection(frames) or getattr(args, "dask", None) or getattr(args, "scores_dir", None):
+        from hmmgait.commands.decode_collection import run as run_collection
+        return run_collection(args, frames)
+    args.frames = frames[0] if frames else None
 
     # ffmpeg (inside OpenCV) otherwise prints its own "[mov @ 0x…] moov atom not found"
     # lines around our one-line error; unreadable frames are reported by us.  Read when
@@ -177,4 +196,5 @@ def run(args) -> int:
     if written:
         lines[-1] += ", wrote " + ", ".join(written)
     print("\n".join(lines))
+    from hmmgait.run.collection import is_collection
     return 0

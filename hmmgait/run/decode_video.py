@@ -49,6 +49,8 @@ class DecodeRequest:
     person : a track id, or None.
     tracks : bool — every person is decoded (the tracks table has them all).
     scores : a score file (``hmmgait score``) to decode instead of frames.
+    split_video : bool — with ``workers`` > 1 and a HOG bank, each worker scores
+        its own parts of the video (run/parallel.py; the same scores).
     """
 
     frames: str | None = None
@@ -69,6 +71,7 @@ class DecodeRequest:
     tracks: bool = False
     scores: str | None = None
     gap_s: float = DEFAULT_GAP_S
+    split_video: bool = False
 
 
 @dataclass(frozen=True)
@@ -190,11 +193,16 @@ def _score_threshold(req, source, bank, features, H):
     # streaming, HOG and CNN alike: features are dropped once scored (memory
     # flat in the frames); an HMM decoder needs only the C64: the C4s are
     # neither run nor kept
+    c4 = streaming.needs_c4(req.decoder) or not getattr(bank, "has_c64", False)
+    if req.split_video and req.workers > 1 and isinstance(features, str):
+        from hmmgait.run.parallel import score_frames_parallel
+
+        return score_frames_parallel(source, bank, req.params, homography=H,
+                                     workers=req.workers, progress=req.progress,
+                                     skip_bad_frames=req.skip_bad_frames, c4=c4)
     return streaming.score_frames(source, bank, req.params, homography=H, features=features,
                                   workers=req.workers, progress=req.progress,
-                                  skip_bad_frames=req.skip_bad_frames,
-                                  c4=streaming.needs_c4(req.decoder)
-                                  or not getattr(bank, "has_c64", False))
+                                  skip_bad_frames=req.skip_bad_frames, c4=c4)
 
 
 def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
