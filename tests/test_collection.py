@@ -1,4 +1,4 @@
-"""Decoding a collection of videos (hmmgait.run.collection, `decode V1 V2 …`):
+"""Decoding a collection of videos (hmmgait.sweep.collection, `decode V1 V2 …`):
 inputs expanded from paths, folders and .txt lists with clear errors; one
 output folder per video, identical whatever runs it (serially, in processes,
 on Dask); a re-run after a crash or a killed worker decodes only the videos
@@ -20,8 +20,8 @@ import pytest
 from _collection_fixtures import random_bank, save_random_bank, walk_frames, write_mp4
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
-from hmmgait.run import collection
-from hmmgait.run.collection import expand_inputs, is_collection, read_list, run_collection
+from hmmgait.sweep import collection
+from hmmgait.sweep.collection import expand_inputs, is_collection, read_list, run_collection
 
 ROOT = Path(__file__).resolve().parent.parent
 

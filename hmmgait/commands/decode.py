@@ -128,7 +128,7 @@ def add_arguments(p) -> None:
 def run(args) -> int:
     from hmmgait.run.decode_outputs import summary_lines, write_outputs
     from hmmgait.run.decode_video import DecodeRequest, decode_video
-    from hmmgait.run.collection import is_collection
+    from hmmgait.sweep.collection import is_collection
 
     frames = args.frames if isinstance(args.frames, list) else [args.frames] * bool(args.frames)
     if is_collection(frames) or getattr(args, "dask", None) or getattr(args, "scores_dir", None):
@@ -196,5 +196,5 @@ def run(args) -> int:
     if written:
         lines[-1] += ", wrote " + ", ".join(written)
     print("\n".join(lines))
-    from hmmgait.run.collection import is_collection
+    from hmmgait.sweep.collection import is_collection
     return 0

@@ -1,6 +1,6 @@
 """``hmmgait decode V1 V2 … --out DIR`` (or a folder of videos, or a .txt list):
 the collection path of ``decode`` — argument checks, then
-:func:`hmmgait.run.collection.run_collection` and a one-line summary."""
+:func:`hmmgait.sweep.collection.run_collection` and a one-line summary."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -15,7 +15,7 @@ def run(args, frames) -> int:
 
     import numpy as np
 
-    from hmmgait.run.collection import expand_inputs, run_collection
+    from hmmgait.sweep.collection import expand_inputs, run_collection
 
     os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "8")    # our errors, not ffmpeg's lines
 

@@ -2,6 +2,8 @@
 the perspective correction and the ROI check (one copy, below the commands)."""
 from __future__ import annotations
 
+import json
+
 from pathlib import Path
 
 import numpy as np
@@ -106,3 +108,26 @@ def check_roi(roi, source) -> None:
                                f"is {rgb.shape[1]}×{rgb.shape[0]} pixels; X,Y are 1-based "
                                f"column, row of the top-left corner)")
         return
+
+
+_BANKS: dict = {}          # per process: a worker loads each bank once
+
+
+def load_bank_spec(spec: dict):
+    """The bank a JSON spec names: ``{"models": DIR}``, ``{"matlab_models": DIR}``
+    or ``{"default": SEED}`` (the default bank, trained on first use)."""
+    key = json.dumps(spec, sort_keys=True)
+    if key in _BANKS:
+        return _BANKS[key]
+    if "matlab_models" in spec:
+        from hmmgait.classify.matlab import load_matlab_bank
+        bank = load_matlab_bank(spec["matlab_models"])
+    elif "models" in spec:
+        from hmmgait.classify.store import load_bank
+        bank = load_bank(spec["models"])
+    else:
+        from hmmgait.run.workflow import default_bank
+        bank = default_bank(seed=int(spec.get("default", 0)), progress=False)
+    _BANKS.clear()                                  # one bank in memory at a time
+    _BANKS[key] = bank
+    return bank

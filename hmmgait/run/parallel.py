@@ -57,7 +57,7 @@ def _init(bank_or_spec, params, homography, c4, blas_threads):
         from threadpoolctl import threadpool_limits
         _W["limits"] = threadpool_limits(limits=int(blas_threads), user_api="blas")
     if isinstance(bank_or_spec, dict):
-        from hmmgait.run.collection import load_bank_spec
+        from hmmgait.run.inputs import load_bank_spec
         bank = load_bank_spec(bank_or_spec)
     else:
         bank = bank_or_spec
@@ -168,7 +168,7 @@ def score_frames_parallel(source, bank, params: SegmentParams = SegmentParams(),
         cannot be split exactly is scored by
         :func:`hmmgait.run.streaming.score_frames`.
     bank : ClassifierBank (HOG features).
-    bank_spec : :func:`hmmgait.run.collection.load_bank_spec` spec the workers
+    bank_spec : :func:`hmmgait.run.inputs.load_bank_spec` spec the workers
         load the bank from (cheaper than unpickling a large bank); None: the
         bank is sent to each worker once.
     workers : processes (started once for the whole video).

@@ -43,6 +43,8 @@ import time
 import numpy as np
 
 from hmmgait.errors import HmmgaitError
+# a worker process loads each bank once (the cache lives in run/inputs)
+from hmmgait.run.inputs import load_bank_spec
 
 __all__ = ["CollectionInput", "CollectionResult", "is_collection", "expand_inputs", "read_list", "content_hash",
            "decode_video", "run_collection", "summary_rows", "SUMMARY_COLUMNS"]
@@ -200,29 +202,6 @@ def content_hash(path, cache: dict | None = None) -> str:
 
 
 # ------------------------------------------------------------- one video
-_BANKS: dict = {}          # per process: a worker loads each bank once
-
-
-def load_bank_spec(spec: dict):
-    """The bank a JSON spec names: ``{"models": DIR}``, ``{"matlab_models": DIR}``
-    or ``{"default": SEED}`` (the default bank, trained on first use)."""
-    key = json.dumps(spec, sort_keys=True)
-    if key in _BANKS:
-        return _BANKS[key]
-    if "matlab_models" in spec:
-        from hmmgait.classify.matlab import load_matlab_bank
-        bank = load_matlab_bank(spec["matlab_models"])
-    elif "models" in spec:
-        from hmmgait.classify.store import load_bank
-        bank = load_bank(spec["models"])
-    else:
-        from hmmgait.run.workflow import default_bank
-        bank = default_bank(seed=int(spec.get("default", 0)), progress=False)
-    _BANKS.clear()                                  # one bank in memory at a time
-    _BANKS[key] = bank
-    return bank
-
-
 def _score(path: str, bank, segment: dict, elevation, skip_bad_frames: bool, c4: bool):
     """Frames → one ScoredSequence (the path ``hmmgait decode`` takes for one video)."""
     from hmmgait.run.streaming import score_frames
@@ -468,7 +447,7 @@ def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder:
     bank_id = bank_fingerprint(bank)
     hashes_file = state / "hashes.json"
     hashes = _load_hashes(hashes_file)
-    fn = "hmmgait.run.collection:decode_video"
+    fn = "hmmgait.sweep.collection:decode_video"
     version = code_version(fn)
     common = dict(bank=spec, bank_id=bank_id, decoder=decoder, options=dict(options or {}),
                   init_state=None if init_state is None else int(init_state),
