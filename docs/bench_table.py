@@ -37,7 +37,15 @@ ROWS = {
                                              "{:.1f}×"),
     "viterbi.speedup_vs_dynamax": ("Viterbi vs dynamax hmm_posterior_mode", "{:.0f}×"),
     "forward_backward.speedup_vs_dynamax": ("forward–backward vs dynamax hmm_smoother", "{:.1f}×"),
-    "batch.frames_per_s": ("batched JAX Viterbi, 256 videos (target ≥ 2 M)", "{:.0f}"),
+    "decode.speedup_2_workers_10000_frames": ("one long 720p video scored by 2 workers "
+                                              "(--split-video) vs 1 (target ≥ 1.6)", "{:.2f}×"),
+    "people.ratio_to_jpeg_decode": ("people front end (background, tracker, silhouettes), 720p "
+                                    "with 10 people / JPEG decode (target ≤ 3)", "{:.2f}"),
+    "batch.frames_per_s": ("batched Viterbi (numba prange), 256 × 1652 frames (target ≥ 2 M)",
+                           "{:.0f}"),
+    "batch.jax_frames_per_s": ("the same batch with JAX", "{:.0f}"),
+    "cadence.smooth_frames_per_s": ("cadence-smooth on 1652 frames (target ≥ 2000)", "{:.0f}"),
+    "cadence.ratio_to_hmm_smooth": ("cadence-smooth's time / hmm-smooth's", "{:.1f}"),
     "pf_heading.particles_1000.frames_per_s": ("pf-heading, 1000 particles", "{:.0f}"),
     "bank.train_s": ("fitting C64 + 64 C4 on the train preset (s)", "{:.1f}"),
     "long_video.frames_100000.peak_mb": ("peak RSS of `decode --decoder hmm-smooth`, 100 000 "
