@@ -122,7 +122,7 @@ def _segment(out, start, items, chunk):
     from hmmgait.run.streaming import _segment_batch
 
     w = _W
-    numbers, images, bboxes, reasons, errors, feats = _segment_batch(
+    numbers, images, bboxes, reasons, errors, feats, _ = _segment_batch(
         start, items, w["params"], w["homography"], "hog")
     for number, img, err in zip(numbers, images, errors):
         if err is not None:         # the serial reader says what is wrong, and where
