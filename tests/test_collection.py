@@ -245,3 +245,21 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
     rows = json.loads((out / "summary.json").read_text())["rows"]
     assert {r["video"]: r["status"] for r in rows} == {
         v: ("cached" if v in done else "decoded") for v in ("walk0", "walk1", "walk2")}
+
+
+def test_a_synth_folder_with_its_frames_video_is_one_input_not_a_collection(tmp_path):
+    """A synth folder stores its frames as frames.avi: it is one video, not a
+    folder of videos."""
+    from hmmgait.sweep.collection import expand_inputs, is_collection
+
+    d = tmp_path / "walk"
+    d.mkdir()
+    for name in ("labels.csv", "silhouettes.npz", "frames.avi"):
+        (d / name).write_bytes(b"x")
+    other = tmp_path / "videos"
+    other.mkdir()
+    (other / "a.avi").write_bytes(b"x")
+    (other / "b.avi").write_bytes(b"x")
+    assert not is_collection([d])
+    assert is_collection([other])
+    assert [i.path.name for i in expand_inputs([d])] == ["walk"]

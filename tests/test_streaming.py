@@ -165,8 +165,19 @@ def test_scenario_scored_while_streaming_gives_the_in_memory_records(bank, tmp_p
     from hmmgait.evaluation.scenarios import decode_and_score, prepare_scenario
     from hmmgait.run.scorefile import load_scores
 
+    from dataclasses import replace
+
+    from hmmgait.run.pipeline import extract_features
+    from hmmgait.synth.scenarios import generate
+    from hmmgait.vision.frames import open_frames
+
     mem = prepare_scenario("s2", height=10, seed=5, frames=12, progress=False)
     streamed = prepare_scenario("s2", height=10, seed=5, frames=12, progress=False, bank=bank)
+    # the streamed path reads the frames as a synth folder stores them (Motion-JPEG,
+    # docs/formats.md): the in-memory path is given the same stored frames
+    generate("s2", height=10, seed=5, frames=12, rgb=True, progress=False, out=tmp_path / "stored")
+    mem = replace(mem, feature_set=extract_features(open_frames(tmp_path / "stored"),
+                                                    progress=False))
     assert streamed.feature_set is None and streamed.scored.n_frames == 12
     np.testing.assert_array_equal(mem.missing, streamed.missing)
     decoders = ["dcs", "hmm-smooth"]

@@ -112,6 +112,14 @@ def _output_name(p: Path) -> str:
     return p.stem if p.is_file() else p.name
 
 
+def _single_video_folder(p: Path) -> bool:
+    """A synth folder (its frames are ``frames.avi`` or ``frames/``) is one video,
+    not a folder of videos."""
+    from hmmgait.util.folders import is_synth_folder
+
+    return (p / "frames").is_dir() or is_synth_folder(p)
+
+
 def is_collection(items) -> bool:
     """Whether command-line FRAMES name a collection: several inputs, a ``.txt``
     list, or a folder holding video files (rather than frames)."""
@@ -122,7 +130,7 @@ def is_collection(items) -> bool:
         p = items[0]
         if p.is_file() and p.suffix.lower() == ".txt":
             return True
-        if p.is_dir() and not (p / "frames").is_dir() and _videos_in(p):
+        if p.is_dir() and not _single_video_folder(p) and _videos_in(p):
             return True
     return False
 
@@ -146,7 +154,7 @@ def expand_inputs(items) -> list[CollectionInput]:
             for q, n in read_list(p):
                 add(q, f"{p}, line {n}", depth + 1)
             return
-        if p.is_dir() and not (p / "frames").is_dir():
+        if p.is_dir() and not _single_video_folder(p):
             videos = _videos_in(p)
             if videos:
                 found.extend((v, where) for v in videos)
