@@ -226,8 +226,15 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
         def busy(dask_scheduler):
             return len(dask_scheduler.tasks)
 
+        def running(dask_worker):
+            # a task whose client left is "cancelled" but its thread runs on
+            # (and may still write its outputs) until it returns: it stays in
+            # the worker's task table until then
+            return len(dask_worker.state.tasks)
+
         deadline = time.monotonic() + 120
-        while client.run_on_scheduler(busy) and time.monotonic() < deadline:
+        while time.monotonic() < deadline and (client.run_on_scheduler(busy)
+                                               or any(client.run(running).values())):
             time.sleep(0.2)
         client.wait_for_workers(2, timeout=120)              # the nanny restarts the dead one
         done = {p.parent.name for p in out.glob("*/result.json")}
