@@ -233,8 +233,8 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
             return len(dask_worker.state.tasks)
 
         deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and (client.run_on_scheduler(busy)
-                                               or any(client.run(running).values())):
+        live = lambda: client.run(running, on_error="ignore").values()  # noqa: E731 (dead one skipped)
+        while time.monotonic() < deadline and (client.run_on_scheduler(busy) or any(live())):
             time.sleep(0.2)
         client.wait_for_workers(2, timeout=120)              # the nanny restarts the dead one
         done = {p.parent.name for p in out.glob("*/result.json")}
