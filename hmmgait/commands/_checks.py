@@ -154,3 +154,18 @@ def parse_list(text: str | None, name: str, cast=str):
         return [cast(t) for t in items]
     except ValueError:
         raise ValueError(f"{name}: cannot read {text!r} as a list of {cast.__name__}") from None
+
+
+def check_decode_numbers(args) -> None:
+    """``decode``'s numeric arguments (also for a collection), before any bank loads."""
+    import numpy as np
+
+    check_label(args.init_label)
+    if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
+        raise HmmgaitError(f"--threshold must be an im2bw level in [0, 1], got {args.threshold:g}")
+    if not (np.isfinite(args.step) and args.step > 0):
+        raise HmmgaitError(f"--step must be a positive trajectory step length, got {args.step:g}")
+    if args.elevation is not None and not (np.isfinite(args.elevation)
+                                           and -89.0 < args.elevation < 89.0):
+        raise HmmgaitError(f"--elevation must be a camera elevation in (−89°, 89°), got "
+                           f"{args.elevation:g}")

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hmmgait.commands._checks import (check_label, decoder_options, label_arg, output_file,
+from hmmgait.commands._checks import (check_decode_numbers,
+                                      decoder_options, label_arg, output_file,
                                       output_folder, roi_arg, segment_params)
 from hmmgait.errors import HmmgaitError
 
@@ -163,15 +164,7 @@ def run(args) -> int:
         if Path(args.overlay).suffix.lower() not in (".mp4", ".m4v", ".mov"):
             raise HmmgaitError(f"--overlay {args.overlay}: expected an .mp4 file (mp4v)")
     # everything that can be checked is checked before the (seconds-long) bank loading
-    check_label(args.init_label)
-    if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
-        raise HmmgaitError(f"--threshold must be an im2bw level in [0, 1], got {args.threshold:g}")
-    if not (np.isfinite(args.step) and args.step > 0):
-        raise HmmgaitError(f"--step must be a positive trajectory step length, got {args.step:g}")
-    if args.elevation is not None and not (np.isfinite(args.elevation)
-                                           and -89.0 < args.elevation < 89.0):
-        raise HmmgaitError(f"--elevation must be a camera elevation in (−89°, 89°), got "
-                           f"{args.elevation:g}")
+    check_decode_numbers(args)
     if args.person is not None and args.people is not None:
         raise HmmgaitError("give --person ID or --people all|N, not both")
     from hmmgait.decode.registry import get as get_decoder

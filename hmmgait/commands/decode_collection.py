@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hmmgait.commands._checks import (check_label, decoder_options, input_folder,
+from hmmgait.commands._checks import (check_decode_numbers,
+                                      decoder_options, input_folder,
                                       output_folder, segment_params)
 from hmmgait.errors import HmmgaitError
 
@@ -40,15 +41,7 @@ def run(args, frames) -> int:
                            "(decode the video on its own to plot it)")
     if args.workers < 1:
         raise HmmgaitError(f"--workers must be ≥ 1, got {args.workers}")
-    check_label(args.init_label)
-    if args.threshold is not None and not 0.0 <= args.threshold <= 1.0:
-        raise HmmgaitError(f"--threshold must be an im2bw level in [0, 1], got {args.threshold:g}")
-    if not (np.isfinite(args.step) and args.step > 0):
-        raise HmmgaitError(f"--step must be a positive trajectory step length, got {args.step:g}")
-    if args.elevation is not None and not (np.isfinite(args.elevation)
-                                           and -89.0 < args.elevation < 89.0):
-        raise HmmgaitError(f"--elevation must be a camera elevation in (−89°, 89°), got "
-                           f"{args.elevation:g}")
+    check_decode_numbers(args)
     if args.matlab_models:
         input_folder(args.matlab_models, "--matlab-models",
                      "the authors' classifier01.mat … classifier64.mat")

@@ -16,16 +16,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 
-def _iou(A, B) -> np.ndarray:
-    A = np.asarray(A, float).reshape(-1, 4)
-    B = np.asarray(B, float).reshape(-1, 4)
-    x0 = np.maximum(A[:, None, 0], B[None, :, 0])
-    y0 = np.maximum(A[:, None, 1], B[None, :, 1])
-    x1 = np.minimum(A[:, None, 0] + A[:, None, 2], B[None, :, 0] + B[None, :, 2])
-    y1 = np.minimum(A[:, None, 1] + A[:, None, 3], B[None, :, 1] + B[None, :, 3])
-    inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
-    union = A[:, None, 2] * A[:, None, 3] + B[None, :, 2] * B[None, :, 3] - inter
-    return np.where(union > 0, inter / np.maximum(union, 1e-9), 0.0)
+# one IoU for the tracker and its evaluation
+from hmmgait.vision.tracking import iou_matrix as _iou  # noqa: E402
 
 
 def _pred_frame(item, include_predicted: bool):

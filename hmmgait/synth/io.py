@@ -35,7 +35,7 @@ import cv2
 import numpy as np
 
 from hmmgait.errors import FrameError, HmmgaitError, reading
-from hmmgait.synth.result import INT_COLUMNS, LABEL_COLUMNS, FrameStack, SynthResult
+from hmmgait.synth.result import INT_COLUMNS, LABEL_COLUMNS, FrameStack, SynthResult, _LazyFrames
 from hmmgait.util.folders import is_synth_folder  # noqa: F401 (the predicate lives below vision/)
 
 FRAME_PATTERN = "frame{:06d}.png"
@@ -64,7 +64,7 @@ def video_path(directory) -> Path:
     return Path(directory) / VIDEO_NAME
 
 
-class VideoFrameStack:
+class VideoFrameStack(_LazyFrames):
     """Read-only sequence of the RGB frames of a synth folder's ``frames.avi``.
 
     Same interface as :class:`~hmmgait.synth.result.FrameStack` (``len``,
@@ -109,29 +109,6 @@ class VideoFrameStack:
         if self._cap is not None:
             self._cap.release()
         self._cap, self._next = None, 0
-
-    def __getitem__(self, index):
-        if isinstance(index, slice):
-            return np.stack([self._read(i) for i in range(*index.indices(len(self)))])
-        if isinstance(index, (int, np.integer)):
-            i = int(index)
-            if i < 0:
-                i += len(self)
-            if not 0 <= i < len(self):
-                raise IndexError(f"frame index {index} out of range for {len(self)} frames")
-            return self._read(i)
-        idx = np.asarray(index)
-        if idx.dtype == bool:
-            idx = np.flatnonzero(idx)
-        return np.stack([self[int(i)] for i in idx])
-
-    def __iter__(self):
-        for i in range(len(self)):
-            yield self._read(i)
-
-    def __array__(self, dtype=None, copy=None):
-        arr = self[:]
-        return arr if dtype is None else arr.astype(dtype)
 
     def __getstate__(self):             # picklable for worker processes (no open capture)
         d = dict(self.__dict__)

@@ -62,7 +62,35 @@ class SynthResult:
         return np.asarray(self.labels["state"])
 
 
-class FrameStack:
+class _LazyFrames:
+    """Indexing, iteration and ``np.asarray`` for lazy frame sequences that
+    define ``__len__`` and ``_read(i)`` (one (H, W, 3) uint8 frame)."""
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return np.stack([self._read(i) for i in range(*index.indices(len(self)))])
+        if isinstance(index, (int, np.integer)):
+            i = int(index)
+            if i < 0:
+                i += len(self)
+            if not 0 <= i < len(self):
+                raise IndexError(f"frame index {index} out of range for {len(self)} frames")
+            return self._read(i)
+        idx = np.asarray(index)
+        if idx.dtype == bool:
+            idx = np.flatnonzero(idx)
+        return np.stack([self[int(i)] for i in idx])
+
+    def __iter__(self):
+        for i in range(len(self)):
+            yield self._read(i)
+
+    def __array__(self, dtype=None, copy=None):
+        arr = self[:]
+        return arr if dtype is None else arr.astype(dtype)
+
+
+class FrameStack(_LazyFrames):
     """Read-only sequence of RGB frames stored as PNG files, loaded on access.
 
     Supports ``len``, integer and slice indexing (a slice returns a
@@ -96,28 +124,6 @@ class FrameStack:
                              frame=i + 1, path=str(p))
         return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
-    def __getitem__(self, index):
-        if isinstance(index, slice):
-            return np.stack([self._read(i) for i in range(*index.indices(len(self)))])
-        if isinstance(index, (int, np.integer)):
-            i = int(index)
-            if i < 0:
-                i += len(self)
-            if not 0 <= i < len(self):
-                raise IndexError(f"frame index {index} out of range for {len(self)} frames")
-            return self._read(i)
-        idx = np.asarray(index)
-        if idx.dtype == bool:
-            idx = np.flatnonzero(idx)
-        return np.stack([self[int(i)] for i in idx])
-
-    def __iter__(self):
-        for i in range(len(self)):
-            yield self._read(i)
-
-    def __array__(self, dtype=None, copy=None):
-        arr = self[:]
-        return arr if dtype is None else arr.astype(dtype)
 
 
 class CroppedMasks:
