@@ -321,3 +321,26 @@ def test_online_path_rejoins_the_cloud_after_a_wrong_first_frame():
     assert d.states[0] == 0                              # frame 1: B, as its evidence says
     np.testing.assert_array_equal(d.states[10:], truth[10:])
     assert SS.path_violations(d.states).size == 0
+
+
+def test_graph_map_path_reaches_the_optimum_through_ties_and_refuses_all_minus_inf():
+    """Integer scores tie many paths: the one Viterbi still returns an on-graph
+    path of the brute-force best value; scores that are −inf on every path
+    (zero mass somewhere on each) are refused instead of giving a garbage path."""
+    import itertools
+
+    from hmmgait.errors import HmmgaitError
+    from hmmgait.graph.states import StateSpace
+    tiny = StateSpace(3, 3)
+    rng = np.random.default_rng(1)
+    sc = rng.integers(0, 2, size=(4, tiny.n_states)).astype(float)
+    best_val = max(sc[np.arange(4), list(p)].sum()
+                   for p in itertools.product(range(tiny.n_states), repeat=4)
+                   if tiny.path_violations(list(p)).size == 0)
+    got = graph_map_path(sc, tiny.successors)
+    assert tiny.path_violations(list(got)).size == 0
+    assert sc[np.arange(4), got].sum() == best_val
+    dead = np.zeros((4, tiny.n_states))
+    dead[2] = -np.inf
+    with pytest.raises(HmmgaitError, match="−inf score"):
+        graph_map_path(dead, tiny.successors)

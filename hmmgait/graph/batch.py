@@ -6,8 +6,8 @@ short sequence per person).
 ``observed`` (B, T), ``lengths`` (B,) — and returns, for every sequence,
 exactly what the single-sequence :func:`hmmgait.graph.kernels.viterbi`
 returns for its first ``lengths[b]`` frames: the same path (ties to the
-first predecessor) and the same log-probability, bit for bit, because the
-compiled loop does the same additions in the same order.  Past a
+first predecessor) and the same log-probability, bit for bit, because both
+run the one compiled recursion, :func:`hmmgait.graph._loops.viterbi_loop`.  Past a
 sequence's length its path repeats its last state (as the JAX batch does).
 
 Backends, chosen at run time (``backend=``):
@@ -29,67 +29,19 @@ import numpy as np
 from numba import njit, prange
 
 from hmmgait.errors import HmmgaitError
+from hmmgait.graph._loops import VITERBI_NAN_EMIT, viterbi_loop
 from hmmgait.graph.kernels import ViterbiPath, predecessor_table
 
 __all__ = ["viterbi_batch", "BACKENDS"]
 
 BACKENDS = ("auto", "numba", "jax")
 
-# per-sequence status codes of the compiled loop
-_OK, _NAN_EMIT, _NO_PATH = 0, 1, 2
-
-
-@njit(cache=True, nogil=True)
-def _viterbi_one(src, lt_in, tv, emit, observed, log_init, n, path, back):  # pragma: no cover
-    """The recursion of :func:`hmmgait.graph._loops.viterbi_loop` on the first
-    ``n`` frames of one sequence, reading a missing frame's emission as 0.
-    Returns (log P(path, y), status)."""
-    S = emit.shape[1]
-    D = src.shape[1]
-    d = np.empty(S)
-    nd = np.empty(S)
-    for j in range(S):
-        e = emit[0, j] if observed[0] else 0.0
-        if e != e:
-            return np.nan, _NAN_EMIT
-        d[j] = log_init[j] + e
-    for t in range(1, n):
-        r = t * tv
-        obs = observed[t]
-        for j in range(S):
-            best = -np.inf
-            arg = src[j, 0]
-            for q in range(D):
-                c = d[src[j, q]] + lt_in[r, j, q]
-                if c > best:
-                    best = c
-                    arg = src[j, q]
-            e = emit[t, j] if obs else 0.0
-            if e != e:
-                return np.nan, _NAN_EMIT
-            nd[j] = best + e
-            back[t, j] = arg
-        d, nd = nd, d
-    b = 0
-    for j in range(1, S):
-        if d[j] > d[b]:
-            b = j
-    path[n - 1] = b
-    for t in range(n - 1, 0, -1):
-        path[t - 1] = back[t, path[t]]
-    for t in range(n, path.shape[0]):
-        path[t] = b
-    lp = d[b]
-    if not (lp > -np.inf and lp < np.inf):
-        return lp, _NO_PATH
-    return lp, _OK
-
-
 @njit(cache=True, parallel=True)
 def _viterbi_many(src, lt_in, tv, emit, observed, log_init, lengths, paths, log_probs,
                   status):  # pragma: no cover - compiled
     """``lt_in`` (1 or B, 1 or T, S, D); ``log_init`` (1 or B, S); one sequence per
-    ``prange`` iteration, each with its own back-pointer table."""
+    ``prange`` iteration of the one numba Viterbi (:func:`hmmgait.graph._loops.viterbi_loop`),
+    each with its own back-pointer table."""
     B, T, S = emit.shape
     shared_lt = lt_in.shape[0] == 1
     shared_init = log_init.shape[0] == 1
@@ -97,7 +49,7 @@ def _viterbi_many(src, lt_in, tv, emit, observed, log_init, lengths, paths, log_
         back = np.empty((T, S), np.int32)
         lt = lt_in[0] if shared_lt else lt_in[b]
         li = log_init[0] if shared_init else log_init[b]
-        lp, st = _viterbi_one(src, lt, tv, emit[b], observed[b], li, lengths[b], paths[b], back)
+        lp, st = viterbi_loop(src, lt, tv, emit[b], observed[b], li, lengths[b], paths[b], back)
         log_probs[b] = lp
         status[b] = st
 
@@ -196,7 +148,7 @@ def viterbi_batch(successors, log_trans, log_emit, observed=None, log_init=None,
     _viterbi_many(src, lt_in, tv, emit, obs, li, n, paths, log_probs, status)
     if status.any():
         b = int(np.flatnonzero(status)[0])
-        if status[b] == _NAN_EMIT:
+        if status[b] == VITERBI_NAN_EMIT:
             bad = np.isnan(emit[b, :n[b]]).any(1) & obs[b, :n[b]]
             t = int(np.flatnonzero(bad)[0]) if bad.any() else 0
             raise HmmgaitError(f"log_emit of sequence {b} is NaN at observed frame {t + 1}: "

@@ -209,13 +209,6 @@ _ZERO_PROB = ("the observations have probability zero under the model "
 _FLOOR = np.finfo(float).min
 
 
-def _normalise(v):
-    c = _lse(v, -1)
-    if not np.isfinite(c):
-        raise HmmgaitError(_ZERO_PROB)
-    return v - c, c
-
-
 # The recursions below run once per frame, so they avoid per-call overhead
 # (np.errstate once per pass, a finite floor instead of isfinite/where); a
 # zero-probability sequence shows up as a non-finite total and is reported
@@ -341,16 +334,22 @@ def _backward_log(p: Prepared):
     out = np.empty((T, S))
     b = np.full(S, -np.log(S))
     out[T - 1] = b
-    succ, lt, emit = p.succ, p.lt_out, p.emit
     with np.errstate(divide="ignore", invalid="ignore"):
         for t in range(T - 1, 0, -1):
-            # β_{t−1}(i) = Σ_k A_t(i, k) e_t(succ[i,k]) β_t(succ[i,k])
-            v = _lse_rows(lt[t * p.tv] + (emit[t] + b)[succ])
-            b = v - _lse_vec(v)
+            b = _backward_log_step(p, t, b)
             out[t - 1] = b
     if not np.all(np.isfinite(out.max(axis=1))):
         raise HmmgaitError(_ZERO_PROB)
     return out
+
+
+def _backward_log_step(p: Prepared, t: int, b):
+    """One log-space backward step, β_t → β_{t−1} (log-normalised): the one
+    log-space backward recursion (:func:`_backward_log`, the fixed-lag windows).
+    Call under ``np.errstate(divide="ignore", invalid="ignore")``."""
+    # β_{t−1}(i) = Σ_k A_t(i, k) e_t(succ[i,k]) β_t(succ[i,k])
+    v = _lse_rows(p.lt_out[t * p.tv] + (p.emit[t] + b)[p.succ])
+    return v - _lse_vec(v)
 
 
 def smooth(successors, log_trans, log_emit, observed=None, log_init=None):
@@ -419,11 +418,14 @@ def viterbi(successors, log_trans, log_emit, observed=None, log_init=None):
         ``log P(path, y)`` in the units of ``log_emit``/``log_trans``.
     """
     p = prepare(successors, log_trans, log_emit, observed, log_init)
-    path = np.empty(p.emit.shape[0], np.int64)
-    log_prob = float(_loops.viterbi_loop(p.pred.src, p.lt_in, p.tv, p.emit, p.log_init, path))
-    if not np.isfinite(log_prob):
+    T, S = p.emit.shape
+    path = np.empty(T, np.int64)
+    # prepare() has zeroed the missing rows and refused NaN: every frame reads as observed
+    log_prob, status = _loops.viterbi_loop(p.pred.src, p.lt_in, p.tv, p.emit, np.ones(T, bool),
+                                           p.log_init, T, path, np.empty((T, S), np.int32))
+    if status != _loops.VITERBI_OK:
         raise HmmgaitError("no path has non-zero probability under the model")
-    return ViterbiPath(path, log_prob)
+    return ViterbiPath(path, float(log_prob))
 
 
 def fixed_lag_smooth(successors, log_trans, log_emit, observed=None, log_init=None, lag=8):
@@ -450,8 +452,11 @@ def fixed_lag_smooth(successors, log_trans, log_emit, observed=None, log_init=No
             out[t] = la[t]
             continue
         b = np.zeros(la.shape[1])
-        for u in range(end, t, -1):       # β over the window only: O(lag·S·K) per frame
-            b, _ = _normalise(_lse(p.lt_out[u * p.tv] + (p.emit[u] + b)[p.succ], -1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for u in range(end, t, -1):   # β over the window only: O(lag·S·K) per frame
+                b = _backward_log_step(p, u, b)
+        if not np.isfinite(b.max()):
+            raise HmmgaitError(_ZERO_PROB)
         out[t] = la[t] + b
     out -= _lse(out, -1)[:, None]
     return np.exp(out)

@@ -61,11 +61,6 @@ def _lse(x, axis=-1):
     return logsumexp(x, axis=axis)
 
 
-def _norm(v):
-    c = _lse(v)
-    return v - c, c
-
-
 def _check(succ, log_trans, log_emit, observed, log_init, batched):
     """numpy-side validation; returns arrays with time-varying log_trans."""
     S, K = succ.shape
@@ -136,18 +131,37 @@ def _shift(v):
     return v - c, c
 
 
+def _forward_step(src, length):
+    """The one forward recursion of the JAX backend: (α_{t−1}, offset) → (α_t,
+    offset) for the step into frame t, max-shifted; frames at or past
+    ``length`` leave both unchanged."""
+    def step(a, off, lti, e, t):
+        new, c = _shift(_lse_small(a[src] + lti) + e)
+        keep = _keep(t, length)
+        return _where(keep, new, a), off + _where(keep, c, 0.0)
+    return step
+
+
+def _backward_step(succ, length):
+    """The one backward recursion of the JAX backend: β_t → β_{t−1} through the
+    step into frame t (transitions ``ltt``, emissions ``e`` of frame t),
+    max-shifted; unchanged at or past ``length``."""
+    def step(b, ltt, e, t):
+        new, _ = _shift(_lse_small(ltt + (e + b)[succ]))
+        return _where(_keep(t, length), new, b)
+    return step
+
+
 def _forward_core(src, col, valid, lt, emit, log_init, length):
     T = emit.shape[0]
     lt = _full_lt(lt, T)
     lt_in = jnp.where(valid, lt[:, src, col], -jnp.inf)            # (T, S, D)
     a0, c0 = _shift(log_init + emit[0])
+    fwd = _forward_step(src, length)
 
     def step(carry, x):
-        a, off = carry
-        lti, e, t = x
-        new, c = _shift(_lse_small(a[src] + lti) + e)
-        keep = _keep(t, length)
-        return (_where(keep, new, a), off + _where(keep, c, 0.0)), _where(keep, new, a)
+        a, off = fwd(*carry, *x)
+        return (a, off), a
 
     (a, off), rest = lax.scan(step, (a0, c0), (lt_in[1:], emit[1:], jnp.arange(1, T)),
                               unroll=UNROLL)
@@ -159,11 +173,10 @@ def _backward_core(succ, lt, emit, length):
     T, S = emit.shape
     lt = _full_lt(lt, T)
     b_last = jnp.zeros(S, dtype=emit.dtype)
+    bwd = _backward_step(succ, length)
 
     def step(b, x):
-        ltt, e, t = x
-        new, _ = _shift(_lse_small(ltt + (e + b)[succ]))
-        b = _where(_keep(t, length), new, b)
+        b = bwd(b, *x)
         return b, b                                   # β_{t−1}
 
     _, rest = lax.scan(step, b_last, (lt[1:], emit[1:], jnp.arange(1, T)), reverse=True,
@@ -174,23 +187,22 @@ def _backward_core(succ, lt, emit, length):
 
 def _forward_backward(succ, src, col, valid, lt, emit, log_init, length):
     """Forward and backward recursions fused into one scan (half the loop
-    iterations of running them one after the other)."""
+    iterations of running them one after the other): the same two steps as
+    :func:`_forward_core` and :func:`_backward_core`."""
     T, S = emit.shape
     ltf = _full_lt(lt, T)
     lt_in = jnp.where(valid, ltf[:, src, col], -jnp.inf)
     a0, c0 = _shift(log_init + emit[0])
     b_last = jnp.zeros(S, dtype=emit.dtype)
     ts = jnp.arange(1, T)
+    fwd, bwd = _forward_step(src, length), _backward_step(succ, length)
 
     def step(carry, x):
         a, off, b = carry
         lti, e, t, ltu, eu, u = x
-        new_a, c = _shift(_lse_small(a[src] + lti) + e)
-        keep = _keep(t, length)
-        a = _where(keep, new_a, a)
-        new_b, _ = _shift(_lse_small(ltu + (eu + b)[succ]))
-        b = _where(_keep(u, length), new_b, b)
-        return (a, off + _where(keep, c, 0.0), b), (a, b)
+        a, off = fwd(a, off, lti, e, t)
+        b = bwd(b, ltu, eu, u)
+        return (a, off, b), (a, b)
 
     xs = (lt_in[1:], emit[1:], ts, ltf[1:][::-1], emit[1:][::-1], ts[::-1])
     (a, off, _), (fa, fb) = lax.scan(step, (a0, c0, b_last), xs, unroll=UNROLL)
@@ -218,36 +230,6 @@ def _marginals_core(succ, src, col, valid, lt, emit, log_init, length):
     return jnp.exp(g - _lse(g)[:, None]), ll
 
 
-def _viterbi_core(src, col, valid, lt, emit, log_init, length):
-    T, S = emit.shape
-    fixed = lt.ndim == 2          # static: fixed transitions are not broadcast over frames
-    lt_in = (jnp.where(valid, lt[src, col], -jnp.inf) if fixed
-             else jnp.where(valid, lt[:, src, col], -jnp.inf))
-    rows = jnp.arange(S)
-
-    def step(carry, x):
-        d, off = carry
-        lti, e, t = (lt_in,) + x if fixed else x
-        cand = d[src] + lti
-        best = jnp.argmax(cand, axis=1)
-        new, c = _shift(jnp.take_along_axis(cand, best[:, None], axis=1)[:, 0] + e)
-        keep = _keep(t, length)
-        return ((_where(keep, new, d), off + _where(keep, c, 0.0)),
-                _where(keep, src[rows, best], rows))
-
-    d0, c0 = _shift(log_init + emit[0])
-    xs = (emit[1:], jnp.arange(1, T)) if fixed else (lt_in[1:], emit[1:], jnp.arange(1, T))
-    (d, off), back = lax.scan(step, (d0, c0), xs, unroll=UNROLL)
-    last = jnp.argmax(d)
-
-    def trace(s, bp):
-        prev_s = bp[s]
-        return prev_s, prev_s
-
-    _, earlier = lax.scan(trace, last, back, reverse=True, unroll=UNROLL)
-    return jnp.concatenate([earlier, last[None]]), d[last] + off
-
-
 def _lag_core(succ, src, col, valid, lt, emit, log_init, length, lag):
     T, S = emit.shape
     la, _ = _forward_core(src, col, valid, lt, emit, log_init, length)
@@ -257,6 +239,7 @@ def _lag_core(succ, src, col, valid, lt, emit, log_init, length, lag):
     pad_lt = jnp.concatenate([ltf, jnp.zeros((lag,) + ltf.shape[1:], ltf.dtype)])
     pad_e = jnp.concatenate([emit, jnp.zeros((lag, S), emit.dtype)])
     last = T - 1 if length is None else jnp.minimum(length, T) - 1
+    bwd = _backward_step(succ, None)          # the window's own end masks the steps
 
     def one(t):
         end = jnp.minimum(t + lag, last)
@@ -265,8 +248,7 @@ def _lag_core(succ, src, col, valid, lt, emit, log_init, length, lag):
 
         def step(b, x):
             ltu, eu, u = x
-            new, _ = _norm(_lse(ltu + (eu + b)[succ]))
-            return jnp.where(u <= end, new, b), None
+            return jnp.where(u <= end, bwd(b, ltu, eu, u), b), None
 
         b, _ = lax.scan(step, jnp.zeros(S, emit.dtype),
                         (wl, we, t + 1 + jnp.arange(lag)), reverse=True)
@@ -280,7 +262,6 @@ _forward_jit = jax.jit(_forward_core)
 _backward_jit = jax.jit(_backward_core)
 _smooth_jit = jax.jit(_smooth_core)
 _marginals_jit = jax.jit(_marginals_core)
-_viterbi_jit = jax.jit(_viterbi_core)
 _lag_jit = jax.jit(_lag_core, static_argnames="lag")
 
 
@@ -297,7 +278,7 @@ def _batched(core, n_graph, lt, li, static=None):
 def _batched_cached(name, lt_nd, li_nd, lag):
     core, n = {"forward": (_forward_core, 3), "smooth": (_smooth_core, 4),
                "marginals": (_marginals_core, 4),
-               "viterbi": (_viterbi_core, 3), "lag": (_lag_core, 4)}[name]
+               "lag": (_lag_core, 4)}[name]
     return _batched(core, n, np.zeros((1,) * lt_nd), np.zeros((1,) * li_nd), lag)
 
 
@@ -337,8 +318,10 @@ def viterbi(successors, log_trans, log_emit, observed=None, log_init=None):
     """See :func:`hmmgait.graph.kernels.viterbi` → (path, log_prob)."""
     succ, src, col, valid = _graph(successors)
     lt, emit, _, li = _check(succ, log_trans, log_emit, observed, log_init, False)
-    return ViterbiPath(*_viterbi_jit(src, col, valid, jnp.asarray(lt), jnp.asarray(emit),
-                                     jnp.asarray(li), None))
+    lt = lt if lt.ndim == 2 else lt[None]           # one video of the batch kernel
+    paths, lp = _viterbi_jit(src, col, valid, jnp.asarray(lt), jnp.asarray(emit)[None],
+                             jnp.asarray(li), jnp.asarray([emit.shape[0]]))
+    return ViterbiPath(paths[0], lp[0])
 
 
 def fixed_lag_smooth(successors, log_trans, log_emit, observed=None, log_init=None, lag=8):
@@ -395,28 +378,38 @@ def marginals_batch(successors, log_trans, log_emit, observed=None, log_init=Non
         succ, src, col, valid, lt, emit, li, n))
 
 
-def _viterbi_videos_last(src, lt_in, emit, log_init, length):
-    """Viterbi over B videos at once with the videos on the last axis.
+def _viterbi_core(src, col, valid, lt, emit, log_init, length):
+    """The one Viterbi of the JAX backend: B videos at once (B = 1 for
+    :func:`viterbi`), with the videos on the last axis.
 
     ``emit`` (B, T, S) is turned into (T, S, B) inside the jit, so each step
     gathers whole rows of B contiguous values per predecessor instead of B
-    separate (S, D) gathers (what ``vmap`` of the single-video kernel does);
-    the transitions (S, D) are shared.  Returns paths (B, T), log_prob (B,).
+    separate (S, D) gathers (what ``vmap`` of a single-video kernel does).
+    ``lt`` (S, K) is shared by every video and frame, or (B, T, S, K) per
+    video and step; ``log_init`` (S,) or (B, S); ``length`` (B,).  Ties go
+    to the first predecessor in table order (as the numba kernel).
+    Returns paths (B, T) (past a video's length: its last state), log_prob (B,).
     """
     B, T, S = emit.shape
     E = jnp.transpose(emit, (1, 2, 0))                               # (T, S, B)
     D = src.shape[1]
+    fixed = lt.ndim == 2          # static: fixed transitions are not broadcast over frames
+    if fixed:
+        LT = jnp.where(valid, lt[src, col], -jnp.inf)[:, :, None]          # (S, D, 1)
+    else:
+        LT = jnp.transpose(jnp.where(valid, lt[..., src, col], -jnp.inf),
+                           (1, 2, 3, 0))                                   # (T, S, D, B)
     # back-pointers as the predecessor's column q (int8: a quarter of the memory
     # traffic of state indices); −1 marks a step past the video's end
     idx = jnp.int8 if D < 127 else jnp.int32
 
     def step(carry, x):
         d, off = carry
-        e, t = x
-        best = d[src[:, 0]] + lt_in[:, 0, None]
+        e, t, lti = x if not fixed else x + (LT,)
+        best = d[src[:, 0]] + lti[:, 0]
         arg = jnp.zeros(best.shape, idx)
         for q in range(1, D):                       # D = 4 on the paper's graph
-            c = d[src[:, q]] + lt_in[:, q, None]
+            c = d[src[:, q]] + lti[:, q]
             arg = jnp.where(c > best, jnp.asarray(q, idx), arg)     # ties: the first
             best = jnp.maximum(c, best)
         new = best + e
@@ -429,7 +422,8 @@ def _viterbi_videos_last(src, lt_in, emit, log_init, length):
     d0 = log_init.T + E[0] if log_init.ndim == 2 else log_init[:, None] + E[0]
     c0 = jnp.max(d0, axis=0)
     c0 = jnp.where(jnp.isfinite(c0), c0, 0.0)
-    (d, off), back = lax.scan(step, (d0 - c0, c0), (E[1:], jnp.arange(1, T)))
+    xs = (E[1:], jnp.arange(1, T)) if fixed else (E[1:], jnp.arange(1, T), LT[1:])
+    (d, off), back = lax.scan(step, (d0 - c0, c0), xs, unroll=UNROLL)
     last = jnp.argmax(d, axis=0)                                     # (B,)
     cols = jnp.arange(B)
 
@@ -438,26 +432,22 @@ def _viterbi_videos_last(src, lt_in, emit, log_init, length):
         prev = jnp.where(q >= 0, src[s, jnp.maximum(q, 0).astype(jnp.int32)], s)
         return prev, prev
 
-    _, earlier = lax.scan(trace, last, back, reverse=True)          # (T−1, B)
+    _, earlier = lax.scan(trace, last, back, reverse=True, unroll=UNROLL)   # (T−1, B)
     paths = jnp.concatenate([earlier, last[None]]).T
     return paths, d[last, cols] + off
 
 
-_viterbi_videos_last_jit = jax.jit(_viterbi_videos_last)
+_viterbi_jit = jax.jit(_viterbi_core)
 
 
 def viterbi_batch(successors, log_trans, log_emit, observed=None, log_init=None, lengths=None):
     """Batched :func:`viterbi` → paths (B, T) (past a video's length: its last
-    state repeated), log_prob (B,).  Shared transitions (S, K) run with the
-    videos on the last axis (:func:`_viterbi_videos_last`); per-video ones
-    (B, T, S, K) through ``vmap``."""
+    state repeated), log_prob (B,): the one JAX Viterbi (:func:`_viterbi_core`,
+    videos on the last axis), with shared transitions (S, K) or per-video
+    ones (B, T, S, K)."""
     succ, src, col, valid, lt, emit, li, n = _batch_args(successors, log_trans, log_emit,
                                                          observed, log_init, lengths)
-    if lt.ndim == 2:
-        lt_in = jnp.where(jnp.asarray(valid), lt[src, col], -jnp.inf)
-        return ViterbiPath(*_viterbi_videos_last_jit(jnp.asarray(src), lt_in, emit, li, n))
-    return ViterbiPath(*_batched_cached("viterbi", lt.ndim, li.ndim, None)(
-        src, col, valid, lt, emit, li, n))
+    return ViterbiPath(*_viterbi_jit(src, col, valid, lt, emit, li, n))
 
 
 def fixed_lag_smooth_batch(successors, log_trans, log_emit, observed=None, log_init=None,

@@ -49,6 +49,7 @@ from hmmgait.decode.base import (TransitionFields, choice, flag, fraction, non_n
                                  optional, positive_int)
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
+from hmmgait.graph.kernels import viterbi
 from hmmgait.graph.transitions import Transitions
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
@@ -257,30 +258,27 @@ def backward_sample(successors, log_trans, marginals, *, n_trajectories: int = 1
 
 
 def graph_map_path(log_score, successors) -> np.ndarray:
-    """(T,) path on the graph maximising Σ_t log_score[t, s_t] (a Viterbi
-    with every allowed move equally likely), ties to the lowest state.
+    """(T,) path on the graph maximising Σ_t log_score[t, s_t]: the one Viterbi
+    (:func:`hmmgait.graph.kernels.viterbi`) with every allowed move equally
+    likely, so ties go as there (to the lowest-numbered predecessor, the
+    last frame to the lowest state).
 
     Used to turn per-frame smoothed marginals into one on-graph path.
+
+    Raises
+    ------
+    HmmgaitError when every path on the graph has a −inf score (zero mass
+    somewhere on each); the particle smoother's marginals never do: each
+    backward trajectory is such a path.
     """
-    sc = np.asarray(log_score, dtype=float)
     succ = np.asarray(successors, dtype=np.int64)
-    T, S = sc.shape
-    K = succ.shape[1]
-    pred = np.empty_like(succ)
-    for k in range(K):
-        pred[succ[:, k], k] = np.arange(S)
-    delta = sc[0].copy()
-    back = np.zeros((T, S), dtype=np.int64)
-    for t in range(1, T):
-        cand = delta[pred]                                               # (S, K)
-        best = np.argmax(cand, axis=1)
-        back[t] = pred[np.arange(S), best]
-        delta = cand[np.arange(S), best] + sc[t]
-    path = np.empty(T, dtype=np.int64)
-    path[-1] = int(np.argmax(delta))
-    for t in range(T - 1, 0, -1):
-        path[t - 1] = back[t, path[t]]
-    return path
+    sc = np.asarray(log_score, dtype=float)
+    try:
+        return viterbi(succ, np.zeros(succ.shape), sc,
+                       log_init=np.zeros(succ.shape[0])).path
+    except HmmgaitError as exc:
+        raise HmmgaitError(f"graph_map_path: every path on the graph has a −inf score "
+                           f"({exc})") from None
 
 
 def graph_distance(state_space: StateSpace) -> np.ndarray:
