@@ -62,3 +62,47 @@ def test_calibration_uses_the_decoders_prior():
     same = bank_sequence_loglik(bank, X, model=registry.config("hmm-smooth").model())(0.7)
     other = bank_sequence_loglik(bank, X, model=GaitModel(transitions=Transitions(p_stay=0.5)))(0.7)
     assert default == same and default != pytest.approx(other)
+
+
+def _read_transitions(monkeypatch):
+    """Record the Transitions of every GaitModel whose prior is read (``log_kinds``,
+    ``table``: every decoder's and the calibration's way to the prior)."""
+    seen = []
+    for meth in ("log_kinds", "table"):
+        orig = getattr(GaitModel, meth)
+
+        def spy(self, _orig=orig):
+            seen.append(self.transitions)
+            return _orig(self)
+        monkeypatch.setattr(GaitModel, meth, spy)
+    return seen
+
+
+@pytest.mark.parametrize("options", [{}, {"p_stay": 0.6, "p_turn_plus": 0.1}])
+def test_calibration_and_every_graph_decoder_read_one_transitions_object(monkeypatch, options):
+    """One prior: the hmm-*, cond-*, beam and pf decoders and the unsupervised
+    calibration all read their transitions from the model their configuration
+    builds (``cfg.model()``), and with no options that is DEFAULT_MODEL's."""
+    from hmmgait.decode.scores import ArrayScores
+
+    rng = np.random.default_rng(2)
+    T = 12
+    scores = ArrayScores(c4_loss=rng.random((T, 64, 4)), c64_loss=rng.random((T, 64)))
+    names = [n for n in registry.available()
+             if n.startswith(("hmm-", "cond-")) or n in ("beam", "pf")]
+    assert len(names) == 8
+    seen = _read_transitions(monkeypatch)
+    for name in names:
+        cfg = registry.config(name, **options)
+        want = cfg.model().transitions
+        seen.clear()
+        cfg.decode(scores, init_state=36)
+        assert seen and all(tr == want for tr in seen), name
+        if not options:
+            assert want == DEFAULT_MODEL.transitions
+    bank = _Bank(rng.normal(size=(40, 64)))
+    X = np.arange(40.0)[:, None]
+    cfg = registry.config("hmm-smooth", **options)
+    seen.clear()
+    bank_sequence_loglik(bank, X, model=cfg.model() if options else None)(0.7)
+    assert seen and all(tr == cfg.model().transitions for tr in seen)

@@ -5,7 +5,8 @@ from scipy.special import log_softmax
 
 from hmmgait.decode import registry
 from hmmgait.graph.transitions import Transitions
-from hmmgait.decode.particle.discrete import build_model, graph_map_path, particle_filter
+from hmmgait.decode.particle.discrete import graph_map_path, particle_filter
+from hmmgait.graph.model import DEFAULT_MODEL
 from hmmgait.decode.scores import ArrayScores
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
@@ -77,7 +78,7 @@ def tv_error(est, exact):
                                                ("c4", "optimal")])
 def test_filter_converges_to_exact_forward_filter(evidence, proposal):
     scores, _ = random_scores(T=25, seed=1, missing=(7, 8, 9), c64=True)
-    W, log_init, log_A, log_pi, _ = build_model(scores, SS, evidence=evidence)
+    W, log_init, log_A, log_pi, _ = DEFAULT_MODEL.particle_targets(scores, evidence=evidence)
     exact, _, exact_ll = dense_forward_backward(W, log_init)
     errs, ll_errs = [], []
     for n in (100, 1000, 10000):
@@ -103,7 +104,7 @@ def test_filter_converges_to_exact_forward_filter(evidence, proposal):
 
 def test_smoother_converges_to_exact_forward_backward():
     scores, _ = random_scores(T=20, seed=2, missing=(5, 6))
-    W, log_init, *_ = build_model(scores, SS)
+    W, log_init, *_ = DEFAULT_MODEL.particle_targets(scores)
     _, exact, _ = dense_forward_backward(W, log_init)
     errs = []
     for n in (100, 1000, 10000):
@@ -117,7 +118,7 @@ def test_smoother_converges_to_exact_forward_backward():
 @pytest.mark.parametrize("resampler", ["systematic", "stratified", "residual", "multinomial"])
 def test_every_filterpy_resampler_converges(resampler):
     scores, _ = random_scores(T=20, seed=3)
-    W, log_init, *_ = build_model(scores, SS)
+    W, log_init, *_ = DEFAULT_MODEL.particle_targets(scores)
     exact, _, _ = dense_forward_backward(W, log_init)
     d = registry.decode("pf", scores, n_particles=5000, resampler=resampler, ess_threshold=1.0)
     # threshold 1: every frame with unequal weights resamples — frames 2…19
@@ -185,7 +186,7 @@ def test_missing_run_is_predicted_and_the_pose_keeps_advancing():
     # predict-only through the gap: the path (on the graph) still walks forward
     assert np.count_nonzero(np.diff(d.poses[19:40])) >= 2
     # and the marginals there are the exact prediction
-    W, log_init, *_ = build_model(scores, SS, init_state=36)
+    W, log_init, *_ = DEFAULT_MODEL.particle_targets(scores, init_state=36)
     exact, _, _ = dense_forward_backward(W, log_init)
     # (over the 8 poses: the gap spreads the views over many states, whose
     # 64-state TV error at 2000 particles is mostly sampling noise)

@@ -128,8 +128,8 @@ def _hmm_path_score(kw, init, path):
     """log P(path, scores) under hmm-viterbi's model (its own inputs, scored by hand)."""
     from hmmgait.decode.hmm import HMM, hmm_inputs
     cfg = HMM()
-    succ, lt, emit, observed, log_init, _ = hmm_inputs(ArrayScores(**kw), SPACE, init,
-                                                       cfg.prior(), cfg.em_iters, "t")
+    succ, lt, emit, observed, log_init, _ = hmm_inputs(ArrayScores(**kw), cfg.model(state_space=SPACE),
+                                                       init, cfg.em_iters, "t")
     li = np.full(S, -np.log(S)) if log_init is None else log_init
     e = np.where(observed[:, None], emit, 0.0)
     v = li[path[0]] + e[0, path[0]]

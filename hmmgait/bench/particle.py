@@ -34,7 +34,7 @@ def scripted_scores(T: int, seed: int = 0):
 
 def run(quick: bool = False) -> dict:
     from hmmgait.decode.particle import RESAMPLERS, resample_indices
-    from hmmgait.decode.particle.discrete import backward_sample, build_model, particle_filter
+    from hmmgait.decode.particle.discrete import backward_sample, particle_filter
     from hmmgait.decode.particle.heading import heading_filter
     from hmmgait.graph import kernels
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
@@ -43,7 +43,9 @@ def run(quick: bool = False) -> dict:
     repeat = 1 if quick else 3
     scores = scripted_scores(T)
     E = scores.emission_log_probs()
-    W, log_init, log_A, *_ = build_model(scores, SS)
+    from hmmgait.graph.model import DEFAULT_MODEL
+
+    W, log_init, log_A, *_ = DEFAULT_MODEL.particle_targets(scores)
     li = np.full(SS.n_states, -np.log(SS.n_states))
     kernels.forward_filter(SS.successors, log_A, E, None, li)        # compile the loops
     t_exact, _ = best_of(lambda: kernels.forward_filter(SS.successors, log_A, E, None, li), repeat)

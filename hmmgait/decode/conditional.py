@@ -87,7 +87,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import log_softmax
 
 from hmmgait.decode.base import (TransitionFields, check_init_state, check_scores, choice,
                                  non_negative, positive_int)
@@ -95,13 +94,12 @@ from hmmgait.decode.hmm import after_state, kernel_decoding, kernel_module
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
-from hmmgait.graph.model import GaitModel
+from hmmgait.graph.model import COMBINE_MODES, GaitModel, combine_row
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
-__all__ = ["Conditional", "Beam", "conditional_transitions", "conditional_inputs",
-           "beam_search", "combine_row", "fit_evidence_weight"]
+__all__ = ["Conditional", "Beam", "conditional_inputs", "beam_search", "combine_row",
+           "fit_evidence_weight", "COMBINE_MODES"]
 
-COMBINE_MODES = ("conditional", "hybrid")
 
 
 def check_weights(combine, alpha, w):
@@ -132,7 +130,7 @@ def check_weights(combine, alpha, w):
 AUTO_LOG2_RANGE = (-2.0, 6.0)
 
 
-def fit_evidence_weight(c4, missing, prior_log, log_init_fn, successors, backend="numpy"):
+def fit_evidence_weight(c4, missing, model: GaitModel, log_init_fn, backend="numpy"):
     """α maximising the hybrid model's log-normaliser log Z(α) on this video.
 
     In the hybrid model Z(α) = Σ_paths Π G · P'_C4 / ¼ is the likelihood of the
@@ -145,13 +143,14 @@ def fit_evidence_weight(c4, missing, prior_log, log_init_fn, successors, backend
     from scipy.optimize import minimize_scalar
 
     lib = kernel_module(backend)
+    successors = model.successors
     T, S = missing.shape[0], successors.shape[0]
     zero = np.zeros((T, S))
     seen = []
 
     def log_z(log2a):
         a = float(2.0 ** log2a)
-        lt = conditional_transitions(c4, missing, prior_log, "hybrid", a, 0.0)
+        lt = model.conditional_transitions(c4, missing, "hybrid", a, 0.0)
         z = float(lib.forward_filter(successors, lt, zero, ~missing, log_init_fn(a))[1])
         seen.append((a, z))
         return z
@@ -167,49 +166,11 @@ def fit_evidence_weight(c4, missing, prior_log, log_init_fn, successors, backend
     return best[0], [(round(a, 4), round(z, 4)) for a, z in sorted(seen)]
 
 
-def combine_row(c4_log_probs, prior_log, combine="conditional", alpha=1.0, w=0.0):
-    """Transition log-potentials from C4 log-probabilities (…, 4) and the prior (…, 4).
-
-    ``alpha`` sharpens (> 1) or flattens (< 1) the C4 first — it multiplies
-    the C4's inverse temperature: ``log_softmax(α · log P_C4)`` — then the
-    result is combined with the prior as ``combine`` says.
-    """
-    lp = c4_log_probs if alpha == 1.0 else log_softmax(alpha * c4_log_probs, axis=-1)
-    if combine == "conditional":
-        return lp if w == 0.0 else log_softmax(lp + w * prior_log, axis=-1)
-    return prior_log + lp + np.log(4.0)
-
-
-def conditional_transitions(c4_log_probs, missing, prior_log, combine="conditional",
-                            alpha=1.0, w=0.0):
-    """(T, S, 4) transition log-potentials of the conditional model.
-
-    Parameters
-    ----------
-    c4_log_probs : (T, S, 4) log P(successor k | s, x_t); rows of missing
-        frames may be NaN.
-    missing : (T,) bool
-    prior_log : (S, 4) graph prior log-probabilities, used for missing frames
-        (and mixed in as ``combine`` says).
-    """
-    c4 = np.asarray(c4_log_probs, float)
-    missing = np.asarray(missing, bool)
-    out = combine_row(np.where(missing[:, None, None], 0.0, c4), prior_log[None], combine,
-                      alpha, w)
-    out = np.where(missing[:, None, None], prior_log[None], out)
-    bad = np.isnan(out[1:]).any((1, 2))
-    if bad.any():
-        t = int(np.flatnonzero(bad)[0]) + 1
-        raise HmmgaitError(f"C4 scores of frame {t + 1} are NaN but the frame is not marked "
-                           "missing")
-    return out
-
-
 #: Frames of C64 evidence behind ``start="hmm"`` (one to two gait cycles at 30 fps).
 HMM_START_FRAMES = 45
 
 
-def hmm_start(scores, prior, state_space, n_frames: int = HMM_START_FRAMES) -> np.ndarray:
+def hmm_start(scores, model: GaitModel, n_frames: int = HMM_START_FRAMES) -> np.ndarray:
     """(S,) log P(s_1 | C64 of frames 1…n): the generative HMM's smoothed start.
 
     One frame's C64 cannot tell a walker's left from right reliably (P1 and
@@ -219,6 +180,7 @@ def hmm_start(scores, prior, state_space, n_frames: int = HMM_START_FRAMES) -> n
     evidence of the first second or so through the graph settles it.
     """
     from hmmgait.graph import kernels
+    state_space = model.state_space
     T = min(int(n_frames), scores.n_frames)
     observed = ~np.asarray(scores.missing[:T], bool)
     # frame by frame, so a counting source charges these T frames' C64 only;
@@ -227,12 +189,11 @@ def hmm_start(scores, prior, state_space, n_frames: int = HMM_START_FRAMES) -> n
     emit = np.zeros((T, state_space.n_states))
     for t in np.flatnonzero(observed):
         emit[t] = scores.c64_log_proba_one(int(t))
-    lt = prior.log_probs(state_space)
-    post = kernels.smooth(state_space.successors, lt, emit, observed).marginals[0]
+    post = kernels.smooth(state_space.successors, model.log_kinds(), emit, observed).marginals[0]
     return np.log(np.maximum(post, 1e-300))
 
 
-def _start(scores, init_state, start, S, prior=None, state_space=None):
+def _start(scores, init_state, start, S, model: GaitModel | None = None):
     """(log_init or None, description); None means "the state before frame 1 is
     ``init_state``" — the caller builds frame 1's distribution from its row."""
     if start not in ("auto", "c64", "uniform", "hmm"):
@@ -242,8 +203,8 @@ def _start(scores, init_state, start, S, prior=None, state_space=None):
     if start == "uniform":
         return np.full(S, -np.log(S)), "uniform"
     if start in ("auto", "hmm") and scores.has_c64 and not np.all(scores.missing) \
-            and prior is not None:
-        return hmm_start(scores, prior, state_space), \
+            and model is not None:
+        return hmm_start(scores, model), \
             f"HMM-smoothed C64 of frames 1–{min(HMM_START_FRAMES, scores.n_frames)}"
     if start == "hmm":
         raise HmmgaitError("start='hmm' needs scores with a C64 (the authors' release has "
@@ -266,16 +227,17 @@ def conditional_inputs(scores, state_space, init_state, cfg, backend="numpy"):
     """(successors, log_trans (T,S,4), log_emit zeros, observed, log_init, info)
     for a :class:`Conditional` configuration ``cfg``."""
     combine, alpha, w = cfg.combine, cfg.evidence_weight, cfg.prior_weight
-    prior = cfg.prior()
+    model = cfg.model(state_space=state_space)          # the one model, built once
+    prior = model.transitions
     S = state_space.n_states
-    log_init, how = _start(scores, init_state, cfg.start, S, prior, state_space)
+    log_init, how = _start(scores, init_state, cfg.start, S, model)
     T = scores.n_frames
     missing = np.asarray(scores.missing, bool)
     # frame 1's C4 is read too when the state before it is given (start_for)
     used = missing[1:] if init_state is None else missing
     c4 = (scores.conditional_log_probs() if not used.all()
           else np.full((T, S, 4), np.nan))
-    prior_log = GaitModel(state_space, prior).log_kinds()
+    prior_log = model.log_kinds()
 
     def start_for(a):
         if log_init is not None:
@@ -288,8 +250,8 @@ def conditional_inputs(scores, state_space, init_state, cfg, backend="numpy"):
     info = {}
     if alpha == "auto":
         alpha, info["evidence_weight_search"] = fit_evidence_weight(
-            c4, missing, prior_log, start_for, state_space.successors, backend)
-    lt = conditional_transitions(c4, missing, prior_log, combine, alpha, w)
+            c4, missing, model, start_for, backend)
+    lt = model.conditional_transitions(c4, missing, combine, alpha, w)
     log_init = start_for(alpha)
     info.update({"combine": combine, "evidence_weight": alpha, "prior_weight": w, "start": how,
                  "prior": {"p_stay": prior.p_stay, "p_turn_minus": prior.p_turn_minus,
@@ -544,7 +506,7 @@ class Beam(_ConditionalFields):
             log_emit = np.where(missing[:, None], 0.0, beta * np.nan_to_num(e, nan=0.0))
         t0 = time.perf_counter()
         path, lp, sizes = beam_search(meter, self.width, ss, log_init,
-                                      self.prior().log_probs(ss), self.combine,
+                                      self.model(state_space=ss).log_kinds(), self.combine,
                                       self.evidence_weight, self.prior_weight, init_state,
                                       log_emit)
         seconds = time.perf_counter() - t0

@@ -123,12 +123,13 @@ def fit_transitions_em(log_emits, observed=None, init: GraphTransitions | None =
 
 
 # ---------------------------------------------------------------- decoders
-def hmm_inputs(scores, state_space, init_state, tr: Transitions, em_iters: int, name):
-    """(successors, log_trans, log_emit, observed, log_init, info) for the kernels."""
+def hmm_inputs(scores, model: GaitModel, init_state, em_iters: int, name):
+    """(successors, log_trans, log_emit, observed, log_init, info) for the kernels,
+    from the configuration's model (:meth:`TransitionFields.model`)."""
     if not scores.has_c64:
         raise HmmgaitError(f"{name} needs C64 scores for its emissions, and these scores have "
                            "no C64 (e.g. the authors' release): use cond-viterbi / cond-smooth")
-    model = GaitModel(state_space, tr)
+    tr, state_space = model.transitions, model.state_space
     emit = scores.emission_log_probs()          # = model.hmm_emissions(C64 posteriors, prior)
     observed = ~np.asarray(scores.missing, bool)
     info = {}
@@ -220,7 +221,7 @@ class HMM(TransitionFields):
         init_state = check_init_state(init_state, ss)
         meter = CostMeter(scores)
         succ, lt, emit, observed, log_init, info = hmm_inputs(
-            meter, ss, init_state, self.prior(), self.em_iters, self.name)
+            meter, self.model(state_space=ss), init_state, self.em_iters, self.name)
         if self.mode == "lag":
             info["lag"] = self.lag
         info["log_prob"] = ("log P(path, scores)" if self.mode == "viterbi" else

@@ -8,7 +8,8 @@ weights over each state's 4 successors (paper order)::
     log W_t(i, k) = log A(i, k)                                   (missing frame)
 
 with A the graph's transition table (the HMM's tied ``GraphTransitions``
-unless given, so ``pf`` and ``hmm-filter`` share one model) and e_t the
+unless given, so ``pf`` and ``hmm-filter`` share one model: the weights are
+built by :meth:`hmmgait.graph.model.GaitModel.particle_targets`) and e_t the
 emission (calibrated C64 posterior over the class prior).  ``init_state``
 is the state before frame 1, as for every decoder.  The exact filter is α_t(j) ∝ Σ_{i,k: succ[i,k]=j} α_{t−1}(i) W_t(i,k);
 the particle filter estimates it with N particles and converges to it as N
@@ -50,12 +51,11 @@ from hmmgait.decode.base import (TransitionFields, choice, flag, fraction, non_n
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.graph.kernels import viterbi
-from hmmgait.graph.transitions import Transitions
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["ParticleFilterResult", "particle_filter", "backward_sample", "graph_map_path",
-           "graph_distance", "online_graph_path", "build_model", "ParticleFilter"]
+           "graph_distance", "online_graph_path", "ParticleFilter"]
 
 
 class ParticleFilterResult(NamedTuple):
@@ -319,54 +319,6 @@ def online_graph_path(marginals, state_space: StateSpace, decay: float = 2.0) ->
     return path
 
 
-def build_model(scores, state_space: StateSpace, init_state=None, evidence: str = "auto",
-                transition_log_probs=None, conditional_prior: bool = False):
-    """Target weights of the ``pf`` model from a score source.
-
-    ``init_state`` is the state *before* frame 1, as for ``dcs``, the HMM
-    and the conditional decoders (the authors' ``start.m``): frame 1 is one
-    move from it, scored by its C4 (C4 evidence) or by the graph prior and
-    frame 1's C64.  Without it the start is uniform (then frame 1's C64, if
-    any).
-
-    Returns ``(log_trans (T, S, 4), log_init (S,), log_A (S, 4), log_pi (S,),
-    evidence_used)``: ``log_pi`` is the start before frame 1's evidence
-    (the bootstrap proposal of frame 1); missing frames get prior-only rows.
-    """
-    S = state_space.n_states
-    succ = state_space.successors
-    log_A = check_transition_log_probs(Transitions() if transition_log_probs is None
-                                       else transition_log_probs, state_space)
-    init_state = check_init_state(init_state, state_space)
-    if evidence not in ("auto", "c64", "c4"):
-        raise HmmgaitError(f"evidence must be 'auto', 'c64' or 'c4', got {evidence!r}")
-    if evidence == "auto":
-        evidence = "c64" if scores.has_c64 else "c4"
-    if evidence == "c64" and not scores.has_c64:
-        raise HmmgaitError("evidence='c64' but these scores have no C64 (e.g. the authors' "
-                           "release): use evidence='c4'")
-    observed = ~np.asarray(scores.missing, dtype=bool)
-    T = scores.n_frames
-    W = np.broadcast_to(log_A, (T, S, 4)).copy()
-    if evidence == "c64":
-        e = scores.emission_log_probs()
-        W[observed] += e[observed][:, succ]
-    else:
-        cond = scores.conditional_log_probs()
-        W[observed] = cond[observed] + (log_A if conditional_prior else 0.0)
-    log_pi = np.full(S, -np.log(S))
-    if init_state is not None:
-        log_pi = np.full(S, -np.inf)
-        np.logaddexp.at(log_pi, succ[init_state], log_A[init_state])
-        log_init = np.full(S, -np.inf)
-        np.logaddexp.at(log_init, succ[init_state], W[0, init_state])
-    elif evidence == "c64" and observed[0]:
-        log_init = log_pi + e[0]
-    else:
-        log_init = log_pi.copy()     # uniform: no C4 can score frame 1 without a state before it
-    return W, log_init, log_A, log_pi, evidence
-
-
 @dataclass(frozen=True)
 class ParticleFilter(TransitionFields):
     """Discrete particle filter (online) or FFBS particle smoother (``smooth=True``),
@@ -443,12 +395,10 @@ class ParticleFilter(TransitionFields):
         state_space = check_scores(scores)
         init_state = check_init_state(init_state, state_space)
         scores = CostMeter(scores)
-        table = check_transition_log_probs(
-            self.prior() if self.transition_log_probs is None else self.transition_log_probs,
-            state_space)
-        W, log_init, log_A, log_pi, used = build_model(scores, state_space, init_state,
-                                                       self.evidence, table,
-                                                       self.conditional_prior)
+        table = (None if self.transition_log_probs is None else
+                 check_transition_log_probs(self.transition_log_probs, state_space))
+        W, log_init, log_A, log_pi, used = self.model(state_space=state_space).particle_targets(
+            scores, init_state, self.evidence, self.conditional_prior, log_table=table)
         t0 = time.perf_counter()
         res = particle_filter(state_space.successors, W, log_init,
                               n_particles=self.n_particles, seed=self.seed,
