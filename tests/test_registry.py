@@ -60,3 +60,61 @@ def test_every_decoder_has_exactly_one_description():
     assert set(registry.DESCRIPTIONS) == set(registry.DECODERS)
     assert all(registry.describe(n) and "\n" not in registry.describe(n)
                for n in registry.available())
+
+
+@pytest.mark.parametrize("name,options", [("beam", {"width": 4, "combine": "hybrid"}),
+                                          ("hmm-lag", {"lag": 10, "p_stay": 0.6}),
+                                          ("pf", {"seed": 5, "n_particles": 50}),
+                                          ("dcs", {})])
+def test_spec_rebuilds_the_configuration_and_names_only_what_differs(name, options):
+    """A configuration crosses a JSON boundary (a sweep task) as its name and the
+    options set away from the defaults, and is rebuilt equal."""
+    import json
+
+    cfg = registry.config(name, **options)
+    got_name, got = registry.spec(cfg)
+    assert got_name == name and got == options
+    assert registry.config(got_name, **json.loads(json.dumps(got))) == cfg
+    # a default given explicitly is not an option
+    assert registry.spec(registry.config(name, **{k: getattr(registry.config(name), k)
+                                                  for k in options}))[1] == {}
+
+
+def test_spec_refuses_what_json_cannot_carry():
+    from hmmgait.errors import HmmgaitError
+    from hmmgait.graph.transitions import Transitions
+
+    with pytest.raises(HmmgaitError, match="JSON"):
+        registry.spec(registry.config("hmm-viterbi", transitions=Transitions(p_stay=0.6)))
+
+
+def test_decode_and_run_decoder_apply_one_seed_and_rate_rule():
+    """registry.decode and run_decoder build the same configuration from a name,
+    seed and frame rate (registry.run_config); a ready configuration keeps its
+    own seed and takes the rate only where it sets none."""
+    from hmmgait.run.decoder import decoder_config
+
+    a = registry.run_config("pf-heading", {}, seed=3, fps=60.0)
+    assert a == decoder_config("pf-heading", seed=3, fps=60.0)
+    assert (a.seed, a.fps) == (3, 60.0)
+    assert registry.run_config("pf-heading", {"seed": 7}, seed=3).seed == 7   # an option wins
+    ready = registry.config("pf-heading", seed=7)
+    assert registry.run_config(ready, seed=3, fps=25.0) == registry.config("pf-heading", seed=7,
+                                                                          fps=25.0)
+    assert registry.needs(ready) == registry.needs("pf-heading")
+
+
+def test_the_commands_build_configurations_in_one_place():
+    """decode, evaluate and a collection build their decoders with
+    _checks.decoder_configs; bad input fails there naming the flag."""
+    from hmmgait.commands._checks import decoder_configs
+    from hmmgait.errors import HmmgaitError
+
+    got = decoder_configs(["beam", "pf"], {"beam": {"width": 3}}, seed=4)
+    assert got == [registry.config("beam", width=3), registry.config("pf", seed=4)]
+    with pytest.raises(HmmgaitError, match="--decoders: unknown decoder"):
+        decoder_configs(["nope"])
+    with pytest.raises(HmmgaitError, match="--decoder-option pf.seed: decoder 'pf' is not"):
+        decoder_configs(["beam"], {"pf": {"seed": 1}})
+    with pytest.raises(HmmgaitError, match="--decoder-option for beam: .*unknown option"):
+        decoder_configs(["beam"], {"beam": {"wdth": 3}})

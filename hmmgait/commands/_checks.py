@@ -104,16 +104,38 @@ def input_folder(path, flag: str, expected: str) -> Path:
     return p
 
 
-def decoder_options(decoder: str, options: dict, flag: str = "--decoder-option"):
-    """The decoder's configuration built from ``options``: an unknown option or a
-    bad value fails here, before any slow work, naming the field (the
-    configuration dataclass checks its own fields)."""
-    from hmmgait.decode.registry import config
+def decoder_configs(decoders, options: dict | None = None, *, names_flag: str = "--decoders",
+                    flag: str = "--decoder-option", seed: int | None = None) -> list:
+    """The commands' one place that builds decoder configurations: one frozen
+    configuration per name in ``decoders``, from ``options`` (``{name: {option:
+    value}}``, as :func:`parse_decoder_options` reads ``--decoder-option``) and
+    the run's ``seed`` (:func:`hmmgait.decode.registry.run_config`: it reaches
+    the decoders that draw random numbers unless an option sets it).
 
-    try:
-        return config(decoder, **options)
-    except HmmgaitError as exc:
-        raise HmmgaitError(f"{flag} for {decoder}: {exc}") from None
+    Everything fails here, before any slow work, with one line naming the flag:
+    an unknown decoder (``names_flag``), options for a decoder not run, an
+    unknown option or a bad value (each configuration checks its own fields).
+    What the library receives is the configurations; it never sees the options.
+    """
+    from hmmgait.decode import registry
+
+    options = dict(options or {})
+    for name in decoders:
+        try:
+            registry.get(name)                  # unknown names fail before any work
+        except ValueError as exc:
+            raise HmmgaitError(f"{names_flag}: {exc}") from None
+    for name, opts in options.items():
+        if name not in decoders:
+            raise HmmgaitError(f"{flag} {name}.{next(iter(opts))}: decoder {name!r} "
+                               f"is not among the decoders run ({', '.join(decoders)})")
+    configs = []
+    for name in decoders:
+        try:
+            configs.append(registry.run_config(name, options.get(name, {}), seed=seed))
+        except HmmgaitError as exc:
+            raise HmmgaitError(f"{flag} for {name}: {exc}") from None
+    return configs
 
 
 def segment_params(args):

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from hmmgait.commands._checks import (check_decode_numbers,
-                                      decoder_options, label_arg, output_file,
+                                      decoder_configs, label_arg, output_file,
                                       output_folder, roi_arg, segment_params)
 from hmmgait.errors import HmmgaitError
 
@@ -167,16 +167,11 @@ def run(args) -> int:
     check_decode_numbers(args)
     if args.person is not None and args.people is not None:
         raise HmmgaitError("give --person ID or --people all|N, not both")
-    from hmmgait.decode.registry import get as get_decoder
-
-    try:
-        get_decoder(args.decoder)
-    except ValueError as exc:                # unknown name: the list of known ones
-        raise HmmgaitError(f"--decoder: {exc}") from None
-    options = dict(args.decoder_option)
-    decoder_options(args.decoder, options)
+    # the decoder's configuration, built once (an unknown name lists the known ones)
+    cfg, = decoder_configs([args.decoder], {args.decoder: dict(args.decoder_option)},
+                           names_flag="--decoder")
     req = DecodeRequest(frames=args.frames, models=args.models, matlab_models=args.matlab_models,
-                        decoder=args.decoder, options=options, init_label=args.init_label,
+                        decoder=cfg, init_label=args.init_label,
                         segment=args.segment, params=segment_params(args),
                         elevation=args.elevation, step=args.step, workers=args.workers,
                         skip_bad_frames=args.skip_bad_frames, progress=not args.quiet,

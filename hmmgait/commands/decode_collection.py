@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from hmmgait.commands._checks import (check_decode_numbers,
-                                      decoder_options, input_folder,
+                                      decoder_configs, input_folder,
                                       output_folder, segment_params)
 from hmmgait.errors import HmmgaitError
 
@@ -47,13 +47,8 @@ def run(args, frames) -> int:
                      "the authors' classifier01.mat … classifier64.mat")
     if args.models:
         input_folder(args.models, "--models", "a bank saved by `hmmgait train`")
-    from hmmgait.decode.registry import get as get_decoder
-    try:
-        get_decoder(args.decoder)
-    except ValueError as exc:
-        raise HmmgaitError(f"--decoder: {exc}") from None
-    options = dict(args.decoder_option)
-    decoder_options(args.decoder, options)
+    cfg, = decoder_configs([args.decoder], {args.decoder: dict(args.decoder_option)},
+                           names_flag="--decoder")
     params = segment_params(args)
     segment = {}
     if args.roi is not None:
@@ -62,7 +57,7 @@ def run(args, frames) -> int:
         segment["threshold"] = params.threshold
     result = run_collection(
         videos, args.out, models=args.models, matlab_models=args.matlab_models,
-        decoder=args.decoder, options=options,
+        decoder=cfg,
         init_state=None if args.init_label is None else args.init_label - 1,
         segment=segment, elevation=args.elevation, step=args.step,
         skip_bad_frames=args.skip_bad_frames, scores_dir=args.scores_dir,

@@ -5,7 +5,7 @@ import json
 import math
 from pathlib import Path
 
-from hmmgait.commands._checks import (check_label, decoder_options, input_folder, label_arg,
+from hmmgait.commands._checks import (check_label, decoder_configs, input_folder, label_arg,
                                       output_file, output_folder, parse_decoder_options,
                                       parse_list)
 from hmmgait.errors import HmmgaitError
@@ -100,18 +100,10 @@ def run(args) -> int:
         _check_motion(m)
     heights = parse_list(args.height, "--height", float) or [None]
     decoders = parse_list(args.decoders, "--decoders") or registry.available()
-    for d in decoders:
-        try:
-            registry.get(d)                  # unknown names fail before any work
-        except ValueError as exc:
-            raise HmmgaitError(f"--decoders: {exc}") from None
     options = parse_decoder_options(args.decoder_option)
-    for name, opts in options.items():
-        if name not in decoders:
-            raise HmmgaitError(f"--decoder-option {name}.{next(iter(opts))}: decoder {name!r} "
-                               f"is not among the decoders run ({', '.join(decoders)})")
-        registry.get(name)
-        decoder_options(name, opts)
+    # the configurations every run decodes with (the sweep's tasks and --out: the
+    # decoders' seed 0, as evaluate_task's decoder_seed)
+    configs = decoder_configs(decoders, options, seed=0)
     _check_scenarios(scenarios, heights, args.frames)
     check_label(args.init_label)
     if args.json:
@@ -134,8 +126,10 @@ def run(args) -> int:
     if feats == "hog" and (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
         raise HmmgaitError(f"--models {args.models}: the bank was trained on CNN features; "
                            f"add --features cnn")
-    records = _scenario_records(args, scenarios, heights, seeds, decoders, options, feats,
+    records = _scenario_records(args, scenarios, heights, seeds, configs, feats,
                                 models, init_state, progress)
+    if motions:                      # a recording's run: the decoders take its seed
+        configs = decoder_configs(decoders, options, seed=seeds[0])
     for m in motions:
         for h in heights:
             for control in ((False, True) if args.control else (False,)):
@@ -143,7 +137,7 @@ def run(args) -> int:
                                           distance=args.distance, seed=seeds[0],
                                           control=control, perspective=args.perspective,
                                           features=features, progress=progress)
-                recs, decs, trajs = decode_and_score(prepared, bank, decoders, options,
+                recs, decs, trajs = decode_and_score(prepared, bank, configs,
                                                      init_state=init_state, seed=seeds[0],
                                                      motion_cue=args.motion_cue)
                 records += recs
@@ -186,7 +180,7 @@ def _check_motion(path) -> None:
     load_motion(path)
 
 
-def _scenario_records(args, scenarios, heights, seeds, decoders, options, feats, models,
+def _scenario_records(args, scenarios, heights, seeds, configs, feats, models,
                       init_state, progress):
     """The scenario × height × seed runs, through the sweep runner (cached per run).
 
@@ -199,8 +193,14 @@ def _scenario_records(args, scenarios, heights, seeds, decoders, options, feats,
 
     if not scenarios:
         return []
+    from hmmgait.decode.registry import spec
+
+    # a task's arguments are JSON (its cache key): each configuration crosses as
+    # its name and the options that rebuild it
+    specs = [spec(c) for c in configs]
     common = dict(frames=args.frames, perspective=args.perspective, features=feats,
-                  decoders=list(decoders), decoder_options=options,
+                  decoders=[name for name, _ in specs],
+                  decoder_options={name: opts for name, opts in specs if opts},
                   init_label=args.init_label, motion_cue=float(args.motion_cue),
                   models=models)
     tasks = evaluate_tasks(scenarios, heights, seeds, **common)
@@ -223,7 +223,7 @@ def _scenario_records(args, scenarios, heights, seeds, decoders, options, feats,
             prepared = scored_scenario(k["scenario"], height=k["height"], seed=k["seed"],
                                        frames=k["frames"], perspective=k["perspective"],
                                        features=feats, models=models)
-            _, decs, trajs = decode_and_score(prepared, bank, decoders, options,
+            _, decs, trajs = decode_and_score(prepared, bank, configs,
                                               init_state=init_state, seed=0,
                                               motion_cue=args.motion_cue)
             write_scenario_outputs(Path(args.out), prepared, decs, trajs,

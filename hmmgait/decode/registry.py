@@ -11,7 +11,9 @@ with the list of the decoder's fields; values are checked by the class);
 from __future__ import annotations
 
 import dataclasses
+import json
 
+from hmmgait.decode.base import DecoderConfig
 from hmmgait.decode.cadence import Cadence
 from hmmgait.decode.conditional import Beam, Conditional
 from hmmgait.decode.dcs import C64, DCS
@@ -81,10 +83,11 @@ def get(name: str) -> type:
     return DECODERS[name][0]
 
 
-def needs(name: str) -> frozenset:
-    """The scores decoder ``name`` may ask for (``{"c64"}``, ``{"c64", "c4"}``):
-    the configuration class's declared ``needs``."""
-    return get(name).needs
+def needs(decoder) -> frozenset:
+    """The scores a decoder may ask for (``{"c64"}``, ``{"c64", "c4"}``): what its
+    configuration class declares (``needs``); ``decoder`` is a registry name or
+    a configuration."""
+    return decoder.needs if isinstance(decoder, DecoderConfig) else get(decoder).needs
 
 
 def options_of(name: str) -> list[str]:
@@ -110,6 +113,33 @@ def config(name: str, **options):
     return cls(**fixed, **options)
 
 
+def spec(cfg) -> tuple[str, dict]:
+    """``(name, options)`` of a configuration: its registry name and the options
+    set away from that name's defaults, so that ``config(name, **options) == cfg``.
+    This is how a configuration crosses a JSON boundary (a sweep task's
+    arguments, a collection's cache key) and only there; everywhere else the
+    configuration itself travels.
+
+    Raises :class:`~hmmgait.errors.HmmgaitError` for an option that JSON
+    cannot carry (an array, a :class:`Transitions`): run such a configuration
+    in this process.
+    """
+    name = cfg.name
+    default = config(name)
+    options = {}
+    for f in options_of(name):
+        v, d = getattr(cfg, f), getattr(default, f)
+        if v is d or (type(v) is type(d) and v == d):
+            continue
+        options[f] = v
+    try:
+        json.dumps(options)
+    except TypeError:
+        raise HmmgaitError(f"decoder {name!r}: options {sorted(options)} cannot be sent to a "
+                           f"task as JSON (arrays or objects): run it in this process") from None
+    return name, options
+
+
 def with_source_rate(cfg, fps):
     """``cfg`` with the source's frame rate where the decoder uses one and was
     not told another."""
@@ -124,8 +154,6 @@ def run_config(decoder, options: dict | None = None, *, seed=None, fps=None):
     ``options``) or a ready configuration; ``seed`` goes to the decoders that
     draw random numbers unless an option sets it, ``fps`` to those that use the
     frame rate unless the configuration sets it."""
-    from hmmgait.decode.base import DecoderConfig
-
     if isinstance(decoder, DecoderConfig):
         if options:
             raise ValueError("give options or a ready configuration, not both")

@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from hmmgait.decode.registry import run_config
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 from hmmgait.evaluation.metrics import recovery_frames  # noqa: F401 (re-export)
 from hmmgait.evaluation.metrics import GroundTruth, score_run
@@ -164,6 +165,11 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
     """Run every decoder on the prepared scenario (through
     :func:`hmmgait.run.decoder.run_decoder`, on one scoring pass).
 
+    ``decoders``: configurations (:mod:`hmmgait.decode.base`; each carries its
+    own options and seed) or registry names, built with ``decoder_options``
+    (``{name: {option: value}}``) and ``seed``
+    (:func:`hmmgait.decode.registry.run_config`).
+
     ``motion_cue`` > 0 adds the image-motion view evidence of
     :mod:`hmmgait.vision.motion_cue` (its ``kappa_max``) to what the
     probabilistic decoders read (DCS and C64 are unchanged); the camera's
@@ -205,9 +211,11 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
                                      np.asarray(prepared.labels["y"], float)], 1),
                         heading_deg=np.asarray(prepared.labels["heading_deg"], float))
     records, decodings, trajectories = [], {}, {}
-    for name in decoders:
-        run = run_decoder(scores, name, options=decoder_options.get(name, {}),
-                          init_state=init_state, seed=seed, fps=src.fps, step=step)
+    configs = [run_config(d, None if not isinstance(d, str) else decoder_options.get(d, {}),
+                          seed=seed) for d in decoders]
+    for cfg in configs:
+        name = cfg.name
+        run = run_decoder(scores, cfg, init_state=init_state, fps=src.fps, step=step)
         rec = {"scenario": prepared.scenario, "height": prepared.height, "seed": prepared.seed,
                "features": prepared.features_name, "perspective": prepared.perspective,
                "decoder": name}

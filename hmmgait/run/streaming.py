@@ -389,9 +389,9 @@ def _params_dict(params: SegmentParams) -> dict:
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
 
 
-def needs_c4(decoder: str) -> bool:
-    """Whether decoder ``decoder`` (a registry name) may ask for C4 scores: what
-    its configuration class declares (``needs``)."""
+def needs_c4(decoder) -> bool:
+    """Whether ``decoder`` (a registry name or a configuration) may ask for C4
+    scores: what its configuration class declares (``needs``)."""
     from hmmgait.decode.registry import needs
 
     return "c4" in needs(decoder)
@@ -449,7 +449,7 @@ class ScoredRun:
     scores: object
 
 
-def decode_scored(scored: ScoredVideo, decoder: str = "dcs", state_space=None, init_state=None,
+def decode_scored(scored: ScoredVideo, decoder="dcs", state_space=None, init_state=None,
                   options: dict | None = None, step: float = 1.0) -> ScoredRun:
     """Run a decoder (name or configuration) on a scored video and integrate its
     path, through the one run path (:func:`hmmgait.run.decoder.run_decoder`: options

@@ -411,7 +411,7 @@ def _bank_spec(models=None, matlab_models=None, default_seed: int = 0) -> dict:
     return {"default": int(default_seed)}
 
 
-def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder: str = "dcs",
+def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder="dcs",
                    options: dict | None = None, init_state: int | None = None,
                    segment: dict | None = None, elevation: float | None = None,
                    step: float = 1.0, skip_bad_frames: bool = False, scores_dir=None,
@@ -424,6 +424,9 @@ def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder:
     inputs : FRAMES items (paths, folders of videos, .txt lists) or
         :class:`CollectionInput` s.
     out_dir : the collection's output folder.
+    decoder, options : a decoder configuration (:mod:`hmmgait.decode.base`), or a
+        registry name and its options; the tasks receive it as JSON, its name and
+        the options that rebuild it (:func:`hmmgait.decode.registry.spec`).
     models, matlab_models : the bank (neither: the default bank).
     workers, dask : local processes, or a Dask scheduler (``"local"``: a
         LocalCluster of ``workers`` processes) — :func:`hmmgait.sweep.runner.run_sweep`.
@@ -437,6 +440,7 @@ def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder:
     """
     import sys
 
+    from hmmgait.decode.registry import spec as decoder_spec
     from hmmgait.run.scorefile import bank_fingerprint
     from hmmgait.sweep.runner import SweepError, Task, code_version, run_sweep
     from hmmgait.util.atomic import write_text
@@ -457,6 +461,10 @@ def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder:
     hashes = _load_hashes(hashes_file)
     fn = "hmmgait.sweep.collection:decode_video"
     version = code_version(fn)
+    if not isinstance(decoder, str):        # a configuration crosses to the tasks as JSON
+        if options:
+            raise ValueError("give options or a ready configuration, not both")
+        decoder, options = decoder_spec(decoder)
     common = dict(bank=spec, bank_id=bank_id, decoder=decoder, options=dict(options or {}),
                   init_state=None if init_state is None else int(init_state),
                   segment=dict(segment or {}), elevation=elevation, step=float(step),
