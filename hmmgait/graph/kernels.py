@@ -30,6 +30,13 @@ predecessors through the inverse table built by :func:`predecessor_table`
 (4 for the paper's graph), so a frame costs O(S·K).
 
 All outputs are natural-log or probabilities, documented per function.
+
+One recursion of each kind: the compiled loops of :mod:`hmmgait.graph._loops`
+(one Viterbi, one scaled forward, one scaled backward pass, which every
+function here and the batch of :mod:`hmmgait.graph.batch` run), and for
+evidence whose dynamic range underflows the scaled passes, one log-space
+forward (:func:`_forward_log`) and one log-space backward step
+(:func:`_backward_log_step`, also the fixed-lag windows').
 """
 from __future__ import annotations
 

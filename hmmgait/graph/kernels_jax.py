@@ -1,7 +1,12 @@
 """JAX versions of :mod:`hmmgait.graph.kernels` (same signatures, same meaning).
 
-Every recursion is a ``lax.scan`` over frames under ``jit``; the batched
-functions (``*_batch``) ``vmap`` the same kernels over a batch of videos of
+Every recursion is a ``lax.scan`` over frames under ``jit``, and there is one
+of each: one forward step (:func:`_forward_step`) and one backward step
+(:func:`_backward_step`), which the filter, the backward pass, the fused
+forward–backward and the fixed-lag windows all run, and one Viterbi
+(:func:`_viterbi_core`, videos on the last axis; one video is a batch of 1).
+The batched functions (``*_batch``) ``vmap`` the same kernels (the Viterbi
+batches itself) over a batch of videos of
 different lengths, padded to a common T and masked by ``lengths``: frames
 at or after a video's length change nothing (filters and messages are
 carried through unchanged, the Viterbi back-pointer there is the identity),
