@@ -158,9 +158,28 @@ def prepare_motion(path, height: float = 10.0, distance: float = 30.0, seed: int
                             info=dict(result.info))
 
 
+def scenario_ground(prepared: PreparedScenario):
+    """The walker's :class:`~hmmgait.path.camera.GroundTrack` in a scenario:
+    its boxes' bottom centres (mapped back through the perspective
+    correction) seen by the scenario's camera (world frame, metres); None
+    when the scenario has no camera pose."""
+    from hmmgait.path.camera import GroundCamera, foot_points, ground_track
+
+    cam = prepared.camera or {}
+    if "K" not in cam or not ("position" in cam or "positions" in cam):
+        return None
+    src = prepared.scored if prepared.scored is not None else prepared.feature_set
+    missing = np.asarray(src.missing, bool)
+    boxes = [None if missing[t] else b for t, b in enumerate(src.bboxes or [None] * missing.size)]
+    H = scenario_homography(cam) if prepared.perspective == "on" else None
+    return ground_track(GroundCamera.from_camera_json(cam), foot_points(boxes, H),
+                        np.arange(missing.size))
+
+
 def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options=None,
                      init_state=None, seed: int = 0, step: float = 1.0,
-                     state_space: StateSpace = DEFAULT_STATE_SPACE, motion_cue: float = 0.0):
+                     state_space: StateSpace = DEFAULT_STATE_SPACE, motion_cue: float = 0.0,
+                     bearing: bool = True):
     """Run every decoder on the prepared scenario (through
     :func:`hmmgait.run.decoder.run_decoder`, on one scoring pass).
 
@@ -168,6 +187,10 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
     :mod:`hmmgait.vision.motion_cue` (its ``kappa_max``) to what the
     probabilistic decoders read (DCS and C64 are unchanged); the camera's
     elevation comes from the scenario's camera.
+
+    ``bearing``: draw the paths in the world's ground frame, in metres
+    (:func:`scenario_ground`: the scenario's camera and the boxes' foot
+    points); False: the line-of-sight frame of old, in steps.
 
     Returns ``(records, decodings, trajectories)``; records are DESIGN.md
     report records, decodings/trajectories are keyed by decoder name.
@@ -204,10 +227,12 @@ def decode_and_score(prepared: PreparedScenario, bank, decoders, decoder_options
                         xy=np.stack([np.asarray(prepared.labels["x"], float),
                                      np.asarray(prepared.labels["y"], float)], 1),
                         heading_deg=np.asarray(prepared.labels["heading_deg"], float))
+    ground = scenario_ground(prepared) if bearing else None
     records, decodings, trajectories = [], {}, {}
     for name in decoders:
         run = run_decoder(scores, name, options=decoder_options.get(name, {}),
-                          init_state=init_state, seed=seed, fps=src.fps, step=step)
+                          init_state=init_state, seed=seed, fps=src.fps, step=step,
+                          ground=ground)
         rec = {"scenario": prepared.scenario, "height": prepared.height, "seed": prepared.seed,
                "features": prepared.features_name, "perspective": prepared.perspective,
                "decoder": name}

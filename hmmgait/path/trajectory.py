@@ -3,9 +3,15 @@
 On every pose advance the walker takes one fixed step of length ``step``
 along the current heading; a view change turns the heading first (to the
 new view's bin centre, i.e. ±45° per view); the same pose → no motion.  A
-jump of k poses forward is k steps.  The path is a polygonal approximation
-in the camera-aligned ground axes of DESIGN.md (x = image right, y = away
-from the camera), in units of ``step``.
+jump of k poses forward is k steps.  The path is a polygonal approximation,
+in units of ``step`` (metres when a camera model gives the walker's ground
+positions, :func:`integrate_on_ground`).
+
+A view is a line-of-sight heading ψ (DESIGN.md, Conventions); the path is
+drawn in the camera's ground frame, so every frame's step goes along
+ψ + β, β the walker's bearing from its image position
+(:mod:`hmmgait.path.camera`).  Without bearings (β = 0) the path is the
+line-of-sight one of old, right only for a walker on the optical axis.
 
 Decoders that estimate a continuous heading (``pf-heading``) pass it to
 :func:`integrate` instead of the view, giving a smooth path.
@@ -19,7 +25,7 @@ advance.  Graph-following decoders never move backwards.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -53,6 +59,9 @@ class Trajectory:
         Pose (1-based) reached by each step; P1 and P5 are foot strikes.
     step_direction : (K,) int
         +1 for a forward step, −1 for a backward one (off-graph jitter).
+    bearing_deg : (T,) float or None
+        Bearing β added to ``heading_deg`` to draw each frame's step (None: 0).
+    unit : "step" or "m" — the unit of ``xy`` and ``step_xy``.
     """
 
     xy: np.ndarray
@@ -61,6 +70,13 @@ class Trajectory:
     step_xy: np.ndarray
     step_poses: np.ndarray
     step_direction: np.ndarray
+    bearing_deg: np.ndarray | None = None
+    unit: str = "step"
+
+    @property
+    def ground_heading_deg(self) -> np.ndarray:
+        """(T,) heading in the path's ground frame, ψ + β (degrees)."""
+        return self.heading_deg if self.bearing_deg is None else self.heading_deg + self.bearing_deg
 
     @property
     def n_steps(self) -> int:
@@ -73,7 +89,7 @@ class Trajectory:
 
 
 def integrate(poses, heading_deg, step: float = 1.0, start=(0.0, 0.0),
-              n_poses: int = 8, hold=None) -> Trajectory:
+              n_poses: int = 8, hold=None, bearing_deg=None) -> Trajectory:
     """Algorithm 2 on per-frame poses and headings.
 
     Parameters
@@ -88,6 +104,10 @@ def integrate(poses, heading_deg, step: float = 1.0, start=(0.0, 0.0),
         pose does (a person standing, a long gap with nothing seen): the
         position holds; the first frame after a held stretch steps as the
         pose changes from the last held frame.
+    bearing_deg : (T,) float or None — the walker's bearing β at each frame
+        (degrees, :mod:`hmmgait.path.camera`): frame t steps along
+        ``heading_deg[t] + bearing_deg[t]`` (the camera's ground frame).
+        None: 0 (the line-of-sight frame).
 
     Returns
     -------
@@ -120,7 +140,12 @@ def integrate(poses, heading_deg, step: float = 1.0, start=(0.0, 0.0),
         if hold.shape != p.shape:
             raise ValueError(f"hold must have {T} entries, got shape {hold.shape}")
         adv[hold] = 0
-    rad = np.deg2rad(h)
+    b = None
+    if bearing_deg is not None:
+        b = _check_heading(bearing_deg, "bearing_deg")
+        if b.shape != p.shape:
+            raise ValueError(f"bearing_deg must have {T} entries, got shape {b.shape}")
+    rad = np.deg2rad(h if b is None else h + b)
     direction = np.stack([np.cos(rad), np.sin(rad)], axis=1)
     xy = np.asarray(start, float) + np.cumsum(step * adv[:, None] * direction, axis=0)
     # step events: one per unit step, intermediate positions for jumps
@@ -138,21 +163,74 @@ def integrate(poses, heading_deg, step: float = 1.0, start=(0.0, 0.0),
         step_poses = np.zeros(0, np.int64)
     return Trajectory(xy=xy, heading_deg=h.copy(), step_frames=frames,
                       step_xy=step_xy, step_poses=step_poses.astype(np.int64),
-                      step_direction=sign.astype(np.int64))
+                      step_direction=sign.astype(np.int64),
+                      bearing_deg=None if b is None else b.copy())
 
 
 def integrate_states(states, step: float = 1.0, state_space: StateSpace = DEFAULT_STATE_SPACE,
-                     start=(0.0, 0.0), heading_deg=None, hold=None) -> Trajectory:
+                     start=(0.0, 0.0), heading_deg=None, hold=None,
+                     bearing_deg=None) -> Trajectory:
     """Algorithm 2 on a state path (T,): heading from each frame's view,
     or from ``heading_deg`` (T,) when a decoder supplies a continuous one;
-    no step on ``hold`` frames (see :func:`integrate`)."""
+    no step on ``hold`` frames, steps turned by ``bearing_deg`` (see
+    :func:`integrate`)."""
     s = np.asarray(state_space.check_state(states, "states"))
     if s.ndim != 1:
         raise ValueError(f"states must be 1-D (T,), got shape {s.shape}")
     if heading_deg is None:
         heading_deg = view_heading_deg(state_space.view(s), state_space.n_views)
     return integrate(state_space.pose(s), heading_deg, step=step, start=start,
-                     n_poses=state_space.n_poses, hold=hold)
+                     n_poses=state_space.n_poses, hold=hold, bearing_deg=bearing_deg)
+
+
+def smoothed_path_length(xy, window: int) -> float:
+    """Length (xy's units) of an (N, 2) path of noisy positions after a moving
+    average over ``window`` points (NaN rows dropped): a foot point jitters
+    with the legs by about half a stride, which an unsmoothed length counts
+    as distance walked."""
+    p = np.asarray(xy, float)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    w = max(1, min(int(window), p.shape[0]))
+    if p.shape[0] < 2:
+        return 0.0
+    k = np.ones(w) / w
+    sm = np.stack([np.convolve(p[:, i], k, mode="valid") for i in range(2)], axis=1)
+    return float(np.linalg.norm(np.diff(sm, axis=0), axis=1).sum())
+
+
+def integrate_on_ground(states, ground, state_space: StateSpace = DEFAULT_STATE_SPACE,
+                        heading_deg=None, hold=None, step: float = 1.0,
+                        window: int = 30) -> Trajectory:
+    """Algorithm 2 in the camera's ground frame (``ground`` a
+    :class:`hmmgait.path.camera.GroundTrack`): steps along ψ + β; where the
+    camera is metric the path is in metres — it starts at the first ground
+    position and its step length is the ground distance the foot point
+    covered (moving average over ``window`` frames, about a gait cycle)
+    divided by the net number of steps (``step`` when there are none).
+    ``ground`` None: :func:`integrate_states` with ``step``."""
+    if ground is None:
+        return integrate_states(states, step=step, state_space=state_space,
+                                heading_deg=heading_deg, hold=hold)
+    traj = integrate_states(states, step=1.0, state_space=state_space, heading_deg=heading_deg,
+                            hold=hold, bearing_deg=ground.bearing_deg)
+    if ground.unit != "m":
+        if step == 1.0:
+            return traj
+        return integrate_states(states, step=step, state_space=state_space,
+                                heading_deg=heading_deg, hold=hold,
+                                bearing_deg=ground.bearing_deg)
+    g = np.asarray(ground.ground_xy, float)
+    if g.shape != traj.xy.shape:
+        raise ValueError(f"ground positions must be {traj.xy.shape}, got {g.shape}")
+    walked = g if hold is None else g[~np.asarray(hold, bool)]
+    net = int(traj.step_direction.sum())
+    step_m = smoothed_path_length(walked, window) / net if net > 0 else 0.0
+    step_m = step_m if step_m > 0 else float(step)
+    first = g[np.flatnonzero(np.all(np.isfinite(g), axis=1))[0]]
+    out = integrate_states(states, step=step_m, state_space=state_space,
+                           heading_deg=heading_deg, hold=hold, start=first,
+                           bearing_deg=ground.bearing_deg)
+    return replace(out, unit="m")
 
 
 # ----------------------------------------------------------- skeletons

@@ -14,7 +14,7 @@ import numpy as np
 
 from hmmgait.decode import registry
 from hmmgait.decode.base import DecoderConfig
-from hmmgait.path.trajectory import Trajectory, integrate_states
+from hmmgait.path.trajectory import Trajectory, integrate_on_ground
 
 __all__ = ["Run", "decoder_config", "run_decoder"]
 
@@ -37,7 +37,7 @@ def decoder_config(decoder, options: dict | None = None, *, fps=None,
 
 
 def run_decoder(scores, decoder, *, options: dict | None = None, init_state=None,
-                seed: int | None = None, fps=None, step: float = 1.0) -> Run:
+                seed: int | None = None, fps=None, step: float = 1.0, ground=None) -> Run:
     """Decode a score source and integrate the path.
 
     Parameters
@@ -49,9 +49,16 @@ def run_decoder(scores, decoder, *, options: dict | None = None, init_state=None
     seed : seed for the decoders that draw random numbers.
     fps : the source's frame rate (None: unknown).
     step : trajectory step length.
+    ground : :class:`hmmgait.path.camera.GroundTrack` or None — the walker's
+        bearings (and ground positions): the path is drawn in the camera's
+        ground frame (in metres where the camera is metric); None: the
+        line-of-sight frame (bearing 0).
     """
+    from hmmgait.run.ground import cycle_frames
+
     cfg = decoder_config(decoder, options, fps=fps, seed=seed)
     dec = cfg.decode(scores, init_state=init_state)
-    traj = integrate_states(dec.states, step=step, state_space=dec.state_space,
-                            heading_deg=dec.heading_deg)
+    traj = integrate_on_ground(dec.states, ground, state_space=dec.state_space,
+                               heading_deg=dec.heading_deg, step=step,
+                               window=cycle_frames(fps))
     return Run(dec, traj)

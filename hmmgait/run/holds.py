@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hmmgait.path.trajectory import Trajectory, integrate_states
+from hmmgait.path.trajectory import Trajectory, integrate_on_ground
 
 __all__ = ["DEFAULT_GAP_S", "Held", "gap_rows", "apply_holds"]
 
@@ -105,7 +105,8 @@ def gap_rows(missing, *, times_s=None, fps=None, gap_s: float = DEFAULT_GAP_S) -
     return out
 
 
-def apply_holds(decoding, sequence, *, step: float = 1.0, gap_s: float = DEFAULT_GAP_S) -> Held:
+def apply_holds(decoding, sequence, *, step: float = 1.0, gap_s: float = DEFAULT_GAP_S,
+                camera=None) -> Held:
     """Apply the standing and gap rules to one decoded sequence.
 
     Parameters
@@ -115,6 +116,10 @@ def apply_holds(decoding, sequence, *, step: float = 1.0, gap_s: float = DEFAULT
         (the front end's own), ``missing``, ``times_s`` and ``fps``.
     step : trajectory step length.
     gap_s : longest gap bridged by decoding (seconds).
+    camera : :class:`hmmgait.path.camera.GroundCamera` or None — with it the
+        path is drawn in the camera's ground frame from the sequence's foot
+        points (:func:`hmmgait.run.ground.sequence_ground`); None: the
+        line-of-sight path (bearing 0).
 
     Returns
     -------
@@ -134,6 +139,10 @@ def apply_holds(decoding, sequence, *, step: float = 1.0, gap_s: float = DEFAULT
         conf = np.asarray(dec.confidence, float).copy()
         conf[inferred] = np.nan
         dec = replace(dec, confidence=conf)
-    traj = integrate_states(dec.states, step=step, state_space=dec.state_space,
-                            heading_deg=dec.heading_deg, hold=standing | inferred)
+    from hmmgait.run.ground import cycle_frames, sequence_ground
+
+    ground = None if camera is None else sequence_ground(sequence, camera)
+    traj = integrate_on_ground(dec.states, ground, state_space=dec.state_space,
+                               heading_deg=dec.heading_deg, hold=standing | inferred,
+                               step=step, window=cycle_frames(sequence.fps))
     return Held(decoding=dec, trajectory=traj, standing=standing, inferred=inferred)
