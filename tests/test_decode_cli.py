@@ -74,9 +74,17 @@ def test_decode_writes_csv_plot_and_keeps_missing_rows(tmp_path, scripted_bank, 
     np.testing.assert_array_equal(tab["pose"], want)
     np.testing.assert_array_equal(tab["view"], 5)
     np.testing.assert_array_equal(tab["label"], tab["state"] + 1)
-    # Algorithm 2: one unit step along +x (V5) per pose change
-    np.testing.assert_allclose(tab["x"], np.cumsum(np.r_[0, np.diff(want)] != 0))
-    np.testing.assert_allclose(tab["y"], 0, atol=1e-9)
+    # Algorithm 2: one unit step per pose change along V5 (+x of the line of
+    # sight) turned by the walker's bearing (DESIGN.md): the box's bottom centre
+    # is column 160 + i of 320, the default lens a 60° field of view
+    f = 160.0 / np.tan(np.radians(30.0))
+    bearing = np.degrees(-np.arctan((160.0 + np.arange(1, 11) - 159.5) / f))
+    moved = np.r_[0, np.diff(want)] != 0
+    np.testing.assert_allclose(tab["x"], np.cumsum(moved * np.cos(np.radians(bearing))),
+                               atol=0.02)
+    np.testing.assert_allclose(tab["y"], np.cumsum(moved * np.sin(np.radians(bearing))),
+                               atol=0.02)
+    assert tab["y"][-1] < -0.05                 # the walker is right of the axis: the path turns
     assert png.stat().st_size > 20_000
     text = capsys.readouterr().out
     assert "frame 7: missing" in text and "frame7.jpg" in text

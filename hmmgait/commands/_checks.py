@@ -169,3 +169,12 @@ def check_decode_numbers(args) -> None:
                                            and -89.0 < args.elevation < 89.0):
         raise HmmgaitError(f"--elevation must be a camera elevation in (−89°, 89°), got "
                            f"{args.elevation:g}")
+    cam = {k: getattr(args, k, None) for k in ("camera_height", "camera_elevation", "hfov")}
+    if any(v is not None for v in cam.values()):
+        from hmmgait.path.camera import GroundCamera
+        elev = cam["camera_elevation"] if cam["camera_elevation"] is not None else args.elevation
+        try:                                # the path's camera model (run/ground.py)
+            GroundCamera.from_view(640, 480, hfov_deg=cam["hfov"], elevation_deg=elev,
+                                   height_m=cam["camera_height"])
+        except ValueError as exc:
+            raise HmmgaitError(str(exc)) from None

@@ -104,6 +104,15 @@ def add_arguments(p) -> None:
                    help="undo vertical perspective for a camera elevation of DEG degrees "
                         "(intrinsics from the synth folder's camera.json, else a 60° "
                         "horizontal field of view)")
+    p.add_argument("--camera-height", type=float, metavar="M",
+                   help="camera height above the ground (m; with --camera-elevation): the "
+                        "path is drawn on the ground in metres")
+    p.add_argument("--camera-elevation", type=float, metavar="DEG",
+                   help="angle of the optical axis below the horizon (degrees; default "
+                        "--elevation's): sets the walker's bearing and ground position")
+    p.add_argument("--hfov", type=float, metavar="DEG",
+                   help="horizontal field of view (degrees, default 60; a synth folder's "
+                        "camera.json is used when no camera option is given)")
     p.add_argument("--decoder-option", action="append", default=[], type=_option,
                    metavar="KEY=VALUE", help="extra decoder option (repeatable), e.g. q=3")
     p.add_argument("--step", type=float, default=1.0, help="trajectory step length")
@@ -181,7 +190,8 @@ def run(args) -> int:
                         elevation=args.elevation, step=args.step, workers=args.workers,
                         skip_bad_frames=args.skip_bad_frames, progress=not args.quiet,
                         people=args.people, person=args.person, tracks=bool(args.tracks),
-                        scores=args.scores)
+                        scores=args.scores, camera_height=args.camera_height,
+                        camera_elevation=args.camera_elevation, hfov=args.hfov)
     result = decode_video(req)
     written = write_outputs(result, out=args.out, plot=args.plot, tracks=args.tracks,
                             overlay=args.overlay, progress=not args.quiet)

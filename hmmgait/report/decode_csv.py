@@ -10,7 +10,9 @@ confidence of a soft decoder is NaN: nothing was seen to support it).
 Files written before ``inferred`` existed are still read.  A decoder with
 a cadence posterior (``cadence-*``) adds ``cadence_steps_per_s``
 (posterior mean, steps per second) and its 5–95 % interval
-``cadence_lo_steps_per_s``, ``cadence_hi_steps_per_s``.
+``cadence_lo_steps_per_s``, ``cadence_hi_steps_per_s``.  x/y are in
+trajectory steps; a path in metres (a known camera: the walker's ground
+positions, :mod:`hmmgait.path.camera`) adds a last column ``xy_unit`` = ``m``.
 """
 from __future__ import annotations
 
@@ -22,6 +24,8 @@ import numpy as np
 COLUMNS = ("frame", "pose", "view", "state", "label", "x", "y", "missing", "inferred")
 INT_COLUMNS = ("frame", "pose", "view", "state", "label", "missing", "inferred")
 CADENCE_COLUMNS = ("cadence_steps_per_s", "cadence_lo_steps_per_s", "cadence_hi_steps_per_s")
+#: the last column of a decode CSV whose x/y are in metres
+UNIT_COLUMN = "xy_unit"
 #: the header before ``inferred`` (read, never written)
 _OLD_COLUMNS = COLUMNS[:-1]
 
@@ -51,8 +55,9 @@ def write_decode_csv(path, decoding, trajectory, frame_numbers=None, inferred=No
         raise ValueError(f"inferred must have {T} entries, got {inferred.shape}")
     conf = decoding.confidence
     cad = getattr(decoding, "cadence_steps_per_s", None)
+    metres = getattr(trajectory, "unit", "step") == "m"
     header = list(COLUMNS) + (["confidence"] if conf is not None else []) + \
-        (list(CADENCE_COLUMNS) if cad is not None else [])
+        (list(CADENCE_COLUMNS) if cad is not None else []) + ([UNIT_COLUMN] if metres else [])
     path.parent.mkdir(parents=True, exist_ok=True)
     poses, views, labels = decoding.poses, decoding.views, decoding.labels
     from hmmgait.util.atomic import atomic_open
@@ -68,12 +73,15 @@ def write_decode_csv(path, decoding, trajectory, frame_numbers=None, inferred=No
             if cad is not None:
                 lo, hi = decoding.cadence_interval_steps_per_s[t]
                 row += [f"{float(cad[t]):.4f}", f"{float(lo):.4f}", f"{float(hi):.4f}"]
+            if metres:
+                row.append("m")
             w.writerow(row)
     return path
 
 
 def read_decode_csv(path) -> dict[str, np.ndarray]:
-    """Columns of a decode CSV as arrays (int columns as int64, x/y/confidence float)."""
+    """Columns of a decode CSV as arrays (int columns as int64, x/y/confidence
+    float; ``xy_unit``, where present, as str)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"decode CSV not found: {path}")
@@ -84,6 +92,8 @@ def read_decode_csv(path) -> dict[str, np.ndarray]:
     header = rows[0]
     base = COLUMNS if tuple(header[:len(COLUMNS)]) == COLUMNS else _OLD_COLUMNS
     extra = header[len(base):]
+    if extra[-1:] == [UNIT_COLUMN]:
+        extra = extra[:-1]
     if extra[-len(CADENCE_COLUMNS):] == list(CADENCE_COLUMNS):
         extra = extra[:-len(CADENCE_COLUMNS)]
     if tuple(header[:len(base)]) != base or extra not in ([], ["confidence"]):
@@ -93,7 +103,9 @@ def read_decode_csv(path) -> dict[str, np.ndarray]:
     for j, name in enumerate(header):
         try:
             vals = [r[j] for r in rows[1:]]
-            if name in INT_COLUMNS:
+            if name == UNIT_COLUMN:
+                out[name] = np.array(vals, dtype=str)
+            elif name in INT_COLUMNS:
                 out[name] = np.array([int(v) for v in vals], dtype=np.int64)
             else:
                 out[name] = np.array([float(v) for v in vals], dtype=float)

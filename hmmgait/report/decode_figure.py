@@ -154,8 +154,12 @@ def plot_decode(path, decoding, trajectory, frame=None, silhouette=None, bbox=No
     # true proportions: a path of 20 steps along x and 5 across looks like one
     ax3.set_box_aspect((hi[0] - lo[0], hi[1] - lo[1], height), zoom=1.35)
     # Algorithm 2 advances one fixed step per pose change: its unit is a step, not a metre
-    ax3.set_xlabel("x (steps; +x = image right)")
-    ax3.set_ylabel("y (steps; +y = away from camera)")
+    if getattr(trajectory, "unit", "step") == "m":     # a known camera: ground positions
+        ax3.set_xlabel("x (m, ground)")
+        ax3.set_ylabel("y (m, ground)")
+    else:
+        ax3.set_xlabel("x (steps; +x = image right)")
+        ax3.set_ylabel("y (steps; +y = away from camera)")
     ax3.set_zticks([])
     ax3.view_init(elev=28, azim=-80)
     ax3.legend(loc="upper left", fontsize=8)

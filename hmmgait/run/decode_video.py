@@ -51,6 +51,10 @@ class DecodeRequest:
     scores : a score file (``hmmgait score``) to decode instead of frames.
     split_video : bool — with ``workers`` > 1 and a HOG bank, each worker scores
         its own parts of the video (run/parallel.py; the same scores).
+    camera_height, camera_elevation, hfov : the camera model of the path
+        (:func:`hmmgait.run.ground.run_camera`; None: a synth folder's
+        camera.json, else a 60° field of view; the elevation defaults to
+        ``elevation``).
     """
 
     frames: str | None = None
@@ -72,6 +76,9 @@ class DecodeRequest:
     scores: str | None = None
     gap_s: float = DEFAULT_GAP_S
     split_video: bool = False
+    camera_height: float | None = None
+    camera_elevation: float | None = None
+    hfov: float | None = None
 
 
 @dataclass(frozen=True)
@@ -275,7 +282,12 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
     decode_idx = list(range(len(sequences))) if (req.tracks or req.people == "all") else chosen
     summaries = {t.track_id: t for t in tracks}
     from hmmgait.run.streaming import decode_scored
+    from hmmgait.run.ground import run_camera
 
+    # the path's camera: bearings from each person's foot points (paths on the ground)
+    camera = run_camera(source, hfov_deg=req.hfov, height_m=req.camera_height,
+                        elevation_deg=(req.camera_elevation if req.camera_elevation is not None
+                                       else req.elevation))
     runs = {}
     for i in decode_idx:
         seq = sequences[i]
@@ -286,7 +298,7 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
             continue                          # another person with nothing seen: left out
         r = decode_scored(seq, req.decoder, state_space=space, init_state=init_state,
                           options=dict(req.options), step=req.step)
-        held = apply_holds(r.decoding, seq, step=req.step, gap_s=req.gap_s)
+        held = apply_holds(r.decoding, seq, step=req.step, gap_s=req.gap_s, camera=camera)
         runs[i] = PersonRun(track_id=seq.track_id, sequence=seq, decoding=held.decoding,
                             trajectory=held.trajectory, standing=held.standing,
                             inferred=held.inferred, track=summaries.get(seq.track_id))
