@@ -141,15 +141,24 @@ def test_people_all_writes_one_csv_per_track_and_standing_does_not_step(tmp_path
     a, b = read_decode_csv(out / "track-1.csv"), read_decode_csv(out / "track-2.csv")
     assert (out / "track-1.png").stat().st_size > 10_000 and (out / "track-2.png").is_file()
     assert a["frame"].tolist() == list(range(3, 23)) and b["frame"].tolist() == list(range(5, 35))
-    # track 1 walks: one unit step along +x (V5) per pose change (the path
+    # track 1 walks: one unit step per pose change along V5 (+x of the line of
+    # sight) turned by the walker's bearing (DESIGN.md): foot point column
+    # x0 + t + 6 of 320, the default lens a 60° field of view (the path
     # starts at the first frame's pose, Algorithm 2)
-    np.testing.assert_allclose(a["x"], np.arange(20))
+    def bearing(x0, T):
+        f = 160.0 / np.tan(np.radians(30.0))
+        return -np.arctan((x0 + np.arange(T) + 6.0 - 159.5) / f)
+
+    moved = np.r_[0, np.ones(19)]
+    np.testing.assert_allclose(a["x"], np.cumsum(moved * np.cos(bearing(10, 20))), atol=1e-5)
+    np.testing.assert_allclose(a["y"], np.cumsum(moved * np.sin(bearing(10, 20))), atol=1e-5)
     # track 2 stands on rows 10–24: the pose column keeps advancing (the
     # decoder's estimate) but the path holds; it steps again from row 25
     assert np.all(np.diff(b["pose"]) % 8 == 1)
-    want = np.cumsum([0 if t == 0 or 10 <= t < 25 else 1 for t in range(30)])
-    np.testing.assert_allclose(b["x"], want)
-    np.testing.assert_allclose(b["y"], 0, atol=1e-9)
+    moved = np.array([0 if t == 0 or 10 <= t < 25 else 1 for t in range(30)])
+    np.testing.assert_allclose(b["x"], np.cumsum(moved * np.cos(bearing(50, 30))), atol=1e-5)
+    np.testing.assert_allclose(b["y"], np.cumsum(moved * np.sin(bearing(50, 30))), atol=1e-5)
+    assert np.all(np.diff(b["x"])[9:24] == 0) and np.all(np.diff(b["y"])[9:24] == 0)
 
 
 def test_default_is_the_longest_walking_track_and_person_picks_one(tmp_path, two_people):

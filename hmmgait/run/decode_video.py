@@ -285,7 +285,8 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
     from hmmgait.run.ground import run_camera
 
     # the path's camera: bearings from each person's foot points (paths on the ground)
-    camera = run_camera(source, hfov_deg=req.hfov, height_m=req.camera_height,
+    camera = run_camera(source, info=sequences[0].info, hfov_deg=req.hfov,
+                        height_m=req.camera_height,
                         elevation_deg=(req.camera_elevation if req.camera_elevation is not None
                                        else req.elevation))
     runs = {}

@@ -17,7 +17,8 @@ import numpy as np
 
 from hmmgait.path.camera import GroundCamera, GroundTrack, foot_points, ground_track
 
-__all__ = ["cycle_frames", "run_camera", "sequence_foot_points", "sequence_ground"]
+__all__ = ["cycle_frames", "run_camera", "sequence_foot_points", "sequence_ground",
+           "source_geometry"]
 
 
 def cycle_frames(fps) -> int:
@@ -50,32 +51,61 @@ def sequence_ground(sequence, camera: GroundCamera | None) -> GroundTrack:
     return ground_track(camera, feet, frames)
 
 
-def run_camera(source=None, *, frame_size=None, hfov_deg=None, elevation_deg=None,
+def _first_frame_size(source):
+    try:
+        for _, rgb, _ in source:
+            if rgb is not None:
+                return [int(rgb.shape[1]), int(rgb.shape[0])]
+    except Exception:                  # an unreadable source is reported by the decode
+        return None
+    return None
+
+
+def source_geometry(source) -> dict:
+    """What a score file keeps of its source's camera (JSON): ``frame_size``
+    [width, height] of the first readable frame and a synth folder's
+    ``camera`` (its camera.json), so that decoding the scores draws the same
+    path as decoding the frames."""
+    out = {}
+    cam = getattr(source, "camera", None)
+    if callable(cam):
+        try:
+            out["camera"] = cam()
+        except (FileNotFoundError, ValueError):
+            pass
+    size = _first_frame_size(source)
+    if size is not None:
+        out["frame_size"] = size
+    return out
+
+
+def run_camera(source=None, *, info=None, frame_size=None, hfov_deg=None, elevation_deg=None,
                height_m=None) -> GroundCamera | None:
     """The camera model of a decode.
 
-    A synth folder's ``camera.json`` when the user gave no camera option;
-    else a camera of ``frame_size`` (width, height) pixels — or the source's
-    first readable frame's — with the given horizontal field of view (60°
-    when unknown), elevation (degrees below the horizon; level when unknown)
-    and height (m: ground positions in metres).  None when no frame size can
-    be found (the path stays in the line-of-sight frame).
+    A synth folder's ``camera.json`` (from the source, or the scores'
+    ``info["camera"]``) when the user gave no camera option; else a camera of
+    ``frame_size`` (width, height) pixels — or the scores' ``info["frame_size"]``,
+    or the source's first readable frame's — with the given horizontal field
+    of view (60° when unknown), elevation (degrees below the horizon; level
+    when unknown) and height (m: ground positions in metres).  None when no
+    frame size can be found (the path stays in the line-of-sight frame).
     """
-    if hfov_deg is None and elevation_deg is None and height_m is None and source is not None:
-        cam = getattr(source, "camera", None)
-        if callable(cam):
+    info = info or {}
+    if hfov_deg is None and elevation_deg is None and height_m is None:
+        cam = info.get("camera")
+        if cam is None and source is not None:
+            cam = source_geometry(source).get("camera") if callable(
+                getattr(source, "camera", None)) else None
+        if cam is not None:
             try:
-                return GroundCamera.from_camera_json(cam())
-            except (FileNotFoundError, ValueError):
+                return GroundCamera.from_camera_json(cam)
+            except ValueError:
                 pass
+    if frame_size is None:
+        frame_size = info.get("frame_size")
     if frame_size is None and source is not None:
-        try:
-            for _, rgb, _ in source:
-                if rgb is not None:
-                    frame_size = (rgb.shape[1], rgb.shape[0])
-                    break
-        except Exception:                  # an unreadable source is reported by the decode
-            frame_size = None
+        frame_size = _first_frame_size(source)
     if frame_size is None:
         return None
     return GroundCamera.from_view(int(frame_size[0]), int(frame_size[1]), hfov_deg=hfov_deg,

@@ -272,5 +272,7 @@ def score_frames_parallel(source, bank, params: SegmentParams = SegmentParams(),
             "homography": None if homography is None else np.asarray(homography).tolist(),
             "features": "hog", "scoring_seconds": time.perf_counter() - t0,
             "parallel": {"workers": int(workers), "parts": len(parts)}}
+    from hmmgait.run.ground import source_geometry
+    info.update(source_geometry(src))
     return ScoredSequence(arrays=arrays, frame_numbers=numbers, reasons=reasons, bboxes=bboxes,
                           fps=fps, images=images, info=info)

@@ -378,6 +378,8 @@ def _score_loop(src, source, bank, params, homography, features, chunk, workers,
             "features": (features if isinstance(features, str) else
                          "cnn" if crop_size is not None else "callable"),
             "scoring_seconds": time.perf_counter() - t0}
+    from hmmgait.run.ground import source_geometry
+    info.update(source_geometry(src))      # the path's camera, also for a decode of the scores
     return ScoredVideo(arrays=arrays, frame_numbers=np.asarray(numbers, np.int64),
                        reasons=reasons, bboxes=bboxes, fps=fps, images=images, info=info,
                        times_s=times_s if np.isfinite(times_s).any() else None)
