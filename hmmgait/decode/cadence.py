@@ -85,6 +85,9 @@ def cadence_summary(cadence_post, cadences_hz):
     return mean, interval, video
 
 
+#: ``turn_lead`` default (frames): module docstring, "Turn lead"
+TURN_LEAD = 5.0
+
 #: far-off scores are floored this far (nats) below the frame's best before
 #: interpolation, so one hopeless view cannot fling the cubic (as pf-heading)
 LOG_FLOOR = 30.0
@@ -95,33 +98,102 @@ def cell_state_space(ss: StateSpace, cells: int) -> StateSpace:
     return ss if cells == 1 else StateSpace(ss.n_poses, ss.n_views * cells)
 
 
-def cell_emissions(emit, ss: StateSpace, cells: int):
+def cell_emissions(emit, ss: StateSpace, cells: int, shift=None):
     """(T, n_poses · n_views · R) log scores of the heading cells.
 
     Cell h = j·R + r of view j (0-based) is centred at view coordinate
     u = j − ½ + (r + ½)/R; its score is the Catmull-Rom cubic through the
     (floored) log scores of views ⌊u⌋−1 … ⌊u⌋+2 at u (exact at bin centres,
-    so R = 1 returns ``emit``).  Layout as a :class:`StateSpace` with
-    n_views·R views: index n_poses·h + (pose − 1).
+    so R = 1 returns ``emit``).  ``shift`` (T,) in view bins, optional: frame
+    t reads the cubic at u + shift[t] instead (the turn lead, module
+    docstring).  Layout as a :class:`StateSpace` with n_views·R views:
+    index n_poses·h + (pose − 1).
     """
-    if cells == 1:
+    if cells == 1 and shift is None:
         return emit
     T = emit.shape[0]
     n_p, n_v = ss.n_poses, ss.n_views
     e = emit.reshape(T, n_v, n_p)
     e = np.maximum(e, e.max(axis=(1, 2), keepdims=True) - LOG_FLOOR)
-    # the cubic is linear in its four nodes: one (8R × 8) interpolation matrix
     h = np.arange(n_v * cells)
     u = h // cells - 0.5 + (h % cells + 0.5) / cells
-    v0 = np.floor(u).astype(int)
-    f = u - v0
-    w = np.stack([0.5 * (-f + 2 * f ** 2 - f ** 3), 1 + 0.5 * (-5 * f ** 2 + 3 * f ** 3),
-                  0.5 * (f + 4 * f ** 2 - 3 * f ** 3), 0.5 * (-f ** 2 + f ** 3)])   # (4, 8R)
-    W = np.zeros((n_v * cells, n_v))
+    if shift is None or not np.any(shift):
+        # the cubic is linear in its four nodes: one (8R × 8) interpolation matrix
+        v0 = np.floor(u).astype(int)
+        w = _catmull_rom(u - v0)                                    # (4, 8R)
+        W = np.zeros((n_v * cells, n_v))
+        for d in range(4):
+            np.add.at(W, (h, (v0 + d - 1) % n_v), w[d])
+        out = np.einsum("hv,tvp->thp", W, e)
+        return out.reshape(T, n_v * cells * n_p)
+    uu = u[None, :] + np.asarray(shift, float)[:, None]             # (T, 8R)
+    v0 = np.floor(uu).astype(int)
+    w = _catmull_rom(uu - v0)                                       # (4, T, 8R)
+    tt = np.arange(T)[:, None]
+    out = np.zeros((T, n_v * cells, n_p))
     for d in range(4):
-        np.add.at(W, (h, (v0 + d - 1) % n_v), w[d])
-    out = np.einsum("hv,tvp->thp", W, e)
+        out += w[d][..., None] * e[tt, (v0 + d - 1) % n_v]
     return out.reshape(T, n_v * cells * n_p)
+
+
+def _catmull_rom(f):
+    """(4, …) weights of the nodes −1, 0, 1, 2 of the Catmull-Rom cubic at f ∈ [0, 1)."""
+    return np.stack([0.5 * (-f + 2 * f ** 2 - f ** 3), 1 + 0.5 * (-5 * f ** 2 + 3 * f ** 3),
+                     0.5 * (f + 4 * f ** 2 - 3 * f ** 3), 0.5 * (-f ** 2 + f ** 3)])
+
+
+#: the heading track's cell-only HMM: P(heading cell ±1) per frame, each way
+TRACK_P_MOVE = 0.05
+
+
+def heading_rate(cell_emit, ss: StateSpace, cells: int, sigma: float = 10.0,
+                 p_move: float = TRACK_P_MOVE):
+    """(T,) the smoothed rate of heading change, view bins per frame.
+
+    A heading-only HMM over the n_views·R cells (evidence: each cell's
+    score summed over poses; the cell moves ±1 with ``p_move`` per frame),
+    forward–backward in numpy, O(T · cells); its posterior circular mean
+    heading, unwrapped, is differentiated by a Gaussian derivative filter
+    of ``sigma`` frames.  Missing frames carry no evidence (zero rows).
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    T = cell_emit.shape[0]
+    H = ss.n_views * cells
+    e = np.asarray(cell_emit, float).reshape(T, H, ss.n_poses)
+    m = e.max(axis=2, keepdims=True)
+    le = m[..., 0] + np.log(np.exp(e - m).sum(axis=2))
+    L = np.exp(le - le.max(axis=1, keepdims=True))                  # (T, H), row max 1
+    idx = np.arange(H)
+
+    def step(x):                                                    # x @ A (A symmetric)
+        return (1 - 2 * p_move) * x + p_move * (np.roll(x, 1, -1) + np.roll(x, -1, -1))
+
+    alpha = np.empty((T, H))
+    a = L[0] / H
+    alpha[0] = a / a.sum()
+    for t in range(1, T):
+        a = step(alpha[t - 1]) * L[t]
+        alpha[t] = a / a.sum()
+    gamma = np.empty((T, H))
+    gamma[-1] = alpha[-1]
+    b = np.ones(H)
+    for t in range(T - 2, -1, -1):
+        b = step(L[t + 1] * b)
+        b /= b.sum()
+        g = alpha[t] * b
+        gamma[t] = g / g.sum()
+    z = gamma @ np.exp(2j * np.pi * idx / H)
+    track = np.unwrap(np.angle(z)) * ss.n_views / (2 * np.pi)      # view bins, unwrapped
+    if T < 2:
+        return np.zeros(T)
+    return gaussian_filter1d(track, float(sigma), order=1, mode="nearest")
+
+
+def turn_shift(cell_emit, ss: StateSpace, cells: int, lead: float, sigma: float):
+    """(T,) view-bin shift lead · (heading rate), clipped to ±½ bin (module docstring)."""
+    rate = heading_rate(cell_emit, ss, cells, sigma)
+    return np.clip(float(lead) * rate, -0.5, 0.5)
 
 
 def to_views(x, ss: StateSpace, cells: int):
@@ -160,6 +232,11 @@ class Cadence(DecoderConfig):
     em_iters : int — EM iterations of the cadence prior and ``p_change`` on
         this video before decoding (0: none).
     lag : int — frames of look-ahead (``cadence-lag`` only).
+    turn_lead : float — frames by which the C64's view leads the path's
+        heading in a turn (module docstring, "Turn lead"); 0: off.  Not in
+        ``cadence-lag`` (the heading rate is smoothed over future frames).
+    turn_sigma : float — frames, the Gaussian derivative filter's width for
+        the heading rate.
     backend : {"numba", "numpy"} — compiled loops or the numpy reference.
     """
 
@@ -175,10 +252,13 @@ class Cadence(DecoderConfig):
     evidence_weight: float = 0.3
     em_iters: int = 0
     lag: int = 4
+    turn_lead: float = TURN_LEAD
+    turn_sigma: float = 10.0
     backend: str = "numba"
 
     #: fields a mode does not use (not offered as options of that name)
-    hidden_fields = {m: ("lag",) for m in ("viterbi", "smooth")}
+    hidden_fields = {"viterbi": ("lag",), "smooth": ("lag",),
+                     "lag": ("turn_lead", "turn_sigma")}
     # emissions from the C64 only (no C4 conditional term)
     needs = frozenset({"c64"})
 
@@ -203,6 +283,10 @@ class Cadence(DecoderConfig):
         self._set("evidence_weight", non_negative(self.evidence_weight, "evidence_weight"))
         self._set("em_iters", non_negative_int(self.em_iters, "em_iters"))
         self._set("lag", non_negative_int(self.lag, "lag"))
+        self._set("turn_lead", non_negative(self.turn_lead, "turn_lead"))
+        self._set("turn_sigma", non_negative(self.turn_sigma, "turn_sigma"))
+        if self.turn_sigma <= 0:
+            raise HmmgaitError(f"turn_sigma must be > 0 frames, got {self.turn_sigma}")
         self.model()                      # every value checked now, not at decode time
 
     @property
@@ -234,7 +318,14 @@ class Cadence(DecoderConfig):
         t0 = time.perf_counter()
         R = self.view_cells
         fss = cell_state_space(ss, R)
-        emit = cell_emissions(emit, ss, R)
+        lead = self.turn_lead if self.mode != "lag" else 0.0
+        raw = emit
+        emit = cell_emissions(raw, ss, R)
+        if lead > 0:
+            shift = turn_shift(emit, ss, R, lead, self.turn_sigma)
+            emit = cell_emissions(raw, ss, R, shift)
+            info["turn_shift_bins"] = {"mean_abs": float(np.mean(np.abs(shift))),
+                                       "max_abs": float(np.max(np.abs(shift), initial=0.0))}
         if init_state is not None:      # every heading cell of the state's view
             p, v = ss.pose(init_state), ss.view(init_state)
             init_state = [fss.index(p, (v - 1) * R + r + 1) for r in range(R)]
@@ -263,7 +354,7 @@ class Cadence(DecoderConfig):
         mean, interval, video = cadence_summary(post.cadence, model.cadences_hz)
         info.update({"model": model.as_dict(), "expanded_states": graph.n_states,
                      "edges": graph.n_edges, "evidence_weight": self.evidence_weight,
-                     "view_cells": R,
+                     "view_cells": R, "turn_lead": lead,
                      "backend": self.backend, "log_likelihood": ll,
                      "cadence_steps_per_s": video,
                      "log_prob": ("log P(path, scores)" if self.mode == "viterbi" else
