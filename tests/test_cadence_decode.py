@@ -145,3 +145,50 @@ def test_heading_cells_read_the_catmull_rom_cubic_between_views():
     np.testing.assert_array_equal(SS.view(cell_state_to_state(fine, SS, 3)),
                                   (fine // 8) // 3 + 1)
     np.testing.assert_allclose(to_views(np.ones((2, 192)), SS, 3), 3.0)
+
+
+def test_turn_shift_reads_the_cubic_that_many_bins_ahead():
+    from hmmgait.decode.cadence import cell_emissions
+    rng = np.random.default_rng(1)
+    e = rng.normal(size=(6, 64))
+    plain = cell_emissions(e, SS, 2).reshape(6, 8, 2, 8)
+    np.testing.assert_array_equal(cell_emissions(e, SS, 2, np.zeros(6)), cell_emissions(e, SS, 2))
+    # R = 2: cells at −¼ and +¼ of a bin; half a bin ahead, cell (j, 0) is at
+    # +¼ (unshifted (j, 1)) and cell (j, 1) at j + ¾ = (j + 1) − ¼ (unshifted (j + 1, 0))
+    half = cell_emissions(e, SS, 2, np.full(6, 0.5)).reshape(6, 8, 2, 8)
+    np.testing.assert_allclose(half[:, :, 0], plain[:, :, 1], atol=1e-12)
+    np.testing.assert_allclose(half[:, :, 1], np.roll(plain[:, :, 0], -1, axis=1), atol=1e-12)
+    # a shift of −½ on frame 3 only moves frame 3, the other way
+    mixed = cell_emissions(e, SS, 2, np.array([0, 0, 0, -0.5, 0, 0])).reshape(6, 8, 2, 8)
+    np.testing.assert_allclose(mixed[3, :, 1], plain[3, :, 0], atol=1e-12)
+    np.testing.assert_allclose(np.delete(mixed, 3, 0), np.delete(plain, 3, 0), atol=1e-12)
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_heading_rate_follows_a_steady_turn(direction):
+    from hmmgait.decode.cadence import cell_emissions, heading_rate
+    T, rate = 300, 1 / 40.0                        # one view bin every 40 frames
+    views = np.arange(8.0)
+    u = 2.0 + direction * rate * np.arange(T)      # true heading, view coordinate
+    d = (views[None, :] - u[:, None] + 4) % 8 - 4
+    e = np.repeat(-2.0 * d ** 2, 8, axis=1)         # log profile peaked at u, every pose
+    cells = cell_emissions(e, SS, 3)
+    r = heading_rate(cells, SS, 3, sigma=10.0)
+    mid = slice(50, T - 50)
+    np.testing.assert_allclose(r[mid], direction * rate, atol=0.2 * rate)
+    still = cell_emissions(np.repeat(-2.0 * ((views - 2.0 + 4) % 8 - 4) ** 2, 8)[None, :]
+                           .repeat(T, 0), SS, 3)
+    assert np.all(np.abs(heading_rate(still, SS, 3)) < 1e-6)
+
+
+def test_turn_lead_is_an_option_of_the_offline_decoders_only():
+    assert "turn_lead" in registry.options_of("cadence-smooth")
+    assert "turn_lead" in registry.options_of("cadence-viterbi")
+    assert "turn_lead" not in registry.options_of("cadence-lag")
+    with pytest.raises(HmmgaitError, match="turn_sigma"):
+        registry.config("cadence-smooth", turn_sigma=0)
+    sc, truth = walk_scores()                       # a straight walk: no turn, (almost) no shift
+    on = registry.decode("cadence-smooth", sc)
+    off = registry.decode("cadence-smooth", sc, turn_lead=0)
+    assert on.info["turn_shift_bins"]["max_abs"] < 0.05
+    assert np.mean(on.states == off.states) > 0.97
