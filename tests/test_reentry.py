@@ -2,6 +2,7 @@
 on scripted score sources (a walk seen end-on, the chain started on the mirrored view)."""
 import numpy as np
 import pytest
+from scipy.special import log_softmax
 
 from hmmgait.commands.evaluate import parse_decoder_options
 from hmmgait.decode import registry
@@ -64,7 +65,7 @@ def end_on(T=120, seed=0, true_view=7, wrong_view=3):
     any other state the four losses are close (the C4 was never trained on
     this view: its margin collapses), the stay column a hair lower — so a
     chain on the mirrored view V3 stays there, cycling or not.  C64: the
-    true state wins, noisily."""
+    true state wins, noisily (losses, and calibrated log-probabilities from them)."""
     rng = np.random.default_rng(seed)
     poses = (np.arange(T) // 4) % 8 + 1
     truth = SS.index(poses, np.full(T, true_view))
@@ -79,7 +80,9 @@ def end_on(T=120, seed=0, true_view=7, wrong_view=3):
     c64 = rng.uniform(0.3, 1.0, size=(T, S))
     c64[np.arange(T), truth] = 0.0
     init = SS.index(8, wrong_view)        # the state before frame 1, on the mirrored view
-    return ArrayScores(c4_loss=c4, c64_loss=c64), truth, init
+    # the calibrated C64 (what re-entry pools): the losses at a temperature of 0.1
+    c64_lp = log_softmax(-c64 / 0.1, axis=1)
+    return ArrayScores(c4_loss=c4, c64_loss=c64, c64_log_proba=c64_lp), truth, init
 
 
 def view_error(states, truth):
@@ -154,3 +157,32 @@ def test_beam_c64_weight_zero_is_todays_beam_and_positive_escapes():
     assert SS.path_violations(np.r_[init, esc.states]).size == 0
     # the C64 term costs the C64 on every frame, besides the hypotheses' C4s
     assert np.all(esc.binary_evaluations >= 2016 + 6)
+
+
+def test_beam_per_view_keeps_the_best_of_every_view_besides_the_b_best():
+    from hmmgait.decode.conditional import _keep
+    # candidates best first; their states' views: 3, 3, 7, 3, 5, 7, 5
+    views = [3, 3, 7, 3, 5, 7, 5]
+    child = np.array([SS.index(1, v) for v in views])
+    ranked = np.arange(7)
+    np.testing.assert_array_equal(_keep(ranked, child, 2, 0, SS), [0, 1])
+    np.testing.assert_array_equal(_keep(ranked, child, 2, 1, SS), [0, 1, 2, 4])
+    np.testing.assert_array_equal(_keep(ranked, child, 1, 2, SS), [0, 1, 2, 4, 5, 6])
+    np.testing.assert_array_equal(_keep(ranked[::-1], child, 1, 1, SS), [6, 5, 3])
+    # through the decoder: per_view=0 is the plain beam; the beam never
+    # holds more than B + 8·k hypotheses, and stays on the graph
+    sc, truth, init = end_on()
+    plain = decode("beam", sc, init_state=init, width=2, c64_weight=0.5)
+    zero = decode("beam", sc, init_state=init, width=2, c64_weight=0.5, per_view=0)
+    np.testing.assert_array_equal(plain.states, zero.states)
+    pv = decode("beam", sc, init_state=init, width=2, c64_weight=0.5, per_view=1)
+    assert pv.info["max_hypotheses"] <= 2 + 8
+    assert pv.info["max_hypotheses"] > 2
+    assert SS.path_violations(np.r_[init, pv.states]).size == 0
+    assert view_error(pv.states[60:], truth[60:]) == 0.0
+    # with every state kept anyway, per_view changes nothing
+    wide = decode("beam", sc, init_state=init, width=64, c64_weight=0.5)
+    wide_pv = decode("beam", sc, init_state=init, width=64, c64_weight=0.5, per_view=3)
+    np.testing.assert_array_equal(wide.states, wide_pv.states)
+    with pytest.raises(HmmgaitError, match="per_view"):
+        registry.config("beam", per_view=-1)

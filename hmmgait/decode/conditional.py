@@ -90,7 +90,7 @@ import numpy as np
 from scipy.special import log_softmax
 
 from hmmgait.decode.base import (TransitionFields, check_init_state, check_scores, choice,
-                                 non_negative, positive_int)
+                                 non_negative, non_negative_int, positive_int)
 from hmmgait.decode.hmm import after_state, kernel_decoding, kernel_module
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
@@ -395,7 +395,7 @@ class Conditional(_ConditionalFields):
 # ------------------------------------------------------------------- beam
 def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPACE,
                 log_init=None, prior_log=None, combine="conditional", alpha=1.0, w=0.0,
-                init_state=None, log_emit=None):
+                init_state=None, log_emit=None, per_view: int = 0):
     """Beam search of width B over the conditional model, C4s evaluated lazily.
 
     Every hypothesis asks for its own C4 at each observed frame
@@ -417,6 +417,11 @@ def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPAC
     log_emit : (T, S) or None — a per-frame state score added to every
         hypothesis on that frame (the C64 term, ``c64_weight``; 0 on missing
         frames); None: the bare conditional model.
+    per_view : int — besides the B best, keep the ``per_view`` best
+        hypotheses of every view (so at most B + n_views · per_view): a beam
+        whose B best all sit on the mirrored view (end-on walks, the C4s
+        rejecting the side views between) keeps a hypothesis on the true
+        view for the C64 term to bring back.  0: the plain beam.
 
     Returns
     -------
@@ -436,7 +441,7 @@ def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPAC
         order = np.argsort(-log_init, kind="stable")
         order = order[np.isfinite(log_init[order])]
         if np.ptp(log_init[order]) > 0:
-            order = order[:B]
+            order = _keep(order, np.arange(S), B, per_view, state_space)
         # else a uniform start: keeping the B lowest indices would be arbitrary,
         # so every state stays in the first beam and frame 2's scores prune it
         # (that frame costs S C4s, as for cond-viterbi)
@@ -445,7 +450,7 @@ def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPAC
             order = np.argsort(-(log_init + log_emit[0]), kind="stable")
             order = order[np.isfinite(log_init[order])]
             if np.ptp(log_init[order] + log_emit[0][order]) > 0:
-                order = order[:B]
+                order = _keep(order, np.arange(S), B, per_view, state_space)
         states, score = order.astype(np.int64), log_init[order]
         if log_emit is not None:
             score = score + log_emit[0][order]
@@ -471,7 +476,7 @@ def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPAC
         # lexsort: last key is primary
         rank = np.lexsort((col, -lp.ravel(), parent, -total))
         _, first = np.unique(child[rank], return_index=True)
-        keep = rank[np.sort(first)][:B]
+        keep = _keep(rank[np.sort(first)], child, B, per_view, state_space)
         states, score = child[keep], total[keep]
         parents.append(parent[keep])
         history.append(states)
@@ -482,6 +487,23 @@ def beam_search(scores, width: int, state_space: StateSpace = DEFAULT_STATE_SPAC
         path[t] = history[t][i]
         i = parents[t][i]
     return path, float(score[0]), np.asarray(sizes, np.int64)
+
+
+def _keep(ranked, child, B, per_view, ss):
+    """The B first of ``ranked`` (candidate ids, best first) plus the
+    ``per_view`` first of every view (``child[id]`` is a candidate's state),
+    in rank order."""
+    if per_view <= 0 or ranked.size <= B:
+        return ranked[:B]
+    views = ss.view(child[ranked])
+    # rank of each candidate within its view (ranked is best first)
+    order = np.argsort(views, kind="stable")
+    within = np.empty(ranked.size, np.int64)
+    starts = np.flatnonzero(np.r_[True, np.diff(views[order]) != 0])
+    counts = np.diff(np.r_[starts, ranked.size])
+    within[order] = np.arange(ranked.size) - np.repeat(starts, counts)
+    ok = (np.arange(ranked.size) < B) | (within < per_view)
+    return ranked[ok]
 
 
 @dataclass(frozen=True)
@@ -500,16 +522,21 @@ class Beam(_ConditionalFields):
     the mirrored view (end-on walks) that it is wrong, which the C4s never
     do.  It costs the C64 on every observed frame (2016 binary learners),
     counted.  ``"auto"``: :data:`C64_WEIGHT` where the scores have a C64.
+
+    ``per_view`` k (default 0): also keep the k best hypotheses of every view
+    (:func:`beam_search`), at most B + 8k C4s per frame.
     """
 
     width: int = 8
     c64_weight: float | str = 0.0
+    per_view: int = 0
 
     name = "beam"
 
     def __post_init__(self):
         super().__post_init__()
         self._set("width", positive_int(self.width, "width"))
+        self._set("per_view", non_negative_int(self.per_view, "per_view"))
         if self.c64_weight != "auto":
             self._set("c64_weight", non_negative(self.c64_weight, "c64_weight"))
         if self.evidence_weight == "auto":
@@ -546,7 +573,7 @@ class Beam(_ConditionalFields):
         path, lp, sizes = beam_search(meter, self.width, ss, log_init,
                                       self.prior().log_probs(ss), self.combine,
                                       self.evidence_weight, self.prior_weight, init_state,
-                                      log_emit)
+                                      log_emit, self.per_view)
         seconds = time.perf_counter() - t0
         return Decoding(decoder="beam", states=path, missing=np.asarray(scores.missing, bool),
                         log_prob=lp, binary_evaluations=meter.binary_evaluations,
@@ -555,4 +582,5 @@ class Beam(_ConditionalFields):
                               "evidence_weight": self.evidence_weight,
                               "prior_weight": self.prior_weight, "start": how,
                               "log_prob": "log P(path | scores) of the best hypothesis",
-                              "max_hypotheses": int(sizes.max()), "c64_weight": beta})
+                              "max_hypotheses": int(sizes.max()), "c64_weight": beta,
+                              "per_view": self.per_view})

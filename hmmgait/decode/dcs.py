@@ -52,7 +52,7 @@ from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["DCS", "C64", "decode_dcs", "decode_c64", "check_reentry", "REENTRY_MARGIN",
-           "REENTRY_WINDOW", "REENTRY_POOL"]
+           "REENTRY_WINDOW", "REENTRY_POOL", "REENTRY_NATS"]
 
 #: ``reentry="auto"``: C4 frames over which the margin is averaged, and the
 #: mean margin (loss units) below which C64 is asked.  Measured on toward /
@@ -71,7 +71,9 @@ __all__ = ["DCS", "C64", "decode_dcs", "decode_c64", "check_reentry", "REENTRY_M
 REENTRY_WINDOW = 8
 REENTRY_MARGIN = 1.0
 #: frames of C64 evidence pooled before a re-entry is decided
-REENTRY_POOL = 8
+REENTRY_POOL = 24
+#: nats by which the pooled view must beat the chain's own view to re-enter
+REENTRY_NATS = 5.0
 
 _NO_C64 = ("the scores have no C64 classifier (e.g. the authors' release): give an initial "
            "state (init_state=…, or --init-label L with the MATLAB label 1…64 of the state "
@@ -290,19 +292,23 @@ def _reenter(scores, t, state, loss, reentry, tau, st, ss, checks, entered):
         st["pool"] = np.zeros(ss.n_views)
         st["pooled"] = 0
     # one frame's C64 is often fooled by the mirrored view too: pool the
-    # per-view evidence (best loss over poses) over REENTRY_POOL frames
+    # calibrated per-view evidence log P(view | x_t) = logsumexp over poses
+    # over REENTRY_POOL frames (the raw losses' arg-min is fooled far more
+    # often than the calibrated posterior: module docstring)
     checks.append(t + 1)
-    c64 = np.asarray(scores.c64_loss_one(t), float).reshape(ss.n_views, ss.n_poses)
-    st["pool"] += c64.min(axis=1)
+    lp = np.asarray(scores.c64_log_proba_one(t), float).reshape(ss.n_views, ss.n_poses)
+    st["pool"] += np.logaddexp.reduce(lp, axis=1)
     st["pooled"] += 1
     if st["pooled"] < REENTRY_POOL:
         return state
-    view = int(np.argmin(st["pool"])) + 1
+    pool, cur = st["pool"], ss.view(state)
+    view = int(np.argmax(pool)) + 1
     st["pool"], st["since"] = None, 0
-    if ss.view_distance(view, ss.view(state)) < 2:
-        return state                  # the chain can reach that view itself: keep the C4
+    if ss.view_distance(view, cur) < 2 or pool[view - 1] - pool[cur - 1] < REENTRY_NATS:
+        return state                  # the chain can reach that view itself, or the C64
+        #                               is not sure enough: keep the C4
     entered.append(t + 1)
-    return int(ss.index(int(np.argmin(c64[view - 1])) + 1, view))
+    return int(ss.index(int(np.argmax(lp[view - 1])) + 1, view))
 
 
 def decode_c64(scores, *, state_space: StateSpace = DEFAULT_STATE_SPACE,
