@@ -124,15 +124,17 @@ def cell_emissions(emit, ss: StateSpace, cells: int, shift=None):
         W = np.zeros((n_v * cells, n_v))
         for d in range(4):
             np.add.at(W, (h, (v0 + d - 1) % n_v), w[d])
-        out = np.einsum("hv,tvp->thp", W, e)
+        out = np.matmul(W, e)                                       # (T, 8R, n_p)
         return out.reshape(T, n_v * cells * n_p)
     uu = u[None, :] + np.asarray(shift, float)[:, None]             # (T, 8R)
     v0 = np.floor(uu).astype(int)
     w = _catmull_rom(uu - v0)                                       # (4, T, 8R)
-    tt = np.arange(T)[:, None]
-    out = np.zeros((T, n_v * cells, n_p))
+    # per-frame (8R × 8) interpolation matrices, then one batched product
+    W = np.zeros((T * n_v * cells, n_v))
+    rows = np.arange(T * n_v * cells)
     for d in range(4):
-        out += w[d][..., None] * e[tt, (v0 + d - 1) % n_v]
+        W[rows, ((v0 + d - 1) % n_v).ravel()] += w[d].ravel()
+    out = np.matmul(W.reshape(T, n_v * cells, n_v), e)              # (T, 8R, n_p)
     return out.reshape(T, n_v * cells * n_p)
 
 
@@ -165,24 +167,11 @@ def heading_rate(cell_emit, ss: StateSpace, cells: int, sigma: float = 10.0,
     le = m[..., 0] + np.log(np.exp(e - m).sum(axis=2))
     L = np.exp(le - le.max(axis=1, keepdims=True))                  # (T, H), row max 1
     idx = np.arange(H)
-
-    def step(x):                                                    # x @ A (A symmetric)
-        return (1 - 2 * p_move) * x + p_move * (np.roll(x, 1, -1) + np.roll(x, -1, -1))
-
-    alpha = np.empty((T, H))
-    a = L[0] / H
-    alpha[0] = a / a.sum()
-    for t in range(1, T):
-        a = step(alpha[t - 1]) * L[t]
-        alpha[t] = a / a.sum()
+    if not 0 <= p_move <= 0.5:
+        raise HmmgaitError(f"p_move must be in [0, 0.5], got {p_move}")
+    from hmmgait.graph import _cadence_loops as loops
     gamma = np.empty((T, H))
-    gamma[-1] = alpha[-1]
-    b = np.ones(H)
-    for t in range(T - 2, -1, -1):
-        b = step(L[t + 1] * b)
-        b /= b.sum()
-        g = alpha[t] * b
-        gamma[t] = g / g.sum()
+    loops.ring_smooth(np.ascontiguousarray(L), float(p_move), gamma)
     z = gamma @ np.exp(2j * np.pi * idx / H)
     track = np.unwrap(np.angle(z)) * ss.n_views / (2 * np.pi)      # view bins, unwrapped
     if T < 2:

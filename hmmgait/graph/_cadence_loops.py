@@ -280,3 +280,46 @@ def fixed_lag(graph, emit, li, lag):
     if not _fixed_lag_loop(out_dst, out_p, out_ptr, graph.n_sub, E, alpha, int(lag), out):
         return None
     return out
+
+
+@njit(cache=True, nogil=True)
+def ring_smooth(L, p_move, gamma):  # pragma: no cover
+    """Forward–backward of a ring of H cells (stay 1 − 2p, ±1 cell p each per
+    frame, uniform start) with per-frame likelihoods ``L`` (T, H) into ``gamma``."""
+    T, H = L.shape
+    alpha = np.empty((T, H))
+    tmp = np.empty(H)
+    c = 0.0
+    for h in range(H):
+        alpha[0, h] = L[0, h]
+        c += L[0, h]
+    for h in range(H):
+        alpha[0, h] /= c
+    q = 1.0 - 2.0 * p_move
+    for t in range(1, T):
+        c = 0.0
+        for h in range(H):
+            v = (q * alpha[t - 1, h] + p_move * (alpha[t - 1, (h - 1) % H]
+                                                 + alpha[t - 1, (h + 1) % H])) * L[t, h]
+            alpha[t, h] = v
+            c += v
+        for h in range(H):
+            alpha[t, h] /= c
+    b = np.ones(H)
+    for h in range(H):
+        gamma[T - 1, h] = alpha[T - 1, h]
+    for t in range(T - 2, -1, -1):
+        for h in range(H):
+            tmp[h] = L[t + 1, h] * b[h]
+        c = 0.0
+        for h in range(H):
+            v = q * tmp[h] + p_move * (tmp[(h - 1) % H] + tmp[(h + 1) % H])
+            b[h] = v
+            c += v
+        g = 0.0
+        for h in range(H):
+            b[h] /= c
+            gamma[t, h] = alpha[t, h] * b[h]
+            g += gamma[t, h]
+        for h in range(H):
+            gamma[t, h] /= g
