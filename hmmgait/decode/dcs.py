@@ -22,13 +22,13 @@ takes its state; ``"auto"`` watches the chosen C4's margin (second-best −
 best loss, the mean over the last :data:`REENTRY_WINDOW` C4 frames) and,
 when it falls below :data:`REENTRY_MARGIN`, asks C64 on the next
 :data:`REENTRY_POOL` frames (one frame's C64 is itself fooled by the
-mirrored view on some walks: measured, ``experiments/durations.py``),
-pools its per-view evidence (the best loss over poses, summed), and
-re-enters — at C64's best state of the pooled view — only when that view is
-at least two bins from the chain's (a view the chain cannot reach through
-one C4); the C4's own choice stands otherwise.  At most one check per
-window.  Every C64 call is charged (2016 binary
-learners for the one-versus-one C64).
+mirrored view on some walks: measured, below), pools its calibrated view
+posterior (log P(view | x) summed over the frames), and re-enters — at
+C64's best state of the pooled view — only when that view is at least two
+bins from the chain's (a view the chain cannot reach through one C4) and
+beats the chain's own view by :data:`REENTRY_NATS`; the C4's own choice
+stands otherwise.  At most one check per window.  Every C64 call is charged
+(2016 binary learners for the one-versus-one C64).
 
 Every classifier call goes through a cost meter private to the run, which
 counts the binary-learner evaluations per frame (6 per one-versus-one C4
@@ -55,19 +55,24 @@ __all__ = ["DCS", "C64", "decode_dcs", "decode_c64", "check_reentry", "REENTRY_M
            "REENTRY_WINDOW", "REENTRY_POOL", "REENTRY_NATS"]
 
 #: ``reentry="auto"``: C4 frames over which the margin is averaged, and the
-#: mean margin (loss units) below which C64 is asked.  Measured on toward /
-#: away seeds 0-7 (experiments/durations.py's set-up; window, pool, margin):
-#: (5, 3, 0.1) leaves away-0 on the mirrored view (100 %) and pulls away-2
-#: onto it (one frame's C64 is fooled too); the worst walk's e_view with TE
-#: was 39 % at (5, 3, 0.5), 35 % at (10, 5, 0.5), 25 % at (8, 8, 1.0), 39 %
-#: at (15, 15, 1.0), mean cost 860 / 720 / 1080 / 1020 binary learners per
-#: frame.  On these walks the C4 margin is below 1.0 almost always, so
-#: "auto" here amounts to a pooled C64 check every 8 C4 frames.  Result
-#: (toward / away seeds 0-7, e_view with TE): the paper's dcs is on the
-#: mirrored view for a whole walk on 1 + 1 of 16; with reentry="auto" no
-#: toward walk is above 5 %, away seed 0 is 25 % and away seed 7 80 % (the
-#: C64 itself reads the back view as the front one there: cond-*, hmm-smooth
-#: are 100 % wrong on that walk too), at 1081 binary learners per frame.
+#: mean margin (loss units) below which C64 is asked.  On the end-on walks
+#: the C4 margin is below 1.0 almost always, so "auto" there amounts to a
+#: pooled C64 check every REENTRY_WINDOW + REENTRY_POOL frames.
+#:
+#: Measured (toward / away seeds 0-7, the walker of issue 20, e_view with TE
+#: > 20 % counted as wrong): the paper's dcs is wrong on 3 of 16 (a4, a6, t6,
+#: each 100 %), mean 18.8 %.  The first "auto" (8 frames of the C64 losses'
+#: per-view minimum) was wrong on 5 (t1 70, t6 80, t7 50, a0 50, a7 75 %),
+#: mean 24.7 %: the losses' arg-min view is the mirrored one on up to 65 % of
+#: a walk's frames (t1), where the calibrated posterior pooled over 32 frames
+#: is right on every window.  Pooling that posterior (24 frames, 5 nats) is
+#: wrong on 6 (t6 72, t7 31, a0 69, a4 31, a6 48, a7 90 %), mean 21.3 %; 48
+#: frames / 10 nats on 5, mean 21.0 %.  No C64 rule can do much better: on
+#: a0, a6 and a7 the whole walk's C64 evidence favours the mirrored view
+#: (−18, −14, −330 nats), on t6 and t7 its first 100–150 frames do — the C4
+#: chain itself is right on a0, a7 and t7, and the conditional model that
+#: reads both (cond-smooth; beam with c64_weight=0.5, per_view=1) is right
+#: on 16 and 15 of 16.
 REENTRY_WINDOW = 8
 REENTRY_MARGIN = 1.0
 #: frames of C64 evidence pooled before a re-entry is decided
