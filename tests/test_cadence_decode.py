@@ -192,3 +192,34 @@ def test_turn_lead_is_an_option_of_the_offline_decoders_only():
     off = registry.decode("cadence-smooth", sc, turn_lead=0)
     assert on.info["turn_shift_bins"]["max_abs"] < 0.05
     assert np.mean(on.states == off.states) > 0.97
+
+
+def test_c4_weight_adds_the_c4_vote_and_needs_c4_scores():
+    from hmmgait.decode.cadence import c4_vote
+    from hmmgait.decode.particle.heading import c4_vote_log_evidence
+    from hmmgait.decode.scores import CostMeter
+    rng = np.random.default_rng(3)
+    T, S = 120, SS.n_states
+    poses = (np.arange(T) // 4) % 8 + 1
+    truth = SS.index(poses, np.full(T, 7))                  # walking away (V7)
+    mirror = SS.index(poses, np.full(T, 3))
+    logit = rng.normal(scale=0.3, size=(T, S))
+    logit[np.arange(T), mirror] += 1.0                      # the C64 prefers the mirrored view
+    logit[np.arange(T), truth] += 0.5
+    c4 = np.full((T, S, 4), np.log(0.25))
+    for t in range(T):                                       # every C4 that can reach the truth votes for it
+        for i, k in zip(*np.nonzero(SS.successors == truth[t])):
+            c4[t, i] = np.log(np.full(4, 0.02 / 3))
+            c4[t, i, k] = np.log(0.98)
+    sc = ArrayScores(c64_log_proba=log_softmax(logit, axis=1), c4_log_proba=c4)
+    v = c4_vote(CostMeter(sc), SS)
+    want = c4_vote_log_evidence(c4, SS)
+    np.testing.assert_allclose(v, want - want.max(1, keepdims=True), atol=1e-12)
+    plain = registry.decode("cadence-smooth", sc)
+    voted = registry.decode("cadence-smooth", sc, c4_weight=3.0)
+    assert np.mean(SS.view(plain.states) == 3) > 0.9       # the C64 alone: the mirrored view
+    assert np.mean(SS.view(voted.states) == 7) > 0.9       # with the C4s' vote: the true one
+    assert voted.binary_evaluations.min() > plain.binary_evaluations.min()   # C4s charged
+    with pytest.raises(HmmgaitError, match="c4_weight"):
+        registry.decode("cadence-smooth", ArrayScores(c64_log_proba=log_softmax(logit, axis=1)),
+                        c4_weight=1.0)

@@ -93,6 +93,22 @@ TURN_LEAD = 5.0
 LOG_FLOOR = 30.0
 
 
+def c4_vote(meter, ss: StateSpace, name: str = "cadence"):
+    """(T, S) log of the mean probability the C4s of j's predecessors give j
+    (``pf-heading``'s C4 vote), shifted so each frame's best state is 0;
+    NaN on missing frames.  Charges every C4 on the observed frames."""
+    from hmmgait.decode.particle.heading import c4_vote_log_evidence
+
+    try:
+        cond = meter.conditional_log_probs()
+    except HmmgaitError as err:
+        raise HmmgaitError(f"{name}: c4_weight > 0 needs the C4 scores ({err}); use "
+                           "c4_weight=0") from None
+    v = c4_vote_log_evidence(cond, ss)
+    with np.errstate(invalid="ignore"):
+        return v - np.max(np.where(np.isfinite(v), v, -np.inf), axis=1, keepdims=True)
+
+
 def cell_state_space(ss: StateSpace, cells: int) -> StateSpace:
     """The graph on ``n_views · cells`` headings (same poses)."""
     return ss if cells == 1 else StateSpace(ss.n_poses, ss.n_views * cells)
@@ -226,6 +242,8 @@ class Cadence(DecoderConfig):
         ``cadence-lag`` (the heading rate is smoothed over future frames).
     turn_sigma : float — frames, the Gaussian derivative filter's width for
         the heading rate.
+    c4_weight : float — weight of the C4 bank's vote (module docstring, "C4
+        vote"); 0 (default): the C64 alone, 2016 binary learners per frame.
     backend : {"numba", "numpy"} — compiled loops or the numpy reference.
     """
 
@@ -243,6 +261,7 @@ class Cadence(DecoderConfig):
     lag: int = 4
     turn_lead: float = TURN_LEAD
     turn_sigma: float = 10.0
+    c4_weight: float = 0.0
     backend: str = "numba"
 
     #: fields a mode does not use (not offered as options of that name)
@@ -274,6 +293,7 @@ class Cadence(DecoderConfig):
         self._set("lag", non_negative_int(self.lag, "lag"))
         self._set("turn_lead", non_negative(self.turn_lead, "turn_lead"))
         self._set("turn_sigma", non_negative(self.turn_sigma, "turn_sigma"))
+        self._set("c4_weight", non_negative(self.c4_weight, "c4_weight"))
         if self.turn_sigma <= 0:
             raise HmmgaitError(f"turn_sigma must be > 0 frames, got {self.turn_sigma}")
         self.model()                      # every value checked now, not at decode time
@@ -300,6 +320,8 @@ class Cadence(DecoderConfig):
                                "cond-viterbi / cond-smooth")
         observed = ~np.asarray(meter.missing, bool)
         emit = meter.emission_log_probs()
+        if self.c4_weight > 0:
+            emit = emit + self.c4_weight * c4_vote(meter, ss, self.name)
         emit = np.where(observed[:, None], self.evidence_weight * np.nan_to_num(emit, nan=0.0),
                         0.0)
         model = self.model()
@@ -343,7 +365,7 @@ class Cadence(DecoderConfig):
         mean, interval, video = cadence_summary(post.cadence, model.cadences_hz)
         info.update({"model": model.as_dict(), "expanded_states": graph.n_states,
                      "edges": graph.n_edges, "evidence_weight": self.evidence_weight,
-                     "view_cells": R, "turn_lead": lead,
+                     "view_cells": R, "turn_lead": lead, "c4_weight": self.c4_weight,
                      "backend": self.backend, "log_likelihood": ll,
                      "cadence_steps_per_s": video,
                      "log_prob": ("log P(path, scores)" if self.mode == "viterbi" else
