@@ -20,6 +20,35 @@ between two bins is seen as such, and a view change is timed by where the
 heading crosses the bin edge rather than by which bin's score is larger on
 one frame.  R = 1 is the plain 64-state mask.
 
+Turn lead (option ``turn_lead`` L frames, default :data:`TURN_LEAD`): in a
+turn the C64's view leads the path's heading — the walker's trunk twists
+into the turn (synth/walker.py: thorax yaw 0.4·κ rad, 4.6° on the r = 5 m
+circle), and people turn head and shoulders before the hips.  Measured on
+s2 h = 10 m seeds 0–2: both cadence-smooth and pf-heading-lag change view
+at the same frames, 6–13 frames early at V1→V2 and V2→V3 on every seed,
+and the C64's posterior mean heading is 3–5° ahead of the truth in six of
+the eight views.  Durations do not cause it (the decoded view dwell times
+match the truth's); the evidence does.  So frame t's heading cells read the
+C64 cubic at u + s_t with s_t = clip(L · ω_t, ±½ bin), ω_t the heading rate
+(view bins per frame) of a heading-only HMM over the cells, smoothed and
+differentiated by a Gaussian of ``turn_sigma`` frames (:func:`heading_rate`,
+O(T · cells)); the chain and its exact inference are unchanged, the shift
+is a covariate of the emissions.  On a straight walk ω ≈ 0 and nothing
+moves.  L is not fitted by EM: the tempered log-likelihood falls slowly
+with L (s2 seed 0: 654.7 at L = 0, 653.5 at 5, 649.1 at 10), so it was
+chosen on the labelled s2 runs (e_view with TE, seeds 0–2: L = 0 4.21,
+3 3.67, 5 3.62, 7 4.17, 10 4.67, 20 9.00; e_pose unchanged within 0.1).
+Off in ``cadence-lag`` (the smoothed rate looks ahead).
+
+C4 vote (option ``c4_weight`` w, default 0): the emission of state j gains
+w · log mean_k P_C4(k | pred_k(j), x_t) (``pf-heading``'s C4 vote, each
+frame's best state at 0), before tempering.  On end-on walks the C64 can
+read the back view as the front one for a whole walk (away seed 7: −330
+nats in favour of the mirror) while the C4s still tell them apart; w = 3
+puts cadence-smooth right on all 16 toward/away walks (1 of 16 wrong
+without), at a view cost on the circle (s2 seeds 0–2 e_view 3.62 → 4.04)
+and 384 more binary learners per frame, hence off by default.
+
 Every decoder also returns the posterior over cadence: per frame the
 posterior mean in steps per second (two steps per gait cycle) and its
 5–95 % interval (``Decoding.cadence_steps_per_s``,
