@@ -17,6 +17,17 @@ first frame and runs the per-chunk functions of :mod:`hmmgait.run.streaming`
 the bank once (from its folder, or unpickled once from the parent) and
 take parts from a queue, so a slow worker does not hold the others up.
 
+What the workers cost beyond the serial stream's work (issue 23), kept
+small: each worker runs one thread — OpenCV (``cv2.setNumThreads(1)``, one
+FFmpeg decoding thread), BLAS and OpenMP (environment set before the
+worker imports numpy, then ``threadpoolctl``) — since two workers with two
+threads each on two cores thrash; an in-memory bank (the C64 alone is
+260 MB) is pickled once with its arrays out of band into a temporary
+folder, and every worker maps those files (no 260 MB pipe transfer per
+worker, which also held each worker's start-up until the previous one had
+read it; one copy in memory); parts shrink towards the end of the video
+(guided scheduling), so that no worker waits long for the other's last part.
+
 Parts start on the segmentation's whole-frame keyframes
 (:data:`~hmmgait.vision.segment.KEYFRAME_INTERVAL`), so the result is the
 serial one exactly, whatever the number of workers or parts.  Where that
@@ -42,21 +53,92 @@ _W: dict = {}           # per worker process: bank, params, homography, what to 
 def plan_parts(n_frames: int, workers: int, parts_per_worker: int = 4,
                align: int = KEYFRAME_INTERVAL) -> list[tuple[int, int]]:
     """``[(start, stop)]`` covering ``0…n_frames`` with every start a multiple of
-    ``align``: about ``workers · parts_per_worker`` parts (each part costs one seek)."""
+    ``align``: at most ``workers · parts_per_worker`` parts (each part costs one
+    seek), shrinking linearly (sizes ∝ k, k−1, …, 1): a worker that finishes
+    early takes a short part, so the workers end together (equal parts can
+    leave one core idle for a whole part when the other runs slower)."""
     n_frames, align = int(n_frames), max(1, int(align))
     if n_frames <= 0:
         return []
-    want = max(1, int(workers) * int(parts_per_worker))
-    size = -(-n_frames // want)
-    size = -(-size // align) * align
-    return [(a, min(a + size, n_frames)) for a in range(0, n_frames, size)]
+    k = max(1, int(workers) * int(parts_per_worker))
+    weights = np.arange(k, 0, -1, dtype=float)
+    cuts = np.floor(n_frames * np.cumsum(weights)[:-1] / weights.sum() / align).astype(int) * align
+    bounds = [0] + sorted({int(c) for c in cuts if 0 < c < n_frames}) + [n_frames]
+    return list(zip(bounds[:-1], bounds[1:]))
+
+
+#: thread-count variables a worker process reads when it imports numpy / OpenCV
+_ONE_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                   "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS", "OPENCV_FFMPEG_THREADS")
+
+
+class _one_thread_env:
+    """Set the thread counts to 1 in ``os.environ`` while worker processes are
+    spawned (they inherit it; a variable the user set is kept)."""
+
+    def __enter__(self):
+        import os
+        self.saved = {k: os.environ.get(k) for k in _ONE_THREAD_ENV}
+        for k in _ONE_THREAD_ENV:
+            os.environ.setdefault(k, "1")
+        return self
+
+    def __exit__(self, *exc):
+        import os
+        for k, v in self.saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        return False
+
+
+def _share_bank(bank, folder) -> dict:
+    """Pickle ``bank`` with its arrays out of band (protocol 5) into ``folder``:
+    ``{"shared_bank": folder, "n": number of buffers}`` for :func:`_load_shared_bank`."""
+    import pickle
+    from pathlib import Path
+
+    folder = Path(folder)
+    buffers = []
+    blob = pickle.dumps(bank, protocol=5, buffer_callback=buffers.append)
+    (folder / "bank.pkl").write_bytes(blob)
+    for i, b in enumerate(buffers):
+        with open(folder / f"buffer{i}.bin", "wb") as fh:
+            fh.write(b.raw())
+    return {"shared_bank": str(folder), "n": len(buffers)}
+
+
+def _load_shared_bank(spec: dict):
+    """The bank :func:`_share_bank` wrote, its arrays read-only views of the
+    mapped files (shared with the other workers through the page cache)."""
+    import mmap
+    import pickle
+    from pathlib import Path
+
+    folder = Path(spec["shared_bank"])
+    maps = []
+    for i in range(int(spec["n"])):
+        with open(folder / f"buffer{i}.bin", "rb") as fh:
+            size = fh.seek(0, 2)
+            maps.append(mmap.mmap(fh.fileno(), size, access=mmap.ACCESS_READ) if size
+                        else b"")
+    return pickle.loads((folder / "bank.pkl").read_bytes(), buffers=maps)
 
 
 def _init(bank_or_spec, params, homography, c4, blas_threads):
     if blas_threads is not None:
+        import cv2
         from threadpoolctl import threadpool_limits
-        _W["limits"] = threadpool_limits(limits=int(blas_threads), user_api="blas")
-    if isinstance(bank_or_spec, dict):
+
+        # one thread per worker for everything: BLAS and OpenMP (numpy, numba)
+        # and OpenCV's own pool — two workers on two cores must not run four
+        _W["limits"] = threadpool_limits(limits=int(blas_threads))
+        cv2.setNumThreads(int(blas_threads))
+        _W["capture_threads"] = int(blas_threads)
+    if isinstance(bank_or_spec, dict) and "shared_bank" in bank_or_spec:
+        bank = _load_shared_bank(bank_or_spec)
+    elif isinstance(bank_or_spec, dict):
         from hmmgait.run.inputs import load_bank_spec
         bank = load_bank_spec(bank_or_spec)
     else:
@@ -68,7 +150,11 @@ def _video_part(path: str, start: int, stop: int):
     """(number, rgb, None, None) items of a video's frames start…stop−1."""
     import cv2
 
-    cap = cv2.VideoCapture(path)
+    threads = _W.get("capture_threads")
+    cap = (cv2.VideoCapture(path) if threads is None else
+           cv2.VideoCapture(path, cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, threads]))
+    if not cap.isOpened():
+        cap = cv2.VideoCapture(path)
     try:
         if start:
             cap.set(cv2.CAP_PROP_POS_FRAMES, start)
@@ -82,6 +168,14 @@ def _video_part(path: str, start: int, stop: int):
             yield i + 1, cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), None, None
     finally:
         cap.release()
+
+
+class _nothing:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
 
 
 class _SeekError(RuntimeError):
@@ -216,13 +310,18 @@ def score_frames_parallel(source, bank, params: SegmentParams = SegmentParams(),
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
+    import tempfile
+
     ctx = mp.get_context("spawn")        # the parent may already run JAX's or BLAS's threads
     bar = progress_bar(total, "scoring", progress)
-    init = (bank_spec if bank_spec is not None else bank, params, homography, c4, blas_threads)
     got, failure = [], None
+    tmp = tempfile.TemporaryDirectory(prefix="hmmgait-bank-")
     try:
-        with ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx, initializer=_init,
-                                 initargs=init) as pool:
+        spec = bank_spec if bank_spec is not None else _share_bank(bank, tmp.name)
+        init = (spec, params, homography, c4, blas_threads)
+        with _one_thread_env() if blas_threads is not None else _nothing(), \
+                ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx, initializer=_init,
+                                    initargs=init) as pool:
             futures = [pool.submit(_work, kind, path, a, b, files) for a, b in parts]
             for f in futures:                     # in order; later parts finish meanwhile
                 try:
@@ -234,6 +333,7 @@ def score_frames_parallel(source, bank, params: SegmentParams = SegmentParams(),
                 bar.update(len(got[-1]["numbers"]))
     finally:
         bar.close()
+        tmp.cleanup()
     if failure is not None:
         # a bad frame: the stream in this process names it (its error path
         # leaves no worker pool behind)
