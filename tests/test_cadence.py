@@ -277,3 +277,23 @@ def test_bad_parameters_are_refused_with_the_field_named():
         C.smooth(g, np.zeros((3, 5)), None, np.zeros(g.n_states))
     with pytest.raises(HmmgaitError, match="backend"):
         C.viterbi(g, np.zeros((3, 9)), None, np.zeros(g.n_states), backend="cuda")
+
+
+def test_ring_smooth_equals_dense_forward_backward():
+    from hmmgait.graph._cadence_loops import ring_smooth
+    rng = np.random.default_rng(5)
+    T, H, p = 30, 7, 0.1
+    L = rng.uniform(0.01, 1.0, size=(T, H))
+    A = (1 - 2 * p) * np.eye(H) + p * (np.roll(np.eye(H), 1, 1) + np.roll(np.eye(H), -1, 1))
+    alpha = np.empty((T, H))
+    alpha[0] = L[0] / H
+    for t in range(1, T):
+        alpha[t] = (alpha[t - 1] @ A) * L[t]
+    beta = np.ones((T, H))
+    for t in range(T - 2, -1, -1):
+        beta[t] = A @ (L[t + 1] * beta[t + 1])
+    want = alpha * beta
+    want /= want.sum(1, keepdims=True)
+    got = np.empty((T, H))
+    ring_smooth(L, p, got)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
