@@ -126,11 +126,12 @@ def test_train_prefix_covers_all_classes_masks_only():
 
 @pytest.mark.slow
 def test_train_selection_covers_classes_headings_directions_subjects():
+    from hmmgait.synth.scenarios import TRAIN_PER_CLASS
     res = generate("train", progress=False, rgb=False)
     L = res.labels
-    assert 1900 <= len(res) <= 2100
+    assert 0.95 * 64 * TRAIN_PER_CLASS <= len(res) <= 64 * TRAIN_PER_CLASS
     counts = np.bincount(L["state"], minlength=64)
-    assert counts.min() >= 24
+    assert counts.min() >= 0.75 * TRAIN_PER_CLASS
     sel = res.info["selection"]
     assert len(set(sel["subject"])) >= 4 and set(sel["clockwise"]) == {True, False}
     for v in range(1, 9):

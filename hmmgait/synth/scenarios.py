@@ -3,7 +3,7 @@
 =========  =====================================================  ======
 name       set-up                                                 frames
 =========  =====================================================  ======
-train      circle r=5 m, d=30 m, h=10 m, 6 training subjects ×    ≈1000
+train      circle r=5 m, d=30 m, h=10 m, 6 training subjects ×    ≈3000
            clockwise + anticlockwise (≈8700 source frames); a     (sel.)
            stratified selection of silhouettes: all 64 classes,
            headings spread over each view's ±22.5° bin
@@ -54,7 +54,11 @@ TRAIN_SUBJECTS = 6
 TRAIN_VARIED = 60
 TRAIN_ELEVATION_DEG = (10.0, 45.0)     # the varied walks' camera elevations …
 TRAIN_ELEVATION_CORE_DEG = (14.0, 22.0)  # … half of them here (the paper's d = 25–40 m at h = 10)
-TRAIN_PER_CLASS = 32
+# silhouettes per class: 48 (3072 in all).  With the varied walkers and the
+# 10–45° elevations, 32 a class left the bank short of samples: s2 seed 0
+# e_pose (c64 / dcs / hmm-smooth / pf-heading-lag) 30.0 / 26.4 / 19.4 / 8.4 at 32,
+# 24.4 / 21.2 / 16.9 / 7.2 at 48 (issue 20; /work/notes/s3/walker)
+TRAIN_PER_CLASS = 48
 TEST_CADENCE = (92.0, 126.0)
 TRAIN_CADENCE = (100.0, 118.0)
 
@@ -70,7 +74,7 @@ class Scenario:
 
 SCENARIOS = {
     "train": Scenario("train", "circle r=5 m, d=30 m, h=10 m; training subjects, both directions; "
-                      "≈1000 silhouettes covering all 64 classes", 1024, (10.0,), 10.0),
+                      "≈3000 silhouettes covering all 64 classes", 1024, (10.0,), 10.0),
     "mobo": Scenario("mobo", "walking in place, side view, ground camera", 35, (1.2,), 1.2),
     "humaneva": Scenario("humaneva", "left turn, ground camera", 130, (1.6,), 1.6),
     "s1": Scenario("s1", "straight walk, UAV following on the left at 5 m, h=2 m", 250, (2.0,), 2.0),
