@@ -30,7 +30,7 @@ def _pred_frame(item, include_predicted: bool):
 
 def evaluate_tracking(truth_frames, pred_frames, *, iou_threshold: float = 0.5,
                       min_height_px: float = 60.0, max_occluded: float = 0.5,
-                      include_predicted: bool = True) -> dict:
+                      include_predicted: bool = True, matched_out: list | None = None) -> dict:
     """Recall, precision and identity switches of a tracker against ground truth.
 
     Parameters
@@ -40,6 +40,8 @@ def evaluate_tracking(truth_frames, pred_frames, *, iou_threshold: float = 0.5,
     pred_frames : sequence over the same frames of FrameObservations or of
         lists of (track_id, (x, y, w, h)).
     include_predicted : bool — count boxes the tracker only predicted.
+    matched_out : list, optional — gets ``(frame, person_id)`` of every eligible
+        person-frame that was matched (for :func:`diagnose_scene`).
 
     Returns
     -------
@@ -54,7 +56,7 @@ def evaluate_tracking(truth_frames, pred_frames, *, iou_threshold: float = 0.5,
     prev_pairs = {}            # person → track matched in the previous frame
     eligible = matched = switches = reported = fp = 0
     seen_tracks = set()
-    for gt, pr in zip(truth_frames, pred_frames):
+    for t_index, (gt, pr) in enumerate(zip(truth_frames, pred_frames)):
         pr = _pred_frame(pr, include_predicted)
         reported += len(pr)
         seen_tracks |= {k for k, _ in pr}
@@ -91,6 +93,8 @@ def evaluate_tracking(truth_frames, pred_frames, *, iou_threshold: float = 0.5,
                 new_prev[g] = k
                 if ok:
                     matched += 1
+                    if matched_out is not None:
+                        matched_out.append((t_index, g))
             if ok:
                 eligible += 1
         prev_pairs = new_prev
@@ -201,3 +205,129 @@ def evaluate_scene_decoding(name: str = "crowd", n_frames: int = 150, seed: int 
             mean[key] = float(np.average([r[key] for r in rows_out], weights=w))
     return {"scenario": name, "seed": int(seed), "frames": int(n_frames), "decoder": decoder,
             "tracks": rows_out, "weighted_mean": mean}
+
+
+#: the causes :func:`diagnose_scene` tells apart, in the order they are tested
+CAUSES = ("segmentation", "shadow", "filtered", "merged", "box", "tracking")
+
+
+def diagnose_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, params=None,
+                   image_size=None, scene=None) -> dict:
+    """Why eligible person-frames are missed: one cause per missed person-frame.
+
+    The people front end runs on the scene with a trace of each frame's
+    coarse foreground, shadow mask and detections; each eligible person-frame
+    that :func:`evaluate_tracking` did not match gets the first cause that holds:
+
+    - ``shadow``: under half of the person's visible pixels are foreground, and
+      the shadow test removed at least a quarter of them;
+    - ``segmentation``: under half of them are foreground otherwise (a colour
+      close to the ground's; light clothes on a light floor);
+    - ``filtered``: foreground, but in no detection (size, shape or area filters);
+    - ``merged``: the detection holding most of the person holds ≥ 30 % of the
+      visible pixels of someone else too;
+    - ``box``: that detection is this person's alone but its box misses the
+      truth (IoU < 0.5: a part of the person, or a shadow with it);
+    - ``tracking``: a good detection (IoU ≥ 0.5) the tracker did not report
+      (tentative, gated out, or given to another track).
+
+    Also for a moving camera: the stabilisation error — the largest
+    corner displacement (full-resolution pixels) between the tracker's
+    frame-to-reference homography and the true one from the scene's camera.
+
+    Returns
+    -------
+    dict: ``tracking`` (the :func:`evaluate_tracking` record), ``causes``
+    (person-frames per cause), ``by_clothing`` (missed / eligible per clothing),
+    ``stabilisation_px`` (median, 90th percentile, max; moving camera only),
+    ``mode`` (background model used).
+    """
+    import cv2
+
+    from hmmgait.synth.crowd import CROWD_SIZE, make_scene
+    from hmmgait.vision.people import PeopleParams
+    from hmmgait.vision.tracking import observe_people
+
+    if scene is None:
+        scene = make_scene(name, n_frames, seed, image_size=image_size or CROWD_SIZE)
+    traces = {}
+    stab = []
+    W, H = scene.image_size
+
+    def trace(index, fg, dets, bm, heights=None):
+        traces[index] = (fg.copy(), getattr(bm, "shadow_small", None),
+                         [(d.box, d.pixels) for d in dets])
+        if bm.mode == "stabilised":
+            G_true = scene.camera.ground_homography(0) @ np.linalg.inv(
+                scene.camera.ground_homography(index))
+            c = np.array([[0, 0, 1], [W, 0, 1], [0, H, 1], [W, H, 1]], float)
+            a, b = c @ bm._G.T, c @ G_true.T
+            stab.append(float(np.abs(a[:, :2] / a[:, 2:] - b[:, :2] / b[:, 2:]).max()))
+        trace.mode = bm.mode
+
+    trace.mode = None
+    obs = list(observe_people(scene.source(), params or PeopleParams(), trace=trace))
+    truth = scene.truth()
+    frames = [truth.frame(t) for t in range(len(scene))]
+    got = []
+    rec = evaluate_tracking(frames, obs, matched_out=got)
+    got = set(got)
+    causes = dict.fromkeys(CAUSES, 0)
+    clothing = [p.clothing for p in scene.people]
+    by_cloth = {c: [0, 0] for c in sorted(set(clothing))}
+    index_of = {int(tid): k for k, tid in enumerate(truth.track_ids)}
+    for t, gt in enumerate(frames):
+        if t not in traces:
+            continue
+        fg, shadow, dets = traces[t]
+        lab = None
+        for pid, box, vis, height in gt:
+            if not (height >= 60.0 and vis > 0.5):
+                continue
+            k = index_of[pid]
+            by_cloth[clothing[k]][1] += 1
+            if (t, pid) in got:
+                continue
+            by_cloth[clothing[k]][0] += 1
+            if lab is None:
+                lab = cv2.resize(scene.label_image(t), fg.shape[::-1],
+                                 interpolation=cv2.INTER_NEAREST).ravel()
+            mine = np.flatnonzero(lab == k + 1)
+            if mine.size == 0:
+                causes["segmentation"] += 1
+                continue
+            on = fg.ravel()[mine]
+            if on.mean() < 0.5:
+                sh = shadow.ravel()[mine].mean() if shadow is not None else 0.0
+                causes["shadow" if sh >= 0.25 else "segmentation"] += 1
+                continue
+            mine_fg = mine[on]
+            best, best_n = None, 0
+            for dbox, pix in dets:
+                n_in = int(np.isin(mine_fg, pix, assume_unique=False).sum()) if pix is not None else 0
+                if n_in > best_n:
+                    best, best_n = (dbox, pix), n_in
+            if best is None or best_n < 0.3 * mine_fg.size:
+                causes["filtered"] += 1
+                continue
+            dbox, pix = best
+            others = lab[pix]
+            merged = False
+            for j in np.unique(others[(others > 0) & (others != k + 1)]):
+                if (others == j).sum() >= 0.3 * max((lab == j).sum(), 1):
+                    merged = True
+                    break
+            if merged:
+                causes["merged"] += 1
+            elif _iou([dbox], [box])[0, 0] < 0.5:
+                causes["box"] += 1
+            else:
+                causes["tracking"] += 1
+    out = {"scenario": scene.name, "seed": int(scene.seed), "frames": len(scene),
+           "ground": scene.ground, "mode": trace.mode,
+           "tracking": rec, "causes": causes,
+           "by_clothing": {c: {"missed": m, "eligible": e} for c, (m, e) in by_cloth.items()}}
+    if stab:
+        out["stabilisation_px"] = {"median": float(np.median(stab)),
+                                   "p90": float(np.quantile(stab, 0.9)), "max": float(max(stab))}
+    return out

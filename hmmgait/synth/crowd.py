@@ -330,6 +330,16 @@ class CrowdScene:
             self._fill(canvas, hull, 1)
         return canvas.view(bool)
 
+    def label_image(self, t: int) -> np.ndarray:
+        """(H, W) int16: who is seen at each pixel of frame ``t`` (0 nobody, k + 1 person
+        ``k``, 0-based), people painted far to near as :meth:`frame` paints them."""
+        w, h = self.image_size
+        lab = np.zeros((h, w), np.int16)
+        for _, k, hulls, _, _ in self._layout(t):
+            for hull in hulls:
+                self._fill(lab, hull, k + 1)
+        return lab
+
     def source(self):
         """A frame source that renders frames as they are read: iterates as the
         sources of ``hmmgait.vision.frames`` do (``(number, rgb, None)``, and

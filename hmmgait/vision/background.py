@@ -400,7 +400,8 @@ class BackgroundModel:
             thr = max(self.p.min_diff, self.p.noise_k * float(np.median(d[::4, ::4])))
             self._thr = thr
             fg = d > thr
-            fg &= ~shadow_mask(small, bg, fg, self.p, self._gain)
+            self.shadow_small = shadow_mask(small, bg, fg, self.p, self._gain)
+            fg &= ~self.shadow_small
         fg = cv2.morphologyEx(fg.view(np.uint8), cv2.MORPH_CLOSE, np.ones((5, 3), np.uint8))
         return fg.view(bool)
 

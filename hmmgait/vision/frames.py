@@ -412,7 +412,9 @@ class ArraySource(_Source):
 
 def open_frames(source, skip_bad_frames: bool = False) -> _Source:
     """A frame source for a path (video, image folder, synth folder) or an array."""
-    if isinstance(source, _Source):
+    if isinstance(source, _Source) or (hasattr(source, "iter_timed")
+                                       and not isinstance(source, (str, Path))):
+        # a frame source, or one duck-typed like it (synth/crowd's rendered scenes)
         if skip_bad_frames:
             source.skip_bad_frames = True
         return source

@@ -131,42 +131,64 @@ class HeightModel:
 
     On flat ground and through a pinhole camera the image height of an
     upright person grows linearly with the row of their feet (zero at the
-    horizon); the line is fitted (least squares, then again without the
-    worst quarter: merged pairs, fragments) to the boxes of tracked people.
+    horizon).  The line is fitted to the boxes of tracked people by RANSAC
+    (seeded; inliers within ``tol`` of the line, relative), then by least
+    squares on its inliers: the samples hold merged pairs (taller) and
+    fragments (shorter) as well as single people, and only the single people
+    agree on one line.  A line on which people would shrink towards the
+    camera (negative slope) or reach zero height inside the image is not
+    trusted.
     """
 
-    def __init__(self, min_samples: int = 30):
+    def __init__(self, min_samples: int = 30, tol: float = 0.12, seed: int = 0):
         self.samples: deque = deque(maxlen=600)
         self.min_samples = int(min_samples)
+        self.tol = float(tol)
+        self.seed = int(seed)
         self._fit = None
         self._dirty = 0
+        self._bottom_max = 0.0
 
     def add(self, box):
         x, y, w, h = box
         if 1.6 <= h / max(w, 1e-6) <= 4.5:
             self.samples.append((y + h, h))
+            self._bottom_max = max(self._bottom_max, y + h)
             self._dirty += 1
+
+    def _ransac(self, a: np.ndarray):
+        y, h = a[:, 0], a[:, 1]
+        rng = np.random.default_rng(self.seed)
+        n = len(a)
+        best, best_in = None, 0
+        for _ in range(200):
+            i, j = rng.choice(n, 2, replace=False)
+            if abs(y[i] - y[j]) < 5:
+                c = np.array([0.0, 0.5 * (h[i] + h[j])])
+            else:
+                k = (h[j] - h[i]) / (y[j] - y[i])
+                c = np.array([k, h[i] - k * y[i]])
+            if c[0] < 0 or c[1] <= 0 and -c[1] / max(c[0], 1e-9) > 0:
+                continue                  # shrinking towards the camera; horizon in view
+            pred = c[0] * y + c[1]
+            inl = np.abs(h - pred) <= self.tol * np.maximum(pred, 1.0)
+            if inl.sum() > best_in:
+                best, best_in = inl, int(inl.sum())
+        if best is None or best_in < max(0.3 * n, 15):
+            return None
+        c = np.polyfit(y[best], h[best], 1) if np.ptp(y[best]) > 20 else \
+            np.array([0.0, float(np.median(h[best]))])
+        if c[0] < 0:
+            c = np.array([0.0, float(np.median(h[best]))])
+        if c[1] <= 0 and -c[1] / max(c[0], 1e-9) > 0:
+            return None
+        return c
 
     def expected(self, bottom: float):
         if len(self.samples) < self.min_samples:
             return None
         if self._fit is None or self._dirty > 20:
-            a = np.asarray(self.samples, float)
-            # a lower quantile per band of rows: boxes over two people (one behind
-            # the other) are taller than one person, never shorter
-            edges = np.quantile(a[:, 0], np.linspace(0, 1, 7))
-            pts = []
-            for lo, hi in zip(edges[:-1], edges[1:]):
-                sel = a[(a[:, 0] >= lo) & (a[:, 0] <= hi)]
-                if len(sel) >= 5:
-                    pts.append((np.median(sel[:, 0]), np.quantile(sel[:, 1], 0.3)))
-            coef = None
-            if len(pts) >= 3:
-                p = np.asarray(pts)
-                c = np.polyfit(p[:, 0], p[:, 1], 1)
-                # nearer (lower) people are taller; otherwise the fit is not trusted
-                coef = c if c[0] > 0 else None
-            self._fit, self._dirty = coef, 0
+            self._fit, self._dirty = self._ransac(np.asarray(self.samples, float)), 0
         if self._fit is None:
             return None
         e = float(self._fit[0] * bottom + self._fit[1])
@@ -187,6 +209,97 @@ def _split_rows(blob: np.ndarray, bottom_h: float):
         parts.append(part)
         end = start
     return parts
+
+
+#: a person's box width relative to its height, for fitting (mid-stride side views
+#: are wider, frontal ones narrower; limbs outside the window join it afterwards)
+FIT_WIDTH = 0.35
+#: smallest share of a fitted window that must be foreground (a person's fill of
+#: their own box is 0.4–0.6)
+FIT_FILL = 0.3
+
+
+def _window_sums(ii: np.ndarray, top, bottom, left, right):
+    """Sums of a mask over windows [top, bottom) × [left, right) from its integral image."""
+    return ii[bottom, right] - ii[top, right] - ii[bottom, left] + ii[top, left]
+
+
+def fit_people(blob: np.ndarray, expected_h, max_people: int = 8):
+    """Explain a blob as people of the expected size, one window at a time.
+
+    A window is a person's box where the feet are: ``expected_h(bottom_row)``
+    rows tall (blob pixels; None where unknown) and ``FIT_WIDTH`` of that
+    wide.  The window holding the most foreground, less a third of the ground
+    it also holds (so it sits on the feet and does not hang below them), is
+    taken first — the nearest person usually, who is largest; its pixels are
+    explained away and the next window is sought, until no window is at least
+    ``FIT_FILL`` foreground.  Pixels no window holds (arms, a stride wider
+    than the window) join the window nearest them.
+
+    Parameters
+    ----------
+    blob : (h, w) bool
+    expected_h : callable — bottom row (0-based, blob pixels) → expected height
+        (blob pixels) of a person whose feet are on that row, or None.
+    max_people : int
+
+    Returns
+    -------
+    list of (h, w) bool masks, one per person found (may be empty).
+    """
+    h, w = blob.shape
+    rows = np.arange(h)
+    eh = np.array([expected_h(r) or 0.0 for r in rows], float)
+    eh = np.minimum(eh, h + 0.5 * eh)        # a window may stick out of the blob's top
+    ok = eh >= 4
+    if not ok.any():
+        return []
+    ew = np.maximum(FIT_WIDTH * eh, 2.0)
+    remaining = blob.copy()
+    windows = []
+    for _ in range(max_people):
+        ii = np.zeros((h + 1, w + 1), np.int64)
+        ii[1:, 1:] = remaining.astype(np.int64).cumsum(0).cumsum(1)
+        best = None
+        for r in np.flatnonzero(ok):
+            bottom = r + 1
+            top = max(int(round(bottom - eh[r])), 0)
+            half = ew[r] / 2.0
+            cx = np.arange(w) + 0.5
+            left = np.clip(np.round(cx - half).astype(int), 0, w)
+            right = np.clip(np.round(cx + half).astype(int), 0, w)
+            n = _window_sums(ii, top, bottom, left, right)
+            area = eh[r] * ew[r]                           # the full window's area
+            score = n - (area - n) / 3.0
+            j = int(np.argmax(score))
+            if n[j] >= FIT_FILL * area and (best is None or score[j] > best[0]):
+                best = (score[j], top, bottom, int(left[j]), int(right[j]))
+        if best is None:
+            break
+        _, top, bottom, left, right = best
+        remaining[top:bottom, left:right] = False
+        windows.append((top, bottom, left, right))
+    if not windows:
+        return []
+    # every blob pixel to the window nearest it — by column from the window's centre
+    # (people side by side meet half-way), by row outside the window's span (one
+    # behind the other); pixels over a window's width from every window are dropped
+    rr, cc = np.nonzero(blob)
+    d = np.empty((len(windows), rr.size))
+    for i, (t, b, l, r) in enumerate(windows):
+        wdt = max(r - l, 1)
+        dx = np.abs(cc + 0.5 - 0.5 * (l + r)) / wdt
+        dy = np.maximum(np.maximum(t - rr, rr - (b - 1)), 0) / max(b - t, 1)
+        d[i] = dx + dy
+    near = np.argmin(d, 0)
+    close = d[near, np.arange(rr.size)] <= 1.0
+    out = []
+    for i in range(len(windows)):
+        m = np.zeros_like(blob)
+        sel = close & (near == i)
+        m[rr[sel], cc[sel]] = True
+        out.append(m)
+    return out
 
 
 def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), heights=None):
@@ -230,6 +343,18 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
             out += _split_by_predictions(blob, x, y, owners, s, fg.shape)
             continue
         exp = heights.expected((y + h) / s) if heights is not None else None
+        if exp is not None and (h / s > 1.3 * exp or w / s > 0.65 * exp):
+            # bigger than one person where its feet are: people side by side, one
+            # behind the other, or a person with the edge of a shadow — fitted with
+            # windows of the expected size
+            def eh(r, y=y):
+                e = heights.expected((y + r + 1) / s)
+                return None if e is None else e * s
+            for part in fit_people(blob, eh):
+                d = _detection(part, x, y, s, fg.shape)
+                if d is not None and d.box[3] >= 0.5 * min_height_px:
+                    out.append(d)
+            continue
         if not owners and exp is not None and (h / s > 1.45 * exp or w / s > 0.7 * exp):
             # bigger than one person where its feet are: people one behind the
             # other (rows) and/or side by side (columns)
@@ -510,7 +635,7 @@ def _coarse_people(fg_shape, boxes, scale) -> np.ndarray:
 
 
 def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool = False,
-                   background_params=None) -> Iterator[FrameObservations]:
+                   background_params=None, trace=None) -> Iterator[FrameObservations]:
     """Everyone in a video, frame by frame, in one streaming pass (memory flat in its length).
 
     Parameters
@@ -519,6 +644,9 @@ def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool
     params : PeopleParams
     progress : bool — a progress bar.
     background_params : hmmgait.vision.background.BackgroundParams, optional
+    trace : callable, optional — called once per readable frame as
+        ``trace(index, fg, detections, background_model, height_model)`` (diagnostics:
+        :func:`hmmgait.evaluation.tracking.diagnose_scene`).
 
     Yields
     ------
@@ -583,6 +711,8 @@ def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool
         else:
             fg = bm.foreground(rgb, people_small)
             dets = detect(fg, bp.scale, params.min_height_px, tracker.predictions(), heights)
+            if trace is not None:
+                trace(index, fg, dets, bm, heights)
             live = tracker.step(t, dets)
             boxes_now = []
             for tr, det in live:

@@ -1,0 +1,60 @@
+"""Detection recall and identity switches of the people front end on the
+``crowd`` and ``drift`` scenes, with every missed person-frame given a cause
+(:func:`hmmgait.evaluation.tracking.diagnose_scene`).  Issue 19's targets:
+recall ≥ 95 % of person-frames (≥ 60 px tall, < 50 % occluded), ≤ 1 identity
+switch per 1000 person-frames.
+
+    PYTHONPATH=. nice -n 10 python3 experiments/tracking_recall.py \\
+        --scenes crowd:0,crowd:1,drift:2 --frames 150 --out docs/results/people/tracking_recall.json
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    p.add_argument("--scenes", default="crowd:0,crowd:1,drift:2",
+                   help="comma-separated NAME:SEED (default: %(default)s)")
+    p.add_argument("--frames", type=int, default=150, help="frames per scene (30 fps)")
+    p.add_argument("--out", default=None, help="JSON file to write (default: print only)")
+    a = p.parse_args(argv)
+    from hmmgait.evaluation.tracking import diagnose_scene
+
+    rows = []
+    for item in a.scenes.split(","):
+        name, seed = item.split(":")
+        t0 = time.perf_counter()
+        r = diagnose_scene(name, a.frames, int(seed))
+        r["seconds"] = time.perf_counter() - t0
+        tr = r["tracking"]
+        print(f"{name} seed {seed} ({r['ground']}, {r['mode']}): recall {tr['recall']:.1f} %, "
+              f"switches {tr['id_switches_per_1000']:.1f}/1000, precision {tr['precision']:.1f} %,"
+              f" causes {r['causes']}" + (f", stab {r['stabilisation_px']}"
+                                          if "stabilisation_px" in r else ""), flush=True)
+        rows.append(r)
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                                capture_output=True, text=True).stdout.strip()
+    except OSError:
+        commit = ""
+    doc = {"command": "PYTHONPATH=. nice -n 10 python3 experiments/tracking_recall.py "
+                      f"--scenes {a.scenes} --frames {a.frames}",
+           "commit": commit, "results": rows}
+    if a.out:
+        Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.out).write_text(json.dumps(doc, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
