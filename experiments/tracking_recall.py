@@ -39,7 +39,7 @@ def main(argv=None) -> int:
         tr = r["tracking"]
         print(f"{name} seed {seed} ({r['ground']}, {r['mode']}): recall {tr['recall']:.1f} %, "
               f"switches {tr['id_switches_per_1000']:.1f}/1000, precision {tr['precision']:.1f} %,"
-              f" causes {r['causes']}" + (f", stab {r['stabilisation_px']}"
+              f" causes {r['causes']}, merged by cut {r['merged_by_cut']}" + (f", stab {r['stabilisation_px']}"
                                           if "stabilisation_px" in r else ""), flush=True)
         rows.append(r)
     try:

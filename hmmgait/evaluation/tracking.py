@@ -256,7 +256,7 @@ def diagnose_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, para
 
     def trace(index, fg, dets, bm, heights=None):
         traces[index] = (fg.copy(), getattr(bm, "shadow_small", None),
-                         [(d.box, d.pixels) for d in dets])
+                         [(d.box, d.pixels, d.how) for d in dets])
         if bm.mode == "stabilised":
             G_true = scene.camera.ground_homography(0) @ np.linalg.inv(
                 scene.camera.ground_homography(index))
@@ -275,6 +275,7 @@ def diagnose_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, para
     causes = dict.fromkeys(CAUSES, 0)
     clothing = [p.clothing for p in scene.people]
     by_cloth = {c: [0, 0] for c in sorted(set(clothing))}
+    merged_how = {}
     index_of = {int(tid): k for k, tid in enumerate(truth.track_ids)}
     for t, gt in enumerate(frames):
         if t not in traces:
@@ -303,14 +304,14 @@ def diagnose_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, para
                 continue
             mine_fg = mine[on]
             best, best_n = None, 0
-            for dbox, pix in dets:
+            for dbox, pix, how in dets:
                 n_in = int(np.isin(mine_fg, pix, assume_unique=False).sum()) if pix is not None else 0
                 if n_in > best_n:
-                    best, best_n = (dbox, pix), n_in
+                    best, best_n = (dbox, pix, how), n_in
             if best is None or best_n < 0.3 * mine_fg.size:
                 causes["filtered"] += 1
                 continue
-            dbox, pix = best
+            dbox, pix, how = best
             others = lab[pix]
             merged = False
             for j in np.unique(others[(others > 0) & (others != k + 1)]):
@@ -319,13 +320,14 @@ def diagnose_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, para
                     break
             if merged:
                 causes["merged"] += 1
+                merged_how[how] = merged_how.get(how, 0) + 1
             elif _iou([dbox], [box])[0, 0] < 0.5:
                 causes["box"] += 1
             else:
                 causes["tracking"] += 1
     out = {"scenario": scene.name, "seed": int(scene.seed), "frames": len(scene),
            "ground": scene.ground, "mode": trace.mode,
-           "tracking": rec, "causes": causes,
+           "tracking": rec, "causes": causes, "merged_by_cut": merged_how,
            "by_clothing": {c: {"missed": m, "eligible": e} for c, (m, e) in by_cloth.items()}}
     if stab:
         out["stabilisation_px"] = {"median": float(np.median(stab)),

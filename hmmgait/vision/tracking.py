@@ -48,6 +48,7 @@ class Detection:
     box: tuple
     pixels: np.ndarray | None = None
     for_track: int | None = None
+    how: str = "blob"             # how it was cut: blob, fit, tracks, rows, columns
 
 
 def iou(a, b) -> float:
@@ -217,6 +218,10 @@ FIT_WIDTH = 0.35
 #: smallest share of a fitted window that must be foreground (a person's fill of
 #: their own box is 0.4–0.6)
 FIT_FILL = 0.3
+#: the same for the second and later windows of a blob (a person partly hidden
+#: behind one found already; what one walker's stride leaves outside its window
+#: fills under a tenth)
+FIT_FILL_NEXT = 0.2
 
 
 def _window_sums(ii: np.ndarray, top, bottom, left, right):
@@ -272,7 +277,9 @@ def fit_people(blob: np.ndarray, expected_h, max_people: int = 8):
             area = eh[r] * ew[r]                           # the full window's area
             score = n - (area - n) / 3.0
             j = int(np.argmax(score))
-            if n[j] >= FIT_FILL * area and (best is None or score[j] > best[0]):
+            # later windows: people partly behind the ones found already show less
+            fill = FIT_FILL if not windows else FIT_FILL_NEXT
+            if n[j] >= fill * area and (best is None or score[j] > best[0]):
                 best = (score[j], top, bottom, int(left[j]), int(right[j]))
         if best is None:
             break
@@ -283,14 +290,15 @@ def fit_people(blob: np.ndarray, expected_h, max_people: int = 8):
         return []
     # every blob pixel to the window nearest it — by column from the window's centre
     # (people side by side meet half-way), by row outside the window's span (one
-    # behind the other); pixels over a window's width from every window are dropped
+    # behind the other); pixels over a window's width from every window, or a
+    # quarter of its height above or below it (the edge of a shadow), are dropped
     rr, cc = np.nonzero(blob)
     d = np.empty((len(windows), rr.size))
     for i, (t, b, l, r) in enumerate(windows):
         wdt = max(r - l, 1)
         dx = np.abs(cc + 0.5 - 0.5 * (l + r)) / wdt
         dy = np.maximum(np.maximum(t - rr, rr - (b - 1)), 0) / max(b - t, 1)
-        d[i] = dx + dy
+        d[i] = dx + 4.0 * dy
     near = np.argmin(d, 0)
     close = d[near, np.arange(rr.size)] <= 1.0
     out = []
@@ -339,11 +347,12 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
             iy = min(y + h, pb[1] + pb[3]) - max(y, pb[1])
             if ix > 0 and iy > 0 and ix * iy >= 0.35 * pb[2] * pb[3]:
                 owners.append((tid, pb))
-        if len(owners) >= 2:
+        exp = heights.expected((y + h) / s) if heights is not None else None
+        big = exp is not None and (h / s > 1.3 * exp or w / s > 0.65 * exp)
+        if len(owners) >= 2 and not big:
             out += _split_by_predictions(blob, x, y, owners, s, fg.shape)
             continue
-        exp = heights.expected((y + h) / s) if heights is not None else None
-        if exp is not None and (h / s > 1.3 * exp or w / s > 0.65 * exp):
+        if big:
             # bigger than one person where its feet are: people side by side, one
             # behind the other, or a person with the edge of a shadow — fitted with
             # windows of the expected size
@@ -353,6 +362,7 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
             for part in fit_people(blob, eh):
                 d = _detection(part, x, y, s, fg.shape)
                 if d is not None and d.box[3] >= 0.5 * min_height_px:
+                    d.how = "fit"
                     out.append(d)
             continue
         if not owners and exp is not None and (h / s > 1.45 * exp or w / s > 0.7 * exp):
@@ -430,6 +440,7 @@ def _split_by_predictions(blob, x0, y0, owners, s, shape):
         taken |= part
         d = _detection(part, x0, y0, s, shape, for_track=tid)
         if d is not None:
+            d.how = "tracks"
             out.append(d)
     return out
 
