@@ -212,6 +212,9 @@ def _split_rows(blob: np.ndarray, bottom_h: float):
     return parts
 
 
+#: a blob taller or wider than these (× the expected height where its feet are)
+#: is fitted with :func:`fit_people`
+BIG_H, BIG_W = 1.15, 0.5
 #: a person's box width relative to its height, for fitting (mid-stride side views
 #: are wider, frontal ones narrower; limbs outside the window join it afterwards)
 FIT_WIDTH = 0.35
@@ -348,7 +351,7 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
             if ix > 0 and iy > 0 and ix * iy >= 0.35 * pb[2] * pb[3]:
                 owners.append((tid, pb))
         exp = heights.expected((y + h) / s) if heights is not None else None
-        big = exp is not None and (h / s > 1.3 * exp or w / s > 0.65 * exp)
+        big = exp is not None and (h / s > BIG_H * exp or w / s > BIG_W * exp)
         if len(owners) >= 2 and not big:
             out += _split_by_predictions(blob, x, y, owners, s, fg.shape)
             continue
