@@ -1,0 +1,116 @@
+"""Scoring real clips without ground truth (hmmgait/evaluation/real_clips.py):
+the reference heading from the image, and the per-track figures."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hmmgait.evaluation.real_clips import (cadence_steps_per_s, ground_points, los_heading,
+                                           motion_heading, score_track)
+
+W, H = 1280, 720
+
+
+def _project(ground_xy, elevation_deg, hfov_deg=60.0, size=(W, H)):
+    """Independent forward model: world (X, Y, 0) → pixel, camera at (0, 0, 1)
+    pitched down by the elevation, through an explicit rotation matrix and K."""
+    phi = np.radians(elevation_deg)
+    f = 0.5 * size[0] / np.tan(np.radians(hfov_deg) / 2)
+    K = np.array([[f, 0, (size[0] - 1) / 2], [0, f, (size[1] - 1) / 2], [0, 0, 1]])
+    # rows: camera x, y, z axes expressed in the world
+    R = np.array([[1, 0, 0], [0, -np.sin(phi), -np.cos(phi)], [0, np.cos(phi), -np.sin(phi)]])
+    P = np.c_[ground_xy, np.zeros(len(ground_xy))] - np.array([0, 0, 1.0])
+    q = (K @ (R @ P.T)).T
+    return q[:, :2] / q[:, 2:3]
+
+
+def test_centre_pixel_hand_computed():
+    # φ = 45°: the centre's ray meets the ground 1 camera height ahead
+    g = ground_points([[(W - 1) / 2, (H - 1) / 2]], (W, H), 45.0)
+    assert np.allclose(g, [[0.0, 1.0]])
+    # image motion (+1, −1) px at the centre: the ground Jacobian there is
+    # dX/du = 1/(f sin φ), dY/dv = −1/(f sin² φ) → ground (√2, 2)/f → ψ = atan(√2)
+    c = np.array([(W - 1) / 2, (H - 1) / 2])
+    g2 = ground_points([c + [0.01, -0.01]], (W, H), 45.0)
+    psi = los_heading(g, g2 - g)
+    assert psi[0] == pytest.approx(np.degrees(np.arctan(np.sqrt(2))), abs=0.01)   # 54.74°
+
+
+def test_cardinal_directions_at_centre():
+    c = np.array([[(W - 1) / 2, (H - 1) / 2]])
+    g = ground_points(c, (W, H), 45.0)
+    for d, want in (((1, 0), 0.0), ((0, -1), 90.0), ((-1, 0), 180.0), ((0, 1), -90.0)):
+        g2 = ground_points(c + 0.01 * np.array(d), (W, H), 45.0)
+        assert abs(((los_heading(g, g2 - g)[0] - want) + 180) % 360 - 180) < 1e-6
+
+
+def test_inverse_of_an_independent_projection():
+    rng = np.random.default_rng(0)
+    for elev in (20.0, 45.0, 70.0):
+        pts = np.c_[rng.uniform(-0.4, 0.4, 50), rng.uniform(0.7, 2.5, 50)] / np.tan(
+            np.radians(elev)) * 1.0
+        uv = _project(pts, elev)
+        ok = (uv[:, 0] > 0) & (uv[:, 0] < W) & (uv[:, 1] > 0) & (uv[:, 1] < H)
+        assert ok.sum() > 10
+        assert np.allclose(ground_points(uv[ok], (W, H), elev), pts[ok], atol=1e-9)
+
+
+def test_radial_motion_is_away_at_any_bearing():
+    # walking straight away from the camera is ψ = 90° (V7) wherever the walker
+    # is in the image, although off-centre that is not image-up
+    for x in (-0.5, 0.0, 0.4):
+        start = np.array([x, 1.5])
+        path = start[None] * np.linspace(1.0, 1.2, 30)[:, None]
+        uv = _project(path, 40.0)
+        psi = motion_heading(np.arange(30) / 25.0, uv, (W, H), elevation_deg=40.0,
+                             smooth_s=0.2)
+        assert np.nanmax(np.abs(psi - 90.0)) < 1e-6, x
+        # across the line of sight, counter-clockwise seen from above → ψ = 180° (V1);
+        # the line of sight turns as the walker moves (0.01 / 1.5 rad ≈ 0.4° here)
+        l = start / np.linalg.norm(start)
+        left = start[None] + np.outer(np.linspace(0, 0.01, 30), [-l[1], l[0]])
+        psi = motion_heading(np.arange(30) / 250.0, _project(left, 40.0), (W, H),
+                             elevation_deg=40.0, smooth_s=0.02)
+        assert np.nanmax(np.abs(np.abs(psi) - 180.0)) < 0.5, x
+
+
+def test_above_horizon_is_nan():
+    assert np.isnan(ground_points([[640, -2000]], (W, H), 10.0)).all()
+    with pytest.raises(ValueError, match="elevation"):
+        ground_points([[0, 0]], (W, H), 0.0)
+
+
+def test_standing_has_no_reference():
+    t = np.arange(50) / 25.0
+    foot = np.tile([[600.0, 500.0]], (50, 1))
+    assert np.isnan(motion_heading(t, foot, (W, H))).all()
+
+
+def test_cadence_counts_pose_advances():
+    # 8 poses per cycle, a pose every 3 frames at 24 fps: 1 cycle per second = 2 steps/s
+    poses = (np.arange(96) // 3) % 8 + 1
+    t = np.arange(96) / 24.0
+    assert cadence_steps_per_s(poses, t) == pytest.approx(2.0, rel=0.03)
+    # rows not selected are not counted, and a held pose is no step
+    assert cadence_steps_per_s(np.full(10, 3), np.arange(10) / 25.0) == 0.0
+    assert np.isnan(cadence_steps_per_s(poses, t, rows=np.zeros(96, bool)))
+
+
+def test_score_track_hand_case():
+    # a walker moving right across the image centre at φ = 45° (ψ = 0°),
+    # decoded at ψ = 20° and view V5: MAE 20°, all views within one bin
+    T = 60
+    t = np.arange(T) / 25.0
+    foot = np.c_[np.linspace(500, 780, T), np.full(T, (H - 1) / 2)]
+    poses = (np.arange(T) // 3) % 8 + 1
+    r = score_track(t, foot, np.full(T, 120.0), np.full(T, "walking"), np.ones(T, bool),
+                    np.zeros(T, bool), np.full(T, 20.0), np.full(T, 5), poses, (W, H),
+                    elevation_deg=45.0)
+    assert r["scored"] > 0.7 * T
+    assert r["heading_mae_deg"] == pytest.approx(20.0, abs=1.0)
+    assert r["view_within_one"] == 1.0
+    assert r["cadence_steps_per_s"] == pytest.approx(25.0 / 3 / 4, rel=0.05)
+    # the same decode at V1 (walking left) is 180° off and never within one bin
+    r2 = score_track(t, foot, np.full(T, 120.0), np.full(T, "walking"), np.ones(T, bool),
+                     np.zeros(T, bool), np.full(T, 180.0), np.full(T, 1), poses, (W, H))
+    assert r2["heading_mae_deg"] > 150 and r2["view_within_one"] == 0.0
