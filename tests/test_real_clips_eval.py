@@ -114,3 +114,71 @@ def test_score_track_hand_case():
     r2 = score_track(t, foot, np.full(T, 120.0), np.full(T, "walking"), np.ones(T, bool),
                      np.zeros(T, bool), np.full(T, 180.0), np.full(T, 1), poses, (W, H))
     assert r2["heading_mae_deg"] > 150 and r2["view_within_one"] == 0.0
+
+
+@pytest.fixture(scope="module")
+def crowd():
+    from hmmgait.synth.crowd import make_scene
+
+    scene = make_scene("crowd", n_frames=150, seed=0)
+    return scene, scene.truth()
+
+
+def test_reference_heading_matches_the_crowd_truth(crowd):
+    # the rendered crowd's own camera (zero roll, principal point at the centre):
+    # the back-projected motion of each walker's ground point is its true ψ
+    from hmmgait.synth.camera import DEFAULT_HFOV_DEG
+
+    scene, truth = crowd
+    elev = scene.camera.elevation_deg(0)
+    t = np.arange(len(scene)) / 30.0
+    errs = []
+    for p in range(truth.track_ids.size):
+        foot = truth.foot_xy[:, p]
+        walking = (truth.activity[:, p] == "walking") & np.isfinite(foot).all(1)
+        if walking.sum() < 60:
+            continue
+        psi = motion_heading(t, np.where(np.isfinite(foot), foot, 0.0), scene.image_size,
+                             walking, elevation_deg=elev, hfov_deg=DEFAULT_HFOV_DEG,
+                             smooth_s=0.5)
+        ok = walking & np.isfinite(psi)
+        errs.append(np.abs((psi[ok] - truth.heading_deg[ok, p] + 180) % 360 - 180))
+    e = np.concatenate(errs)
+    assert len(errs) >= 3 and e.size > 200
+    # the truth is the hips' heading (it sways a few degrees over a stride)
+    assert np.median(e) < 4.0 and np.mean(e) < 8.0
+    # a wrong elevation makes it measurably worse: the function uses it
+    psi20 = [motion_heading(t, np.where(np.isfinite(truth.foot_xy[:, p]), truth.foot_xy[:, p], 0),
+                            scene.image_size, truth.activity[:, p] == "walking",
+                            elevation_deg=elev + 40, smooth_s=0.5)
+             for p in range(truth.track_ids.size)]
+    e2 = np.concatenate([np.abs((q[np.isfinite(q) & (truth.activity[:, p] == "walking")]
+                                 - truth.heading_deg[np.isfinite(q) & (truth.activity[:, p]
+                                                                       == "walking"), p]
+                                 + 180) % 360 - 180) for p, q in enumerate(psi20)])
+    assert np.mean(e2) > np.mean(e) + 3.0
+
+
+def test_a_crowd_walker_who_stops_is_reported_standing(crowd):
+    # the activity classifier on a rendered crowd person's own box and foot
+    # point: the stretch the scene holds still is standing, the walk walking
+    from hmmgait.vision.activity import classify_activity
+
+    scene, truth = crowd
+    t = np.arange(len(scene)) / 30.0
+    checked = 0
+    for p in range(truth.track_ids.size):
+        stand = truth.activity[:, p] == "standing"
+        seen = np.isfinite(truth.boxes[:, p, 0])
+        if stand.sum() < 30 or not seen.all():
+            continue
+        act = classify_activity(t, truth.foot_xy[:, p], truth.boxes[:, p, 3])
+        # a second inside the stop (the smoothing window blurs its edges)
+        core = stand & np.r_[np.zeros(15, bool), stand[:-15]] & np.r_[stand[15:], np.zeros(15, bool)]
+        assert np.mean(act[core] == "standing") >= 0.95, p
+        walk_core = ~stand & np.r_[np.zeros(15, bool), ~stand[:-15]] & np.r_[~stand[15:],
+                                                                               np.zeros(15, bool)]
+        known = act[walk_core] != "unknown"
+        assert np.mean(act[walk_core][known] == "walking") >= 0.95, p
+        checked += 1
+    assert checked >= 1

@@ -25,7 +25,7 @@ from hmmgait.run.holds import DEFAULT_GAP_S, apply_holds
 from hmmgait.vision.segment import SegmentParams
 
 __all__ = ["DEFAULT_DECODER", "SEGMENTS", "DecodeRequest", "PersonRun", "VideoDecode",
-           "resolve_segment", "select_people", "decode_video"]
+           "resolve_segment", "select_people", "decode_video", "decode_people"]
 
 #: The best soft decoder on every row of the paper's tables on hmmgait's
 #: scenarios (paper_repro/README.md, "Best soft decoder vs DCS": s2 e_pose
@@ -273,11 +273,26 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
         notes.append(f"{len(sequences)} tracks; decoding the longest walking one (track "
                      f"{s.track_id}); --people all or --person ID for others")
     decode_idx = list(range(len(sequences))) if (req.tracks or req.people == "all") else chosen
-    summaries = {t.track_id: t for t in tracks}
+    runs = decode_people(sequences, tracks, decode_idx, req, space, chosen=chosen, label=label)
+    people = [runs[i] for i in chosen]
+    decoded = [runs[i] for i in sorted(runs, key=lambda i: sequences[i].track_id or 0)]
+    return VideoDecode(people=people, decoded=decoded, tracks=tracks, segment=segment,
+                       source=source, notes=notes, request=req)
+
+
+def decode_people(sequences, tracks, indices, req: DecodeRequest, space, *, chosen=(),
+                  label: str = "video") -> dict:
+    """{index: PersonRun} of ``sequences[i]`` for i in ``indices``: the decoder
+    (the measured rate sets its prior), then the standing / gap rules.
+
+    A sequence with nothing observed is left out, or refused with a one-line
+    error when it is one of ``chosen`` (the persons asked for)."""
     from hmmgait.run.streaming import decode_scored
 
+    init_state = None if req.init_label is None else int(req.init_label) - 1
+    summaries = {t.track_id: t for t in tracks or ()}
     runs = {}
-    for i in decode_idx:
+    for i in indices:
         seq = sequences[i]
         if seq.missing.all():
             if i in chosen:
@@ -290,7 +305,4 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
         runs[i] = PersonRun(track_id=seq.track_id, sequence=seq, decoding=held.decoding,
                             trajectory=held.trajectory, standing=held.standing,
                             inferred=held.inferred, track=summaries.get(seq.track_id))
-    people = [runs[i] for i in chosen]
-    decoded = [runs[i] for i in sorted(runs, key=lambda i: sequences[i].track_id or 0)]
-    return VideoDecode(people=people, decoded=decoded, tracks=tracks, segment=segment,
-                       source=source, notes=notes, request=req)
+    return runs
