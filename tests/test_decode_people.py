@@ -144,10 +144,14 @@ def test_people_all_writes_one_csv_per_track_and_standing_does_not_step(tmp_path
     # track 1 walks: one unit step along +x (V5) per pose change (the path
     # starts at the first frame's pose, Algorithm 2)
     np.testing.assert_allclose(a["x"], np.arange(20))
-    # track 2 stands on rows 10–24: the pose column keeps advancing (the
-    # decoder's estimate) but the path holds; it steps again from row 25
-    assert np.all(np.diff(b["pose"]) % 8 == 1)
-    want = np.cumsum([0 if t == 0 or 10 <= t < 25 else 1 for t in range(30)])
+    # track 2 stands on rows 10–24: the pose is held at the pose of row 9
+    # (no step decoded while standing) and the path holds; it steps again
+    # after row 25, where the decoder's pose takes over
+    adv = np.diff(b["pose"]) % 8
+    assert np.all(adv[:9] == 1) and np.all(adv[9:24] == 0) and np.all(adv[25:] == 1)
+    assert np.all(b["pose"][10:25] == b["pose"][9])
+    # (the decoder's pose at row 25 is row 9's + 16 ≡ row 9's: no change, no step there)
+    want = np.cumsum([0 if t == 0 or 10 <= t <= 25 else 1 for t in range(30)])
     np.testing.assert_allclose(b["x"], want)
     np.testing.assert_allclose(b["y"], 0, atol=1e-9)
 

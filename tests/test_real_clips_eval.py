@@ -182,3 +182,20 @@ def test_a_crowd_walker_who_stops_is_reported_standing(crowd):
         assert np.mean(act[walk_core][known] == "walking") >= 0.95, p
         checked += 1
     assert checked >= 1
+
+
+def test_standing_rows_hold_the_pose_and_keep_the_view():
+    from hmmgait.decode.result import Decoding
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
+    from hmmgait.run.holds import hold_standing_pose
+
+    poses = np.array([1, 2, 3, 4, 5, 6, 7, 8, 1, 2])
+    views = np.array([5, 5, 5, 6, 6, 6, 6, 7, 7, 7])
+    dec = Decoding("x", SS.index(poses, views), np.zeros(10, bool))
+    standing = np.zeros(10, bool)
+    standing[3:6] = True                          # stops after pose 3
+    standing[0:1] = True                          # and starts standing
+    out = hold_standing_pose(dec, standing)
+    np.testing.assert_array_equal(SS.pose(out.states), [1, 2, 3, 3, 3, 3, 7, 8, 1, 2])
+    np.testing.assert_array_equal(SS.view(out.states), views)
+    assert hold_standing_pose(dec, np.zeros(10, bool)) is dec

@@ -5,8 +5,11 @@ gait cycle turning through frames it never saw.  Two kinds of rows must not
 become steps of the path:
 
 * **standing** rows (the front end's activity, from the track's ground
-  speed): the row is reported standing; its pose column keeps the decoder's
-  estimate (what the body looks like), but the path holds its position;
+  speed): the row is reported standing; its pose is held at the pose the
+  person stopped in (a standing person has no gait phase: a soft decoder
+  keeps the cycle turning at its cadence prior through a stop, which would
+  read as steps nobody took), its view stays the decoder's (the body still
+  faces somewhere), and the path holds its position;
 * **inferred** rows: inside a stretch of missing observations longer than
   ``gap_s`` seconds (about a second: a gait cycle), measured on the
   sequence's timestamps or its measured rate.  The pose there is the
@@ -25,7 +28,7 @@ import numpy as np
 
 from hmmgait.path.trajectory import Trajectory, integrate_states
 
-__all__ = ["DEFAULT_GAP_S", "Held", "gap_rows", "apply_holds"]
+__all__ = ["DEFAULT_GAP_S", "Held", "gap_rows", "hold_standing_pose", "apply_holds"]
 
 #: A gap longer than this (seconds) is not bridged by decoding: rows inferred.
 DEFAULT_GAP_S = 1.0
@@ -105,6 +108,25 @@ def gap_rows(missing, *, times_s=None, fps=None, gap_s: float = DEFAULT_GAP_S) -
     return out
 
 
+def hold_standing_pose(decoding, standing):
+    """``decoding`` with the pose held through each run of standing rows.
+
+    A run keeps the pose of the row before it (the pose the person stopped
+    in), or its own first row's pose when the track starts standing; views
+    are the decoder's.  Unchanged (the same object) when nothing stands.
+    """
+    standing = np.asarray(standing, bool)
+    if not standing.any():
+        return decoding
+    ss = decoding.state_space
+    states = np.asarray(decoding.states, np.int64).copy()
+    poses, views = ss.pose(states), ss.view(states)
+    for a, b in _runs(standing):
+        held = poses[a - 1] if a > 0 else poses[a]
+        states[a:b] = ss.index(np.full(b - a, held), views[a:b])
+    return replace(decoding, states=states)
+
+
 def apply_holds(decoding, sequence, *, step: float = 1.0, gap_s: float = DEFAULT_GAP_S) -> Held:
     """Apply the standing and gap rules to one decoded sequence.
 
@@ -129,7 +151,7 @@ def apply_holds(decoding, sequence, *, step: float = 1.0, gap_s: float = DEFAULT
                         gap_s=gap_s)
     if sequence.inferred is not None:
         inferred |= np.asarray(sequence.inferred, bool)
-    dec = decoding
+    dec = hold_standing_pose(decoding, standing)
     if dec.confidence is not None and inferred.any():
         conf = np.asarray(dec.confidence, float).copy()
         conf[inferred] = np.nan
