@@ -103,7 +103,15 @@ def add_arguments(p) -> None:
     p.add_argument("--elevation", type=float, metavar="DEG",
                    help="undo vertical perspective for a camera elevation of DEG degrees "
                         "(intrinsics from the synth folder's camera.json, else a 60° "
-                        "horizontal field of view)")
+                        "horizontal field of view); with the people front end "
+                        "(--segment auto) the camera's elevation below the horizon that the "
+                        "motion cue assumes (default 45)")
+    p.add_argument("--hfov", type=float, metavar="DEG",
+                   help="the camera's horizontal field of view for the motion cue (default 60)")
+    p.add_argument("--motion-cue", type=float, metavar="KAPPA",
+                   help="weight κ of each tracked person's direction of motion as view "
+                        "evidence (people front end; default 8, 0 turns it off: silhouettes "
+                        "only)")
     p.add_argument("--decoder-option", action="append", default=[], type=_option,
                    metavar="KEY=VALUE", help="extra decoder option (repeatable), e.g. q=3")
     p.add_argument("--step", type=float, default=1.0, help="trajectory step length")
@@ -173,6 +181,10 @@ def run(args) -> int:
         get_decoder(args.decoder)
     except ValueError as exc:                # unknown name: the list of known ones
         raise HmmgaitError(f"--decoder: {exc}") from None
+    if args.motion_cue is not None and not (np.isfinite(args.motion_cue) and args.motion_cue >= 0):
+        raise HmmgaitError(f"--motion-cue must be a weight ≥ 0, got {args.motion_cue:g}")
+    if args.hfov is not None and not (np.isfinite(args.hfov) and 0 < args.hfov < 180):
+        raise HmmgaitError(f"--hfov must be a field of view in (0°, 180°), got {args.hfov:g}")
     options = dict(args.decoder_option)
     decoder_options(args.decoder, options)
     req = DecodeRequest(frames=args.frames, models=args.models, matlab_models=args.matlab_models,
@@ -181,7 +193,7 @@ def run(args) -> int:
                         elevation=args.elevation, step=args.step, workers=args.workers,
                         skip_bad_frames=args.skip_bad_frames, progress=not args.quiet,
                         people=args.people, person=args.person, tracks=bool(args.tracks),
-                        scores=args.scores)
+                        scores=args.scores, motion_cue=args.motion_cue, hfov=args.hfov)
     result = decode_video(req)
     written = write_outputs(result, out=args.out, plot=args.plot, tracks=args.tracks,
                             overlay=args.overlay, progress=not args.quiet)

@@ -3,7 +3,8 @@
 
     source ─┬─ segment "auto" (video) ──► run.people.score_people ─► ScoredSequence per track
             └─ segment "threshold" ─────► run.streaming.score_frames ─► one ScoredSequence
-    ScoredSequence ─► run.streaming.decode_scored (the measured rate sets the prior)
+    ScoredSequence ─► decode_people: run.decoder.run_decoder (the measured rate sets the prior;
+                   a tracked person's motion adds view evidence: vision.motion_cue)
                    ─► run.holds.apply_holds (standing rows and long gaps: no steps)
                    ─► report/ (decode CSV per person, tracks table, figure, overlay)
 
@@ -31,6 +32,18 @@ __all__ = ["DEFAULT_DECODER", "SEGMENTS", "DecodeRequest", "PersonRun", "VideoDe
 #: scenarios (paper_repro/README.md, "Best soft decoder vs DCS": s2 e_pose
 #: 6.2 % vs DCS 21.1 %, e_view 3.6 % vs 9.0 %); ``--decoder dcs`` is the paper's.
 DEFAULT_DECODER = "pf-heading-lag"
+#: κ of the motion cue on tracked people (0 turns it off): see DecodeRequest.
+#: A von Mises of concentration κ has a circular spread of about 1/√κ rad:
+#: 8 → 20°, the error expected of a direction of motion read from the image
+#: under an assumed camera (elevation off by 15° turns a diagonal by ~10°)
+#: plus the sway of a walker's path within a stride.  Measured on
+#: example_02 (docs/results/real_clips): κ 0 / 2 / 4 / 8 give pf-heading-lag
+#: heading MAEs (median over walkers) of 84° / 34° / 26° / 20°; without the cue
+#: the default bank's views on this front end's silhouettes are at chance.
+DEFAULT_MOTION_CUE = 8.0
+#: camera elevation (degrees below the horizon) assumed for the motion cue
+#: when --elevation is not given: a camera "above at an angle"
+DEFAULT_CAMERA_ELEVATION = 45.0
 SEGMENTS = ("auto", "threshold")
 
 
@@ -51,6 +64,12 @@ class DecodeRequest:
     scores : a score file (``hmmgait score``) to decode instead of frames.
     split_video : bool — with ``workers`` > 1 and a HOG bank, each worker scores
         its own parts of the video (run/parallel.py; the same scores).
+    motion_cue : κ of the view evidence from each tracked person's direction of
+        motion (:func:`hmmgait.vision.motion_cue.los_view_log_evidence`), for
+        the people front end; None: :data:`DEFAULT_MOTION_CUE`, 0: off.  The
+        camera is ``elevation`` (else :data:`DEFAULT_CAMERA_ELEVATION`) and
+        ``hfov`` (else 60°) — an assumption, stated by the summary.
+    hfov : horizontal field of view (degrees) of the camera, or None.
     """
 
     frames: str | None = None
@@ -72,6 +91,8 @@ class DecodeRequest:
     scores: str | None = None
     gap_s: float = DEFAULT_GAP_S
     split_video: bool = False
+    motion_cue: float | None = None
+    hfov: float | None = None
 
 
 @dataclass(frozen=True)
@@ -273,21 +294,66 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
         notes.append(f"{len(sequences)} tracks; decoding the longest walking one (track "
                      f"{s.track_id}); --people all or --person ID for others")
     decode_idx = list(range(len(sequences))) if (req.tracks or req.people == "all") else chosen
-    runs = decode_people(sequences, tracks, decode_idx, req, space, chosen=chosen, label=label)
+    size = _image_size(source) if segment == "auto" else None
+    if size is not None and _motion_kappa(req) > 0:
+        notes.append(f"motion cue κ={_motion_kappa(req):g} from each track's direction of "
+                     f"motion, camera assumed {_camera(req)[0]:g}° below the horizon, "
+                     f"{_camera(req)[1]:g}° wide (--elevation, --motion-cue 0 turns it off)")
+    runs = decode_people(sequences, tracks, decode_idx, req, space, chosen=chosen, label=label,
+                         image_size=size)
     people = [runs[i] for i in chosen]
     decoded = [runs[i] for i in sorted(runs, key=lambda i: sequences[i].track_id or 0)]
     return VideoDecode(people=people, decoded=decoded, tracks=tracks, segment=segment,
                        source=source, notes=notes, request=req)
 
 
+def _image_size(source):
+    """(width, height) of the first readable frame, or None."""
+    if source is None:
+        return None
+    for _, rgb, _ in source:
+        if rgb is not None:
+            return (int(rgb.shape[1]), int(rgb.shape[0]))
+    return None
+
+
+def _motion_kappa(req) -> float:
+    return DEFAULT_MOTION_CUE if req.motion_cue is None else float(req.motion_cue)
+
+
+def _camera(req):
+    from hmmgait.vision.los import DEFAULT_HFOV_DEG
+
+    return (DEFAULT_CAMERA_ELEVATION if req.elevation is None else float(req.elevation),
+            DEFAULT_HFOV_DEG if req.hfov is None else float(req.hfov))
+
+
+def motion_evidence(seq, req: DecodeRequest, image_size, n_views: int = 8):
+    """(T, n_views) motion-cue log-evidence of one tracked person, or None (no
+    foot points, no image size, or the cue off)."""
+    kappa = _motion_kappa(req)
+    if kappa <= 0 or image_size is None or seq.foot_xy is None or seq.times_s is None:
+        return None
+    from hmmgait.vision.motion_cue import los_view_log_evidence
+
+    elev, hfov = _camera(req)
+    heights = np.array([np.nan if b is None else float(b[3]) for b in
+                        (seq.bboxes or [None] * seq.n_frames)])
+    return los_view_log_evidence(seq.times_s, seq.foot_xy, heights, ~seq.missing, image_size,
+                                 n_views=n_views, elevation_deg=elev, hfov_deg=hfov,
+                                 kappa_max=kappa)
+
+
 def decode_people(sequences, tracks, indices, req: DecodeRequest, space, *, chosen=(),
-                  label: str = "video") -> dict:
+                  label: str = "video", image_size=None) -> dict:
     """{index: PersonRun} of ``sequences[i]`` for i in ``indices``: the decoder
-    (the measured rate sets its prior), then the standing / gap rules.
+    (the measured rate sets its prior; with ``image_size``, a tracked person's
+    direction of motion adds view evidence, :func:`motion_evidence`), then the
+    standing / gap rules.
 
     A sequence with nothing observed is left out, or refused with a one-line
     error when it is one of ``chosen`` (the persons asked for)."""
-    from hmmgait.run.streaming import decode_scored
+    from hmmgait.run.decoder import run_decoder
 
     init_state = None if req.init_label is None else int(req.init_label) - 1
     summaries = {t.track_id: t for t in tracks or ()}
@@ -299,8 +365,14 @@ def decode_people(sequences, tracks, indices, req: DecodeRequest, space, *, chos
                 raise _no_person(label if seq.track_id is None else
                                  f"{label} track {seq.track_id}", seq, req.params)
             continue                          # another person with nothing seen: left out
-        r = decode_scored(seq, req.decoder, state_space=space, init_state=init_state,
-                          options=dict(req.options), step=req.step)
+        scores = seq.scores(space)
+        ev = motion_evidence(seq, req, image_size, space.n_views)
+        if ev is not None and np.any(ev):
+            from hmmgait.decode.evidence import WithViewEvidence
+
+            scores = WithViewEvidence(scores, ev)
+        r = run_decoder(scores, req.decoder, options=dict(req.options),
+                        init_state=init_state, fps=seq.fps, step=req.step)
         held = apply_holds(r.decoding, seq, step=req.step, gap_s=req.gap_s)
         runs[i] = PersonRun(track_id=seq.track_id, sequence=seq, decoding=held.decoding,
                             trajectory=held.trajectory, standing=held.standing,

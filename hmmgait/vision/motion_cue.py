@@ -98,3 +98,45 @@ def view_log_evidence(bboxes, missing, fps: float, *, n_views: int = 8,
         kappa = kappa_max * min(speed / full_speed_m_s, 1.0) ** 2
         out[t] = kappa * np.cos(np.arctan2(a, u) - psi_v)
     return out
+
+
+def los_view_log_evidence(times_s, foot_xy, heights_px, observed, image_size, *,
+                          n_views: int = 8, elevation_deg: float = 45.0,
+                          hfov_deg: float = 60.0, kappa_max: float = 2.0,
+                          full_speed: float = 0.5, smooth_s: float = 1.0) -> np.ndarray:
+    """(T, n_views) log-evidence for each view from a tracked person's foot
+    points, in DESIGN.md's line-of-sight convention.
+
+    The direction of motion ψ̂ is the track's ground velocity relative to the
+    line of sight (:func:`hmmgait.vision.los.motion_heading`: the foot points
+    back-projected on the ground of a tilted pinhole camera, ``elevation_deg``
+    below the horizon, ``hfov_deg`` wide); people walk forwards, so
+    log e_t(V) = κ_t cos(ψ̂_t − ψ_V) with ψ_V the view's bin centre and
+    κ_t = κ_max · min(s_t / full_speed, 1)², s_t the image speed of the foot
+    point in body heights per second (0.75 for a brisk walk across the
+    image): a person hardly moving says nothing about where they face.
+    Rows not observed, or where ψ̂ is undefined, are 0.
+
+    Parameters
+    ----------
+    times_s : (T,) s; foot_xy : (T, 2) px; heights_px : (T,) box heights;
+    observed : (T,) bool; image_size : (width, height).
+    """
+    from hmmgait.vision.activity import ground_speed
+    from hmmgait.vision.los import motion_heading
+
+    t = np.asarray(times_s, float)
+    T = t.size
+    obs = np.asarray(observed, bool)
+    out = np.zeros((T, n_views))
+    if T < 3:
+        return out
+    foot = np.asarray(foot_xy, float)
+    psi = motion_heading(t, foot, image_size, obs, elevation_deg=elevation_deg,
+                         hfov_deg=hfov_deg, smooth_s=smooth_s)
+    speed, _ = ground_speed(t, foot, np.asarray(heights_px, float), obs, smooth_s)
+    kappa = kappa_max * np.minimum(np.nan_to_num(speed) / full_speed, 1.0) ** 2
+    ok = obs & np.isfinite(psi)
+    psi_v = np.deg2rad(view_heading_deg(np.arange(1, n_views + 1), n_views))
+    out[ok] = kappa[ok, None] * np.cos(np.deg2rad(psi[ok])[:, None] - psi_v[None, :])
+    return out
