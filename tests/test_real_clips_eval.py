@@ -199,3 +199,34 @@ def test_standing_rows_hold_the_pose_and_keep_the_view():
     np.testing.assert_array_equal(SS.pose(out.states), [1, 2, 3, 3, 3, 3, 7, 8, 1, 2])
     np.testing.assert_array_equal(SS.view(out.states), views)
     assert hold_standing_pose(dec, np.zeros(10, bool)) is dec
+
+
+def test_motion_cue_favours_the_direction_of_motion_and_is_silent_when_still():
+    from hmmgait.vision.motion_cue import los_view_log_evidence
+
+    T = 60
+    t = np.arange(T) / 25.0
+    c = np.array([(W - 1) / 2, (H - 1) / 2])
+    heights = np.full(T, 100.0)
+    obs = np.ones(T, bool)
+    # 120 px in 59 frames at 25 fps = 50.8 px/s = 0.51 body heights per second:
+    # at or above full speed (0.5), κ = κ_max
+    right = c + np.c_[np.linspace(-60, 60, T), np.zeros(T)]
+    ev = los_view_log_evidence(t, right, heights, obs, (W, H), elevation_deg=45.0, kappa_max=8.0)
+    mid = ev[T // 2]
+    assert np.argmax(mid) == 4                                     # V5: walking right
+    assert mid[4] == pytest.approx(8.0, abs=0.05) and mid[0] == pytest.approx(-8.0, abs=0.05)
+    # image-up at the centre is straight away from the camera: V7
+    up = c + np.c_[np.zeros(T), np.linspace(30, -30, T)]
+    assert np.argmax(los_view_log_evidence(t, up, heights, obs, (W, H))[T // 2]) == 6
+    # standing still: no evidence at all; a missing row: none either
+    still = np.tile(c, (T, 1))
+    assert not np.any(los_view_log_evidence(t, still, heights, obs, (W, H)))
+    obs[30] = False
+    assert not np.any(los_view_log_evidence(t, right, heights, obs, (W, H))[30])
+    # slower: κ ramps with the square of the speed (50 px in 59 frames: 0.21 heights/s)
+    slow = c + np.c_[np.linspace(-25, 25, T), np.zeros(T)]
+    ev2 = los_view_log_evidence(t, slow, heights, np.ones(T, bool), (W, H), kappa_max=8.0,
+                                full_speed=0.5)
+    speed = 50 / (59 / 25.0) / 100.0
+    assert ev2[T // 2, 4] == pytest.approx(8.0 * (speed / 0.5) ** 2, rel=0.02)
