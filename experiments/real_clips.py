@@ -62,7 +62,7 @@ CAMERAS = {
                        "how": "the floor's round markers: minor/major axis 0.42–0.50 "
                               "(= sin of the ray's elevation) in rows 250–350 of 720"},
 }
-COLUMNS = ("clip", "decoder", "track", "frames", "height_px", "walking_fraction",
+COLUMNS = ("clip", "decoder", "motion_cue", "track", "frames", "height_px", "walking_fraction",
            "standing_fraction", "scored", "heading_mae_deg", "view_within_one",
            "cadence_steps_per_s", "standing_steps", "walker")
 
@@ -101,7 +101,7 @@ class _Head:
             yield item
 
 
-def run_clip(clip: Path, decoders, bank, features, frames=None, log=print) -> list[dict]:
+def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print):
     from hmmgait.run.decode_video import DecodeRequest, decode_people
     from hmmgait.run.people import score_people
     from hmmgait.vision.frames import open_frames
@@ -123,30 +123,32 @@ def run_clip(clip: Path, decoders, bank, features, frames=None, log=print) -> li
         f"{seqs[0].fps if seqs else float('nan'):.3g} fps measured; camera {cam}")
     rows = []
     for name in decoders:
-        req = DecodeRequest(frames=str(clip), decoder=name, people="all", tracks=True,
-                            progress=False)
-        runs = decode_people(seqs, tracks, range(len(seqs)), req, bank.state_space,
-                             label=clip.name)
-        for i in sorted(runs, key=lambda i: seqs[i].track_id):
-            r = score_person_run(runs[i], size, elevation_deg=cam["elevation_deg"],
-                                 hfov_deg=cam["hfov_deg"])
-            walker = bool(r["height_px"] >= 60 and r["walking_fraction"] >= 0.5)
-            rows.append({"clip": clip.name, "decoder": name, "track": int(seqs[i].track_id),
-                         **r, "walker": walker})
+        for kappa in cues:
+            req = DecodeRequest(frames=str(clip), decoder=name, people="all", tracks=True,
+                                progress=False, motion_cue=float(kappa),
+                                elevation=cam["elevation_deg"], hfov=cam["hfov_deg"])
+            runs = decode_people(seqs, tracks, range(len(seqs)), req, bank.state_space,
+                                 label=clip.name, image_size=size)
+            for i in sorted(runs, key=lambda i: seqs[i].track_id):
+                r = score_person_run(runs[i], size, elevation_deg=cam["elevation_deg"],
+                                     hfov_deg=cam["hfov_deg"])
+                walker = bool(r["height_px"] >= 60 and r["walking_fraction"] >= 0.5)
+                rows.append({"clip": clip.name, "decoder": name, "motion_cue": float(kappa),
+                             "track": int(seqs[i].track_id), **r, "walker": walker})
     return rows, cam
 
 
 def _fmt(v):
-    if isinstance(v, float):
+    if isinstance(v, (float, np.floating)):
         return "" if not np.isfinite(v) else f"{v:.3g}"
     return str(v)
 
 
 def summarise(rows) -> list[dict]:
     out = []
-    keys = sorted({(r["clip"], r["decoder"]) for r in rows})
-    for clip, dec in keys:
-        rs = [r for r in rows if r["clip"] == clip and r["decoder"] == dec]
+    keys = sorted({(r["clip"], r["decoder"], r["motion_cue"]) for r in rows})
+    for clip, dec, cue in keys:
+        rs = [r for r in rows if (r["clip"], r["decoder"], r["motion_cue"]) == (clip, dec, cue)]
         w = [r for r in rs if r["walker"] and r["scored"] > 0]
         mae = np.array([r["heading_mae_deg"] for r in w], float)
         cad = np.array([r["cadence_steps_per_s"] for r in w], float)
@@ -154,7 +156,8 @@ def summarise(rows) -> list[dict]:
         agree = np.array([r["view_within_one"] for r in w], float)
         st = [r for r in rs if r["standing_fraction"] >= 0.5]
         out.append({
-            "clip": clip, "decoder": dec, "tracks": len(rs), "walkers": len(w),
+            "clip": clip, "decoder": dec, "motion_cue": cue, "tracks": len(rs),
+            "walkers": len(w),
             "heading_mae_deg_median": float(np.median(mae)) if mae.size else float("nan"),
             "heading_mae_deg_pooled": (float(np.sum(mae * scored) / scored.sum())
                                        if scored.sum() else float("nan")),
@@ -174,7 +177,10 @@ def main(argv=None):
                                 epilog=__doc__)
     p.add_argument("--clips", default=os.environ.get("HMMGAIT_CLIPS"),
                    help="folder of videos (default $HMMGAIT_CLIPS)")
-    p.add_argument("--decoders", default="pf-heading-lag,cadence-smooth,dcs")
+    p.add_argument("--decoders", default="pf-heading-lag,cadence-smooth")
+    p.add_argument("--motion-cues", default="0,8",
+                   help="κ of the motion cue to run each decoder with (0: silhouettes only; "
+                        "8: decode's default)")
     p.add_argument("--only", default=None, help="comma-separated clip file names")
     p.add_argument("--frames", type=int, default=None, help="first N frames of each clip")
     p.add_argument("--out", default=str(DEFAULT_OUT))
@@ -185,17 +191,19 @@ def main(argv=None):
     if args.only:
         want = set(args.only.split(","))
         clips = [c for c in clips if c.name in want]
+    clips.sort(key=lambda c: c.stat().st_size)
     if not clips:
         raise SystemExit(f"{args.clips}: no videos ({', '.join(VIDEO_EXT)})")
     from hmmgait.run.inputs import load_models
 
     bank, features = load_models(None, None, progress=False)
     decoders = [d for d in args.decoders.split(",") if d]
+    cues = [float(k) for k in args.motion_cues.split(",") if k]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows, cams = [], {}
     for clip in clips:
-        got, cam = run_clip(clip, decoders, bank, features, frames=args.frames)
+        got, cam = run_clip(clip, decoders, cues, bank, features, frames=args.frames)
         rows += got
         cams[clip.name] = cam
         _write(out, rows, cams, args)          # after every clip: a long run keeps its part
@@ -215,13 +223,13 @@ def _write(out: Path, rows, cams, args):
     lines = ["# Real clips: decoded heading and cadence against each walker's motion", "",
              "`python experiments/real_clips.py " + " ".join(
                  a for a in sys.argv[1:]) + "`", "",
-             "| clip | decoder | tracks | walkers | heading MAE median (°) | pooled (°) | "
+             "| clip | decoder | motion cue κ | tracks | walkers | heading MAE median (°) | pooled (°) | "
              "walkers ≤ 25° | view within one | cadence median (steps/s) | "
              "walkers 1.4–2.4 | standing tracks | steps while standing |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in summ:
         lines.append("| " + " | ".join(_fmt(s[k]) for k in (
-            "clip", "decoder", "tracks", "walkers", "heading_mae_deg_median",
+            "clip", "decoder", "motion_cue", "tracks", "walkers", "heading_mae_deg_median",
             "heading_mae_deg_pooled", "walkers_mae_le_25", "view_within_one_pooled",
             "cadence_median", "walkers_cadence_in_range", "standing_tracks",
             "standing_steps")) + " |")

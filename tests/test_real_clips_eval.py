@@ -230,3 +230,38 @@ def test_motion_cue_favours_the_direction_of_motion_and_is_silent_when_still():
                                 full_speed=0.5)
     speed = 50 / (59 / 25.0) / 100.0
     assert ev2[T // 2, 4] == pytest.approx(8.0 * (speed / 0.5) ** 2, rel=0.02)
+
+
+@pytest.mark.slow
+def test_a_real_clip_through_the_experiment():
+    """The first 60 frames of the smallest clip in $HMMGAIT_CLIPS (stock footage,
+    github.com/anubhav666/Distance-Check---People-Counter @1bbc165, videos/)."""
+    import os
+    from pathlib import Path
+
+    clips = os.environ.get("HMMGAIT_CLIPS")
+    if not clips or not Path(clips).is_dir():
+        pytest.skip("no real clips: set $HMMGAIT_CLIPS to a folder of videos "
+                    "(e.g. the stock clips of github.com/anubhav666/Distance-Check---People-Counter)")
+    vids = sorted((f for f in Path(clips).iterdir() if f.suffix.lower() in (".mp4", ".avi")),
+                  key=lambda f: f.stat().st_size)
+    if not vids:
+        pytest.skip(f"{clips}: no .mp4/.avi videos")
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from experiments.real_clips import run_clip
+    from hmmgait.run.inputs import load_models
+
+    bank, feats = load_models(None, None, progress=False)
+    rows, cam = run_clip(vids[0], ["pf-heading-lag"], [0.0, 8.0], bank, feats, frames=60,
+                         log=lambda *a: None)
+    assert rows and {r["motion_cue"] for r in rows} == {0.0, 8.0}
+    for r in rows:
+        assert r["frames"] >= 1 and 0 <= r["walking_fraction"] <= 1
+        assert r["scored"] == 0 or 0 <= r["heading_mae_deg"] <= 180
+    cued = [r for r in rows if r["motion_cue"] == 8.0 and r["scored"] >= 10]
+    if not cued:
+        pytest.skip(f"{vids[0].name}: no track walked long enough in 60 frames")
+    n = sum(r["scored"] for r in cued)
+    agree = sum(r["view_within_one"] * r["scored"] for r in cued) / n
+    assert agree > 0.5          # chance is 3/8 within one bin
