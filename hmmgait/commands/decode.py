@@ -112,7 +112,12 @@ def add_arguments(p) -> None:
                         "--elevation's): sets the walker's bearing and ground position")
     p.add_argument("--hfov", type=float, metavar="DEG",
                    help="horizontal field of view (degrees, default 60; a synth folder's "
-                        "camera.json is used when no camera option is given)")
+                        "camera.json is used when no camera option is given); also the "
+                        "camera the people front end's motion cue assumes")
+    p.add_argument("--motion-cue", type=float, metavar="KAPPA",
+                   help="weight κ of each tracked person's direction of motion as view "
+                        "evidence (people front end; default 8, 0 turns it off: silhouettes "
+                        "only)")
     p.add_argument("--decoder-option", action="append", default=[], type=_option,
                    metavar="KEY=VALUE", help="extra decoder option (repeatable), e.g. q=3")
     p.add_argument("--step", type=float, default=1.0, help="trajectory step length")
@@ -179,6 +184,10 @@ def run(args) -> int:
     # the decoder's configuration, built once (an unknown name lists the known ones)
     cfg, = decoder_configs([args.decoder], {args.decoder: dict(args.decoder_option)},
                            names_flag="--decoder")
+    if args.motion_cue is not None and not (np.isfinite(args.motion_cue) and args.motion_cue >= 0):
+        raise HmmgaitError(f"--motion-cue must be a weight ≥ 0, got {args.motion_cue:g}")
+    if args.hfov is not None and not (np.isfinite(args.hfov) and 0 < args.hfov < 180):
+        raise HmmgaitError(f"--hfov must be a field of view in (0°, 180°), got {args.hfov:g}")
     req = DecodeRequest(frames=args.frames, models=args.models, matlab_models=args.matlab_models,
                         decoder=cfg, init_label=args.init_label,
                         segment=args.segment, params=segment_params(args),
@@ -186,7 +195,8 @@ def run(args) -> int:
                         skip_bad_frames=args.skip_bad_frames, progress=not args.quiet,
                         people=args.people, person=args.person, tracks=bool(args.tracks),
                         scores=args.scores, camera_height=args.camera_height,
-                        camera_elevation=args.camera_elevation, hfov=args.hfov)
+                        camera_elevation=args.camera_elevation, hfov=args.hfov,
+                        motion_cue=args.motion_cue)
     result = decode_video(req)
     written = write_outputs(result, out=args.out, plot=args.plot, tracks=args.tracks,
                             overlay=args.overlay, progress=not args.quiet)

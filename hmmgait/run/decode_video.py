@@ -3,7 +3,8 @@
 
     source ─┬─ segment "auto" (video) ──► run.people.score_people ─► ScoredSequence per track
             └─ segment "threshold" ─────► run.streaming.score_frames ─► one ScoredSequence
-    ScoredSequence ─► run.streaming.decode_scored (the measured rate sets the prior)
+    ScoredSequence ─► decode_people: run.decoder.run_decoder (the measured rate sets the prior;
+                   a tracked person's motion adds view evidence: vision.motion_cue)
                    ─► run.holds.apply_holds (standing rows and long gaps: no steps)
                    ─► report/ (decode CSV per person, tracks table, figure, overlay)
 
@@ -25,12 +26,24 @@ from hmmgait.run.holds import DEFAULT_GAP_S, apply_holds
 from hmmgait.vision.segment import SegmentParams
 
 __all__ = ["DEFAULT_DECODER", "SEGMENTS", "DecodeRequest", "PersonRun", "VideoDecode",
-           "resolve_segment", "select_people", "decode_video"]
+           "resolve_segment", "select_people", "decode_video", "decode_people"]
 
 #: The best soft decoder on every row of the paper's tables on hmmgait's
 #: scenarios (paper_repro/README.md, "Best soft decoder vs DCS": s2 e_pose
 #: 6.2 % vs DCS 21.1 %, e_view 3.6 % vs 9.0 %); ``--decoder dcs`` is the paper's.
 DEFAULT_DECODER = "pf-heading-lag"
+#: κ of the motion cue on tracked people (0 turns it off): see DecodeRequest.
+#: A von Mises of concentration κ has a circular spread of about 1/√κ rad:
+#: 8 → 20°, the error expected of a direction of motion read from the image
+#: under an assumed camera (elevation off by 15° turns a diagonal by ~10°)
+#: plus the sway of a walker's path within a stride.  Measured on
+#: example_02 (docs/results/real_clips): κ 0 / 2 / 4 / 8 give pf-heading-lag
+#: heading MAEs (median over walkers) of 84° / 34° / 26° / 20°; without the cue
+#: the default bank's views on this front end's silhouettes are at chance.
+DEFAULT_MOTION_CUE = 8.0
+#: camera elevation (degrees below the horizon) assumed for the motion cue
+#: when --elevation is not given: a camera "above at an angle"
+DEFAULT_CAMERA_ELEVATION = 45.0
 SEGMENTS = ("auto", "threshold")
 
 
@@ -55,6 +68,11 @@ class DecodeRequest:
         (:func:`hmmgait.run.ground.run_camera`; None: a synth folder's
         camera.json, else a 60° field of view; the elevation defaults to
         ``elevation``).
+    motion_cue : κ of the view evidence from each tracked person's direction of
+        motion (:func:`hmmgait.vision.motion_cue.los_view_log_evidence`), for
+        the people front end; None: :data:`DEFAULT_MOTION_CUE`, 0: off.  The
+        camera is ``elevation`` (else :data:`DEFAULT_CAMERA_ELEVATION`) and
+        ``hfov`` (else 60°) — an assumption, stated by the summary.
     """
 
     frames: str | None = None
@@ -78,6 +96,7 @@ class DecodeRequest:
     split_video: bool = False
     camera_height: float | None = None
     camera_elevation: float | None = None
+    motion_cue: float | None = None
     hfov: float | None = None
 
 
@@ -280,8 +299,6 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
         notes.append(f"{len(sequences)} tracks; decoding the longest walking one (track "
                      f"{s.track_id}); --people all or --person ID for others")
     decode_idx = list(range(len(sequences))) if (req.tracks or req.people == "all") else chosen
-    summaries = {t.track_id: t for t in tracks}
-    from hmmgait.run.streaming import decode_scored
     from hmmgait.run.ground import run_camera
 
     # the path's camera: bearings from each person's foot points (paths on the ground)
@@ -289,21 +306,89 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
                         height_m=req.camera_height,
                         elevation_deg=(req.camera_elevation if req.camera_elevation is not None
                                        else req.elevation))
+    size = _image_size(source) if segment == "auto" else None
+    if size is not None and _motion_kappa(req) > 0:
+        notes.append(f"motion cue κ={_motion_kappa(req):g} from each track's direction of "
+                     f"motion, camera assumed {_camera(req)[0]:g}° below the horizon, "
+                     f"{_camera(req)[1]:g}° wide (--elevation, --motion-cue 0 turns it off)")
+    runs = decode_people(sequences, tracks, decode_idx, req, space, chosen=chosen, label=label,
+                         image_size=size, camera=camera)
+    people = [runs[i] for i in chosen]
+    decoded = [runs[i] for i in sorted(runs, key=lambda i: sequences[i].track_id or 0)]
+    return VideoDecode(people=people, decoded=decoded, tracks=tracks, segment=segment,
+                       source=source, notes=notes, request=req)
+
+
+def _image_size(source):
+    """(width, height) of the first readable frame, or None."""
+    if source is None:
+        return None
+    for _, rgb, _ in source:
+        if rgb is not None:
+            return (int(rgb.shape[1]), int(rgb.shape[0]))
+    return None
+
+
+def _motion_kappa(req) -> float:
+    return DEFAULT_MOTION_CUE if req.motion_cue is None else float(req.motion_cue)
+
+
+def _camera(req):
+    from hmmgait.vision.los import DEFAULT_HFOV_DEG
+
+    elev = req.camera_elevation if req.camera_elevation is not None else req.elevation
+    return (DEFAULT_CAMERA_ELEVATION if elev is None else float(elev),
+            DEFAULT_HFOV_DEG if req.hfov is None else float(req.hfov))
+
+
+def motion_evidence(seq, req: DecodeRequest, image_size, n_views: int = 8):
+    """(T, n_views) motion-cue log-evidence of one tracked person, or None (no
+    foot points, no image size, or the cue off)."""
+    kappa = _motion_kappa(req)
+    if kappa <= 0 or image_size is None or seq.foot_xy is None or seq.times_s is None:
+        return None
+    from hmmgait.vision.motion_cue import los_view_log_evidence
+
+    elev, hfov = _camera(req)
+    heights = np.array([np.nan if b is None else float(b[3]) for b in
+                        (seq.bboxes or [None] * seq.n_frames)])
+    return los_view_log_evidence(seq.times_s, seq.foot_xy, heights, ~seq.missing, image_size,
+                                 n_views=n_views, elevation_deg=elev, hfov_deg=hfov,
+                                 kappa_max=kappa)
+
+
+def decode_people(sequences, tracks, indices, req: DecodeRequest, space, *, chosen=(),
+                  label: str = "video", image_size=None, camera=None) -> dict:
+    """{index: PersonRun} of ``sequences[i]`` for i in ``indices``: the decoder
+    (the measured rate sets its prior; with ``image_size``, a tracked person's
+    direction of motion adds view evidence, :func:`motion_evidence`), then the
+    standing / gap rules (``camera``: the path's ground camera,
+    :func:`hmmgait.run.ground.run_camera`; None: the line-of-sight frame).
+
+    A sequence with nothing observed is left out, or refused with a one-line
+    error when it is one of ``chosen`` (the persons asked for)."""
+    from hmmgait.run.decoder import run_decoder
+
+    init_state = None if req.init_label is None else int(req.init_label) - 1
+    summaries = {t.track_id: t for t in tracks or ()}
     runs = {}
-    for i in decode_idx:
+    for i in indices:
         seq = sequences[i]
         if seq.missing.all():
             if i in chosen:
                 raise _no_person(label if seq.track_id is None else
                                  f"{label} track {seq.track_id}", seq, req.params)
             continue                          # another person with nothing seen: left out
-        r = decode_scored(seq, req.decoder, state_space=space, init_state=init_state,
-                          options=dict(req.options), step=req.step)
+        scores = seq.scores(space)
+        ev = motion_evidence(seq, req, image_size, space.n_views)
+        if ev is not None and np.any(ev):
+            from hmmgait.decode.evidence import WithViewEvidence
+
+            scores = WithViewEvidence(scores, ev)
+        r = run_decoder(scores, req.decoder, options=dict(req.options),
+                        init_state=init_state, fps=seq.fps, step=req.step)
         held = apply_holds(r.decoding, seq, step=req.step, gap_s=req.gap_s, camera=camera)
         runs[i] = PersonRun(track_id=seq.track_id, sequence=seq, decoding=held.decoding,
                             trajectory=held.trajectory, standing=held.standing,
                             inferred=held.inferred, track=summaries.get(seq.track_id))
-    people = [runs[i] for i in chosen]
-    decoded = [runs[i] for i in sorted(runs, key=lambda i: sequences[i].track_id or 0)]
-    return VideoDecode(people=people, decoded=decoded, tracks=tracks, segment=segment,
-                       source=source, notes=notes, request=req)
+    return runs
