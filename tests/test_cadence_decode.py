@@ -188,8 +188,9 @@ def test_turn_lead_is_an_option_of_the_offline_decoders_only():
     with pytest.raises(HmmgaitError, match="turn_sigma"):
         registry.config("cadence-smooth", turn_sigma=0)
     sc, truth = walk_scores()                       # a straight walk: no turn, (almost) no shift
-    on = registry.decode("cadence-smooth", sc)
-    off = registry.decode("cadence-smooth", sc, turn_lead=0)
+    on = registry.decode("cadence-smooth", sc, turn_lead=5)
+    off = registry.decode("cadence-smooth", sc)                 # default: off
+    assert "turn_shift_bins" not in off.info
     assert on.info["turn_shift_bins"]["max_abs"] < 0.05
     assert np.mean(on.states == off.states) > 0.97
 

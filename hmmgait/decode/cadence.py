@@ -20,34 +20,48 @@ between two bins is seen as such, and a view change is timed by where the
 heading crosses the bin edge rather than by which bin's score is larger on
 one frame.  R = 1 is the plain 64-state mask.
 
-Turn lead (option ``turn_lead`` L frames, default :data:`TURN_LEAD`): in a
-turn the C64's view leads the path's heading — the walker's trunk twists
-into the turn (synth/walker.py: thorax yaw 0.4·κ rad, 4.6° on the r = 5 m
-circle), and people turn head and shoulders before the hips.  Measured on
-s2 h = 10 m seeds 0–2: both cadence-smooth and pf-heading-lag change view
-at the same frames, 6–13 frames early at V1→V2 and V2→V3 on every seed,
-and the C64's posterior mean heading is 3–5° ahead of the truth in six of
-the eight views.  Durations do not cause it (the decoded view dwell times
-match the truth's); the evidence does.  So frame t's heading cells read the
-C64 cubic at u + s_t with s_t = clip(L · ω_t, ±½ bin), ω_t the heading rate
-(view bins per frame) of a heading-only HMM over the cells, smoothed and
-differentiated by a Gaussian of ``turn_sigma`` frames (:func:`heading_rate`,
-O(T · cells)); the chain and its exact inference are unchanged, the shift
-is a covariate of the emissions.  On a straight walk ω ≈ 0 and nothing
-moves.  L is not fitted by EM: the tempered log-likelihood falls slowly
-with L (s2 seed 0: 654.7 at L = 0, 653.5 at 5, 649.1 at 10), so it was
-chosen on the labelled s2 runs (e_view with TE, seeds 0–2: L = 0 4.21,
-3 3.67, 5 3.62, 7 4.17, 10 4.67, 20 9.00; e_pose unchanged within 0.1).
-Off in ``cadence-lag`` (the smoothed rate looks ahead).
+Turn lead (option ``turn_lead`` L frames, default :data:`TURN_LEAD` = 0,
+off): in a turn the synthetic walker's C64 view leads the path's heading —
+its trunk twists into the turn (synth/walker.py: thorax yaw 0.4·κ rad,
+4.6° on the r = 5 m circle).  Measured on s2 h = 10 m seeds 0–2 (earlier
+bank): cadence-smooth and pf-heading-lag both change view 6–13 frames early
+at V1→V2 and V2→V3 on every seed, and the C64's posterior mean heading is
+3–5° ahead of the truth in six of the eight views; durations do not cause
+it (the decoded view dwell times match the truth's), the evidence does.
+With L > 0, frame t's heading cells read the C64 cubic at u + s_t with
+s_t = clip(L · ω_t, ±½ bin), ω_t the heading rate (view bins per frame)
+of a heading-only HMM over the cells, smoothed and differentiated by a
+Gaussian of ``turn_sigma`` frames (:func:`heading_rate`, O(T · cells));
+the chain and its exact inference are unchanged, the shift is a covariate
+of the emissions.  On a straight walk ω ≈ 0 and nothing moves.  L is not
+fitted by EM: the tempered log-likelihood falls slowly with L (s2 seed 0:
+654.7 at L = 0, 653.5 at 5, 649.1 at 10).
+
+Why it is off by default (48-a-class bank, cadence-smooth e_view with TE
+%, 2026-12-21): the lead is the synthetic walker's, and the recorded
+walker does not have it.  L = 0 / 1 / 2 / 3 / 5: s2 seeds 0–2 3.88 / 3.79
+/ 3.54 / 3.00 / 3.00, s3 seeds 0–2 4.80 / 4.08 / 3.61 / 3.27 / 2.93, the
+figure-8 capture (h 10 m, d 30 m) 15.8 / 16.2 / 18.4 / 24.1 / 27.1, its
+same-path control (our walker on the capture's path) 12.4 / 12.8 / 12.8 /
+12.8 / 13.5; e_pose within 0.2 of each other everywhere; end-on walks
+unchanged (no turn).  No L helps every bed, so the default is the model
+without it; ``turn_lead=5`` is the setting for our synthetic walker on
+the r = 5 m circles.  Off in ``cadence-lag`` (the smoothed rate looks
+ahead).
 
 C4 vote (option ``c4_weight`` w, default 0): the emission of state j gains
 w · log mean_k P_C4(k | pred_k(j), x_t) (``pf-heading``'s C4 vote, each
-frame's best state at 0), before tempering.  On end-on walks the C64 can
-read the back view as the front one for a whole walk (away seed 7: −330
-nats in favour of the mirror) while the C4s still tell them apart; w = 3
-puts cadence-smooth right on all 16 toward/away walks (1 of 16 wrong
-without), at a view cost on the circle (s2 seeds 0–2 e_view 3.62 → 4.04)
-and 384 more binary learners per frame, hence off by default.
+frame's best state at 0), before tempering.  With the earlier 32-a-class
+bank the C4s told the mirrored end-on view apart where the C64 did not,
+and w = 3 put cadence-smooth right on all 16 toward/away walks.  With the
+48-a-class bank (2026-12-21) it no longer does: on away seeds 4 and 7 the
+whole walk's C64 evidence favours the mirror by 153 and 497 nats and the
+C4 vote favours the truth by only 3 and 0.5 nats, so w = 1 or 3 leaves
+both on the mirror (as every decoder that reads these scores; the
+image-motion cue, ``evaluate --motion-cue 1``, puts all 16 right), and it
+costs on the circles and the capture (e_view w = 0 / 1 / 3, measured at
+turn_lead 5: s2 3.00 / 3.46 / 3.67, s3 2.93 / 3.05 / 3.17, capture 27.1 /
+27.1 / 29.0) and 384 more binary learners per frame; hence off by default.
 
 Every decoder also returns the posterior over cadence: per frame the
 posterior mean in steps per second (two steps per gait cycle) and its
@@ -114,8 +128,8 @@ def cadence_summary(cadence_post, cadences_hz):
     return mean, interval, video
 
 
-#: ``turn_lead`` default (frames): module docstring, "Turn lead"
-TURN_LEAD = 5.0
+#: ``turn_lead`` default (frames): off, module docstring "Turn lead" (why)
+TURN_LEAD = 0.0
 
 #: far-off scores are floored this far (nats) below the frame's best before
 #: interpolation, so one hopeless view cannot fling the cubic (as pf-heading)
