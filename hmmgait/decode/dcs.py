@@ -60,19 +60,25 @@ __all__ = ["DCS", "C64", "decode_dcs", "decode_c64", "check_reentry", "REENTRY_M
 #: pooled C64 check every REENTRY_WINDOW + REENTRY_POOL frames.
 #:
 #: Measured (toward / away seeds 0-7, the walker of issue 20, e_view with TE
-#: > 20 % counted as wrong): the paper's dcs is wrong on 3 of 16 (a4, a6, t6,
-#: each 100 %), mean 18.8 %.  The first "auto" (8 frames of the C64 losses'
-#: per-view minimum) was wrong on 5 (t1 70, t6 80, t7 50, a0 50, a7 75 %),
-#: mean 24.7 %: the losses' arg-min view is the mirrored one on up to 65 % of
-#: a walk's frames (t1), where the calibrated posterior pooled over 32 frames
-#: is right on every window.  Pooling that posterior (24 frames, 5 nats) is
-#: wrong on 6 (t6 72, t7 31, a0 69, a4 31, a6 48, a7 90 %), mean 21.3 %; 48
-#: frames / 10 nats on 5, mean 21.0 %.  No C64 rule can do much better: on
-#: a0, a6 and a7 the whole walk's C64 evidence favours the mirrored view
-#: (−18, −14, −330 nats), on t6 and t7 its first 100–150 frames do — the C4
-#: chain itself is right on a0, a7 and t7, and the conditional model that
-#: reads both (cond-smooth; beam with c64_weight=0.5, per_view=1) is right
-#: on 16 and 15 of 16.
+#: > 20 % counted as wrong; the 32-a-class bank): the paper's dcs was wrong on
+#: 3 of 16 (a4, a6, t6, each 100 %), mean 18.8 %.  The first "auto" (8 frames
+#: of the C64 losses' per-view minimum) was wrong on 5 (t1 70, t6 80, t7 50,
+#: a0 50, a7 75 %), mean 24.7 %: the losses' arg-min view is the mirrored one
+#: on up to 65 % of a walk's frames (t1), where the calibrated posterior
+#: pooled over 32 frames is right on every window.  Pooling that posterior
+#: (24 frames, 5 nats) was wrong on 6 (t6 72, t7 31, a0 69, a4 31, a6 48, a7
+#: 90 %), mean 21.3 %; 48 frames / 10 nats on 5, mean 21.0 %.
+#:
+#: With the 48-a-class bank (2026-12-21; docs/results/evaluate-end-on-*): the
+#: paper's dcs is wrong on 4 of 16 (t6, a4, a6, a7, each 100 %); "auto" on 5
+#: (t6 21, a0 90, a4 100, a6 100, a7 100 %).  No C64 rule can do better on
+#: these scores: on a0, a4, a6 and a7 the whole walk's C64 evidence favours
+#: the mirrored view (−78, −153, −104, −497 nats) — every decoder that reads
+#: the C64 (hmm-*, cond-*, cadence-*, beam with c64_weight) is on the mirror
+#: on a4 and a7, and the C4s' vote for the truth there is a few nats.  With
+#: the image-motion view cue (``evaluate --motion-cue 1``: the pooled C64
+#: posterior then includes it) "auto" is wrong on 1 of 16 (a7, 38 %), and
+#: beam (c64_weight auto, per_view 1), cond-*, cadence-* on none.
 REENTRY_WINDOW = 8
 REENTRY_MARGIN = 1.0
 #: frames of C64 evidence pooled before a re-entry is decided
