@@ -71,9 +71,9 @@ the frames' pooled posterior (``info["cadence_steps_per_s"]``).  The
 log-likelihood of the scores under the model is ``info["log_likelihood"]``
 (for comparing models; ``log_prob`` is the path's for Viterbi).
 
-How the defaults were chosen (default HOG bank, cadence-smooth, e_pose /
-e_view with TE %, s2 h = 10 m seeds 0–1 unless said): evidence_weight 0.5
-→ 6.2/6.1, 1.0 → 6.4/5.8 (seed 0), 0.3 → 5.8/6.1; regularity 0.5 → 10.4
+How the defaults were chosen (the 32-a-class HOG bank of 2026-12-18,
+cadence-smooth, e_pose / e_view with TE %, s2 h = 10 m seeds 0–1 unless
+said): evidence_weight 0.5 → 6.2/6.1, 1.0 → 6.4/5.8 (seed 0), 0.3 → 5.8/6.1; regularity 0.5 → 10.4
 (seed 0: durations too loose), 0.8 → 5.8, 1.0 → 5.8; p_turn 0.02–0.1 no
 change on one view cell; view_cells 1 → 6.2/6.1, 2 → 5.5/5.9, 3 → 5.8/5.5
 (p_turn 0.2: 5.8/5.6); with view_cells 3, p_turn 0.2, weight 0.3: 5.5/5.1.
@@ -86,8 +86,8 @@ lag 4: 6.7/3.9, lag 10: 6.2/5.2; smoother 5.8/5.5) — ``lag`` is 4.
 EM (em_iters 3) changes little (5.4/5.0 against 5.6/5.0) at 3× the time.
 ``experiments/durations.py`` has the per-scenario comparison.
 
-Measured on s2 h = 10 m seeds 0–2: the video's cadence (median [5 %, 95 %],
-steps/s) 1.75 [1.63, 1.87], 1.74 [1.50, 1.87], 1.73 [1.46, 1.86] against
+Measured on s2 h = 10 m seeds 0–2 (32-a-class bank): the video's cadence
+(median [5 %, 95 %], steps/s) 1.75 [1.63, 1.87], 1.74 [1.50, 1.87], 1.73 [1.46, 1.86] against
 the walkers' true 1.82, 1.73, 1.71 (from the labels' phase); untempered
 (evidence_weight 1, view_cells 1) the model's log-likelihood of the C64
 scores is 105–110 nats above the geometric HMM's on each 787-frame video.
