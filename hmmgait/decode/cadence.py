@@ -74,16 +74,17 @@ log-likelihood of the scores under the model is ``info["log_likelihood"]``
 How the defaults were chosen (the 32-a-class HOG bank of 2026-12-18,
 cadence-smooth, e_pose / e_view with TE %, s2 h = 10 m seeds 0–1 unless
 said): evidence_weight 0.5 → 6.2/6.1, 1.0 → 6.4/5.8 (seed 0), 0.3 →
-5.8/6.1; regularity 0.5 → 10.4 (seed 0: durations too loose), 0.8 →
-5.8, 1.0 → 5.8; p_turn 0.02–0.1 no change on one view cell; view_cells 1 → 6.2/6.1, 2 → 5.5/5.9, 3 → 5.8/5.5
-(p_turn 0.2: 5.8/5.6); with view_cells 3, p_turn 0.2, weight 0.3: 5.5/5.1.
-7 bins over 0.7–1.3 Hz against 5 over 0.75–1.25 (pf-heading's range), s2
-seeds 0–2 + s3 seed 0: 5.6/5.0 against 5.6/4.9, so 5 (3264 expanded
-states, 12480 edges).  The view errors left are almost all one bin ahead
-of the truth on the circle (the C64 leads the hips' heading in a turn):
-a filter lags and so scores better on the view (cadence-lag lag 0: 8.1/3.8,
-lag 4: 6.7/3.9, lag 10: 6.2/5.2; smoother 5.8/5.5) — ``lag`` is 4.
-EM (em_iters 3) changes little (5.4/5.0 against 5.6/5.0) at 3× the time.
+5.8/6.1; regularity 0.5 → 10.4 (seed 0: durations too loose), 0.8 → 5.8,
+1.0 → 5.8; p_turn 0.02–0.1 no change on one view cell; view_cells 1 →
+6.2/6.1, 2 → 5.5/5.9, 3 → 5.8/5.5 (p_turn 0.2: 5.8/5.6); with view_cells
+3, p_turn 0.2, weight 0.3: 5.5/5.1. 7 bins over 0.7–1.3 Hz against 5 over
+0.75–1.25 (pf-heading's range), s2 seeds 0–2 + s3 seed 0: 5.6/5.0 against
+5.6/4.9, so 5 (3264 expanded states, 12480 edges). The view errors left
+are almost all one bin ahead of the truth on the circle (the C64 leads the
+hips' heading in a turn): a filter lags and so scores better on the view
+(cadence-lag lag 0: 8.1/3.8, lag 4: 6.7/3.9, lag 10: 6.2/5.2; smoother
+5.8/5.5) — ``lag`` is 4. EM (em_iters 3) changes little (5.4/5.0 against
+5.6/5.0) at 3× the time.
 ``experiments/durations.py`` has the per-scenario comparison.
 
 Measured on s2 h = 10 m seeds 0–2 (32-a-class bank): the video's cadence
