@@ -88,10 +88,11 @@ hips' heading in a turn): a filter lags and so scores better on the view
 ``experiments/durations.py`` has the per-scenario comparison.
 
 Measured on s2 h = 10 m seeds 0–2 (32-a-class bank): the video's cadence
-(median [5 %, 95 %], steps/s) 1.75 [1.63, 1.87], 1.74 [1.50, 1.87], 1.73 [1.46, 1.86] against
-the walkers' true 1.82, 1.73, 1.71 (from the labels' phase); untempered
-(evidence_weight 1, view_cells 1) the model's log-likelihood of the C64
-scores is 105–110 nats above the geometric HMM's on each 787-frame video.
+(median [5 %, 95 %], steps/s) 1.75 [1.63, 1.87], 1.74 [1.50, 1.87], 1.73
+[1.46, 1.86] against the walkers' true 1.82, 1.73, 1.71 (from the labels'
+phase); untempered (evidence_weight 1, view_cells 1) the model's
+log-likelihood of the C64 scores is 105–110 nats above the geometric HMM's
+on each 787-frame video.
 """
 from __future__ import annotations
 
