@@ -18,22 +18,25 @@ decoder seed 0).  Figures: e_pose / e_view in % with transitional errors
 (TE), mean ± sd over seeds; ``max pose run``: the longest run of one
 decoded pose (frames), mean over seeds; kernel seconds per video.
 
-Answer (from the run, default HOG bank; e_pose / e_view with TE %, mean
-over seeds 0–2; s3 seed 0 only, its seeds 1–2 were not scored in time):
-cadence-aware durations close the gap to the particle filters on pose and
-beat them on the end-on walks.  s2: hmm-smooth 14.2/5.7, hmm-viterbi
-14.5/5.3 against cadence-smooth 5.5/5.0, cadence-viterbi 7.5/5.6,
-cadence-lag 6.2/3.5 (pf-heading 7.8/4.5, pf-heading-lag 6.2/3.5).  s3 seed
-0: hmm-smooth 14.5/4.9, cadence-smooth 5.8/4.9, cadence-viterbi 9.0/5.0,
-cadence-lag 7.1/3.3, pf-heading-lag 6.1/3.8.  toward: hmm-smooth 33.4/0,
-cadence-smooth 7.7/0, pf-heading-lag 8.9/0; away: hmm-smooth 40.2/0,
-cadence-smooth 18.9/0, pf-heading-lag 18.9/0.  The exact smoother's view
-error stays at the HMM's (5 %): nearly all of it is one bin ahead of the
-truth on the circle — the C64 leads the hips' heading in a turn, and
-decoders that lag (the filter-like cadence-lag, the particle filters)
-score better on the view for that reason.  Cost: cadence-smooth runs
-2325 frames/s on 1652 frames, 53× hmm-smooth's time (``hmmgait bench``,
-``cadence.*``), the same C64 evidence (2016 binary learners per frame).
+Answer (from the run, the 48-a-class default HOG bank, 2026-12-21; e_pose
+/ e_view with TE %, mean over seeds 0–2): cadence-aware durations halve
+the geometric HMM's pose error on every scenario and match the particle
+filters.  s2: hmm-smooth 16.7/3.6, hmm-viterbi 17.0/3.7 against
+cadence-smooth 6.7/3.9, cadence-viterbi 9.6/4.3, cadence-lag 8.0/3.4
+(pf-heading 10.2/5.0, pf-heading-lag 7.2/3.7).  s3: hmm-smooth 20.5/6.2,
+cadence-smooth 13.1/4.8, cadence-lag 11.6/3.2, pf-heading-lag 12.9/3.8
+(seed 2 is off by one pose on about a quarter of its frames for every
+decoder: the C64 itself is a pose ahead there).  toward: hmm-smooth
+34.4/0, cadence-smooth 14.9/0, pf-heading-lag 14.8/0; away: hmm-smooth
+39.2/0, cadence-smooth 12.2/0, pf-heading-lag 14.1/0.  The exact
+smoother's view error stays at the HMM's: the view errors left are
+mostly one bin ahead of the truth in the turns (the C64 leads the hips'
+heading), which the filter-like decoders (cadence-lag, the particle
+filters) score better on; ``turn_lead`` (off by default) corrects it for
+our walker but not for the recorded capture (decode/cadence.py).  Cost:
+cadence-smooth 5526 frames/s on 1652 frames, 147× hmm-smooth's time
+(``hmmgait bench --only cadence``, load ≈ 10), the same C64 evidence (2016
+binary learners per frame).
 
     python experiments/durations.py [--seeds 0,1,2] [--scenarios s2,s3,toward,away]
                                     [--workers N] [--dask ADDRESS] [--quick]
