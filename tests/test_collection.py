@@ -151,6 +151,32 @@ def test_scores_dir_lets_other_decoders_rerun_without_reading_frames(tmp_path, v
     assert _digests(from_scores) == _digests(direct)
 
 
+def test_what_is_scored_follows_the_configuration_not_the_name(tmp_path, videos, memory_bank,
+                                                                monkeypatch):
+    # cadence-smooth needs no C4 … unless its configuration adds the C4s' vote:
+    # the task must keep them (it failed with "c4_weight > 0 needs the C4 scores"
+    # while the capability was read from the name)
+    from hmmgait.decode import registry
+
+    asked = []
+    real = collection._score
+
+    def spy(*a, **k):
+        asked.append(k["c4"])
+        return real(*a, **k)
+
+    monkeypatch.setattr(collection, "_score", spy)
+    quiet = dict(progress=False, log=lambda m: 0)
+    run_collection([videos], tmp_path / "plain", decoder="cadence-smooth", **quiet)
+    voted = registry.config("cadence-smooth", c4_weight=3.0)
+    run_collection([videos], tmp_path / "voted", decoder=voted, **quiet)
+    run_collection([videos], tmp_path / "named", decoder="cadence-smooth",
+                   options={"c4_weight": 3.0}, **quiet)
+    assert asked == [False] * 3 + [True] * 6
+    assert _digests(tmp_path / "voted") == _digests(tmp_path / "named")
+    assert _digests(tmp_path / "voted") != _digests(tmp_path / "plain")
+
+
 def test_a_bad_video_fails_alone_and_the_summary_says_so(tmp_path, videos, memory_bank):
     bad = tmp_path / "in"
     bad.mkdir()

@@ -104,6 +104,32 @@ def test_decode_and_run_decoder_apply_one_seed_and_rate_rule():
     assert registry.needs(ready) == registry.needs("pf-heading")
 
 
+def test_needs_follow_the_configuration_s_fields():
+    # declared by the configuration, so the same name can need more or less
+    assert registry.needs("cadence-smooth") == {"c64"}
+    assert registry.needs("cadence-smooth", {"c4_weight": 3.0}) == {"c64", "c4"}
+    assert registry.needs(registry.config("cadence-lag", c4_weight=1.0)) == {"c64", "c4"}
+    for name in ("pf", "pf-heading", "pf-heading-lag"):
+        assert registry.needs(name) == {"c64", "c4"}                  # auto: either
+        assert registry.needs(name, {"evidence": "c64"}) == {"c64"}
+        assert registry.needs(name, {"evidence": "c4"}) == {"c4"}
+    from hmmgait.run.streaming import needs_c4
+    assert not needs_c4("cadence-smooth") and needs_c4("cadence-smooth", {"c4_weight": 2.0})
+    with pytest.raises(ValueError, match="not both"):
+        registry.needs(registry.config("dcs"), {"q": 3})
+    # and what they declare is true: C4-only scores suffice for evidence="c4"
+    rng = np.random.default_rng(4)
+    for name in ("pf", "pf-heading"):
+        lean = registry.decode(name, _scores(np.random.default_rng(5), c64=False), init_state=3,
+                               n_particles=64, evidence="c4")
+        full = registry.decode(name, _scores(np.random.default_rng(5)), init_state=3,
+                               n_particles=64, evidence="c4")
+        np.testing.assert_array_equal(lean.states, full.states)
+    with pytest.raises(HmmgaitError):
+        registry.decode("pf-heading", _scores(rng, c64=False), init_state=3, n_particles=64,
+                        evidence="c64")
+
+
 def test_the_commands_build_configurations_in_one_place():
     """decode, evaluate and a collection build their decoders with
     _checks.decoder_configs; bad input fails there naming the flag."""

@@ -101,6 +101,12 @@ def check_init_state(init_state, state_space: StateSpace):
         raise HmmgaitError(str(exc)) from None
 
 
+#: the scores a particle filter's ``evidence`` choice reads ("auto": the C64
+#: when present, else the C4s' vote)
+EVIDENCE_NEEDS = {"auto": frozenset({"c64", "c4"}), "c64": frozenset({"c64"}),
+                  "c4": frozenset({"c4"})}
+
+
 # ------------------------------------------------------------------- base
 @dataclasses.dataclass(frozen=True)
 class DecoderConfig:
@@ -108,7 +114,8 @@ class DecoderConfig:
     :func:`dataclasses.replace`)."""
 
     #: the scores a decoder may ask for: ``"c64"`` and/or ``"c4"`` (each class
-    #: declares its own; a scoring pass keeps the C4s only for a decoder that
+    #: declares its own, as a property where its fields decide, e.g. Cadence's
+    #: ``c4_weight``; a scoring pass keeps the C4s only for a configuration that
     #: needs them)
     needs = frozenset({"c64", "c4"})
 

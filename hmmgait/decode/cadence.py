@@ -297,7 +297,11 @@ class Cadence(DecoderConfig):
     hidden_fields = {"viterbi": ("lag",), "smooth": ("lag",),
                      "lag": ("turn_lead", "turn_sigma")}
     # emissions from the C64 only (no C4 conditional term)
-    needs = frozenset({"c64"})
+    @property
+    def needs(self) -> frozenset:
+        """The C64 for the emissions, and the C4s when their vote is added
+        (``c4_weight > 0``)."""
+        return frozenset({"c64", "c4"}) if self.c4_weight > 0 else frozenset({"c64"})
 
     def __post_init__(self):
         choice(self.mode, "mode", CADENCE_MODES)

@@ -2,8 +2,8 @@
 
 :data:`DECODERS` is the one table: each name maps to a configuration class
 (:mod:`hmmgait.decode.base`) and the fields the name fixes (``"hmm-viterbi"`` →
-``HMM(mode="viterbi")``); what scores a decoder needs is declared by its class
-(``needs``), never read from its name.
+``HMM(mode="viterbi")``); what scores a decoder needs is declared by its
+configuration (``needs``), never read from its name.
 :func:`config` builds a configuration from options (unknown ones are refused
 with the list of the decoder's fields; values are checked by the class);
 :func:`decode` builds one and runs it.
@@ -83,11 +83,16 @@ def get(name: str) -> type:
     return DECODERS[name][0]
 
 
-def needs(decoder) -> frozenset:
+def needs(decoder, options: dict | None = None) -> frozenset:
     """The scores a decoder may ask for (``{"c64"}``, ``{"c64", "c4"}``): what its
-    configuration class declares (``needs``); ``decoder`` is a registry name or
-    a configuration."""
-    return decoder.needs if isinstance(decoder, DecoderConfig) else get(decoder).needs
+    configuration declares (``needs``, which may depend on its fields, e.g.
+    ``cadence-* c4_weight=3`` needs the C4s); ``decoder`` is a configuration or
+    a registry name (with its ``options``)."""
+    if isinstance(decoder, DecoderConfig):
+        if options:
+            raise ValueError("give options or a ready configuration, not both")
+        return decoder.needs
+    return config(decoder, **dict(options or {})).needs
 
 
 def options_of(name: str) -> list[str]:

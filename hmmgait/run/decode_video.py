@@ -53,7 +53,8 @@ class DecodeRequest:
 
     frames : video / image folder / synth folder (None with ``scores``).
     models, matlab_models : the bank (neither: the default bank).
-    decoder, options : registry name and its options.
+    decoder, options : a decoder configuration (``decode`` passes one), or a
+        registry name and its options.
     init_label : MATLAB label of the state before frame 1, or None.
     segment : "auto", "threshold" or None (auto for a video without --roi/--threshold).
     params : SegmentParams (roi, threshold) for the threshold segmentation.
@@ -78,7 +79,7 @@ class DecodeRequest:
     frames: str | None = None
     models: str | None = None
     matlab_models: str | None = None
-    decoder: str = DEFAULT_DECODER
+    decoder: object = DEFAULT_DECODER          # a DecoderConfig, or a registry name
     options: dict = field(default_factory=dict)
     init_label: int | None = None
     segment: str | None = None
@@ -219,7 +220,7 @@ def _score_threshold(req, source, bank, features, H):
     # streaming, HOG and CNN alike: features are dropped once scored (memory
     # flat in the frames); an HMM decoder needs only the C64: the C4s are
     # neither run nor kept
-    c4 = streaming.needs_c4(req.decoder) or not getattr(bank, "has_c64", False)
+    c4 = streaming.needs_c4(req.decoder, req.options) or not getattr(bank, "has_c64", False)
     if req.split_video and req.workers > 1 and isinstance(features, str):
         from hmmgait.run.parallel import score_frames_parallel
 

@@ -391,12 +391,13 @@ def _params_dict(params: SegmentParams) -> dict:
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
 
 
-def needs_c4(decoder) -> bool:
-    """Whether ``decoder`` (a registry name or a configuration) may ask for C4
-    scores: what its configuration class declares (``needs``)."""
+def needs_c4(decoder, options: dict | None = None) -> bool:
+    """Whether ``decoder`` (a configuration, or a registry name with its
+    ``options``) may ask for C4 scores: what the configuration declares
+    (``needs``)."""
     from hmmgait.decode.registry import needs
 
-    return "c4" in needs(decoder)
+    return "c4" in needs(decoder, options)
 
 
 def _arrays(bank, rows: dict, missing: np.ndarray) -> ScoreArrays:

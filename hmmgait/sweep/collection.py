@@ -301,11 +301,15 @@ def decode_video(input: str, name: str, out_dir: str, key: str, bank: dict, bank
     dict — ``{"rows": [...], "outputs": {file: sha256}, "scored_from": "frames"|"scores"}``
     (JSON), the content of ``result.json`` less its identity fields.
     """
+    from hmmgait.decode.registry import config as decoder_config
     from hmmgait.report.decode_csv import write_decode_csv
     from hmmgait.run.scorefile import ScoreFileError, load_scores, save_scores
     from hmmgait.run.streaming import decode_scored, needs_c4
     from hmmgait.util.atomic import write_text
 
+    # the configuration is rebuilt once from its JSON spec (run_collection's
+    # registry.spec) and then travels typed: what it needs, and the decode
+    cfg = decoder_config(decoder, **dict(options or {}))
     bank_obj = load_bank_spec(bank)
     scored, scored_from = None, "frames"
     score_file = None if scores_dir is None else Path(scores_dir) / f"{name}.npz"
@@ -314,14 +318,14 @@ def decode_video(input: str, name: str, out_dir: str, key: str, bank: dict, bank
             cand = load_scores(score_file, bank_id=bank_id)
             has_c4 = cand.arrays.c4_log_proba is not None
             if (cand.info.get("input_sha256") == input_sha256
-                    and (has_c4 or not needs_c4(decoder))):
+                    and (has_c4 or not needs_c4(cfg))):
                 scored, scored_from = cand, "scores"
         except (ScoreFileError, FileNotFoundError):
             scored = None                              # stale or damaged: score again
     if scored is None:
         # with a scores folder every C4 is kept, so any decoder can re-run from it
         scored = _score(input, bank_obj, segment or {}, elevation, skip_bad_frames,
-                        c4=needs_c4(decoder) or score_file is not None)
+                        c4=needs_c4(cfg) or score_file is not None)
         if score_file is not None:
             score_file.parent.mkdir(parents=True, exist_ok=True)
             # no timings and no absolute path: the file's bytes depend on content only
@@ -333,8 +337,8 @@ def decode_video(input: str, name: str, out_dir: str, key: str, bank: dict, bank
     folder.mkdir(parents=True, exist_ok=True)
     rows, outputs = [], {}
     for seq in sequences:
-        run = decode_scored(seq, decoder, state_space=bank_obj.state_space,
-                            init_state=init_state, options=options, step=step)
+        run = decode_scored(seq, cfg, state_space=bank_obj.state_space,
+                            init_state=init_state, step=step)
         track = getattr(seq, "track_id", None)
         fname = "decode.csv" if track is None else f"track-{int(track)}.csv"
         write_decode_csv(folder / fname, run.decoding, run.trajectory,
