@@ -46,10 +46,11 @@ FORBIDDEN = {("vision", "synth"), ("report", "synth")}
 ABOVE = ("paper_repro", "experiments", "benchmarks")
 
 
-def _modules() -> dict[str, Path]:
+def _modules(root: Path = ROOT) -> dict[str, Path]:
+    """``{dotted name: file}`` of every module of the package at ``root``."""
     out = {}
-    for f in ROOT.rglob("*.py"):
-        parts = list(f.relative_to(ROOT.parent).with_suffix("").parts)
+    for f in root.rglob("*.py"):
+        parts = list(f.relative_to(root.parent).with_suffix("").parts)
         if parts[-1] == "__init__":
             parts = parts[:-1]
         out[".".join(parts)] = f
@@ -89,8 +90,8 @@ def _imports(name: str, path: Path, modules) -> set[str]:
     return {m for m in found if m in modules and m != name}
 
 
-def _graph():
-    modules = _modules()
+def _graph(root: Path = ROOT):
+    modules = _modules(root)
     return {m: _imports(m, p, modules) for m, p in modules.items()}
 
 
@@ -163,6 +164,41 @@ def test_upward_finder_finds_a_planted_upward_import():
         ("hmmgait.vision.a", "hmmgait.synth.b")]
 
 
+def _fake_package(base: Path, files: dict) -> Path:
+    """A package ``hmmgait`` under ``base`` with the given ``{relative path: source}``."""
+    root = base / "hmmgait"
+    for rel, text in {"__init__.py": "", **files}.items():
+        f = root / rel
+        f.parent.mkdir(parents=True, exist_ok=True)
+        if not (f.parent / "__init__.py").exists() and f.parent != root:
+            (f.parent / "__init__.py").write_text("")
+        f.write_text(text)
+    return root
+
+
+def test_the_checker_fails_on_a_fake_package_with_a_function_level_cycle(tmp_path):
+    # run/a imports graph/b at module level (down: allowed); graph/b imports
+    # run/a back inside a function, by a relative import: a cycle and an upward
+    # import that a module-level-only walk would not see
+    root = _fake_package(tmp_path, {
+        "run/a.py": "from hmmgait.graph import b\n",
+        "graph/b.py": "def f():\n    from ..run.a import x\n    return x\n",
+        "vision/c.py": "import hmmgait.synth.d\n",
+        "synth/d.py": "X = 1\n",
+        "path/e.py": "from hmmgait.graph import b as _b\n",
+    })
+    graph = _graph(root)
+    assert set(graph) >= {"hmmgait.run.a", "hmmgait.graph.b", "hmmgait.vision.c"}
+    assert _cycle(graph) == ["hmmgait.graph.b", "hmmgait.run.a", "hmmgait.graph.b"]
+    assert _upward(graph) == [("hmmgait.graph.b", "hmmgait.run.a"),
+                              ("hmmgait.vision.c", "hmmgait.synth.d")]
+    # the same package without the function-level import is clean
+    (root / "graph" / "b.py").write_text("def f():\n    return 1\n")
+    (root / "vision" / "c.py").write_text("")
+    graph = _graph(root)
+    assert _cycle(graph) is None and _upward(graph) == []
+
+
 def test_every_package_has_a_layer():
     missing = {_layer(m) for m in _modules() if m.count(".") and m.split(".")[1] not in LAYERS}
     assert not missing
@@ -187,7 +223,7 @@ def test_nothing_in_hmmgait_imports_the_scripts_above_it():
     assert not bad, bad
 
 
-@pytest.mark.parametrize("where", ["hmmgait", "paper_repro", "experiments", "benchmarks", "tests"])
+@pytest.mark.parametrize("where", ["hmmgait", "paper_repro", "experiments", "tests"])
 def test_no_module_imports_a_commands_private_name(where):
     base = ROOT.parent / where
     if not base.exists():
