@@ -12,9 +12,7 @@ No downloads; deterministic for a seed.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
-import time
 
 
 def add_arguments(p):
@@ -29,45 +27,19 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from hmmgait.commands._checks import parse_list
+    from hmmgait.commands._checks import output_folder, parse_list
     from hmmgait.decode import registry
-    from hmmgait.evaluation.outputs import write_scenario_outputs
-    from hmmgait.evaluation.scenarios import decode_and_score, prepare_scenario
+    from hmmgait.evaluation.demo import run_demo
     from hmmgait.evaluation.tables import results_table
-    from hmmgait.run.workflow import default_bank, default_bank_dir
-
-    t0 = time.perf_counter()
-    from hmmgait.commands._checks import output_folder
 
     out = Path(args.out)
     output_folder(out, "--out")             # before the minutes of training, not after
-    out.mkdir(parents=True, exist_ok=True)
-    progress = not args.no_progress
     decoders = parse_list(args.decoders, "--decoders") or registry.available()
     for d in decoders:
         registry.get(d)
-    # the bank every command uses (evaluate, decode without --models): trained once, cached
-    bank_dir = default_bank_dir("hog", args.seed)
-    cached = (bank_dir / "bank.json").is_file()
-    bank = default_bank(seed=args.seed, progress=progress)
-    train_report = {"bank": str(bank_dir), "cached": cached}
-    plan = [("s2", 10.0, 300 if args.quick else None)]
-    if not args.quick:
-        plan.append(("s3", None, None))
-    records = []
-    for scen, height, frames in plan:
-        print(f"[demo] scenario {scen}" + (f" h={height:g} m" if height else "") +
-              (f", first {frames} frames" if frames else ""))
-        prepared = prepare_scenario(scen, height=height, seed=args.seed + 100, frames=frames,
-                                    progress=progress, bank=bank)
-        recs, decs, trajs = decode_and_score(prepared, bank, decoders, seed=args.seed)
-        records += recs
-        write_scenario_outputs(out, prepared, decs, trajs)
-    report = {"results": records, "training": train_report,
-              "seconds": time.perf_counter() - t0}
-    from hmmgait.util.atomic import write_text
-    write_text(out / "report.json", json.dumps(report, indent=1))
-    print(results_table(records))
+    report = run_demo(out, decoders, seed=args.seed, quick=args.quick,
+                      progress=not args.no_progress)
+    print(results_table(report["results"]))
     print(f"[demo] done in {report['seconds']:.0f} s: report {out / 'report.json'}, "
           f"plots and CSVs in {out}/")
     return 0

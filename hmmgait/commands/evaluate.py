@@ -9,7 +9,7 @@ from hmmgait.commands._checks import (check_label, decoder_configs, input_folder
                                       output_file, output_folder, parse_decoder_options,
                                       parse_list)
 from hmmgait.errors import HmmgaitError
-from hmmgait.evaluation.tables import results_table, seed_summary
+from hmmgait.evaluation.tables import results_table
 from hmmgait.sweep.args import add_sweep_arguments, sweep_arguments
 
 
@@ -82,9 +82,8 @@ def add_arguments(p):
 
 def run(args) -> int:
     from hmmgait.decode import registry
-    from hmmgait.evaluation.outputs import write_scenario_outputs
-    from hmmgait.evaluation.scenarios import decode_and_score, prepare_motion
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
+    from hmmgait.sweep.evaluate import Evaluation, report, run_evaluation
 
     scenarios = parse_list(args.scenario, "--scenario") or []
     motions = parse_list(getattr(args, "motion", None), "--motion") or []
@@ -114,44 +113,29 @@ def run(args) -> int:
         input_folder(args.models, "--models", "a bank saved by `hmmgait train`")
     sweep = sweep_arguments(args)
     seeds = sweep["seeds"] or [args.seed]
-    args.workers = sweep["workers"]
     if args.dask is not None and motions and not scenarios:
         raise HmmgaitError("--dask runs scenario runs; --motion runs in this process")
-    init_state = None if args.init_label is None else SS.from_label(args.init_label)
-    progress = not args.no_progress
-    feats = getattr(args, "features", "hog")
-    models = None if args.models is None else str(Path(args.models).resolve())
-    from hmmgait.sweep.scored import default_models
-    bank, features = default_models(feats, models, progress=progress, log=print)
-    if feats == "hog" and (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
-        raise HmmgaitError(f"--models {args.models}: the bank was trained on CNN features; "
-                           f"add --features cnn")
-    records = _scenario_records(args, scenarios, heights, seeds, configs, feats,
-                                models, init_state, progress)
-    if motions:                      # a recording's run: the decoders take its seed
-        configs = decoder_configs(decoders, options, seed=seeds[0])
-    for m in motions:
-        for h in heights:
-            for control in ((False, True) if args.control else (False,)):
-                prepared = prepare_motion(m, height=10.0 if h is None else h,
-                                          distance=args.distance, seed=seeds[0],
-                                          control=control, perspective=args.perspective,
-                                          features=features, progress=progress)
-                recs, decs, trajs = decode_and_score(prepared, bank, configs,
-                                                     init_state=init_state, seed=seeds[0],
-                                                     motion_cue=args.motion_cue)
-                records += recs
-                if args.out:
-                    write_scenario_outputs(Path(args.out), prepared, decs, trajs)
+    ev = Evaluation(
+        scenarios=tuple(scenarios), motions=tuple(motions), heights=tuple(heights),
+        seeds=tuple(seeds), configs=tuple(configs),
+        # a recording's run: the decoders take its seed
+        motion_configs=tuple(decoder_configs(decoders, options, seed=seeds[0])) if motions
+        else None,
+        init_label=args.init_label,
+        init_state=None if args.init_label is None else SS.from_label(args.init_label),
+        frames=args.frames, perspective=args.perspective,
+        features=getattr(args, "features", "hog"),
+        models=None if args.models is None else str(Path(args.models).resolve()),
+        motion_cue=float(args.motion_cue), distance=args.distance,
+        control=bool(getattr(args, "control", False)), workers=sweep["workers"],
+        dask=args.dask, resume=not args.no_cache, out=args.out,
+        progress=not args.no_progress)
+    records = run_evaluation(ev)
     print(results_table(records))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         from hmmgait.util.atomic import write_text
-        report = {"results": records}
-        summary = seed_summary(records)
-        if summary:
-            report["summary"] = summary
-        write_text(args.json, json.dumps(report, indent=1))
+        write_text(args.json, json.dumps(report(records), indent=1))
         print(f"report: {args.json}")
     return 0
 
@@ -178,54 +162,3 @@ def _check_motion(path) -> None:
         raise HmmgaitError(f"--motion: no such file {path} (expected an .npz with 'joints' "
                            f"(T, 13, 3) and 'fps')")
     load_motion(path)
-
-
-def _scenario_records(args, scenarios, heights, seeds, configs, feats, models,
-                      init_state, progress):
-    """The scenario × height × seed runs, through the sweep runner (cached per run).
-
-    Serially (one worker, no Dask) each scenario is first scored here with
-    frame progress bars; the tasks then find it in the score cache.
-    """
-    from hmmgait.sweep import run_sweep
-    from hmmgait.sweep.scored import scored_scenario
-    from hmmgait.sweep.tasks import evaluate_tasks
-
-    if not scenarios:
-        return []
-    from hmmgait.decode.registry import spec
-
-    # a task's arguments are JSON (its cache key): each configuration crosses as
-    # its name and the options that rebuild it
-    specs = [spec(c) for c in configs]
-    common = dict(frames=args.frames, perspective=args.perspective, features=feats,
-                  decoders=[name for name, _ in specs],
-                  decoder_options={name: opts for name, opts in specs if opts},
-                  init_label=args.init_label, motion_cue=float(args.motion_cue),
-                  models=models)
-    tasks = evaluate_tasks(scenarios, heights, seeds, **common)
-    if args.workers == 1 and args.dask is None:
-        for t in tasks:
-            k = t.kwargs
-            scored_scenario(k["scenario"], height=k["height"], seed=k["seed"], frames=k["frames"],
-                            perspective=k["perspective"], features=feats, models=models,
-                            progress=progress)
-    results = run_sweep(tasks, workers=args.workers, dask=args.dask, progress=progress,
-                        desc="evaluate", resume=not args.no_cache)
-    records = [r for rs in results for r in rs]
-    if args.out:
-        from hmmgait.evaluation.outputs import write_scenario_outputs
-        from hmmgait.evaluation.scenarios import decode_and_score
-        from hmmgait.sweep.scored import default_models
-        bank, _ = default_models(feats, models)
-        for t in tasks:
-            k = t.kwargs
-            prepared = scored_scenario(k["scenario"], height=k["height"], seed=k["seed"],
-                                       frames=k["frames"], perspective=k["perspective"],
-                                       features=feats, models=models)
-            _, decs, trajs = decode_and_score(prepared, bank, configs,
-                                              init_state=init_state, seed=0,
-                                              motion_cue=args.motion_cue)
-            write_scenario_outputs(Path(args.out), prepared, decs, trajs,
-                                   with_seed=len(seeds) > 1)
-    return records

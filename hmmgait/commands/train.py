@@ -5,28 +5,24 @@
                   [--no-refit] [--n-jobs N] [--quiet]
 
 Reads one or more synth folders (``hmmgait synth``: ``silhouettes.npz`` and
-``labels.csv``), turns every mask into features through
-:func:`hmmgait.run.pipeline.features_from_masks` (the same segmentation → HOG
-chain a video goes through), fits and calibrates the bank
-(:meth:`ClassifierBank.fit`), saves it (:func:`hmmgait.classify.store.save_bank`)
-and writes ``MODEL_DIR/training_report.json``: sample counts, absent
+``labels.csv``), turns every mask into features
+(:func:`hmmgait.run.training.load_training_data`), fits, calibrates and saves
+the bank (:func:`hmmgait.run.training.fit_bank`), which writes
+``MODEL_DIR/training_report.json``: sample counts, absent
 states, held-out accuracy of C64 and of the C4s, calibration figures
 (ECE, Brier, log loss) before and after, timings and the model's size.
 """
 from __future__ import annotations
 
-import json
 import sys
 import time
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 from hmmgait.commands._checks import input_folder, output_folder
 from hmmgait.errors import HmmgaitError
-
-REPORT_NAME = "training_report.json"
+# the command's library calls (tests replace load_training_data here)
+from hmmgait.run.training import REPORT_NAME, fit_bank, load_training_data  # noqa: F401
 
 
 def add_arguments(parser) -> None:
@@ -57,42 +53,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--quiet", action="store_true", help="print only the summary line")
 
 
-def load_training_data(dirs, features: str = "hog", progress: bool = True, log=print):
-    """(X (n, D), states (n,), per-folder counts) from synth folders; missing frames dropped."""
-    from hmmgait.run.pipeline import features_from_masks
-    from hmmgait.synth.io import read_synth
-    from hmmgait.vision.segment import SegmentParams
-
-    params = SegmentParams()
-    Xs, ys, per = [], [], []
-    for d in dirs:
-        data = read_synth(d)
-        if "state" not in data.labels:
-            raise HmmgaitError(f"{d}: labels.csv has no 'state' column")
-        log(f"[train] {d}: {len(data.masks)} silhouettes → {features} features…")
-        fs = features_from_masks(data.masks, params, features=features, progress=progress)
-        keep = ~fs.missing
-        Xs.append(fs.features[keep].astype(np.float32))
-        ys.append(np.asarray(data.labels["state"])[keep].astype(np.int64))
-        per.append({"folder": str(d), "frames": int(len(keep)), "used": int(keep.sum()),
-                    "missing": int((~keep).sum())})
-    widths = {x.shape[1] for x in Xs if len(x)}
-    if len(widths) > 1:
-        raise HmmgaitError(f"the folders give features of different lengths: {sorted(widths)}")
-    X, y = np.concatenate(Xs), np.concatenate(ys)
-    if len(y) == 0:
-        raise HmmgaitError("no usable silhouettes in " + ", ".join(map(str, dirs)))
-    return X, y, per, params
-
-
-def _dir_size(d: Path) -> int:
-    return int(sum(p.stat().st_size for p in d.iterdir() if p.is_file()))
-
-
 def run(args) -> int:
-    from hmmgait.classify.bank import ClassifierBank
-    from hmmgait.classify.store import describe_features, save_bank
-
     log = (lambda *a, **k: None) if args.quiet else (lambda *a, **k: print(*a, **k))
     progress = sys.stderr.isatty() and not args.quiet
     for d in args.data:
@@ -122,25 +83,16 @@ def run(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UserWarning)
         try:
-            bank = ClassifierBank(calibration_fraction=args.calibration_fraction,
-                                  seed=args.seed, n_jobs=args.n_jobs, c64_coding=coding,
-                                  c4_coding=coding, fit_c64=not args.no_c64,
-                                  refit=not args.no_refit).fit(X, y, progress=progress)
+            bank, report = fit_bank(X, y, per, params, out, features=args.features,
+                                    extractor=extractor, seed=args.seed,
+                                    calibration_fraction=args.calibration_fraction,
+                                    coding=coding, fit_c64=not args.no_c64,
+                                    refit=not args.no_refit, n_jobs=args.n_jobs,
+                                    progress=progress, seconds_features=t_feat)
         finally:                             # one line each, not Python's file:line + source
             for w in caught:
                 print(f"hmmgait train: warning: {w.message}", file=sys.stderr)
-    rep = bank.fit_report_
-    if extractor is None:
-        save_bank(bank, out, describe_features(args.features, params))
-    else:
-        from hmmgait.run.cnn_workflow import CNN_FILE, feature_info
-        from hmmgait.vision.cnn import save_extractor
-        save_bank(bank, out, feature_info(extractor, params))
-        save_extractor(extractor, out / CNN_FILE)
-    report = {"data": per, "features": args.features, "coding": coding, "seed": args.seed,
-              "seconds_features": t_feat, "model_bytes": _dir_size(out), **rep}
-    from hmmgait.util.atomic import write_text
-    write_text(out / REPORT_NAME, json.dumps(report, indent=1))
+    rep = report
 
     if rep["absent_states"]:
         log(f"[train] states without training samples (never predicted): {rep['absent_states']}")
