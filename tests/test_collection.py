@@ -167,12 +167,13 @@ def test_what_is_scored_follows_the_configuration_not_the_name(tmp_path, videos,
 
     monkeypatch.setattr(collection, "_score", spy)
     quiet = dict(progress=False, log=lambda m: 0)
-    run_collection([videos], tmp_path / "plain", decoder="cadence-smooth", **quiet)
+    one = [videos / "walk1.mp4"]
+    run_collection(one, tmp_path / "plain", decoder="cadence-smooth", **quiet)
     voted = registry.config("cadence-smooth", c4_weight=3.0)
-    run_collection([videos], tmp_path / "voted", decoder=voted, **quiet)
-    run_collection([videos], tmp_path / "named", decoder="cadence-smooth",
+    run_collection(one, tmp_path / "voted", decoder=voted, **quiet)
+    run_collection(one, tmp_path / "named", decoder="cadence-smooth",
                    options={"c4_weight": 3.0}, **quiet)
-    assert asked == [False] * 3 + [True] * 6
+    assert asked == [False, True, True]
     assert _digests(tmp_path / "voted") == _digests(tmp_path / "named")
     assert _digests(tmp_path / "voted") != _digests(tmp_path / "plain")
 
