@@ -17,6 +17,8 @@ from hmmgait.commands._checks import (check_decode_numbers,
                                       decoder_configs, label_arg, output_file,
                                       output_folder, roi_arg, segment_params)
 from hmmgait.errors import HmmgaitError
+from hmmgait.sweep.args import add_dask_argument, add_workers_argument
+
 
 def _roi(text: str):
     return roi_arg(text)
@@ -125,16 +127,15 @@ def add_arguments(p) -> None:
     p.add_argument("--scores", metavar="SCORES.npz",
                    help="decode a score file written by `hmmgait score` (no frames are read; "
                         "--models/--matlab-models, if given, must be the bank that scored it)")
-    p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="processes that read, segment and featurise frames (default 1); "
-                        "for a collection: videos decoded in parallel")
+    add_workers_argument(p, default=1,
+                         help="processes that read, segment and featurise frames (default 1); "
+                              "for a collection: videos decoded in parallel")
     p.add_argument("--split-video", action="store_true",
                    help="with --workers N: each worker reads, segments, featurises and scores "
                         "its own parts of the video (only scores cross processes; the result "
                         "is the same)")
-    p.add_argument("--dask", metavar="ADDRESS",
-                   help="a collection on Dask: a scheduler address (tcp://host:8786) or "
-                        "'local' (a LocalCluster of --workers processes)")
+    add_dask_argument(p, help="a collection on Dask: a scheduler address (tcp://host:8786) or "
+                              "'local' (a LocalCluster of --workers processes)")
     p.add_argument("--scores-dir", metavar="DIR",
                    help="a collection: keep every video's score file in DIR (<video>.npz) and "
                         "reuse them, so other decoders re-run without reading frames")

@@ -8,6 +8,7 @@ import os
 
 from hmmgait.commands._checks import output_file, roi_arg, segment_params
 from hmmgait.errors import FrameError, HmmgaitError
+from hmmgait.sweep.args import add_workers_argument
 
 
 def add_arguments(p) -> None:
@@ -26,8 +27,8 @@ def add_arguments(p) -> None:
                    help="undo vertical perspective for a camera elevation of DEG degrees")
     p.add_argument("--skip-bad-frames", action="store_true",
                    help="treat unreadable frames as missing observations instead of stopping")
-    p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="processes that read, segment and featurise frames (default 1)")
+    add_workers_argument(p, default=1,
+                         help="processes that read, segment and featurise frames (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

@@ -4,16 +4,34 @@ Every multi-run job (``hmmgait evaluate``, ``hmmgait repro``, the table scripts
 of ``paper_repro`` and the ``experiments``) adds them with
 :func:`add_sweep_arguments` and reads them back with :func:`sweep_arguments`,
 so they mean the same, default the same and fail with the same message
-everywhere.
+everywhere; ``decode`` and ``score`` add the same ``--workers`` / ``--dask``
+(:func:`add_workers_argument`, :func:`add_dask_argument`) with their own
+help (processes that read frames; a collection's videos) and default 1.
 """
 from __future__ import annotations
 
 from hmmgait.errors import HmmgaitError
 
-__all__ = ["DEFAULT_SEEDS", "add_sweep_arguments", "parse_seeds", "sweep_arguments"]
+__all__ = ["DEFAULT_SEEDS", "add_sweep_arguments", "add_workers_argument", "add_dask_argument",
+           "parse_seeds", "sweep_arguments"]
 
 #: the scenario seeds (subjects) a sweep averages over unless told otherwise
 DEFAULT_SEEDS = "0,1,2"
+
+
+def add_workers_argument(parser, *, default=None, help: str | None = None) -> None:
+    """``--workers N``: worker processes (also ``decode``'s and ``score``'s, which
+    read their frames in that many processes; ``default`` 1 there)."""
+    parser.add_argument("--workers", type=int, default=default, metavar="N", help=help or (
+        "worker processes (joblib; with --dask local the LocalCluster's workers; default 1)"))
+
+
+def add_dask_argument(parser, *, help: str | None = None) -> None:
+    """``--dask ADDRESS``: a scheduler address, or ``local`` (a LocalCluster of
+    ``--workers`` processes)."""
+    parser.add_argument("--dask", metavar="ADDRESS", default=None, help=help or (
+        "run the tasks on a Dask cluster: a scheduler address, or 'local' to start a "
+        "LocalCluster of --workers processes"))
 
 
 def add_sweep_arguments(parser, *, seeds: str | None = DEFAULT_SEEDS,
@@ -21,12 +39,8 @@ def add_sweep_arguments(parser, *, seeds: str | None = DEFAULT_SEEDS,
     """Add ``--seeds`` (default ``seeds``), ``--workers`` and ``--dask`` to ``parser``."""
     parser.add_argument("--seeds", default=seeds, help=seeds_help or (
         f"scenario seeds (subjects), comma-separated (default {seeds})"))
-    parser.add_argument("--workers", type=int, default=None,
-                        help="worker processes (joblib; with --dask local the LocalCluster's "
-                             "workers; default 1)")
-    parser.add_argument("--dask", metavar="ADDRESS", default=None,
-                        help="run the tasks on a Dask cluster: a scheduler address, or 'local' "
-                             "to start a LocalCluster of --workers processes")
+    add_workers_argument(parser)
+    add_dask_argument(parser)
 
 
 def parse_seeds(text: str) -> list:
