@@ -18,6 +18,7 @@ Check: ``python3 -m pytest -q tests/test_import_graph.py``.
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -57,10 +58,17 @@ def _modules(root: Path = ROOT) -> dict[str, Path]:
     return out
 
 
+@functools.lru_cache(maxsize=None)
+def _parse(text: str) -> ast.AST:
+    """The syntax tree of a source text (parsed once per text: the checks below
+    walk the same files several times)."""
+    return ast.parse(text)
+
+
 def _import_nodes(name: str, path: Path, modules):
     """``(imported module, imported names)`` for every import statement anywhere in
     the file (module level, functions, classes, ``if`` blocks)."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
+    tree = _parse(path.read_text(encoding="utf-8"))
     is_pkg = path.name == "__init__.py"
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
