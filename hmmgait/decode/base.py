@@ -107,6 +107,12 @@ EVIDENCE_NEEDS = {"auto": frozenset({"c64", "c4"}), "c64": frozenset({"c64"}),
                   "c4": frozenset({"c4"})}
 
 
+def evidence_needs(cfg) -> frozenset:
+    """``needs`` of a configuration with an ``evidence`` field
+    (``needs = property(evidence_needs)``)."""
+    return EVIDENCE_NEEDS[cfg.evidence]
+
+
 # ------------------------------------------------------------------- base
 @dataclasses.dataclass(frozen=True)
 class DecoderConfig:

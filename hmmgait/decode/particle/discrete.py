@@ -46,7 +46,7 @@ from hmmgait.decode.particle._common import (check_fraction, check_init_state,
                                              check_scores, check_transition_log_probs,
                                              effective_sample_size, log_normalise,
                                              resample_indices)
-from hmmgait.decode.base import (EVIDENCE_NEEDS, TransitionFields, choice, flag, fraction,
+from hmmgait.decode.base import (TransitionFields, choice, evidence_needs, flag, fraction,
                                  non_negative_int, optional, positive_int)
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
@@ -370,11 +370,8 @@ class ParticleFilter(TransitionFields):
     path: str = "graph"
 
     name = "pf"
-    @property
-    def needs(self) -> frozenset:
-        """The scores this decoder may ask for (what a scoring pass must keep):
-        ``evidence="auto"`` reads the C64 if present, else the C4s."""
-        return EVIDENCE_NEEDS[self.evidence]
+    #: the scores it may ask for, by its ``evidence`` choice
+    needs = property(evidence_needs)
 
     def __post_init__(self):
         super().__post_init__()

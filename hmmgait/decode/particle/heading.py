@@ -63,7 +63,7 @@ import numpy as np
 from hmmgait.decode.particle._common import (check_init_state, check_resampler,
                                              check_scores, effective_sample_size,
                                              log_normalise, resample_indices)
-from hmmgait.decode.base import (EVIDENCE_NEEDS, DecoderConfig, choice, fraction, non_negative,
+from hmmgait.decode.base import (DecoderConfig, choice, evidence_needs, fraction, non_negative,
                                  non_negative_int, positive_int)
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
@@ -412,11 +412,8 @@ class HeadingFilter(DecoderConfig):
     lag: int = 0
 
     name = "pf-heading"
-    @property
-    def needs(self) -> frozenset:
-        """The scores this decoder may ask for (what a scoring pass must keep):
-        ``evidence="auto"`` reads the C64 if present, else the C4s."""
-        return EVIDENCE_NEEDS[self.evidence]
+    #: the scores it may ask for, by its ``evidence`` choice
+    needs = property(evidence_needs)
 
     def __post_init__(self):
         self._set("seed", non_negative_int(self.seed, "seed"))
