@@ -167,7 +167,7 @@ def test_what_is_scored_follows_the_configuration_not_the_name(tmp_path, videos,
 
     monkeypatch.setattr(collection, "_score", spy)
     quiet = dict(progress=False, log=lambda m: 0)
-    one = [videos / "walk1.mp4"]
+    one = [videos / "walk0.mp4"]
     run_collection(one, tmp_path / "plain", decoder="cadence-smooth", **quiet)
     voted = registry.config("cadence-smooth", c4_weight=3.0)
     run_collection(one, tmp_path / "voted", decoder=voted, **quiet)
