@@ -65,3 +65,22 @@ def write_mp4(path, frames, fps=25.0) -> Path:
         vw.write(np.ascontiguousarray(f[..., ::-1]))
     vw.release()
     return path
+
+
+def two_walkers(n=40, seed=0, size=(240, 320)):
+    """(n, H, W, 3) uint8: two dark walkers crossing a bright ground in
+    opposite directions at different heights (two tracks for the people
+    front end), legs opening and closing."""
+    rng = np.random.default_rng(seed)
+    H, W = size
+    out = np.full((n, H, W, 3), 205, np.uint8)
+    starts = [(int(rng.integers(20, 50)), 1, 40), (int(rng.integers(230, 280)), -1, 110)]
+    for i in range(n):
+        for k, (x0, d, y0) in enumerate(starts):
+            x = int(x0 + d * 3.0 * i)
+            f = out[i]
+            f[y0:y0 + 70, x:x + 16] = 25
+            f[y0 + 70:y0 + 100, x - 3 - (i + k) % 4:x + 4] = 25
+            f[y0 + 70:y0 + 100, x + 10:x + 19 + (i + k) % 5] = 25
+            f[y0 - 14:y0, x + 3:x + 13] = 30
+    return out

@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 
-from _collection_fixtures import random_bank, save_random_bank, walk_frames, write_mp4
+from _collection_fixtures import random_bank, save_random_bank, two_walkers, walk_frames, write_mp4
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 from hmmgait.sweep import collection
@@ -30,6 +30,10 @@ def _digests(out: Path) -> dict:
     """SHA-256 of every per-video output (summary.* and the state folder excluded)."""
     return {p.relative_to(out).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(out.glob("*/*")) if not p.parent.name.startswith(".")}
+
+
+# the blob videos are one untracked person each: the authors' segmentation
+THRESHOLD = {"segment": "threshold"}
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +115,8 @@ def test_steps_cadence_and_dominant_view_of_a_hand_made_decoding():
 # ------------------------------------------------------- resume and score files
 def test_rerun_decodes_only_missing_or_damaged_videos(tmp_path, videos, memory_bank):
     out = tmp_path / "out"
-    first = run_collection([videos], out, decoder="hmm-smooth", progress=False, log=lambda m: 0)
+    first = run_collection([videos], out, decoder="hmm-smooth", request=THRESHOLD,
+                   progress=False, log=lambda m: 0)
     assert first.decoded == ["walk0", "walk1", "walk2"] and not first.cached
     ref = _digests(out)
     assert set(ref) == {f"walk{k}/{f}" for k in range(3) for f in ("decode.csv", "result.json")}
@@ -123,11 +128,13 @@ def test_rerun_decodes_only_missing_or_damaged_videos(tmp_path, videos, memory_b
     (out / "walk0" / "result.json").unlink()
     csv = out / "walk2" / "decode.csv"
     csv.write_text(csv.read_text().replace(",", ";", 3))
-    again = run_collection([videos], out, decoder="hmm-smooth", progress=False, log=lambda m: 0)
+    again = run_collection([videos], out, decoder="hmm-smooth", request=THRESHOLD,
+                   progress=False, log=lambda m: 0)
     assert again.decoded == ["walk0", "walk2"] and again.cached == ["walk1"]
     assert _digests(out) == ref
     # another decoder is another key: everything is decoded again, into the same folders
-    third = run_collection([videos], out, decoder="dcs", progress=False, log=lambda m: 0)
+    third = run_collection([videos], out, decoder="dcs", request=THRESHOLD,
+                   progress=False, log=lambda m: 0)
     assert third.decoded == ["walk0", "walk1", "walk2"]
     assert _digests(out) != ref
 
@@ -136,17 +143,21 @@ def test_scores_dir_lets_other_decoders_rerun_without_reading_frames(tmp_path, v
                                                                     memory_bank, monkeypatch):
     scores = tmp_path / "scores"
     run_collection([videos], tmp_path / "a", decoder="hmm-smooth", scores_dir=scores,
+                   request=THRESHOLD,
                    progress=False, log=lambda m: 0)
-    assert sorted(p.name for p in scores.iterdir()) == ["walk0.npz", "walk1.npz", "walk2.npz"]
+    assert sorted(p.name for p in scores.iterdir()) == ["walk0", "walk1", "walk2"]
+    assert sorted(p.name for p in (scores / "walk0").iterdir()) == ["decode.npz", "scores.json"]
     direct = tmp_path / "direct"
-    run_collection([videos], direct, decoder="cond-viterbi", progress=False, log=lambda m: 0)
+    run_collection([videos], direct, decoder="cond-viterbi", request=THRESHOLD,
+                   progress=False, log=lambda m: 0)
 
     def no_frames(*a, **k):
         raise AssertionError("frames were read although score files were there")
 
-    monkeypatch.setattr(collection, "_score", no_frames)
+    monkeypatch.setattr("hmmgait.run.decode_video.decode_video", no_frames)
     from_scores = tmp_path / "b"
     run_collection([videos], from_scores, decoder="cond-viterbi", scores_dir=scores,
+                   request=THRESHOLD,
                    progress=False, log=lambda m: 0)
     assert _digests(from_scores) == _digests(direct)
 
@@ -157,7 +168,8 @@ def test_a_bad_video_fails_alone_and_the_summary_says_so(tmp_path, videos, memor
     (bad / "broken.mp4").write_bytes(b"not a video at all")
     os.symlink(videos / "walk0.mp4", bad / "walk0.mp4")
     with pytest.raises(HmmgaitError, match=r"1 of 2 videos failed.*broken"):
-        run_collection([bad], tmp_path / "out", progress=False, log=lambda m: 0)
+        run_collection([bad], tmp_path / "out", request=THRESHOLD,
+                   progress=False, log=lambda m: 0)
     rows = json.loads((tmp_path / "out" / "summary.json").read_text())["rows"]
     assert [r["video"] for r in rows] == ["broken", "walk0"]
     assert rows[0]["status"].startswith("failed: ") and "OpenCV cannot open" in rows[0]["status"]
@@ -177,6 +189,71 @@ def test_cli_collection_errors_are_one_line(tmp_path, videos, capsys):
     assert "needs --out DIR" in capsys.readouterr().err
 
 
+# ------------------------------------------------------------ several people
+@pytest.fixture(scope="module")
+def crowd(tmp_path_factory):
+    """Two videos of two walkers each (the people front end finds two tracks)."""
+    d = tmp_path_factory.mktemp("crowd")
+    for k, n in enumerate([36, 28]):
+        write_mp4(d / f"pair{k}.mp4", two_walkers(n, seed=k))
+    return d
+
+
+def _heel_strikes(poses) -> int:
+    """Frames entering P1 or P5 from another pose (counted here from the CSV)."""
+    return sum(1 for a, b in zip(poses, poses[1:]) if b != a and b in (1, 5))
+
+
+def test_a_collection_of_several_people_writes_what_decode_people_all_writes(
+        tmp_path, crowd, bank_dir, monkeypatch, capsys):
+    """Each video's folder holds the per-track CSVs `decode VIDEO --people all
+    --out DIR` writes, byte for byte; the summary has one row per video and
+    track, its counts those of the CSVs; score files let another decoder
+    re-run with the same motion cue and camera without reading frames."""
+    import csv as csvmod
+
+    from hmmgait.cli import main
+
+    out = tmp_path / "coll"
+    assert main(["decode", str(crowd), "--models", str(bank_dir), "--decoder", "hmm-smooth",
+                 "--out", str(out), "--scores-dir", str(tmp_path / "scores"), "--quiet"]) == 0
+    rows = json.loads((out / "summary.json").read_text())["rows"]
+    for video in ("pair0", "pair1"):
+        single = tmp_path / f"single-{video}"
+        assert main(["decode", str(crowd / f"{video}.mp4"), "--models", str(bank_dir),
+                     "--decoder", "hmm-smooth", "--people", "all", "--out", str(single),
+                     "--quiet"]) == 0
+        want = sorted(p.name for p in single.glob("track-*.csv"))
+        assert len(want) == 2, "the fixture should give two tracks"
+        got = sorted(p.name for p in (out / video).glob("*.csv"))
+        assert got == want
+        for name in want:
+            assert (out / video / name).read_bytes() == (single / name).read_bytes()
+        mine = [r for r in rows if r["video"] == video]
+        assert [f"track-{r['track']}.csv" for r in mine] == want
+        for r in mine:
+            with open(out / video / f"track-{r['track']}.csv") as f:
+                table = list(csvmod.DictReader(f))
+            assert r["frames"] == len(table)
+            assert r["missing"] == sum(int(t["missing"]) for t in table)
+            assert r["steps"] == _heel_strikes([int(t["pose"]) for t in table])
+            assert r["decoder"] == "hmm-smooth" and r["status"] == "decoded"
+    capsys.readouterr()
+
+    def no_frames(*a, **k):
+        raise AssertionError("frames were read although score files were there")
+
+    direct = tmp_path / "direct"
+    assert main(["decode", str(crowd), "--models", str(bank_dir), "--decoder", "pf-heading-lag",
+                 "--out", str(direct), "--quiet"]) == 0
+    monkeypatch.setattr("hmmgait.run.decode_video.decode_video", no_frames)
+    again = tmp_path / "from-scores"
+    assert main(["decode", str(crowd), "--models", str(bank_dir), "--decoder", "pf-heading-lag",
+                 "--out", str(again), "--scores-dir", str(tmp_path / "scores"), "--quiet"]) == 0
+    assert _digests(again) == _digests(direct)
+    assert len([k for k in _digests(direct) if k.endswith(".csv")]) == 4
+
+
 # ------------------------------------------------------------ parallel runs
 @pytest.fixture(scope="module")
 def bank_dir(tmp_path_factory):
@@ -189,7 +266,7 @@ def test_cli_serial_and_two_workers_write_identical_outputs(tmp_path, videos, ba
 
     for name, extra in (("serial", []), ("two", ["--workers", "2"])):
         assert main(["decode", str(videos), "--models", str(bank_dir), "--decoder", "hmm-smooth",
-                     "--out", str(tmp_path / name), "--quiet"]) == 0
+                     "--out", str(tmp_path / name), "--segment", "threshold", "--quiet"] + extra) == 0
     assert "3 videos (3 decoded, 0 already done)" in capsys.readouterr().out
     assert _digests(tmp_path / "serial") == _digests(tmp_path / "two")
     assert len(_digests(tmp_path / "two")) == 6
@@ -200,7 +277,8 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
     distributed = pytest.importorskip("distributed")
     quiet = lambda m: 0  # noqa: E731
     ref = tmp_path / "serial"
-    run_collection([videos], ref, models=bank_dir, decoder="hmm-smooth", progress=False, log=quiet)
+    run_collection([videos], ref, models=bank_dir, decoder="hmm-smooth", request=THRESHOLD,
+                   progress=False, log=quiet)
     out = tmp_path / "dask"
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                        dashboard_address=":0")
@@ -210,7 +288,7 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
         driver = subprocess.Popen(
             [sys.executable, "-m", "hmmgait", "decode", str(videos), "--models", str(bank_dir),
              "--decoder", "hmm-smooth", "--out", str(out), "--dask", cluster.scheduler_address,
-             "--quiet"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+             "--segment", "threshold", "--quiet"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 300
         while not list(out.glob("*/result.json")):
             assert driver.poll() is None, "the driver ended before any video was decoded"
@@ -242,7 +320,8 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
             pytest.skip("every video finished before the kill took effect (a very fast machine)")
         assert done, "no output survived"
         again = run_collection([videos], out, models=bank_dir, decoder="hmm-smooth",
-                               dask=cluster.scheduler_address, progress=False, log=quiet)
+                               dask=cluster.scheduler_address, request=THRESHOLD,
+                                 progress=False, log=quiet)
         client.close()
     finally:
         cluster.close()

@@ -36,9 +36,11 @@ def run(args, frames) -> int:
     output_folder(args.out, "--out")
     if args.scores_dir:
         output_folder(args.scores_dir, "--scores-dir")
-    if args.plot:
-        raise HmmgaitError("--plot draws one video; it is not available for a collection "
-                           "(decode the video on its own to plot it)")
+    for flag, value in (("--plot", args.plot), ("--tracks", args.tracks),
+                        ("--overlay", args.overlay)):
+        if value:
+            raise HmmgaitError(f"{flag} writes one video's file; it is not available for a "
+                               "collection (decode the video on its own for it)")
     if args.workers < 1:
         raise HmmgaitError(f"--workers must be ≥ 1, got {args.workers}")
     check_decode_numbers(args)
@@ -61,6 +63,10 @@ def run(args, frames) -> int:
         init_state=None if args.init_label is None else args.init_label - 1,
         segment=segment, elevation=args.elevation, step=args.step,
         skip_bad_frames=args.skip_bad_frames, scores_dir=args.scores_dir,
+        # what `decode VIDEO` is told (people: every person unless --people/--person)
+        request={k: getattr(args, k, None) for k in ("segment", "people", "person",
+                                                     "camera_height", "camera_elevation",
+                                                     "hfov", "motion_cue")},
         workers=args.workers, dask=args.dask, progress=not args.quiet)
     frames_total = sum(int(r["frames"] or 0) for r in result.rows)
     print(f"{len(videos)} videos ({len(result.decoded)} decoded, {len(result.cached)} already "

@@ -73,6 +73,8 @@ class DecodeRequest:
         the people front end; None: :data:`DEFAULT_MOTION_CUE`, 0: off.  The
         camera is ``elevation`` (else :data:`DEFAULT_CAMERA_ELEVATION`) and
         ``hfov`` (else 60°) — an assumption, stated by the summary.
+    keep_c4 : score the 64 C4s even when the decoder needs only the C64 (a
+        collection's score files then serve every decoder).
     """
 
     frames: str | None = None
@@ -98,6 +100,7 @@ class DecodeRequest:
     camera_elevation: float | None = None
     motion_cue: float | None = None
     hfov: float | None = None
+    keep_c4: bool = False
 
 
 @dataclass(frozen=True)
@@ -219,7 +222,8 @@ def _score_threshold(req, source, bank, features, H):
     # streaming, HOG and CNN alike: features are dropped once scored (memory
     # flat in the frames); an HMM decoder needs only the C64: the C4s are
     # neither run nor kept
-    c4 = streaming.needs_c4(req.decoder) or not getattr(bank, "has_c64", False)
+    c4 = (req.keep_c4 or streaming.needs_c4(req.decoder)
+          or not getattr(bank, "has_c64", False))
     if req.split_video and req.workers > 1 and isinstance(features, str):
         from hmmgait.run.parallel import score_frames_parallel
 
@@ -231,9 +235,13 @@ def _score_threshold(req, source, bank, features, H):
                                   skip_bad_frames=req.skip_bad_frames, c4=c4)
 
 
-def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
+def decode_video(req: DecodeRequest, *, log=print, models=None) -> VideoDecode:
     """Run ``hmmgait decode``'s whole job (no outputs written:
-    :func:`hmmgait.run.decode_outputs.write_outputs`)."""
+    :func:`hmmgait.run.decode_outputs.write_outputs`).
+
+    ``models``: ``(bank, features)`` already loaded (a collection's worker
+    keeps them across videos); None: :func:`hmmgait.run.inputs.load_models`
+    of ``req.models`` / ``req.matlab_models``."""
     from hmmgait.graph.states import DEFAULT_STATE_SPACE
     from hmmgait.run import inputs
     from hmmgait.vision.frames import open_frames
@@ -261,8 +269,8 @@ def decode_video(req: DecodeRequest, *, log=print) -> VideoDecode:
             notes.append("the people front end (hmmgait.run.people) is not installed: "
                          "using the threshold segmentation")
             segment = "threshold"
-        bank, features = inputs.load_models(req.models, req.matlab_models,
-                                            progress=req.progress, log=log)
+        bank, features = models if models is not None else inputs.load_models(
+            req.models, req.matlab_models, progress=req.progress, log=log)
         space = bank.state_space
         if init_state is not None and not 0 <= init_state < space.n_states:
             raise HmmgaitError(f"--init-label must be a MATLAB label 1…{space.n_states}, got "

@@ -7,17 +7,22 @@
 videos (a video file, an image folder or a synth folder is one video; a
 folder holding video files is each of them; a ``.txt`` file lists inputs
 one a line, relative to the list's folder, ``#`` starting a comment).
-:func:`run_collection` runs :func:`decode_video` — the one library call
-that decodes one video: frames → scores (:func:`~hmmgait.run.streaming.score_frames`)
-→ decoder → path (:func:`~hmmgait.run.streaming.decode_scored`) — for
-every video through the sweep runner (:func:`hmmgait.sweep.runner.run_sweep`:
-in this process, in ``workers`` local processes, or on a Dask scheduler).
+:func:`run_collection` runs :func:`decode_video` for every video through the
+sweep runner (:func:`hmmgait.sweep.runner.run_sweep`: in this process, in
+``workers`` local processes, or on a Dask scheduler).  That task is
+:func:`hmmgait.run.decode_video.decode_video` — the one library call behind
+``hmmgait decode VIDEO`` (people front end or threshold segmentation, any
+decoder, standing and gap rules, the path) — with ``--people all`` by
+default, so a video's outputs are what ``hmmgait decode VIDEO --people all
+--out DIR`` writes (its decode CSVs; no figures).  A CNN bank's workers load
+its CNN from the model folder (``cnn.npz`` + JSON), never through pickle.
 
 Each task writes its outputs under ``DIR/<video>/`` atomically
-(:mod:`hmmgait.util.atomic`): ``decode.csv`` (``track-<id>.csv`` per track
-when the front end gives tracks) and, last, ``result.json`` — the video's
-summary rows, its cache key and the SHA-256 of every output.  The key
-hashes the input's content, the bank's fingerprint
+(:mod:`hmmgait.util.atomic`): ``track-<id>.csv`` per tracked person
+(``decode.csv`` when the video is one untracked person: the threshold
+segmentation) and, last, ``result.json`` — the video's summary rows, its
+cache key and the SHA-256 of every output.  The key hashes the input's
+content, the bank's fingerprint
 (:func:`~hmmgait.run.scorefile.bank_fingerprint`), the decoder and its
 settings and the code version, so a re-run after a crash or a killed
 worker decodes only the videos whose ``result.json`` is missing, stale or
@@ -25,9 +30,12 @@ whose outputs do not match it.  Per-video outputs hold no timings: the
 same collection decoded serially, in processes or on Dask gives the same
 bytes; only ``summary.*`` (``seconds``, ``status``) differ.
 
-``scores_dir`` keeps every video's score file (:func:`~hmmgait.run.scorefile.save_scores`,
-``<video>.npz``); a later run with another decoder and the same bank reads
-them instead of the frames.
+``scores_dir`` keeps every video's scores (``<video>/scores.json`` and one
+:func:`~hmmgait.run.scorefile.save_scores` file per person, with the
+track's activity, gaps and foot points); a later run with another decoder,
+other people or another camera — and the same content, bank and
+segmentation — reads them instead of the frames
+(:func:`hmmgait.run.decode_video.decode_people`).
 """
 from __future__ import annotations
 
@@ -210,29 +218,26 @@ def content_hash(path, cache: dict | None = None) -> str:
 
 
 # ------------------------------------------------------------- one video
-def _score(path: str, bank, segment: dict, elevation, skip_bad_frames: bool, c4: bool):
-    """Frames → one ScoredSequence (the path ``hmmgait decode`` takes for one video)."""
-    from hmmgait.run.streaming import score_frames
-    from hmmgait.vision.frames import open_frames
-    from hmmgait.vision.segment import SegmentParams
+_CNN: dict = {}            # per process: {(model folder, bank id): CNN extractor}
 
-    kw = dict(segment)
-    if kw.get("roi") is not None:
-        kw["roi"] = tuple(kw["roi"])
-    params = SegmentParams(**kw)
-    from hmmgait.run.inputs import homography
 
-    if (getattr(bank, "feature_info_", None) or {}).get("name") == "cnn":
-        raise HmmgaitError(f"{path}: a collection decodes HOG banks only; decode a CNN "
-                           "bank's videos one at a time (hmmgait decode VIDEO --models DIR)")
-    source = open_frames(path, skip_bad_frames=skip_bad_frames)
-    H = homography(elevation, source, path)
-    from hmmgait.run.pipeline import check_bank_features
-    from hmmgait.vision.hog import hog_length
-    check_bank_features(bank, "hog", hog_length(params.out_shape))
-    return score_frames(source, bank, params, homography=H, progress=False,
-                        skip_bad_frames=skip_bad_frames,
-                        c4=c4 or not getattr(bank, "has_c64", False), keep_images=None)
+def _models(spec: dict, bank_id: str):
+    """``(bank, features)`` of a bank spec in this process, as ``hmmgait decode``
+    loads them (:func:`hmmgait.run.inputs.load_models`): a CNN bank's folder
+    holds its CNN (``cnn.npz`` + the bank's JSON), which each worker loads
+    from the shared file system — no model is pickled."""
+    bank = load_bank_spec(spec)
+    if (getattr(bank, "feature_info_", None) or {}).get("name") != "cnn":
+        return bank, "hog"
+    if "models" not in spec:
+        raise HmmgaitError("a CNN bank decodes with the CNN of its model folder (--models DIR)")
+    key = (spec["models"], bank_id)
+    if key not in _CNN:
+        from hmmgait.run.cnn_workflow import load_cnn_extractor
+
+        _CNN.clear()
+        _CNN[key] = load_cnn_extractor(spec["models"], bank)
+    return bank, _CNN[key]
 
 
 def _steps(poses: np.ndarray, n_poses: int) -> int:
@@ -276,12 +281,146 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+#: DecodeRequest fields a collection passes through (JSON) besides the ones
+#: :func:`decode_video` names; ``people`` defaults to "all" in a collection
+REQUEST_FIELDS = ("segment", "people", "person", "gap_s", "camera_height",
+                  "camera_elevation", "hfov", "motion_cue")
+_SCORING_FIELDS = ("segment", "params", "elevation", "skip_bad_frames")
+_SCORES_FORMAT = "hmmgait-collection-scores"
+_SEQ_EXTRA = "collection_sequence"     # info key of a score file: the track's own fields
+
+
+def _request(input, decoder, options, init_state, segment, elevation, step,
+             skip_bad_frames, request, keep_c4):
+    from hmmgait.run.decode_video import DecodeRequest
+    from hmmgait.vision.segment import SegmentParams
+
+    kw = dict(segment or {})
+    if kw.get("roi") is not None:
+        kw["roi"] = tuple(kw["roi"])
+    extra = {"people": "all", **(request or {})}
+    unknown = set(extra) - set(REQUEST_FIELDS)
+    if unknown:
+        raise ValueError(f"unknown request fields {sorted(unknown)} (known: {REQUEST_FIELDS})")
+    return DecodeRequest(frames=str(input), decoder=decoder, options=dict(options or {}),
+                         init_label=None if init_state is None else int(init_state) + 1,
+                         params=SegmentParams(**kw), elevation=elevation, step=float(step),
+                         skip_bad_frames=bool(skip_bad_frames), progress=False,
+                         keep_c4=keep_c4, **extra)
+
+
+def _scoring_id(req, input_sha256, bank_id) -> dict:
+    """What decides a video's scores (not the decoder, the people asked for or the camera)."""
+    return {"input_sha256": input_sha256, "bank": bank_id, "segment": req.segment,
+            "params": [list(req.params.roi) if req.params.roi else None, req.params.threshold],
+            "elevation": req.elevation, "skip_bad_frames": req.skip_bad_frames}
+
+
+def _save_scores(folder: Path, vd, ident: dict, bank_id: str) -> None:
+    """Every decoded person's scores under ``folder`` (``<track>.npz`` each) and,
+    last, ``scores.json``: what made them and what decoding them needs."""
+    from hmmgait.run.ground import source_geometry
+    from hmmgait.run.scorefile import save_scores
+    from hmmgait.util.atomic import write_text
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "scores.json").unlink(missing_ok=True)
+    files = []
+    for p in vd.decoded:
+        seq = p.sequence
+        fname = "decode.npz" if seq.track_id is None else f"track-{int(seq.track_id)}.npz"
+        extra = {"track_id": seq.track_id,
+                 "activity": None if seq.activity is None else [str(a) for a in seq.activity],
+                 "inferred": None if seq.inferred is None else [bool(v) for v in seq.inferred],
+                 "foot_xy": None if seq.foot_xy is None else np.asarray(seq.foot_xy, float).tolist(),
+                 "walking_frames": None if p.track is None else int(p.track.walking_frames)}
+        # no timings and no absolute path: the file's bytes depend on content only
+        save_scores(folder / fname, seq, bank_id=bank_id,
+                    info={"scoring_seconds": None, _SEQ_EXTRA: extra})
+        files.append(fname)
+    geometry = source_geometry(vd.source) if vd.source is not None else {}
+    record = {"format": _SCORES_FORMAT, **ident, "resolved_segment": vd.segment,
+              "geometry": geometry, "files": files,
+              "has_c4": all(p.sequence.arrays.c4_log_proba is not None for p in vd.decoded)}
+    write_text(folder / "scores.json", json.dumps(record, indent=1, sort_keys=True) + "\n")
+
+
+def _load_scored(folder: Path, ident: dict, bank_id: str, decoder):
+    """``(sequences, record)`` from a video's score folder when it was made from
+    the same content, bank and scoring settings and holds what ``decoder``
+    needs; else None."""
+    from dataclasses import replace
+
+    from hmmgait.run.scorefile import ScoreFileError, load_scores
+    from hmmgait.run.streaming import needs_c4
+
+    try:
+        rec = json.loads((folder / "scores.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if rec.get("format") != _SCORES_FORMAT or any(rec.get(k) != v for k, v in ident.items()):
+        return None
+    if not rec.get("has_c4") and needs_c4(decoder):
+        return None
+    sequences, walking = [], []
+    try:
+        for fname in rec["files"]:
+            seq = load_scores(folder / fname, bank_id=bank_id)
+            info = dict(seq.info)
+            extra = info.pop(_SEQ_EXTRA, None) or {}
+            arr = (lambda v, dt=None: None if v is None else np.asarray(v, dt))
+            sequences.append(replace(seq, info=info, track_id=extra.get("track_id"),
+                                     activity=arr(extra.get("activity")),
+                                     inferred=arr(extra.get("inferred"), bool),
+                                     foot_xy=arr(extra.get("foot_xy"), float)))
+            walking.append(extra.get("walking_frames"))
+    except (ScoreFileError, FileNotFoundError, KeyError, TypeError):
+        return None
+    return sequences, walking, rec
+
+
+def _decode_scored(sequences, walking, rec, req, space):
+    """:class:`~hmmgait.run.decode_video.VideoDecode` of sequences read back
+    from score files: the rest of :func:`hmmgait.run.decode_video.decode_video`
+    (the same selection, camera, motion cue and :func:`decode_people`)."""
+    from types import SimpleNamespace
+
+    from hmmgait.run.decode_video import VideoDecode, decode_people, select_people
+    from hmmgait.run.ground import run_camera
+
+    # select_people reads a track's walking frames from its summary
+    tracks = [SimpleNamespace(track_id=s.track_id, walking_frames=w)
+              for s, w in zip(sequences, walking) if w is not None]
+    chosen = select_people(sequences, tracks, req.people, req.person)
+    decode_idx = list(range(len(sequences))) if (req.tracks or req.people == "all") else chosen
+    geometry = rec.get("geometry") or {}
+    camera = run_camera(None, info={**geometry, **sequences[0].info}, hfov_deg=req.hfov,
+                        height_m=req.camera_height,
+                        elevation_deg=(req.camera_elevation if req.camera_elevation is not None
+                                       else req.elevation))
+    size = (tuple(geometry["frame_size"]) if rec.get("resolved_segment") == "auto"
+            and geometry.get("frame_size") else None)
+    runs = decode_people(sequences, tracks, decode_idx, req, space, chosen=chosen,
+                         label=Path(req.frames).name, image_size=size, camera=camera)
+    people = [runs[i] for i in chosen]
+    decoded = [runs[i] for i in sorted(runs, key=lambda i: sequences[i].track_id or 0)]
+    return VideoDecode(people=people, decoded=decoded, tracks=[], segment="scores",
+                       request=req)
+
+
 def decode_video(input: str, name: str, out_dir: str, key: str, bank: dict, bank_id: str,
                  input_sha256: str, decoder: str = "dcs", options: dict | None = None,
                  init_state: int | None = None, segment: dict | None = None,
                  elevation: float | None = None, step: float = 1.0,
-                 skip_bad_frames: bool = False, scores_dir: str | None = None) -> dict:
+                 skip_bad_frames: bool = False, scores_dir: str | None = None,
+                 request: dict | None = None) -> dict:
     """Decode one video of a collection and write its outputs (a sweep task).
+
+    The decode is :func:`hmmgait.run.decode_video.decode_video`, the call
+    behind ``hmmgait decode VIDEO``, with ``--people all`` unless ``request``
+    says otherwise; each person's decode CSV is written as that command
+    writes it into ``--out DIR`` (``track-<id>.csv``, or ``decode.csv`` for an
+    untracked video).  Figures are not drawn.
 
     Parameters
     ----------
@@ -294,7 +433,10 @@ def decode_video(input: str, name: str, out_dir: str, key: str, bank: dict, bank
     decoder, options, init_state, step : as ``hmmgait decode``.
     segment : SegmentParams fields (``roi``, ``threshold``).
     elevation : perspective correction (degrees) or None.
-    scores_dir : folder of per-video score files (read when valid, else written).
+    scores_dir : folder of per-video score folders (read when valid, else written).
+    request : more :class:`~hmmgait.run.decode_video.DecodeRequest` fields
+        (:data:`REQUEST_FIELDS`: ``segment`` auto/threshold, ``people``,
+        ``person``, the camera, ``motion_cue``, ``gap_s``).
 
     Returns
     -------
@@ -302,46 +444,36 @@ def decode_video(input: str, name: str, out_dir: str, key: str, bank: dict, bank
     (JSON), the content of ``result.json`` less its identity fields.
     """
     from hmmgait.report.decode_csv import write_decode_csv
-    from hmmgait.run.scorefile import ScoreFileError, load_scores, save_scores
-    from hmmgait.run.streaming import decode_scored, needs_c4
+    from hmmgait.run.decode_video import decode_video as decode_one
     from hmmgait.util.atomic import write_text
 
-    bank_obj = load_bank_spec(bank)
-    scored, scored_from = None, "frames"
-    score_file = None if scores_dir is None else Path(scores_dir) / f"{name}.npz"
-    if score_file is not None and score_file.is_file():
-        try:
-            cand = load_scores(score_file, bank_id=bank_id)
-            has_c4 = cand.arrays.c4_log_proba is not None
-            if (cand.info.get("input_sha256") == input_sha256
-                    and (has_c4 or not needs_c4(decoder))):
-                scored, scored_from = cand, "scores"
-        except (ScoreFileError, FileNotFoundError):
-            scored = None                              # stale or damaged: score again
-    if scored is None:
-        # with a scores folder every C4 is kept, so any decoder can re-run from it
-        scored = _score(input, bank_obj, segment or {}, elevation, skip_bad_frames,
-                        c4=needs_c4(decoder) or score_file is not None)
-        if score_file is not None:
-            score_file.parent.mkdir(parents=True, exist_ok=True)
-            # no timings and no absolute path: the file's bytes depend on content only
-            save_scores(score_file, scored, bank_id=bank_id,
-                        info={"scoring_seconds": None, "source": name,
-                              "input_sha256": input_sha256})
-    sequences = [scored]                  # one per track once the front end gives tracks
+    req = _request(input, decoder, options, init_state, segment, elevation, step,
+                   skip_bad_frames, request, keep_c4=scores_dir is not None)
+    bank_obj, features = _models(bank, bank_id)
+    ident = _scoring_id(req, input_sha256, bank_id)
+    score_folder = None if scores_dir is None else Path(scores_dir) / name
+    got = None if score_folder is None else _load_scored(score_folder, ident, bank_id, decoder)
+    if got is not None:
+        vd, scored_from = _decode_scored(*got, req, bank_obj.state_space), "scores"
+    else:
+        vd, scored_from = decode_one(req, models=(bank_obj, features), log=lambda m: None), "frames"
+        if score_folder is not None:
+            _save_scores(score_folder, vd, ident, bank_id)
     folder = Path(out_dir) / name
     folder.mkdir(parents=True, exist_ok=True)
+    # a re-run replaces the folder's outputs: the done mark first, then the old CSVs
+    (folder / "result.json").unlink(missing_ok=True)
+    for old in [folder / "decode.csv", *folder.glob("track-*.csv")]:
+        old.unlink(missing_ok=True)
     rows, outputs = [], {}
-    for seq in sequences:
-        run = decode_scored(seq, decoder, state_space=bank_obj.state_space,
-                            init_state=init_state, options=options, step=step)
-        track = getattr(seq, "track_id", None)
-        fname = "decode.csv" if track is None else f"track-{int(track)}.csv"
-        write_decode_csv(folder / fname, run.decoding, run.trajectory,
-                         frame_numbers=seq.frame_numbers)
+    for p in vd.people:
+        fname = "decode.csv" if p.track_id is None else f"track-{int(p.track_id)}.csv"
+        # as hmmgait.run.decode_outputs.write_outputs writes it
+        write_decode_csv(folder / fname, p.decoding, p.trajectory,
+                         frame_numbers=p.sequence.frame_numbers, inferred=p.inferred)
         outputs[fname] = _sha256(folder / fname)
-        rows.append({"video": name, "track": None if track is None else int(track),
-                     "input": str(input), **sequence_row(run.decoding, seq)})
+        rows.append({"video": name, "track": None if p.track_id is None else int(p.track_id),
+                     "input": str(input), **sequence_row(p.decoding, p.sequence)})
     result = {"rows": rows, "outputs": outputs, "scored_from": scored_from}
     record = {"format": RESULT_FORMAT, "key": key, "input": str(input),
               "input_sha256": input_sha256, "bank": bank_id, "decoder": decoder,
@@ -415,6 +547,7 @@ def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder=
                    options: dict | None = None, init_state: int | None = None,
                    segment: dict | None = None, elevation: float | None = None,
                    step: float = 1.0, skip_bad_frames: bool = False, scores_dir=None,
+                   request: dict | None = None,
                    workers: int = 1, dask: str | None = None, progress: bool = True,
                    resume: bool = True, log=None) -> CollectionResult:
     """Decode every video of ``inputs`` into ``out_dir`` (see the module docstring).
@@ -428,6 +561,9 @@ def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder=
         registry name and its options; the tasks receive it as JSON, its name and
         the options that rebuild it (:func:`hmmgait.decode.registry.spec`).
     models, matlab_models : the bank (neither: the default bank).
+    request : more ``hmmgait decode`` settings (:data:`REQUEST_FIELDS`, JSON:
+        ``segment``, ``people`` — default ``"all"`` —, ``person``, the camera,
+        ``motion_cue``, ``gap_s``), as :class:`~hmmgait.run.decode_video.DecodeRequest`.
     workers, dask : local processes, or a Dask scheduler (``"local"``: a
         LocalCluster of ``workers`` processes) — :func:`hmmgait.sweep.runner.run_sweep`.
     resume : skip videos whose outputs are complete for the same key.
@@ -468,7 +604,8 @@ def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder=
     common = dict(bank=spec, bank_id=bank_id, decoder=decoder, options=dict(options or {}),
                   init_state=None if init_state is None else int(init_state),
                   segment=dict(segment or {}), elevation=elevation, step=float(step),
-                  skip_bad_frames=bool(skip_bad_frames))
+                  skip_bad_frames=bool(skip_bad_frames),
+                  request={k: v for k, v in (request or {}).items() if v is not None})
     tasks, records, keys, earlier = [], {}, {}, {}
     for v in videos:
         digest = content_hash(v.path, hashes)
