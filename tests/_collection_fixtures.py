@@ -11,8 +11,9 @@ OVO4 = np.array([[1, 1, 1, 0, 0, 0], [-1, 0, 0, 1, 1, 0], [0, -1, 0, -1, 0, 1],
                  [0, 0, -1, 0, -1, -1]])
 
 
-def random_bank(seed=0):
-    """Random linear C4s and a one-versus-all C64: scores vary frame to frame."""
+def random_bank(seed=0, D=D):
+    """Random linear C4s and a one-versus-all C64 on ``D`` features: scores vary
+    frame to frame."""
     from hmmgait.classify.bank import ClassifierBank
     from hmmgait.classify.ecoc import ECOCClassifier
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
@@ -84,3 +85,25 @@ def two_walkers(n=40, seed=0, size=(240, 320)):
             f[y0 + 70:y0 + 100, x + 10:x + 19 + (i + k) % 5] = 25
             f[y0 - 14:y0, x + 3:x + 13] = 30
     return out
+
+
+def save_random_cnn_bank(directory, seed=0) -> Path:
+    """A CNN model folder as `hmmgait train --features cnn` leaves it: a random
+    small CNN (``cnn.npz``) and a random linear bank on its features."""
+    from hmmgait.classify.store import save_bank
+    from hmmgait.run.cnn_workflow import CNN_FILE
+    from hmmgait.vision import cnn
+    from hmmgait.vision.cnn_small import ARCH, small_shapes
+
+    rng = np.random.default_rng(seed)
+    arrays = {}
+    for k, shape in small_shapes().items():
+        fan_in = int(np.prod(shape[1:])) if len(shape) > 1 else 1
+        arrays[k] = (rng.standard_normal(shape) * np.sqrt(2.0 / fan_in)
+                     if k.endswith("weight") else np.zeros(shape)).astype(np.float32)
+    arrays.update(arch=np.array(ARCH), mean=np.full(3, 0.4), std=np.full(3, 0.25))
+    ext = cnn.small_extractor(arrays)
+    directory = Path(directory)
+    save_bank(random_bank(seed, D=ext.n_features), directory, ext.describe())
+    cnn.save_extractor(ext, directory / CNN_FILE)
+    return directory

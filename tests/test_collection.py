@@ -17,7 +17,8 @@ import time
 import numpy as np
 import pytest
 
-from _collection_fixtures import random_bank, save_random_bank, two_walkers, walk_frames, write_mp4
+from _collection_fixtures import (random_bank, save_random_bank, save_random_cnn_bank,
+                                  two_walkers, walk_frames, write_mp4)
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 from hmmgait.sweep import collection
@@ -331,6 +332,29 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
     rows = json.loads((out / "summary.json").read_text())["rows"]
     assert {r["video"]: r["status"] for r in rows} == {
         v: ("cached" if v in done else "decoded") for v in ("walk0", "walk1", "walk2")}
+
+
+@pytest.mark.slow
+def test_a_cnn_bank_collection_in_two_workers_equals_decode_of_each_video(tmp_path, videos):
+    """A CNN bank's workers load its CNN from the model folder (no pickled
+    model crosses to them); each video's CSV is `decode VIDEO`'s; the people
+    front end's refusal of CNN banks reaches the summary."""
+    from hmmgait.cli import main
+
+    models = save_random_cnn_bank(tmp_path / "cnn-bank")
+    out = tmp_path / "coll"
+    assert main(["decode", str(videos), "--models", str(models), "--decoder", "hmm-smooth",
+                 "--segment", "threshold", "--workers", "2", "--out", str(out),
+                 "--quiet"]) == 0
+    for k in range(3):
+        single = tmp_path / f"walk{k}.csv"
+        assert main(["decode", str(videos / f"walk{k}.mp4"), "--models", str(models),
+                     "--decoder", "hmm-smooth", "--segment", "threshold", "--out", str(single),
+                     "--quiet"]) == 0
+        assert (out / f"walk{k}" / "decode.csv").read_bytes() == single.read_bytes()
+    with pytest.raises(HmmgaitError, match="HOG banks only"):
+        run_collection([videos / "walk0.mp4", videos / "walk1.mp4"], tmp_path / "auto",
+                       models=models, decoder="dcs", progress=False, log=lambda m: 0)
 
 
 def test_a_synth_folder_with_its_frames_video_is_one_input_not_a_collection(tmp_path):
