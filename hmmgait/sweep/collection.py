@@ -298,7 +298,9 @@ def _request(input, decoder, options, init_state, segment, elevation, step,
     kw = dict(segment or {})
     if kw.get("roi") is not None:
         kw["roi"] = tuple(kw["roi"])
-    extra = {"people": "all", **(request or {})}
+    # every person unless told otherwise (--person ID: that one only)
+    extra = {"people": None if (request or {}).get("person") is not None else "all",
+             **(request or {})}
     unknown = set(extra) - set(REQUEST_FIELDS)
     if unknown:
         raise ValueError(f"unknown request fields {sorted(unknown)} (known: {REQUEST_FIELDS})")
@@ -332,7 +334,8 @@ def _save_scores(folder: Path, vd, ident: dict, bank_id: str) -> None:
         extra = {"track_id": seq.track_id,
                  "activity": None if seq.activity is None else [str(a) for a in seq.activity],
                  "inferred": None if seq.inferred is None else [bool(v) for v in seq.inferred],
-                 "foot_xy": None if seq.foot_xy is None else np.asarray(seq.foot_xy, float).tolist(),
+                 "foot_xy": (None if seq.foot_xy is None
+                             else np.asarray(seq.foot_xy, float).tolist()),
                  "walking_frames": None if p.track is None else int(p.track.walking_frames)}
         # no timings and no absolute path: the file's bytes depend on content only
         save_scores(folder / fname, seq, bank_id=bank_id,
