@@ -113,6 +113,20 @@ def test_steps_cadence_and_dominant_view_of_a_hand_made_decoding():
     assert collection.sequence_row(dec, seq)["cadence_steps_per_s"] is None
 
 
+def test_a_collection_asks_decode_for_every_person_unless_told_otherwise():
+    base = dict(input="v.mp4", decoder="dcs", options={}, init_state=36,
+                segment={"roi": [1, 2, 3, 4]}, elevation=None, step=1.0,
+                skip_bad_frames=False, keep_c4=False)
+    req = collection._request(**base, request=None)
+    assert req.people == "all" and req.person is None and req.init_label == 37
+    assert req.params.roi == (1, 2, 3, 4) and req.progress is False
+    req = collection._request(**base, request={"person": 3})
+    assert req.people is None and req.person == 3
+    assert collection._request(**base, request={"people": 2}).people == 2
+    with pytest.raises(ValueError, match="unknown request fields"):
+        collection._request(**base, request={"overlay": "x.mp4"})
+
+
 # ------------------------------------------------------- resume and score files
 def test_rerun_decodes_only_missing_or_damaged_videos(tmp_path, videos, memory_bank):
     out = tmp_path / "out"
@@ -267,7 +281,8 @@ def test_cli_serial_and_two_workers_write_identical_outputs(tmp_path, videos, ba
 
     for name, extra in (("serial", []), ("two", ["--workers", "2"])):
         assert main(["decode", str(videos), "--models", str(bank_dir), "--decoder", "hmm-smooth",
-                     "--out", str(tmp_path / name), "--segment", "threshold", "--quiet"] + extra) == 0
+                     "--out", str(tmp_path / name), "--segment", "threshold", "--quiet",
+                     *extra]) == 0
     assert "3 videos (3 decoded, 0 already done)" in capsys.readouterr().out
     assert _digests(tmp_path / "serial") == _digests(tmp_path / "two")
     assert len(_digests(tmp_path / "two")) == 6
@@ -289,7 +304,8 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
         driver = subprocess.Popen(
             [sys.executable, "-m", "hmmgait", "decode", str(videos), "--models", str(bank_dir),
              "--decoder", "hmm-smooth", "--out", str(out), "--dask", cluster.scheduler_address,
-             "--segment", "threshold", "--quiet"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+             "--segment", "threshold", "--quiet"], env=env, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 300
         while not list(out.glob("*/result.json")):
             assert driver.poll() is None, "the driver ended before any video was decoded"
