@@ -53,3 +53,30 @@ def test_a_split_video_and_folder_score_as_the_stream(tmp_path):
     from hmmgait.errors import FrameError
     with pytest.raises(FrameError, match="frame 40: f040.png"):
         score_frames_parallel(folder, bank, workers=2, c4=False, progress=False)
+
+
+def test_decode_split_video_reaches_the_parallel_scorer(tmp_path, monkeypatch, capsys):
+    """`decode VIDEO --segment threshold --workers 2 --split-video` scores with
+    score_frames_parallel (2 workers); the people front end says it does not."""
+    from _collection_fixtures import save_random_bank
+
+    from hmmgait.cli import main
+    from hmmgait.run import parallel
+
+    calls = []
+
+    def recorded(source, bank, params, **kw):
+        calls.append(kw["workers"])
+        kw = {k: v for k, v in kw.items() if k in ("homography", "c4", "skip_bad_frames")}
+        return score_frames(source, bank, params, progress=False, **kw)
+
+    monkeypatch.setattr(parallel, "score_frames_parallel", recorded)
+    bank = save_random_bank(tmp_path / "bank")
+    video = write_mp4(tmp_path / "walk.mp4", walk_frames(40, seed=1))
+    base = ["decode", str(video), "--models", str(bank), "--decoder", "hmm-smooth",
+            "--workers", "2", "--split-video", "--quiet"]
+    assert main(base + ["--segment", "threshold", "--out", str(tmp_path / "a.csv")]) == 0
+    assert calls == [2]
+    assert main(base + ["--out", str(tmp_path / "b.csv")]) == 0
+    assert calls == [2]
+    assert "people front end scores in one process" in capsys.readouterr().out

@@ -192,6 +192,7 @@ def run(args) -> int:
                         decoder=cfg, init_label=args.init_label,
                         segment=args.segment, params=segment_params(args),
                         elevation=args.elevation, step=args.step, workers=args.workers,
+                        split_video=bool(getattr(args, "split_video", False)),
                         skip_bad_frames=args.skip_bad_frames, progress=not args.quiet,
                         people=args.people, person=args.person, tracks=bool(args.tracks),
                         scores=args.scores, camera_height=args.camera_height,

@@ -285,6 +285,11 @@ def decode_video(req: DecodeRequest, *, log=print, models=None) -> VideoDecode:
                     raise HmmgaitError("the people front end (--segment auto) scores HOG banks "
                                        "only; for a CNN bank use --segment threshold (with --roi)")
 
+                if req.workers > 1:
+                    notes.append(f"--workers {req.workers}"
+                                 + (" --split-video" if req.split_video else "")
+                                 + ": the people front end scores in one process (parallel "
+                                 "scoring is the threshold segmentation's: --segment threshold)")
                 sequences, tracks = people_mod.score_people(
                     source, bank, people_params=PeopleParams(), segment_params=req.params,
                     features=features, progress=req.progress)
