@@ -503,7 +503,6 @@ def generate_crowd(name: str, seed: int = 0, out=None, progress: bool = True,
     masks = CroppedMasks(T, (h, w))
     frames_arr = None if out is not None else np.empty((T, h, w, 3), np.uint8)
     writer = None
-    written = []
     if out is not None:
         from hmmgait.synth.io import FrameWriter
         Path(out).mkdir(parents=True, exist_ok=True)
@@ -515,13 +514,12 @@ def generate_crowd(name: str, seed: int = 0, out=None, progress: bool = True,
             if writer is None:
                 frames_arr[t] = img
             else:
-                written.append(writer.submit(t, img))
+                writer.submit(t, img)
     finally:
         if writer is not None:
             writer.__exit__(None, None, None)
     if out is not None:
-        from hmmgait.synth.result import FrameStack
-        frames_arr = FrameStack(written, (w, h))
+        frames_arr = writer.stack()      # the written video, read lazily
     lab = scene.people[0].labels
     result = SynthResult(masks=masks, frames=frames_arr, labels=lab,
                          camera=scene.camera.to_dict(), fps=scene.fps, info=dict(scene.info),
