@@ -191,6 +191,20 @@ def test_a_bad_video_fails_alone_and_the_summary_says_so(tmp_path, videos, memor
     assert rows[1]["status"] == "decoded" and (tmp_path / "out" / "walk0" / "decode.csv").is_file()
 
 
+def test_failures_are_counted_by_video_even_when_an_error_holds_semicolons(tmp_path, videos,
+                                                                         memory_bank):
+    d = tmp_path / "in"
+    d.mkdir()
+    write_mp4(d / "empty.mp4", walk_frames(20, blank=range(20)))   # nobody in it
+    os.symlink(videos / "walk1.mp4", d / "walk1.mp4")
+    # the people front end's error: "… kept no track; try --segment threshold …"
+    with pytest.raises(HmmgaitError, match=r"^1 of 2 videos failed"):
+        run_collection([d], tmp_path / "out", progress=False, log=lambda m: 0)
+    rows = json.loads((tmp_path / "out" / "summary.json").read_text())["rows"]
+    assert rows[0]["video"] == "empty" and "kept no track; try" in rows[0]["status"]
+    assert {r["status"] for r in rows[1:]} == {"decoded"}
+
+
 def test_cli_collection_errors_are_one_line(tmp_path, videos, capsys):
     from hmmgait.cli import main
 

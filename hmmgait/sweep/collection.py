@@ -639,11 +639,8 @@ def run_collection(inputs, out_dir, *, models=None, matlab_models=None, decoder=
         run_sweep(tasks, cache_dir=state / "tasks", workers=workers, dask=dask,
                   progress=progress, desc="videos", resume=False, log=log)
     except SweepError as exc:
-        # the runner's message lists "<label>: <error>" per failed task
-        text = str(exc).split("): ", 1)[-1]
-        for part in text.split("; "):
-            label, _, err = part.partition(": ")
-            failed[label] = err or part
+        # {label: error} (an error's own text may hold "; ")
+        failed.update(getattr(exc, "failures", None) or {"?": str(exc)})
     except Exception as exc:       # noqa: BLE001 - e.g. a Dask worker killed too often
         for t in tasks:
             failed[t.label] = f"{type(exc).__name__}: {exc}"

@@ -236,6 +236,7 @@ def run_sweep(tasks, *, cache_dir=None, workers: int = 1, dask: str | None = Non
                          f"({len(tasks) - len(failures)} finished and cached; run again to "
                          f"retry the failed ones): " + "; ".join(lines))
         err.tracebacks = [out.get("traceback") for _, out in failures]
+        err.failures = {t.label: out["error"] for t, out in failures}   # {label: error}
         raise err
     return results
 
