@@ -17,7 +17,8 @@ import time
 import numpy as np
 import pytest
 
-from _collection_fixtures import random_bank, save_random_bank, walk_frames, write_mp4
+from _collection_fixtures import (random_bank, save_random_bank, save_random_cnn_bank,
+                                  two_walkers, walk_frames, write_mp4)
 from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 from hmmgait.sweep import collection
@@ -30,6 +31,10 @@ def _digests(out: Path) -> dict:
     """SHA-256 of every per-video output (summary.* and the state folder excluded)."""
     return {p.relative_to(out).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(out.glob("*/*")) if not p.parent.name.startswith(".")}
+
+
+# the blob videos are one untracked person each: the authors' segmentation
+THRESHOLD = {"segment": "threshold"}
 
 
 @pytest.fixture(scope="module")
@@ -108,10 +113,25 @@ def test_steps_cadence_and_dominant_view_of_a_hand_made_decoding():
     assert collection.sequence_row(dec, seq)["cadence_steps_per_s"] is None
 
 
+def test_a_collection_asks_decode_for_every_person_unless_told_otherwise():
+    base = dict(input="v.mp4", decoder="dcs", options={}, init_state=36,
+                segment={"roi": [1, 2, 3, 4]}, elevation=None, step=1.0,
+                skip_bad_frames=False, keep_c4=False)
+    req = collection._request(**base, request=None)
+    assert req.people == "all" and req.person is None and req.init_label == 37
+    assert req.params.roi == (1, 2, 3, 4) and req.progress is False
+    req = collection._request(**base, request={"person": 3})
+    assert req.people is None and req.person == 3
+    assert collection._request(**base, request={"people": 2}).people == 2
+    with pytest.raises(ValueError, match="unknown request fields"):
+        collection._request(**base, request={"overlay": "x.mp4"})
+
+
 # ------------------------------------------------------- resume and score files
 def test_rerun_decodes_only_missing_or_damaged_videos(tmp_path, videos, memory_bank):
     out = tmp_path / "out"
-    first = run_collection([videos], out, decoder="hmm-smooth", progress=False, log=lambda m: 0)
+    first = run_collection([videos], out, decoder="hmm-smooth", request=THRESHOLD,
+                   progress=False, log=lambda m: 0)
     assert first.decoded == ["walk0", "walk1", "walk2"] and not first.cached
     ref = _digests(out)
     assert set(ref) == {f"walk{k}/{f}" for k in range(3) for f in ("decode.csv", "result.json")}
@@ -123,11 +143,13 @@ def test_rerun_decodes_only_missing_or_damaged_videos(tmp_path, videos, memory_b
     (out / "walk0" / "result.json").unlink()
     csv = out / "walk2" / "decode.csv"
     csv.write_text(csv.read_text().replace(",", ";", 3))
-    again = run_collection([videos], out, decoder="hmm-smooth", progress=False, log=lambda m: 0)
+    again = run_collection([videos], out, decoder="hmm-smooth", request=THRESHOLD,
+                   progress=False, log=lambda m: 0)
     assert again.decoded == ["walk0", "walk2"] and again.cached == ["walk1"]
     assert _digests(out) == ref
     # another decoder is another key: everything is decoded again, into the same folders
-    third = run_collection([videos], out, decoder="dcs", progress=False, log=lambda m: 0)
+    third = run_collection([videos], out, decoder="dcs", request=THRESHOLD,
+                   progress=False, log=lambda m: 0)
     assert third.decoded == ["walk0", "walk1", "walk2"]
     assert _digests(out) != ref
 
@@ -136,17 +158,21 @@ def test_scores_dir_lets_other_decoders_rerun_without_reading_frames(tmp_path, v
                                                                     memory_bank, monkeypatch):
     scores = tmp_path / "scores"
     run_collection([videos], tmp_path / "a", decoder="hmm-smooth", scores_dir=scores,
+                   request=THRESHOLD,
                    progress=False, log=lambda m: 0)
-    assert sorted(p.name for p in scores.iterdir()) == ["walk0.npz", "walk1.npz", "walk2.npz"]
+    assert sorted(p.name for p in scores.iterdir()) == ["walk0", "walk1", "walk2"]
+    assert sorted(p.name for p in (scores / "walk0").iterdir()) == ["decode.npz", "scores.json"]
     direct = tmp_path / "direct"
-    run_collection([videos], direct, decoder="cond-viterbi", progress=False, log=lambda m: 0)
+    run_collection([videos], direct, decoder="cond-viterbi", request=THRESHOLD,
+                   progress=False, log=lambda m: 0)
 
     def no_frames(*a, **k):
         raise AssertionError("frames were read although score files were there")
 
-    monkeypatch.setattr(collection, "_score", no_frames)
+    monkeypatch.setattr("hmmgait.run.decode_video.decode_video", no_frames)
     from_scores = tmp_path / "b"
     run_collection([videos], from_scores, decoder="cond-viterbi", scores_dir=scores,
+                   request=THRESHOLD,
                    progress=False, log=lambda m: 0)
     assert _digests(from_scores) == _digests(direct)
 
@@ -184,11 +210,26 @@ def test_a_bad_video_fails_alone_and_the_summary_says_so(tmp_path, videos, memor
     (bad / "broken.mp4").write_bytes(b"not a video at all")
     os.symlink(videos / "walk0.mp4", bad / "walk0.mp4")
     with pytest.raises(HmmgaitError, match=r"1 of 2 videos failed.*broken"):
-        run_collection([bad], tmp_path / "out", progress=False, log=lambda m: 0)
+        run_collection([bad], tmp_path / "out", request=THRESHOLD,
+                   progress=False, log=lambda m: 0)
     rows = json.loads((tmp_path / "out" / "summary.json").read_text())["rows"]
     assert [r["video"] for r in rows] == ["broken", "walk0"]
     assert rows[0]["status"].startswith("failed: ") and "OpenCV cannot open" in rows[0]["status"]
     assert rows[1]["status"] == "decoded" and (tmp_path / "out" / "walk0" / "decode.csv").is_file()
+
+
+def test_failures_are_counted_by_video_even_when_an_error_holds_semicolons(tmp_path, videos,
+                                                                         memory_bank):
+    d = tmp_path / "in"
+    d.mkdir()
+    write_mp4(d / "empty.mp4", walk_frames(20, blank=range(20)))   # nobody in it
+    os.symlink(videos / "walk1.mp4", d / "walk1.mp4")
+    # the people front end's error: "… kept no track; try --segment threshold …"
+    with pytest.raises(HmmgaitError, match=r"^1 of 2 videos failed"):
+        run_collection([d], tmp_path / "out", progress=False, log=lambda m: 0)
+    rows = json.loads((tmp_path / "out" / "summary.json").read_text())["rows"]
+    assert rows[0]["video"] == "empty" and "kept no track; try" in rows[0]["status"]
+    assert {r["status"] for r in rows[1:]} == {"decoded"}
 
 
 def test_cli_collection_errors_are_one_line(tmp_path, videos, capsys):
@@ -204,6 +245,71 @@ def test_cli_collection_errors_are_one_line(tmp_path, videos, capsys):
     assert "needs --out DIR" in capsys.readouterr().err
 
 
+# ------------------------------------------------------------ several people
+@pytest.fixture(scope="module")
+def crowd(tmp_path_factory):
+    """Two videos of two walkers each (the people front end finds two tracks)."""
+    d = tmp_path_factory.mktemp("crowd")
+    for k, n in enumerate([36, 28]):
+        write_mp4(d / f"pair{k}.mp4", two_walkers(n, seed=k))
+    return d
+
+
+def _heel_strikes(poses) -> int:
+    """Frames entering P1 or P5 from another pose (counted here from the CSV)."""
+    return sum(1 for a, b in zip(poses, poses[1:]) if b != a and b in (1, 5))
+
+
+def test_a_collection_of_several_people_writes_what_decode_people_all_writes(
+        tmp_path, crowd, bank_dir, monkeypatch, capsys):
+    """Each video's folder holds the per-track CSVs `decode VIDEO --people all
+    --out DIR` writes, byte for byte; the summary has one row per video and
+    track, its counts those of the CSVs; score files let another decoder
+    re-run with the same motion cue and camera without reading frames."""
+    import csv as csvmod
+
+    from hmmgait.cli import main
+
+    out = tmp_path / "coll"
+    assert main(["decode", str(crowd), "--models", str(bank_dir), "--decoder", "hmm-smooth",
+                 "--out", str(out), "--scores-dir", str(tmp_path / "scores"), "--quiet"]) == 0
+    rows = json.loads((out / "summary.json").read_text())["rows"]
+    for video in ("pair0", "pair1"):
+        single = tmp_path / f"single-{video}"
+        assert main(["decode", str(crowd / f"{video}.mp4"), "--models", str(bank_dir),
+                     "--decoder", "hmm-smooth", "--people", "all", "--out", str(single),
+                     "--quiet"]) == 0
+        want = sorted(p.name for p in single.glob("track-*.csv"))
+        assert len(want) == 2, "the fixture should give two tracks"
+        got = sorted(p.name for p in (out / video).glob("*.csv"))
+        assert got == want
+        for name in want:
+            assert (out / video / name).read_bytes() == (single / name).read_bytes()
+        mine = [r for r in rows if r["video"] == video]
+        assert [f"track-{r['track']}.csv" for r in mine] == want
+        for r in mine:
+            with open(out / video / f"track-{r['track']}.csv") as f:
+                table = list(csvmod.DictReader(f))
+            assert r["frames"] == len(table)
+            assert r["missing"] == sum(int(t["missing"]) for t in table)
+            assert r["steps"] == _heel_strikes([int(t["pose"]) for t in table])
+            assert r["decoder"] == "hmm-smooth" and r["status"] == "decoded"
+    capsys.readouterr()
+
+    def no_frames(*a, **k):
+        raise AssertionError("frames were read although score files were there")
+
+    direct = tmp_path / "direct"
+    assert main(["decode", str(crowd), "--models", str(bank_dir), "--decoder", "pf-heading-lag",
+                 "--out", str(direct), "--quiet"]) == 0
+    monkeypatch.setattr("hmmgait.run.decode_video.decode_video", no_frames)
+    again = tmp_path / "from-scores"
+    assert main(["decode", str(crowd), "--models", str(bank_dir), "--decoder", "pf-heading-lag",
+                 "--out", str(again), "--scores-dir", str(tmp_path / "scores"), "--quiet"]) == 0
+    assert _digests(again) == _digests(direct)
+    assert len([k for k in _digests(direct) if k.endswith(".csv")]) == 4
+
+
 # ------------------------------------------------------------ parallel runs
 @pytest.fixture(scope="module")
 def bank_dir(tmp_path_factory):
@@ -216,7 +322,8 @@ def test_cli_serial_and_two_workers_write_identical_outputs(tmp_path, videos, ba
 
     for name, extra in (("serial", []), ("two", ["--workers", "2"])):
         assert main(["decode", str(videos), "--models", str(bank_dir), "--decoder", "hmm-smooth",
-                     "--out", str(tmp_path / name), "--quiet"]) == 0
+                     "--out", str(tmp_path / name), "--segment", "threshold", "--quiet",
+                     *extra]) == 0
     assert "3 videos (3 decoded, 0 already done)" in capsys.readouterr().out
     assert _digests(tmp_path / "serial") == _digests(tmp_path / "two")
     assert len(_digests(tmp_path / "two")) == 6
@@ -227,7 +334,8 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
     distributed = pytest.importorskip("distributed")
     quiet = lambda m: 0  # noqa: E731
     ref = tmp_path / "serial"
-    run_collection([videos], ref, models=bank_dir, decoder="hmm-smooth", progress=False, log=quiet)
+    run_collection([videos], ref, models=bank_dir, decoder="hmm-smooth", request=THRESHOLD,
+                   progress=False, log=quiet)
     out = tmp_path / "dask"
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                        dashboard_address=":0")
@@ -237,7 +345,8 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
         driver = subprocess.Popen(
             [sys.executable, "-m", "hmmgait", "decode", str(videos), "--models", str(bank_dir),
              "--decoder", "hmm-smooth", "--out", str(out), "--dask", cluster.scheduler_address,
-             "--quiet"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+             "--segment", "threshold", "--quiet"], env=env, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 300
         while not list(out.glob("*/result.json")):
             assert driver.poll() is None, "the driver ended before any video was decoded"
@@ -269,7 +378,8 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
             pytest.skip("every video finished before the kill took effect (a very fast machine)")
         assert done, "no output survived"
         again = run_collection([videos], out, models=bank_dir, decoder="hmm-smooth",
-                               dask=cluster.scheduler_address, progress=False, log=quiet)
+                               dask=cluster.scheduler_address, request=THRESHOLD,
+                                 progress=False, log=quiet)
         client.close()
     finally:
         cluster.close()
@@ -279,6 +389,29 @@ def test_dask_run_with_a_killed_worker_resumes_to_the_serial_outputs(tmp_path, v
     rows = json.loads((out / "summary.json").read_text())["rows"]
     assert {r["video"]: r["status"] for r in rows} == {
         v: ("cached" if v in done else "decoded") for v in ("walk0", "walk1", "walk2")}
+
+
+@pytest.mark.slow
+def test_a_cnn_bank_collection_in_two_workers_equals_decode_of_each_video(tmp_path, videos):
+    """A CNN bank's workers load its CNN from the model folder (no pickled
+    model crosses to them); each video's CSV is `decode VIDEO`'s; the people
+    front end's refusal of CNN banks reaches the summary."""
+    from hmmgait.cli import main
+
+    models = save_random_cnn_bank(tmp_path / "cnn-bank")
+    out = tmp_path / "coll"
+    assert main(["decode", str(videos), "--models", str(models), "--decoder", "hmm-smooth",
+                 "--segment", "threshold", "--workers", "2", "--out", str(out),
+                 "--quiet"]) == 0
+    for k in range(3):
+        single = tmp_path / f"walk{k}.csv"
+        assert main(["decode", str(videos / f"walk{k}.mp4"), "--models", str(models),
+                     "--decoder", "hmm-smooth", "--segment", "threshold", "--out", str(single),
+                     "--quiet"]) == 0
+        assert (out / f"walk{k}" / "decode.csv").read_bytes() == single.read_bytes()
+    with pytest.raises(HmmgaitError, match="HOG banks only"):
+        run_collection([videos / "walk0.mp4", videos / "walk1.mp4"], tmp_path / "auto",
+                       models=models, decoder="dcs", progress=False, log=lambda m: 0)
 
 
 def test_a_synth_folder_with_its_frames_video_is_one_input_not_a_collection(tmp_path):
