@@ -183,16 +183,19 @@ def test_what_is_scored_follows_the_configuration_not_the_name(tmp_path, videos,
     # the task must keep them (it failed with "c4_weight > 0 needs the C4 scores"
     # while the capability was read from the name)
     from hmmgait.decode import registry
+    from hmmgait.run import streaming
 
     asked = []
-    real = collection._score
+    real = streaming.score_frames
 
     def spy(*a, **k):
         asked.append(k["c4"])
         return real(*a, **k)
 
-    monkeypatch.setattr(collection, "_score", spy)
-    quiet = dict(progress=False, log=lambda m: 0)
+    # the threshold front end scores through streaming.score_frames (the people
+    # front end always keeps the C4s)
+    monkeypatch.setattr(streaming, "score_frames", spy)
+    quiet = dict(progress=False, log=lambda m: 0, request=THRESHOLD)
     one = [videos / "walk0.mp4"]
     run_collection(one, tmp_path / "plain", decoder="cadence-smooth", **quiet)
     voted = registry.config("cadence-smooth", c4_weight=3.0)
