@@ -5,10 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hmmgait.evaluation.real_clips import (cadence_steps_per_s, ground_points, los_heading,
+from hmmgait.evaluation.real_clips import (assumed_camera, cadence_steps_per_s, los_heading,
                                            motion_heading, score_track)
 
 W, H = 1280, 720
+
+
+def ground_points(uv, size, elevation_deg):
+    """Pixels on the ground of the assumed camera (the one back-projection,
+    hmmgait.path.camera.GroundCamera), in camera heights."""
+    return assumed_camera(size, elevation_deg).ground_xy(uv)
 
 
 def _project(ground_xy, elevation_deg, hfov_deg=60.0, size=(W, H)):
@@ -62,16 +68,37 @@ def test_radial_motion_is_away_at_any_bearing():
         start = np.array([x, 1.5])
         path = start[None] * np.linspace(1.0, 1.2, 30)[:, None]
         uv = _project(path, 40.0)
-        psi = motion_heading(np.arange(30) / 25.0, uv, (W, H), elevation_deg=40.0,
+        psi = motion_heading(np.arange(30) / 25.0, uv, assumed_camera((W, H), 40.0),
                              smooth_s=0.2)
         assert np.nanmax(np.abs(psi - 90.0)) < 1e-6, x
         # across the line of sight, counter-clockwise seen from above → ψ = 180° (V1);
         # the line of sight turns as the walker moves (0.01 / 1.5 rad ≈ 0.4° here)
         l = start / np.linalg.norm(start)
         left = start[None] + np.outer(np.linspace(0, 0.01, 30), [-l[1], l[0]])
-        psi = motion_heading(np.arange(30) / 250.0, _project(left, 40.0), (W, H),
-                             elevation_deg=40.0, smooth_s=0.02)
+        psi = motion_heading(np.arange(30) / 250.0, _project(left, 40.0),
+                             assumed_camera((W, H), 40.0), smooth_s=0.02)
         assert np.nanmax(np.abs(np.abs(psi) - 180.0)) < 0.5, x
+
+
+def test_a_world_frame_camera_measures_the_line_of_sight_from_its_own_position():
+    # a synth-style camera.json camera standing at (5, −3), 1 m up: the line of
+    # sight runs from (5, −3), not from the world origin; walking straight away
+    # from the camera is ψ = 90° (from the origin it would be about 61° here)
+    from hmmgait.path.camera import GroundCamera
+
+    phi = np.radians(40.0)
+    f = 0.5 * W / np.tan(np.radians(30.0))
+    K = [[f, 0, (W - 1) / 2], [0, f, (H - 1) / 2], [0, 0, 1]]
+    R = [[1, 0, 0], [0, -np.sin(phi), -np.cos(phi)], [0, np.cos(phi), -np.sin(phi)]]
+    cam = GroundCamera.from_camera_json({"K": K, "rotation": R, "position": [5.0, -3.0, 1.0]})
+    rel = np.array([0.3, 1.5])[None] * np.linspace(1.0, 1.2, 30)[:, None]
+    uv = _project(rel, 40.0)                        # the camera's own view of it
+    psi = motion_heading(np.arange(30) / 25.0, uv, cam, smooth_s=0.2)
+    assert np.nanmax(np.abs(psi - 90.0)) < 1e-6
+    world = cam.ground_xy(uv)
+    assert np.allclose(world, rel + [5.0, -3.0])
+    wrong = los_heading(world[10:11], world[11:12] - world[10:11])   # ℓ from the origin
+    assert abs(wrong[0] - 90.0) > 20
 
 
 def test_above_horizon_is_nan():
@@ -83,7 +110,7 @@ def test_above_horizon_is_nan():
 def test_standing_has_no_reference():
     t = np.arange(50) / 25.0
     foot = np.tile([[600.0, 500.0]], (50, 1))
-    assert np.isnan(motion_heading(t, foot, (W, H))).all()
+    assert np.isnan(motion_heading(t, foot, assumed_camera((W, H)))).all()
 
 
 def test_cadence_counts_pose_advances():
@@ -138,9 +165,9 @@ def test_reference_heading_matches_the_crowd_truth(crowd):
         walking = (truth.activity[:, p] == "walking") & np.isfinite(foot).all(1)
         if walking.sum() < 60:
             continue
-        psi = motion_heading(t, np.where(np.isfinite(foot), foot, 0.0), scene.image_size,
-                             walking, elevation_deg=elev, hfov_deg=DEFAULT_HFOV_DEG,
-                             smooth_s=0.5)
+        psi = motion_heading(t, np.where(np.isfinite(foot), foot, 0.0),
+                             assumed_camera(scene.image_size, elev, DEFAULT_HFOV_DEG),
+                             walking, smooth_s=0.5)
         ok = walking & np.isfinite(psi)
         errs.append(np.abs((psi[ok] - truth.heading_deg[ok, p] + 180) % 360 - 180))
     e = np.concatenate(errs)
@@ -149,8 +176,8 @@ def test_reference_heading_matches_the_crowd_truth(crowd):
     assert np.median(e) < 4.0 and np.mean(e) < 8.0
     # a wrong elevation makes it measurably worse: the function uses it
     psi20 = [motion_heading(t, np.where(np.isfinite(truth.foot_xy[:, p]), truth.foot_xy[:, p], 0),
-                            scene.image_size, truth.activity[:, p] == "walking",
-                            elevation_deg=elev + 40, smooth_s=0.5)
+                            assumed_camera(scene.image_size, elev + 40),
+                            truth.activity[:, p] == "walking", smooth_s=0.5)
              for p in range(truth.track_ids.size)]
     e2 = np.concatenate([np.abs((q[np.isfinite(q) & (truth.activity[:, p] == "walking")]
                                  - truth.heading_deg[np.isfinite(q) & (truth.activity[:, p]

@@ -8,15 +8,17 @@ heading of a track at frame t is its ground direction of motion measured in
 axes y = ℓ, x = ℓ turned 90° clockwise seen from above.
 
 Without a calibrated camera both directions come from the image under one
-explicit assumption (:func:`ground_points`): a pinhole camera with square
+explicit assumption (:func:`hmmgait.vision.los.assumed_camera`, a
+:class:`hmmgait.path.camera.GroundCamera`): a pinhole camera with square
 pixels, the principal point at the image centre, no roll, tilted down by
 ``elevation_deg`` below the horizon, with a horizontal field of view
 ``hfov_deg`` (60° when unknown, as DESIGN.md says), over a flat ground.
-Each foot pixel is back-projected onto that ground (camera height 1: the
-directions do not depend on the scale); ℓ is the direction from the point
-under the camera to the walker (on a tilted camera: from the image bottom
-towards the vanishing direction, roughly image-up, turned by the pixel's
-horizontal bearing), and the motion is the smoothed ground velocity.
+Each foot pixel is cast onto that ground (camera height 1: the directions
+do not depend on the scale); ℓ is the direction from the point under the
+camera to the walker (on a tilted camera: from the image bottom towards the
+vanishing direction, roughly image-up, turned by the pixel's horizontal
+bearing), and the motion is the smoothed ground velocity
+(:func:`hmmgait.vision.los.motion_heading`).
 
 What is scored, per track (:func:`score_track`), on the rows that are
 walking, observed, not inferred, and where the reference is defined:
@@ -32,10 +34,10 @@ from __future__ import annotations
 import numpy as np
 
 from hmmgait.graph.heading import heading_bin, view_heading_deg
-from hmmgait.vision.los import (DEFAULT_ELEVATION_DEG, DEFAULT_HFOV_DEG, ground_points,
+from hmmgait.vision.los import (DEFAULT_ELEVATION_DEG, DEFAULT_HFOV_DEG, assumed_camera,
                                 los_heading, motion_heading)
 
-__all__ = ["DEFAULT_ELEVATION_DEG", "DEFAULT_HFOV_DEG", "ground_points", "los_heading",
+__all__ = ["DEFAULT_ELEVATION_DEG", "DEFAULT_HFOV_DEG", "assumed_camera", "los_heading",
            "motion_heading", "score_track", "score_person_run", "cadence_steps_per_s"]
 
 
@@ -66,7 +68,7 @@ def cadence_steps_per_s(poses, times_s, rows=None, n_poses: int = 8) -> float:
 def score_track(times_s, foot_xy, heights_px, activity, observed, inferred, heading_deg,
                 views, poses, image_size, *, elevation_deg: float = DEFAULT_ELEVATION_DEG,
                 hfov_deg: float = DEFAULT_HFOV_DEG, n_views: int = 8,
-                smooth_s: float = 1.0) -> dict:
+                smooth_s: float = 1.0, camera=None) -> dict:
     """Figures of one decoded track (all arrays (T,), rows in decode order).
 
     Parameters
@@ -76,7 +78,9 @@ def score_track(times_s, foot_xy, heights_px, activity, observed, inferred, head
     observed : bool — the person was seen (not the tracker's prediction).
     inferred : bool — inside a gap too long to bridge.
     heading_deg, views, poses : the decoder's heading ψ, 1-based view and pose.
-    image_size, elevation_deg, hfov_deg, smooth_s : see :func:`motion_heading`.
+    image_size, elevation_deg, hfov_deg : the assumed camera
+        (:func:`assumed_camera`), unless ``camera`` (a metric GroundCamera)
+        is given; smooth_s : see :func:`motion_heading`.
 
     Returns
     -------
@@ -90,8 +94,9 @@ def score_track(times_s, foot_xy, heights_px, activity, observed, inferred, head
     act = np.asarray(activity).astype(str)
     observed = np.asarray(observed, bool)
     inferred = np.asarray(inferred, bool)
-    ref = motion_heading(t, foot_xy, image_size, observed, elevation_deg=elevation_deg,
-                         hfov_deg=hfov_deg, smooth_s=smooth_s)
+    if camera is None or not camera.metric:
+        camera = assumed_camera(image_size, elevation_deg, hfov_deg)
+    ref = motion_heading(t, foot_xy, camera, observed, smooth_s=smooth_s)
     walking = act == "walking"
     standing = act == "standing"
     rows = walking & observed & ~inferred & np.isfinite(ref)

@@ -334,16 +334,18 @@ def _motion_kappa(req) -> float:
 
 
 def _camera(req):
-    from hmmgait.vision.los import DEFAULT_HFOV_DEG
+    from hmmgait.path.camera import DEFAULT_HFOV_DEG
 
     elev = req.camera_elevation if req.camera_elevation is not None else req.elevation
     return (DEFAULT_CAMERA_ELEVATION if elev is None else float(elev),
             DEFAULT_HFOV_DEG if req.hfov is None else float(req.hfov))
 
 
-def motion_evidence(seq, req: DecodeRequest, image_size, n_views: int = 8):
+def motion_evidence(seq, req: DecodeRequest, image_size, n_views: int = 8, camera=None):
     """(T, n_views) motion-cue log-evidence of one tracked person, or None (no
-    foot points, no image size, or the cue off)."""
+    foot points, no image size, or the cue off).  ``camera``: the run's path
+    camera, used when it is metric (a synth camera.json, --camera-height);
+    else the camera assumed from --elevation/--hfov."""
     kappa = _motion_kappa(req)
     if kappa <= 0 or image_size is None or seq.foot_xy is None or seq.times_s is None:
         return None
@@ -352,9 +354,13 @@ def motion_evidence(seq, req: DecodeRequest, image_size, n_views: int = 8):
     elev, hfov = _camera(req)
     heights = np.array([np.nan if b is None else float(b[3]) for b in
                         (seq.bboxes or [None] * seq.n_frames)])
+    metric = camera is not None and camera.metric
+    frames = (np.asarray(seq.frame_numbers, np.int64) - 1
+              if metric and camera.rotations.shape[0] > 1 else None)
     return los_view_log_evidence(seq.times_s, seq.foot_xy, heights, ~seq.missing, image_size,
                                  n_views=n_views, elevation_deg=elev, hfov_deg=hfov,
-                                 kappa_max=kappa)
+                                 kappa_max=kappa, camera=camera if metric else None,
+                                 frames=frames)
 
 
 def decode_people(sequences, tracks, indices, req: DecodeRequest, space, *, chosen=(),
@@ -380,7 +386,7 @@ def decode_people(sequences, tracks, indices, req: DecodeRequest, space, *, chos
                                  f"{label} track {seq.track_id}", seq, req.params)
             continue                          # another person with nothing seen: left out
         scores = seq.scores(space)
-        ev = motion_evidence(seq, req, image_size, space.n_views)
+        ev = motion_evidence(seq, req, image_size, space.n_views, camera=camera)
         if ev is not None and np.any(ev):
             from hmmgait.decode.evidence import WithViewEvidence
 

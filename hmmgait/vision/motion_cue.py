@@ -103,13 +103,16 @@ def view_log_evidence(bboxes, missing, fps: float, *, n_views: int = 8,
 def los_view_log_evidence(times_s, foot_xy, heights_px, observed, image_size, *,
                           n_views: int = 8, elevation_deg: float = 45.0,
                           hfov_deg: float = 60.0, kappa_max: float = 2.0,
-                          full_speed: float = 0.5, smooth_s: float = 1.0) -> np.ndarray:
+                          full_speed: float = 0.5, smooth_s: float = 1.0, camera=None,
+                          frames=None) -> np.ndarray:
     """(T, n_views) log-evidence for each view from a tracked person's foot
     points, in DESIGN.md's line-of-sight convention.
 
     The direction of motion ψ̂ is the track's ground velocity relative to the
     line of sight (:func:`hmmgait.vision.los.motion_heading`: the foot points
-    back-projected on the ground of a tilted pinhole camera, ``elevation_deg``
+    cast on the ground of ``camera``, a metric
+    :class:`hmmgait.path.camera.GroundCamera`, else of the tilted pinhole
+    camera :func:`hmmgait.vision.los.assumed_camera`, ``elevation_deg``
     below the horizon, ``hfov_deg`` wide); people walk forwards, so
     log e_t(V) = κ_t cos(ψ̂_t − ψ_V) with ψ_V the view's bin centre and
     κ_t = κ_max · min(s_t / full_speed, 1)², s_t the image speed of the foot
@@ -121,9 +124,11 @@ def los_view_log_evidence(times_s, foot_xy, heights_px, observed, image_size, *,
     ----------
     times_s : (T,) s; foot_xy : (T, 2) px; heights_px : (T,) box heights;
     observed : (T,) bool; image_size : (width, height).
+    camera : a metric GroundCamera to use instead of the assumed one;
+    frames : (T,) 0-based frame numbers (a moving camera's pose).
     """
     from hmmgait.vision.activity import ground_speed
-    from hmmgait.vision.los import motion_heading
+    from hmmgait.vision.los import assumed_camera, motion_heading
 
     t = np.asarray(times_s, float)
     T = t.size
@@ -132,8 +137,9 @@ def los_view_log_evidence(times_s, foot_xy, heights_px, observed, image_size, *,
     if T < 3:
         return out
     foot = np.asarray(foot_xy, float)
-    psi = motion_heading(t, foot, image_size, obs, elevation_deg=elevation_deg,
-                         hfov_deg=hfov_deg, smooth_s=smooth_s)
+    if camera is None or not camera.metric:
+        camera = assumed_camera(image_size, elevation_deg, hfov_deg)
+    psi = motion_heading(t, foot, camera, obs, frames=frames, smooth_s=smooth_s)
     speed, _ = ground_speed(t, foot, np.asarray(heights_px, float), obs, smooth_s)
     kappa = kappa_max * np.minimum(np.nan_to_num(speed) / full_speed, 1.0) ** 2
     ok = obs & np.isfinite(psi)
