@@ -33,6 +33,7 @@ in the issue's closing note).
 
     HMMGAIT_CLIPS=DIR python experiments/real_clips.py [--clips DIR]
         [--decoders pf-heading-lag,cadence-smooth] [--frames N] [--out DIR]
+        [--models MODEL_DIR]
 """
 from __future__ import annotations
 
@@ -102,6 +103,7 @@ class _Head:
 
 
 def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print):
+    from hmmgait.errors import HmmgaitError
     from hmmgait.run.decode_video import DecodeRequest, decode_people
     from hmmgait.run.people import score_people
     from hmmgait.vision.frames import open_frames
@@ -121,20 +123,27 @@ def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print)
                                 progress=False)
     log(f"{clip.name}: {len(seqs)} tracks scored in {time.perf_counter() - t0:.0f} s, "
         f"{seqs[0].fps if seqs else float('nan'):.3g} fps measured; camera {cam}")
-    rows = []
+    rows, refused = [], []
     for name in decoders:
         for kappa in cues:
             req = DecodeRequest(frames=str(clip), decoder=name, people="all", tracks=True,
                                 progress=False, motion_cue=float(kappa),
                                 elevation=cam["elevation_deg"], hfov=cam["hfov_deg"])
-            runs = decode_people(seqs, tracks, range(len(seqs)), req, bank.state_space,
-                                 label=clip.name, image_size=size)
+            try:
+                runs = decode_people(seqs, tracks, range(len(seqs)), req, bank.state_space,
+                                     label=clip.name, image_size=size)
+            except HmmgaitError as exc:          # e.g. a rate the decoder refuses
+                log(f"{clip.name}: {name} κ={kappa:g} refused: {exc}")
+                refused.append({"clip": clip.name, "decoder": name, "motion_cue": float(kappa),
+                                "error": str(exc)})
+                continue
             for i in sorted(runs, key=lambda i: seqs[i].track_id):
                 r = score_person_run(runs[i], size, elevation_deg=cam["elevation_deg"],
                                      hfov_deg=cam["hfov_deg"])
                 walker = bool(r["height_px"] >= 60 and r["walking_fraction"] >= 0.5)
                 rows.append({"clip": clip.name, "decoder": name, "motion_cue": float(kappa),
                              "track": int(seqs[i].track_id), **r, "walker": walker})
+    cam = dict(cam, refused=refused)
     return rows, cam
 
 
@@ -184,6 +193,8 @@ def main(argv=None):
     p.add_argument("--only", default=None, help="comma-separated clip file names")
     p.add_argument("--frames", type=int, default=None, help="first N frames of each clip")
     p.add_argument("--out", default=str(DEFAULT_OUT))
+    p.add_argument("--models", default=None,
+                   help="model folder (default: the default bank, as `hmmgait decode` uses)")
     args = p.parse_args(argv)
     if not args.clips or not Path(args.clips).is_dir():
         raise SystemExit("no clips: set $HMMGAIT_CLIPS or pass --clips DIR (a folder of videos)")
@@ -196,7 +207,7 @@ def main(argv=None):
         raise SystemExit(f"{args.clips}: no videos ({', '.join(VIDEO_EXT)})")
     from hmmgait.run.inputs import load_models
 
-    bank, features = load_models(None, None, progress=False)
+    bank, features = load_models(args.models, None, progress=False)
     decoders = [d for d in args.decoders.split(",") if d]
     cues = [float(k) for k in args.motion_cues.split(",") if k]
     out = Path(args.out)
@@ -236,6 +247,9 @@ def _write(out: Path, rows, cams, args):
     lines += ["", "Cameras assumed: " + "; ".join(
         f"{k}: elevation {v['elevation_deg']:g}°, HFOV {v['hfov_deg']:g}° ({v['how']})"
         for k, v in cams.items()), ""]
+    for k, v in cams.items():
+        for r in v.get("refused", ()):
+            lines.append(f"- {k}: `{r['decoder']}` (κ {r['motion_cue']:g}) refused: {r['error']}")
     (out / "summary.md").write_text("\n".join(lines))
 
 
