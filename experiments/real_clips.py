@@ -41,6 +41,7 @@ import argparse
 import csv
 import json
 import os
+import pickle
 import sys
 import time
 from pathlib import Path
@@ -102,7 +103,8 @@ class _Head:
             yield item
 
 
-def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print):
+def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print,
+             cache=None):
     from hmmgait.errors import HmmgaitError
     from hmmgait.run.decode_video import DecodeRequest, decode_people
     from hmmgait.run.people import score_people
@@ -119,8 +121,20 @@ def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print)
             size = (rgb.shape[1], rgb.shape[0])
             break
     t0 = time.perf_counter()
-    seqs, tracks = score_people(src, bank, people_params=PeopleParams(), features=features,
-                                progress=False)
+    cached = None if cache is None else Path(cache) / f"{clip.name}-{frames or 'all'}.pkl"
+    if cached is not None and cached.is_file():
+        # a throw-away local cache of the front end's output (never shared or committed):
+        # re-decoding a clip with other decoder settings need not re-run the tracker
+        with open(cached, "rb") as fh:
+            seqs, tracks = pickle.load(fh)
+    else:
+        seqs, tracks = score_people(src, bank, people_params=PeopleParams(), features=features,
+                                    progress=False)
+        seqs, tracks = list(seqs), list(tracks)
+        if cached is not None:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            with open(cached, "wb") as fh:
+                pickle.dump((seqs, tracks), fh)
     log(f"{clip.name}: {len(seqs)} tracks scored in {time.perf_counter() - t0:.0f} s, "
         f"{seqs[0].fps if seqs else float('nan'):.3g} fps measured; camera {cam}")
     rows, refused = [], []
@@ -193,6 +207,8 @@ def main(argv=None):
     p.add_argument("--only", default=None, help="comma-separated clip file names")
     p.add_argument("--frames", type=int, default=None, help="first N frames of each clip")
     p.add_argument("--out", default=str(DEFAULT_OUT))
+    p.add_argument("--cache", default=None,
+                   help="local folder for the front end's scored tracks (re-runs skip the tracker)")
     p.add_argument("--models", default=None,
                    help="model folder (default: the default bank, as `hmmgait decode` uses)")
     args = p.parse_args(argv)
@@ -214,7 +230,8 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     rows, cams = [], {}
     for clip in clips:
-        got, cam = run_clip(clip, decoders, cues, bank, features, frames=args.frames)
+        got, cam = run_clip(clip, decoders, cues, bank, features, frames=args.frames,
+                            cache=args.cache)
         rows += got
         cams[clip.name] = cam
         _write(out, rows, cams, args)          # after every clip: a long run keeps its part
