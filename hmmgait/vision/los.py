@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from hmmgait.path.camera import DEFAULT_HFOV_DEG, GroundCamera
+from hmmgait.vision.activity import robust_track
 
 __all__ = ["DEFAULT_ELEVATION_DEG", "DEFAULT_HFOV_DEG", "assumed_camera", "los_heading",
            "motion_heading"]
@@ -61,31 +62,17 @@ def los_heading(ground_xy, velocity_xy, origin_xy=(0.0, 0.0)) -> np.ndarray:
     return psi
 
 
-def _smooth(times, values, observed, half_s):
-    """Centred moving mean of (T, k) values over observed rows within ±half_s."""
-    t = np.asarray(times, float)
-    v = np.asarray(values, float)
-    ok = np.asarray(observed, bool) & np.all(np.isfinite(v), axis=1)
-    lo = np.searchsorted(t, t - half_s, side="left")
-    hi = np.searchsorted(t, t + half_s, side="right")
-    c = np.concatenate([[0.0], np.cumsum(ok)])
-    cs = np.vstack([np.zeros(v.shape[1]), np.cumsum(np.where(ok[:, None], v, 0.0), axis=0)])
-    n = c[hi] - c[lo]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out = (cs[hi] - cs[lo]) / n[:, None]
-    out[n < 1] = np.nan
-    return out, n / np.maximum(hi - lo, 1)
-
-
 def motion_heading(times_s, foot_xy, camera: GroundCamera, observed=None, *, frames=None,
                    smooth_s: float = 1.0, min_speed: float = 0.02) -> np.ndarray:
     """Reference heading ψ per frame of a track (degrees; NaN where undefined).
 
     The foot points are cast on ``camera``'s ground
-    (:meth:`GroundCamera.ground_xy`), smoothed over ``smooth_s`` seconds
-    (about one gait cycle: the foot point swings from foot to foot within a
-    step), differentiated in time, and the velocity's heading taken relative
-    to the line of sight at the smoothed position.
+    (:meth:`GroundCamera.ground_xy`), smoothed by a running median over
+    ``smooth_s`` seconds (about one gait cycle: the foot point swings from
+    foot to foot within a step; a median does not follow the box's jumps),
+    differenced ±``smooth_s``/4 apart
+    (:func:`hmmgait.vision.activity.robust_track`), and the velocity's
+    heading taken relative to the line of sight at the smoothed position.
 
     Parameters
     ----------
@@ -109,9 +96,7 @@ def motion_heading(times_s, foot_xy, camera: GroundCamera, observed=None, *, fra
         return np.full(T, np.nan)
     idx = camera._index(T, frames)
     g = camera.ground_xy(foot_xy, frames)
-    sm, frac = _smooth(t, g, obs, smooth_s / 2.0)
-    with np.errstate(invalid="ignore"):
-        vel = np.c_[np.gradient(sm[:, 0], t), np.gradient(sm[:, 1], t)]
+    sm, vel, frac = robust_track(t, g, obs, smooth_s / 2.0, smooth_s / 4.0)
     psi = los_heading(sm, vel, camera.positions[idx, :2])
     speed = np.hypot(vel[:, 0], vel[:, 1])
     # a one-sided window at the track's ends, or one mostly unobserved, is not a direction
