@@ -103,8 +103,25 @@ class _Head:
             yield item
 
 
+def _reclassified(seq):
+    """``seq`` with its activity classified again by today's
+    :func:`hmmgait.vision.activity.classify_activity` (a cached front end's
+    output; from the sequence's own foot points and boxes, where the tracker
+    used its records: 95-97 % of rows agree when the code is the same)."""
+    import dataclasses
+
+    from hmmgait.vision.activity import classify_activity
+
+    h = np.array([np.nan if b is None else float(b[3]) for b in
+                  (seq.bboxes or [None] * seq.n_frames)])
+    if seq.foot_xy is None or seq.times_s is None:
+        return seq
+    act = classify_activity(seq.times_s, seq.foot_xy, h, ~np.asarray(seq.missing, bool))
+    return dataclasses.replace(seq, activity=act)
+
+
 def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print,
-             cache=None):
+             cache=None, reclassify=False):
     from hmmgait.errors import HmmgaitError
     from hmmgait.run.decode_video import DecodeRequest, decode_people
     from hmmgait.run.people import score_people
@@ -127,6 +144,8 @@ def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print,
         # re-decoding a clip with other decoder settings need not re-run the tracker
         with open(cached, "rb") as fh:
             seqs, tracks = pickle.load(fh)
+        if reclassify:
+            seqs = [_reclassified(q) for q in seqs]
     else:
         seqs, tracks = score_people(src, bank, people_params=PeopleParams(), features=features,
                                     progress=False)
@@ -209,6 +228,8 @@ def main(argv=None):
     p.add_argument("--out", default=str(DEFAULT_OUT))
     p.add_argument("--cache", default=None,
                    help="local folder for the front end's scored tracks (re-runs skip the tracker)")
+    p.add_argument("--reclassify", action="store_true",
+                   help="with --cache: classify walking/standing again with today's code")
     p.add_argument("--models", default=None,
                    help="model folder (default: the default bank, as `hmmgait decode` uses)")
     args = p.parse_args(argv)
@@ -231,7 +252,7 @@ def main(argv=None):
     rows, cams = [], {}
     for clip in clips:
         got, cam = run_clip(clip, decoders, cues, bank, features, frames=args.frames,
-                            cache=args.cache)
+                            cache=args.cache, reclassify=args.reclassify)
         rows += got
         cams[clip.name] = cam
         _write(out, rows, cams, args)          # after every clip: a long run keeps its part
