@@ -201,22 +201,3 @@ def test_continuity_keeps_a_pair_through_an_ambiguous_frame():
     pred = [[(5, A), (6, B)], [(5, (6, 0, 30, 90)), (6, (4, 0, 30, 90))], [(5, A), (6, B)]]
     assert evaluate_tracking(truth, pred)["id_switches"] == 0
 
-
-def test_a_box_that_jumps_is_no_walk():
-    # a person standing, whose box switches for 3 frames in every 10 to a
-    # neighbour 30 px away (a group's blob splitting and merging again):
-    # standing throughout; a mean of the foot point would read each switch
-    # as 0.6 body heights per second twice (entering and leaving its window)
-    fps = 25.0
-    t = np.arange(125) / fps
-    jump = (np.arange(125) % 10) < 3
-    xy = np.stack([np.where(jump, 330.0, 300.0), np.full(125, 400.0)], 1)
-    act = classify_activity(t, xy, np.full(125, 100.0))
-    assert set(act[8:-8]) == {"standing"}
-    s, _ = ground_speed(t, xy, np.full(125, 100.0))
-    assert np.nanmax(s[8:-8]) < 0.12                       # walk_off
-    # the same glitches on a walker at 0.6 body heights per second: walking, at its speed
-    walk = xy + np.stack([60.0 * t, 0 * t], 1)
-    s2, _ = ground_speed(t, walk, np.full(125, 100.0))
-    np.testing.assert_allclose(np.median(s2[10:-10]), 0.6, rtol=0.1)
-    assert set(classify_activity(t, walk, np.full(125, 100.0))[8:-8]) == {"walking"}

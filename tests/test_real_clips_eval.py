@@ -292,3 +292,25 @@ def test_a_real_clip_through_the_experiment():
     n = sum(r["scored"] for r in cued)
     agree = sum(r["view_within_one"] * r["scored"] for r in cued) / n
     assert agree > 0.5          # chance is 3/8 within one bin
+
+
+def test_the_reference_heading_ignores_a_box_that_jumps():
+    # a walker crossing the image centre to the right (ψ = 0°) whose foot point
+    # drops 40 px for 3 frames in every 10, at varying phase (the box taking in
+    # a shadow now and then): the running median keeps the direction; a
+    # running mean turns it by the jumps entering and leaving its window
+    T = 75
+    t = np.arange(T) / 25.0
+    rng = np.random.default_rng(1)
+    jump = np.zeros(T, bool)
+    for s in range(0, T, 10):
+        o = s + int(rng.integers(0, 7))
+        jump[o:o + 3] = True
+    foot = np.c_[np.linspace(560, 720, T), (H - 1) / 2 + np.where(jump, 40.0, 0.0)]
+    psi = motion_heading(t, foot, assumed_camera((W, H), 45.0))
+    ok = np.isfinite(psi)
+    assert ok.sum() > T // 2
+    assert np.max(np.abs(psi[ok])) < 5.0
+    from hmmgait.vision.activity import robust_track
+    pos, vel, frac = robust_track(t, foot, None, 0.5)
+    assert np.allclose(vel[10:-10, 1], 0.0) and np.allclose(vel[10:-10, 0], 160 / (74 / 25.0))

@@ -3,9 +3,7 @@
 The speed is the foot point's image speed divided by the person's box
 height (body heights per second: independent of the distance to the
 camera), the foot point smoothed first over ``smooth_s`` seconds (about one
-step: the foot point swings from foot to foot within a step) by a running
-median (:func:`robust_track`: a box that jumps between a group and one of
-its members, or a person and a shadow, is not a walk).  A person
+step: the foot point swings from foot to foot within a step).  A person
 walking at 1.3 m/s moves about 0.75 body heights per second across the
 image and still about half that walking along the line of sight of a
 camera 35° above the horizon; someone standing, talking or swaying moves
@@ -45,7 +43,12 @@ def robust_track(times_s, values, observed=None, half_s: float = 0.25,
     jump of the box — a group's blob splitting into its members and merging
     again, a box switching between a person and their shadow — into the
     speed twice, as the jump enters and leaves its window; a median moves
-    only when most of the window has moved.
+    only when most of the window has moved.  Used for the direction of
+    motion (:func:`hmmgait.vision.los.motion_heading`).  Walking/standing
+    below keeps the mean: on the real clips of issue 19 the front end's foot
+    point often moves in steps (held for several frames, then jumping), which
+    a median of half a second reads as standing: 15 of 60 walkers of
+    example_02 fell under half walking (notes s4/real).
 
     Returns (position (T, k), velocity (T, k) per second, fraction (T,) of
     each window's rows observed); NaN where a window has no observed row.
@@ -96,9 +99,6 @@ def robust_track(times_s, values, observed=None, half_s: float = 0.25,
 def ground_speed(times_s, foot_xy, heights_px, observed=None, smooth_s: float = 0.5):
     """(T,) speed in body heights per second, and (T,) fraction of each window observed.
 
-    The foot point's robust velocity (:func:`robust_track`, medians over
-    ±smooth_s/2, differenced ±smooth_s/2 apart) over the median box height.
-
     Parameters
     ----------
     times_s : (T,) float — increasing timestamps (s).
@@ -119,11 +119,21 @@ def ground_speed(times_s, foot_xy, heights_px, observed=None, smooth_s: float = 
     if T > 1 and not np.all(np.diff(t) > 0):
         raise ValueError("times_s must increase")
     half = smooth_s / 2.0
-    _, vel, frac = robust_track(t, xy, obs & np.isfinite(h), half)
-    sh, _, _ = robust_track(t, h, obs & np.all(np.isfinite(xy), axis=1), half)
+    lo = np.searchsorted(t, t - half, side="left")
+    hi = np.searchsorted(t, t + half, side="right")
+    w = obs.astype(float)
+    c = np.concatenate([[0.0], np.cumsum(w)])
+    cx = np.concatenate([[0.0], np.cumsum(np.where(obs, xy[:, 0], 0.0))])
+    cy = np.concatenate([[0.0], np.cumsum(np.where(obs, xy[:, 1], 0.0))])
+    ch = np.concatenate([[0.0], np.cumsum(np.where(obs, h, 0.0))])
+    n = c[hi] - c[lo]
+    frac = n / np.maximum(hi - lo, 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sx, sy, sh = (cx[hi] - cx[lo]) / n, (cy[hi] - cy[lo]) / n, (ch[hi] - ch[lo]) / n
     if T < 2:
         return np.zeros(T), frac
-    speed = np.hypot(vel[:, 0], vel[:, 1]) / np.maximum(sh[:, 0], 1.0)
+    vx, vy = np.gradient(sx, t), np.gradient(sy, t)
+    speed = np.hypot(vx, vy) / np.maximum(sh, 1.0)
     return speed, frac
 
 
