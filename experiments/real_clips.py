@@ -220,9 +220,9 @@ def main(argv=None):
     p.add_argument("--clips", default=os.environ.get("HMMGAIT_CLIPS"),
                    help="folder of videos (default $HMMGAIT_CLIPS)")
     p.add_argument("--decoders", default="pf-heading-lag,cadence-smooth")
-    p.add_argument("--motion-cues", default="0,8",
+    p.add_argument("--motion-cues", default="0,8,16",
                    help="κ of the motion cue to run each decoder with (0: silhouettes only; "
-                        "8: decode's default)")
+                        "16: decode's default)")
     p.add_argument("--only", default=None, help="comma-separated clip file names")
     p.add_argument("--frames", type=int, default=None, help="first N frames of each clip")
     p.add_argument("--out", default=str(DEFAULT_OUT))

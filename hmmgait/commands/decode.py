@@ -116,7 +116,7 @@ def add_arguments(p) -> None:
                         "camera the people front end's motion cue assumes")
     p.add_argument("--motion-cue", type=float, metavar="KAPPA",
                    help="weight κ of each tracked person's direction of motion as view "
-                        "evidence (people front end; default 8, 0 turns it off: silhouettes "
+                        "evidence (people front end; default 16, 0 turns it off: silhouettes "
                         "only)")
     p.add_argument("--decoder-option", action="append", default=[], type=_option,
                    metavar="KEY=VALUE", help="extra decoder option (repeatable), e.g. q=3")

@@ -33,14 +33,19 @@ __all__ = ["DEFAULT_DECODER", "SEGMENTS", "DecodeRequest", "PersonRun", "VideoDe
 #: 6.2 % vs DCS 21.1 %, e_view 3.6 % vs 9.0 %); ``--decoder dcs`` is the paper's.
 DEFAULT_DECODER = "pf-heading-lag"
 #: κ of the motion cue on tracked people (0 turns it off): see DecodeRequest.
-#: A von Mises of concentration κ has a circular spread of about 1/√κ rad:
-#: 8 → 20°, the error expected of a direction of motion read from the image
-#: under an assumed camera (elevation off by 15° turns a diagonal by ~10°)
-#: plus the sway of a walker's path within a stride.  Measured on
-#: example_02 (docs/results/real_clips): κ 0 / 2 / 4 / 8 give pf-heading-lag
-#: heading MAEs (median over walkers) of 84° / 34° / 26° / 20°; without the cue
-#: the default bank's views on this front end's silhouettes are at chance.
-DEFAULT_MOTION_CUE = 8.0
+#: A von Mises of concentration κ has a circular spread of about 1/√κ rad
+#: (16 → 14°; pf-heading tempers its evidence by 0.5, so the filter sees
+#: about 20°): the error expected of a direction of motion read from the
+#: image under an assumed camera (elevation off by 15° turns a diagonal by
+#: ~10°) plus the sway of a walker's path within a stride.  Measured against
+#: ground truth on the rendered crowd (seeds 0, 1, 150 frames, the scene's
+#: own camera; notes s4/real/crowd_kappa.py), pf-heading-lag heading MAE
+#: κ 0 / 8 / 16 / 32: 13.9° / 10.5° / 10.1° / 12.7° (view within one bin
+#: 0.957 / 0.973 / 0.973 / 0.962); on the five real clips of issue 19 the MAE
+#: against each walker's motion falls from κ 8 to 16 on every clip
+#: (docs/results/real_clips; that yardstick shares the cue's direction, so
+#: it cannot choose κ alone: beyond 16 the truth gets worse).
+DEFAULT_MOTION_CUE = 16.0
 #: camera elevation (degrees below the horizon) assumed for the motion cue
 #: when --elevation is not given: a camera "above at an angle"
 DEFAULT_CAMERA_ELEVATION = 45.0
