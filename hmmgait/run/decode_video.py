@@ -39,7 +39,7 @@ DEFAULT_DECODER = "pf-heading-lag"
 #: image under an assumed camera (elevation off by 15° turns a diagonal by
 #: ~10°) plus the sway of a walker's path within a stride.  Measured against
 #: ground truth on the rendered crowd (seeds 0, 1, 150 frames, the scene's
-#: own camera; notes s4/real/crowd_kappa.py), pf-heading-lag heading MAE
+#: own camera; experiments/motion_cue_kappa.py), pf-heading-lag heading MAE
 #: κ 0 / 8 / 16 / 32: 13.9° / 10.5° / 10.1° / 12.7° (view within one bin
 #: 0.957 / 0.973 / 0.973 / 0.962); on the five real clips of issue 19 the MAE
 #: against each walker's motion falls from κ 8 to 16 on every clip
