@@ -342,3 +342,17 @@ def test_people_arguments_refused_before_any_work(tmp_path, extra, needle, monke
         rc = exc.code
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and needle in err[0], err
+
+
+def test_overlay_trail_breaks_where_the_track_jumps():
+    from hmmgait.report.overlay import _add_to_trail
+
+    seg = []
+    for p in [(0, 0), (3, 0), (6, 1), (60, 0), (63, 0)]:
+        _add_to_trail(seg, p, 80.0)              # half a body: 40 px
+    assert [len(s) for s in seg] == [3, 2]
+    assert seg[1][0] == (60, 0)
+    seg2 = []
+    for p in [(0, 0), (9, 0), (18, 0), (30, 0)]:
+        _add_to_trail(seg2, p, 0.0)              # no box: a 20 px body at the least → 10 px
+    assert [len(s) for s in seg2] == [3, 1]

@@ -2,7 +2,9 @@
 
 A second streaming pass over the frames (nothing but the per-person rows is
 kept): each person's box and id, its pose and view (or "standing",
-"inferred"), the image path of its foot point so far, and in the top-right
+"inferred"), the image path of its foot point so far (median-smoothed as the
+motion cue reads it; broken where the track jumps by more than half a body
+height), and in the top-right
 corner the decoded trajectories (Algorithm 2, step units) drawn so far.
 Written with OpenCV's VideoWriter (``mp4v``) at the source's measured rate.
 """
@@ -29,6 +31,38 @@ def _foot(seq, t):
     if box is None:
         return None
     return box[0] + box[2] / 2.0, box[1] + box[3]
+
+
+def _smoothed_feet(seq) -> np.ndarray:
+    """(T, 2) the person's foot points as the motion cue reads them: a running
+    median over ±0.5 s of the observed rows (:func:`hmmgait.vision.activity.
+    robust_track`), so the trail shows where the person went, not every jump
+    of the box; NaN where nothing was seen nearby."""
+    from hmmgait.vision.activity import robust_track
+
+    T = len(seq.frame_numbers)
+    feet = np.full((T, 2), np.nan)
+    for t in range(T):
+        f = _foot(seq, t)
+        if f is not None and not seq.missing[t]:
+            feet[t] = f
+    times = (np.asarray(seq.times_s, float) if getattr(seq, "times_s", None) is not None
+             else np.arange(T) / float(seq.fps or 25.0))
+    pos, _, _ = robust_track(times, feet, np.all(np.isfinite(feet), axis=1), 0.5)
+    return pos
+
+
+def _add_to_trail(segments, point, height):
+    """Append ``point`` to the last segment, or start a new one when it lies
+    more than half a body height from the last point (a jump of the track is
+    not a path)."""
+    if segments and segments[-1]:
+        last = segments[-1][-1]
+        if np.hypot(point[0] - last[0], point[1] - last[1]) > 0.5 * max(height, 20.0):
+            segments.append([])
+    elif not segments:
+        segments.append([])
+    segments[-1].append(point)
 
 
 def _inset(canvas, people, upto):
@@ -72,6 +106,7 @@ def write_overlay(path, source, people, progress: bool = False) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fps = float(getattr(source, "fps", None) or 25.0)
     index = [_rows_by_frame(p) for p in people]
+    smoothed = [_smoothed_feet(p.sequence) for p in people]
     trails = [[] for _ in people]
     upto: dict[int, int] = {}
     writer = None
@@ -96,12 +131,14 @@ def write_overlay(path, source, people, progress: bool = False) -> Path:
                 upto[k] = t
                 seq, dec = p.sequence, p.decoding
                 colour = _COLOURS[(p.track_id or 1) % len(_COLOURS)]
-                foot = _foot(seq, t)
-                if foot is not None and not seq.missing[t]:
-                    trails[k].append(foot)
-                if len(trails[k]) > 1:
-                    cv2.polylines(frame, [np.round(trails[k]).astype(np.int32)], False, colour, 2)
                 box = seq.bboxes[t] if seq.bboxes else None
+                foot = smoothed[k][t]
+                if np.all(np.isfinite(foot)) and not seq.missing[t]:
+                    _add_to_trail(trails[k], (float(foot[0]), float(foot[1])),
+                                  float(box[3]) if box is not None else 0.0)
+                lines = [np.round(q).astype(np.int32) for q in trails[k] if len(q) > 1]
+                if lines:
+                    cv2.polylines(frame, lines, False, colour, 2)
                 if box is None:
                     continue
                 x, y, bw, bh = (int(round(v)) for v in box)
