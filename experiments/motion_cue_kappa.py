@@ -27,7 +27,7 @@ from hmmgait.run.people import score_people  # noqa: E402
 from hmmgait.synth.camera import DEFAULT_HFOV_DEG  # noqa: E402
 from hmmgait.synth.crowd import make_scene  # noqa: E402
 from hmmgait.vision.people import PeopleParams  # noqa: E402
-from hmmgait.vision.tracking import iou_matrix  # noqa: E402
+from hmmgait.evaluation.tracking import match_sequence  # noqa: E402
 
 seeds = [int(s) for s in sys.argv[1].split(",")]
 bank, feats = load_models(sys.argv[2], None, progress=False)
@@ -48,14 +48,7 @@ for seed in seeds:
         for i, run in runs.items():
             q = seqs[i]
             idx = q.frame_numbers - 1
-            P = truth.boxes.shape[1]
-            match = np.zeros((len(idx), P), bool)
-            for r, t in enumerate(idx):
-                ok = np.isfinite(truth.boxes[t, :, 0])
-                if ok.any() and q.bboxes[r] is not None:
-                    match[r] = (iou_matrix([q.bboxes[r]], np.nan_to_num(truth.boxes[t]))[0]
-                                >= 0.5) & ok
-            p = int(np.argmax(match.sum(0)))
+            p, match = match_sequence(q, truth)
             use = match[:, p] & ~q.missing & (truth.activity[idx, p] == "walking")
             if use.sum() < 15:
                 continue

@@ -314,3 +314,24 @@ def test_the_reference_heading_ignores_a_box_that_jumps():
     from hmmgait.vision.activity import robust_track
     pos, vel, frac = robust_track(t, foot, None, 0.5)
     assert np.allclose(vel[10:-10, 1], 0.0) and np.allclose(vel[10:-10, 0], 160 / (74 / 25.0))
+
+
+def test_a_track_is_matched_to_the_person_it_overlaps_most():
+    from types import SimpleNamespace
+
+    from hmmgait.evaluation.tracking import match_sequence
+
+    nan = [np.nan] * 4
+    # two people; the track follows person 1 on frames 1-3, person 0 on frame 4
+    boxes = np.array([[[0, 0, 10, 20], [50, 0, 10, 20]],
+                      [[0, 0, 10, 20], [52, 0, 10, 20]],
+                      [[0, 0, 10, 20], [54, 0, 10, 20]],
+                      [[0, 0, 10, 20], nan]], float)
+    truth = SimpleNamespace(boxes=boxes)
+    seq = SimpleNamespace(frame_numbers=np.arange(1, 5),
+                          bboxes=[(50, 0, 10, 20), (52, 1, 10, 20), (54, 0, 10, 20), (0, 0, 10, 20)])
+    k, match = match_sequence(seq, truth)
+    assert k == 1
+    np.testing.assert_array_equal(match, [[0, 1], [0, 1], [0, 1], [1, 0]])
+    seq.bboxes[1] = None                               # an unseen row matches nobody
+    assert not match_sequence(seq, truth)[1][1].any()

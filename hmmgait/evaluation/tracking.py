@@ -162,14 +162,7 @@ def evaluate_scene_decoding(name: str = "crowd", n_frames: int = 150, seed: int 
     rows_out = []
     for q in seqs:
         idx = q.frame_numbers - 1
-        P = truth.boxes.shape[1]
-        match = np.zeros((len(idx), P), bool)
-        for r, t in enumerate(idx):
-            ok = np.isfinite(truth.boxes[t, :, 0])
-            if ok.any() and q.bboxes[r] is not None:
-                m = _iou([q.bboxes[r]], np.nan_to_num(truth.boxes[t]))[0] >= 0.5
-                match[r] = m & ok
-        k = int(np.argmax(match.sum(0)))
+        k, match = match_sequence(q, truth)
         use = match[:, k] & ~q.missing & (truth.activity[idx, k] == "walking")
         if use.sum() < 15:
             continue
@@ -333,3 +326,18 @@ def diagnose_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, para
         out["stabilisation_px"] = {"median": float(np.median(stab)),
                                    "p90": float(np.quantile(stab, 0.9)), "max": float(max(stab))}
     return out
+
+
+def match_sequence(sequence, truth, iou_threshold: float = 0.5):
+    """The rendered person a tracked sequence follows: ``(k, match)`` with
+    ``match`` (T, P) bool — row r's box overlaps person p's (IoU ≥
+    ``iou_threshold``, person in view) — and k the person matched on most rows."""
+    idx = np.asarray(sequence.frame_numbers, np.int64) - 1
+    P = truth.boxes.shape[1]
+    match = np.zeros((len(idx), P), bool)
+    for r, t in enumerate(idx):
+        ok = np.isfinite(truth.boxes[t, :, 0])
+        if ok.any() and sequence.bboxes[r] is not None:
+            match[r] = (_iou([sequence.bboxes[r]], np.nan_to_num(truth.boxes[t]))[0]
+                        >= iou_threshold) & ok
+    return int(np.argmax(match.sum(0))), match
