@@ -16,9 +16,9 @@ and gap rules of ``run/holds.py``), as ``hmmgait decode VIDEO --people all``
 does.  The reference heading of a track is its ground direction of motion
 relative to the line of sight (DESIGN.md), from its foot points back-
 projected on the ground of a tilted pinhole camera
-(``evaluation.real_clips.ground_points``: elevation and horizontal field
-of view per clip from :data:`CAMERAS`, or a ``<clip>.camera.json`` beside
-it, else 45° and 60°).  Scored rows: walking, observed, not inferred,
+(``vision.los.assumed_camera``, a ``path.camera.GroundCamera``: elevation
+and horizontal field of view per clip from :data:`CAMERAS`, or a
+``<clip>.camera.json`` beside it, else 45° and 60°).  Scored rows: walking, observed, not inferred,
 reference defined.  Tracks counted as walkers: median box height ≥ 60 px
 and walking on ≥ half of their rows.
 
@@ -33,6 +33,7 @@ in the issue's closing note).
 
     HMMGAIT_CLIPS=DIR python experiments/real_clips.py [--clips DIR]
         [--decoders pf-heading-lag,cadence-smooth] [--frames N] [--out DIR]
+        [--models MODEL_DIR]
 """
 from __future__ import annotations
 
@@ -40,6 +41,7 @@ import argparse
 import csv
 import json
 import os
+import pickle
 import sys
 import time
 from pathlib import Path
@@ -101,7 +103,26 @@ class _Head:
             yield item
 
 
-def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print):
+def _reclassified(seq):
+    """``seq`` with its activity classified again by today's
+    :func:`hmmgait.vision.activity.classify_activity` (a cached front end's
+    output; from the sequence's own foot points and boxes, where the tracker
+    used its records: 95-97 % of rows agree when the code is the same)."""
+    import dataclasses
+
+    from hmmgait.vision.activity import classify_activity
+
+    h = np.array([np.nan if b is None else float(b[3]) for b in
+                  (seq.bboxes or [None] * seq.n_frames)])
+    if seq.foot_xy is None or seq.times_s is None:
+        return seq
+    act = classify_activity(seq.times_s, seq.foot_xy, h, ~np.asarray(seq.missing, bool))
+    return dataclasses.replace(seq, activity=act)
+
+
+def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print,
+             cache=None, reclassify=False):
+    from hmmgait.errors import HmmgaitError
     from hmmgait.run.decode_video import DecodeRequest, decode_people
     from hmmgait.run.people import score_people
     from hmmgait.vision.frames import open_frames
@@ -117,24 +138,45 @@ def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print)
             size = (rgb.shape[1], rgb.shape[0])
             break
     t0 = time.perf_counter()
-    seqs, tracks = score_people(src, bank, people_params=PeopleParams(), features=features,
-                                progress=False)
+    cached = None if cache is None else Path(cache) / f"{clip.name}-{frames or 'all'}.pkl"
+    if cached is not None and cached.is_file():
+        # a throw-away local cache of the front end's output (never shared or committed):
+        # re-decoding a clip with other decoder settings need not re-run the tracker
+        with open(cached, "rb") as fh:
+            seqs, tracks = pickle.load(fh)
+        if reclassify:
+            seqs = [_reclassified(q) for q in seqs]
+    else:
+        seqs, tracks = score_people(src, bank, people_params=PeopleParams(), features=features,
+                                    progress=False)
+        seqs, tracks = list(seqs), list(tracks)
+        if cached is not None:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            with open(cached, "wb") as fh:
+                pickle.dump((seqs, tracks), fh)
     log(f"{clip.name}: {len(seqs)} tracks scored in {time.perf_counter() - t0:.0f} s, "
         f"{seqs[0].fps if seqs else float('nan'):.3g} fps measured; camera {cam}")
-    rows = []
+    rows, refused = [], []
     for name in decoders:
         for kappa in cues:
             req = DecodeRequest(frames=str(clip), decoder=name, people="all", tracks=True,
                                 progress=False, motion_cue=float(kappa),
                                 elevation=cam["elevation_deg"], hfov=cam["hfov_deg"])
-            runs = decode_people(seqs, tracks, range(len(seqs)), req, bank.state_space,
-                                 label=clip.name, image_size=size)
+            try:
+                runs = decode_people(seqs, tracks, range(len(seqs)), req, bank.state_space,
+                                     label=clip.name, image_size=size)
+            except HmmgaitError as exc:          # e.g. a rate the decoder refuses
+                log(f"{clip.name}: {name} κ={kappa:g} refused: {exc}")
+                refused.append({"clip": clip.name, "decoder": name, "motion_cue": float(kappa),
+                                "error": str(exc)})
+                continue
             for i in sorted(runs, key=lambda i: seqs[i].track_id):
                 r = score_person_run(runs[i], size, elevation_deg=cam["elevation_deg"],
                                      hfov_deg=cam["hfov_deg"])
                 walker = bool(r["height_px"] >= 60 and r["walking_fraction"] >= 0.5)
                 rows.append({"clip": clip.name, "decoder": name, "motion_cue": float(kappa),
                              "track": int(seqs[i].track_id), **r, "walker": walker})
+    cam = dict(cam, refused=refused)
     return rows, cam
 
 
@@ -178,12 +220,18 @@ def main(argv=None):
     p.add_argument("--clips", default=os.environ.get("HMMGAIT_CLIPS"),
                    help="folder of videos (default $HMMGAIT_CLIPS)")
     p.add_argument("--decoders", default="pf-heading-lag,cadence-smooth")
-    p.add_argument("--motion-cues", default="0,8",
+    p.add_argument("--motion-cues", default="0,8,16",
                    help="κ of the motion cue to run each decoder with (0: silhouettes only; "
-                        "8: decode's default)")
+                        "16: decode's default)")
     p.add_argument("--only", default=None, help="comma-separated clip file names")
     p.add_argument("--frames", type=int, default=None, help="first N frames of each clip")
     p.add_argument("--out", default=str(DEFAULT_OUT))
+    p.add_argument("--cache", default=None,
+                   help="local folder for the front end's scored tracks (re-runs skip the tracker)")
+    p.add_argument("--reclassify", action="store_true",
+                   help="with --cache: classify walking/standing again with today's code")
+    p.add_argument("--models", default=None,
+                   help="model folder (default: the default bank, as `hmmgait decode` uses)")
     args = p.parse_args(argv)
     if not args.clips or not Path(args.clips).is_dir():
         raise SystemExit("no clips: set $HMMGAIT_CLIPS or pass --clips DIR (a folder of videos)")
@@ -196,14 +244,15 @@ def main(argv=None):
         raise SystemExit(f"{args.clips}: no videos ({', '.join(VIDEO_EXT)})")
     from hmmgait.run.inputs import load_models
 
-    bank, features = load_models(None, None, progress=False)
+    bank, features = load_models(args.models, None, progress=False)
     decoders = [d for d in args.decoders.split(",") if d]
     cues = [float(k) for k in args.motion_cues.split(",") if k]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows, cams = [], {}
     for clip in clips:
-        got, cam = run_clip(clip, decoders, cues, bank, features, frames=args.frames)
+        got, cam = run_clip(clip, decoders, cues, bank, features, frames=args.frames,
+                            cache=args.cache, reclassify=args.reclassify)
         rows += got
         cams[clip.name] = cam
         _write(out, rows, cams, args)          # after every clip: a long run keeps its part
@@ -236,6 +285,9 @@ def _write(out: Path, rows, cams, args):
     lines += ["", "Cameras assumed: " + "; ".join(
         f"{k}: elevation {v['elevation_deg']:g}°, HFOV {v['hfov_deg']:g}° ({v['how']})"
         for k, v in cams.items()), ""]
+    for k, v in cams.items():
+        for r in v.get("refused", ()):
+            lines.append(f"- {k}: `{r['decoder']}` (κ {r['motion_cue']:g}) refused: {r['error']}")
     (out / "summary.md").write_text("\n".join(lines))
 
 

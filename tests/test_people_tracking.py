@@ -200,3 +200,4 @@ def test_continuity_keeps_a_pair_through_an_ambiguous_frame():
     truth = _gt([[(1, A), (2, B)]] * 3)
     pred = [[(5, A), (6, B)], [(5, (6, 0, 30, 90)), (6, (4, 0, 30, 90))], [(5, A), (6, B)]]
     assert evaluate_tracking(truth, pred)["id_switches"] == 0
+

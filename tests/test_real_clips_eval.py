@@ -5,10 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hmmgait.evaluation.real_clips import (cadence_steps_per_s, ground_points, los_heading,
+from hmmgait.evaluation.real_clips import (assumed_camera, cadence_steps_per_s, los_heading,
                                            motion_heading, score_track)
 
 W, H = 1280, 720
+
+
+def ground_points(uv, size, elevation_deg):
+    """Pixels on the ground of the assumed camera (the one back-projection,
+    hmmgait.path.camera.GroundCamera), in camera heights."""
+    return assumed_camera(size, elevation_deg).ground_xy(uv)
 
 
 def _project(ground_xy, elevation_deg, hfov_deg=60.0, size=(W, H)):
@@ -62,16 +68,37 @@ def test_radial_motion_is_away_at_any_bearing():
         start = np.array([x, 1.5])
         path = start[None] * np.linspace(1.0, 1.2, 30)[:, None]
         uv = _project(path, 40.0)
-        psi = motion_heading(np.arange(30) / 25.0, uv, (W, H), elevation_deg=40.0,
+        psi = motion_heading(np.arange(30) / 25.0, uv, assumed_camera((W, H), 40.0),
                              smooth_s=0.2)
         assert np.nanmax(np.abs(psi - 90.0)) < 1e-6, x
         # across the line of sight, counter-clockwise seen from above → ψ = 180° (V1);
         # the line of sight turns as the walker moves (0.01 / 1.5 rad ≈ 0.4° here)
         l = start / np.linalg.norm(start)
         left = start[None] + np.outer(np.linspace(0, 0.01, 30), [-l[1], l[0]])
-        psi = motion_heading(np.arange(30) / 250.0, _project(left, 40.0), (W, H),
-                             elevation_deg=40.0, smooth_s=0.02)
+        psi = motion_heading(np.arange(30) / 250.0, _project(left, 40.0),
+                             assumed_camera((W, H), 40.0), smooth_s=0.02)
         assert np.nanmax(np.abs(np.abs(psi) - 180.0)) < 0.5, x
+
+
+def test_a_world_frame_camera_measures_the_line_of_sight_from_its_own_position():
+    # a synth-style camera.json camera standing at (5, −3), 1 m up: the line of
+    # sight runs from (5, −3), not from the world origin; walking straight away
+    # from the camera is ψ = 90° (from the origin it would be about 61° here)
+    from hmmgait.path.camera import GroundCamera
+
+    phi = np.radians(40.0)
+    f = 0.5 * W / np.tan(np.radians(30.0))
+    K = [[f, 0, (W - 1) / 2], [0, f, (H - 1) / 2], [0, 0, 1]]
+    R = [[1, 0, 0], [0, -np.sin(phi), -np.cos(phi)], [0, np.cos(phi), -np.sin(phi)]]
+    cam = GroundCamera.from_camera_json({"K": K, "rotation": R, "position": [5.0, -3.0, 1.0]})
+    rel = np.array([0.3, 1.5])[None] * np.linspace(1.0, 1.2, 30)[:, None]
+    uv = _project(rel, 40.0)                        # the camera's own view of it
+    psi = motion_heading(np.arange(30) / 25.0, uv, cam, smooth_s=0.2)
+    assert np.nanmax(np.abs(psi - 90.0)) < 1e-6
+    world = cam.ground_xy(uv)
+    assert np.allclose(world, rel + [5.0, -3.0])
+    wrong = los_heading(world[10:11], world[11:12] - world[10:11])   # ℓ from the origin
+    assert abs(wrong[0] - 90.0) > 20
 
 
 def test_above_horizon_is_nan():
@@ -83,7 +110,7 @@ def test_above_horizon_is_nan():
 def test_standing_has_no_reference():
     t = np.arange(50) / 25.0
     foot = np.tile([[600.0, 500.0]], (50, 1))
-    assert np.isnan(motion_heading(t, foot, (W, H))).all()
+    assert np.isnan(motion_heading(t, foot, assumed_camera((W, H)))).all()
 
 
 def test_cadence_counts_pose_advances():
@@ -138,9 +165,9 @@ def test_reference_heading_matches_the_crowd_truth(crowd):
         walking = (truth.activity[:, p] == "walking") & np.isfinite(foot).all(1)
         if walking.sum() < 60:
             continue
-        psi = motion_heading(t, np.where(np.isfinite(foot), foot, 0.0), scene.image_size,
-                             walking, elevation_deg=elev, hfov_deg=DEFAULT_HFOV_DEG,
-                             smooth_s=0.5)
+        psi = motion_heading(t, np.where(np.isfinite(foot), foot, 0.0),
+                             assumed_camera(scene.image_size, elev, DEFAULT_HFOV_DEG),
+                             walking, smooth_s=0.5)
         ok = walking & np.isfinite(psi)
         errs.append(np.abs((psi[ok] - truth.heading_deg[ok, p] + 180) % 360 - 180))
     e = np.concatenate(errs)
@@ -149,8 +176,8 @@ def test_reference_heading_matches_the_crowd_truth(crowd):
     assert np.median(e) < 4.0 and np.mean(e) < 8.0
     # a wrong elevation makes it measurably worse: the function uses it
     psi20 = [motion_heading(t, np.where(np.isfinite(truth.foot_xy[:, p]), truth.foot_xy[:, p], 0),
-                            scene.image_size, truth.activity[:, p] == "walking",
-                            elevation_deg=elev + 40, smooth_s=0.5)
+                            assumed_camera(scene.image_size, elev + 40),
+                            truth.activity[:, p] == "walking", smooth_s=0.5)
              for p in range(truth.track_ids.size)]
     e2 = np.concatenate([np.abs((q[np.isfinite(q) & (truth.activity[:, p] == "walking")]
                                  - truth.heading_deg[np.isfinite(q) & (truth.activity[:, p]
@@ -265,3 +292,46 @@ def test_a_real_clip_through_the_experiment():
     n = sum(r["scored"] for r in cued)
     agree = sum(r["view_within_one"] * r["scored"] for r in cued) / n
     assert agree > 0.5          # chance is 3/8 within one bin
+
+
+def test_the_reference_heading_ignores_a_box_that_jumps():
+    # a walker crossing the image centre to the right (ψ = 0°) whose foot point
+    # drops 40 px for 3 frames in every 10, at varying phase (the box taking in
+    # a shadow now and then): the running median keeps the direction; a
+    # running mean turns it by the jumps entering and leaving its window
+    T = 75
+    t = np.arange(T) / 25.0
+    rng = np.random.default_rng(1)
+    jump = np.zeros(T, bool)
+    for s in range(0, T, 10):
+        o = s + int(rng.integers(0, 7))
+        jump[o:o + 3] = True
+    foot = np.c_[np.linspace(560, 720, T), (H - 1) / 2 + np.where(jump, 40.0, 0.0)]
+    psi = motion_heading(t, foot, assumed_camera((W, H), 45.0))
+    ok = np.isfinite(psi)
+    assert ok.sum() > T // 2
+    assert np.max(np.abs(psi[ok])) < 5.0
+    from hmmgait.vision.activity import robust_track
+    pos, vel, frac = robust_track(t, foot, None, 0.5)
+    assert np.allclose(vel[10:-10, 1], 0.0) and np.allclose(vel[10:-10, 0], 160 / (74 / 25.0))
+
+
+def test_a_track_is_matched_to_the_person_it_overlaps_most():
+    from types import SimpleNamespace
+
+    from hmmgait.evaluation.tracking import match_sequence
+
+    nan = [np.nan] * 4
+    # two people; the track follows person 1 on frames 1-3, person 0 on frame 4
+    boxes = np.array([[[0, 0, 10, 20], [50, 0, 10, 20]],
+                      [[0, 0, 10, 20], [52, 0, 10, 20]],
+                      [[0, 0, 10, 20], [54, 0, 10, 20]],
+                      [[0, 0, 10, 20], nan]], float)
+    truth = SimpleNamespace(boxes=boxes)
+    seq = SimpleNamespace(frame_numbers=np.arange(1, 5),
+                          bboxes=[(50, 0, 10, 20), (52, 1, 10, 20), (54, 0, 10, 20), (0, 0, 10, 20)])
+    k, match = match_sequence(seq, truth)
+    assert k == 1
+    np.testing.assert_array_equal(match, [[0, 1], [0, 1], [0, 1], [1, 0]])
+    seq.bboxes[1] = None                               # an unseen row matches nobody
+    assert not match_sequence(seq, truth)[1][1].any()

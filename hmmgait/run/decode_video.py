@@ -33,14 +33,19 @@ __all__ = ["DEFAULT_DECODER", "SEGMENTS", "DecodeRequest", "PersonRun", "VideoDe
 #: 6.2 % vs DCS 21.1 %, e_view 3.6 % vs 9.0 %); ``--decoder dcs`` is the paper's.
 DEFAULT_DECODER = "pf-heading-lag"
 #: κ of the motion cue on tracked people (0 turns it off): see DecodeRequest.
-#: A von Mises of concentration κ has a circular spread of about 1/√κ rad:
-#: 8 → 20°, the error expected of a direction of motion read from the image
-#: under an assumed camera (elevation off by 15° turns a diagonal by ~10°)
-#: plus the sway of a walker's path within a stride.  Measured on
-#: example_02 (docs/results/real_clips): κ 0 / 2 / 4 / 8 give pf-heading-lag
-#: heading MAEs (median over walkers) of 84° / 34° / 26° / 20°; without the cue
-#: the default bank's views on this front end's silhouettes are at chance.
-DEFAULT_MOTION_CUE = 8.0
+#: A von Mises of concentration κ has a circular spread of about 1/√κ rad
+#: (16 → 14°; pf-heading tempers its evidence by 0.5, so the filter sees
+#: about 20°): the error expected of a direction of motion read from the
+#: image under an assumed camera (elevation off by 15° turns a diagonal by
+#: ~10°) plus the sway of a walker's path within a stride.  Measured against
+#: ground truth on the rendered crowd (seeds 0, 1, 150 frames, the scene's
+#: own camera; experiments/motion_cue_kappa.py), pf-heading-lag heading MAE
+#: κ 0 / 8 / 16 / 32: 13.9° / 10.5° / 10.1° / 12.7° (view within one bin
+#: 0.957 / 0.973 / 0.973 / 0.962); on the five real clips of issue 19 the MAE
+#: against each walker's motion falls from κ 8 to 16 on every clip
+#: (docs/results/real_clips; that yardstick shares the cue's direction, so
+#: it cannot choose κ alone: beyond 16 the truth gets worse).
+DEFAULT_MOTION_CUE = 16.0
 #: camera elevation (degrees below the horizon) assumed for the motion cue
 #: when --elevation is not given: a camera "above at an angle"
 DEFAULT_CAMERA_ELEVATION = 45.0
@@ -348,16 +353,18 @@ def _motion_kappa(req) -> float:
 
 
 def _camera(req):
-    from hmmgait.vision.los import DEFAULT_HFOV_DEG
+    from hmmgait.path.camera import DEFAULT_HFOV_DEG
 
     elev = req.camera_elevation if req.camera_elevation is not None else req.elevation
     return (DEFAULT_CAMERA_ELEVATION if elev is None else float(elev),
             DEFAULT_HFOV_DEG if req.hfov is None else float(req.hfov))
 
 
-def motion_evidence(seq, req: DecodeRequest, image_size, n_views: int = 8):
+def motion_evidence(seq, req: DecodeRequest, image_size, n_views: int = 8, camera=None):
     """(T, n_views) motion-cue log-evidence of one tracked person, or None (no
-    foot points, no image size, or the cue off)."""
+    foot points, no image size, or the cue off).  ``camera``: the run's path
+    camera, used when it is metric (a synth camera.json, --camera-height);
+    else the camera assumed from --elevation/--hfov."""
     kappa = _motion_kappa(req)
     if kappa <= 0 or image_size is None or seq.foot_xy is None or seq.times_s is None:
         return None
@@ -366,9 +373,13 @@ def motion_evidence(seq, req: DecodeRequest, image_size, n_views: int = 8):
     elev, hfov = _camera(req)
     heights = np.array([np.nan if b is None else float(b[3]) for b in
                         (seq.bboxes or [None] * seq.n_frames)])
+    metric = camera is not None and camera.metric
+    frames = (np.asarray(seq.frame_numbers, np.int64) - 1
+              if metric and camera.rotations.shape[0] > 1 else None)
     return los_view_log_evidence(seq.times_s, seq.foot_xy, heights, ~seq.missing, image_size,
                                  n_views=n_views, elevation_deg=elev, hfov_deg=hfov,
-                                 kappa_max=kappa)
+                                 kappa_max=kappa, camera=camera if metric else None,
+                                 frames=frames)
 
 
 def decode_people(sequences, tracks, indices, req: DecodeRequest, space, *, chosen=(),
@@ -394,7 +405,7 @@ def decode_people(sequences, tracks, indices, req: DecodeRequest, space, *, chos
                                  f"{label} track {seq.track_id}", seq, req.params)
             continue                          # another person with nothing seen: left out
         scores = seq.scores(space)
-        ev = motion_evidence(seq, req, image_size, space.n_views)
+        ev = motion_evidence(seq, req, image_size, space.n_views, camera=camera)
         if ev is not None and np.any(ev):
             from hmmgait.decode.evidence import WithViewEvidence
 
