@@ -16,7 +16,7 @@ and gap rules of ``run/holds.py``), as ``hmmgait decode VIDEO --people all``
 does.  The reference heading of a track is its ground direction of motion
 relative to the line of sight (DESIGN.md), from its foot points back-
 projected on the ground of a tilted pinhole camera
-(``vision.los.assumed_camera``, a ``path.camera.GroundCamera``: elevation
+(``path.los.assumed_camera``, a ``path.camera.GroundCamera``: elevation
 and horizontal field of view per clip from :data:`CAMERAS`, or a
 ``<clip>.camera.json`` beside it, else 45° and 60°).  Scored rows: walking, observed, not inferred,
 reference defined.  Tracks counted as walkers: median box height ≥ 60 px

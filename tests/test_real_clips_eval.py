@@ -229,7 +229,7 @@ def test_standing_rows_hold_the_pose_and_keep_the_view():
 
 
 def test_motion_cue_favours_the_direction_of_motion_and_is_silent_when_still():
-    from hmmgait.vision.motion_cue import los_view_log_evidence
+    from hmmgait.path.los import los_view_log_evidence
 
     T = 60
     t = np.arange(T) / 25.0

@@ -8,7 +8,7 @@ heading of a track at frame t is its ground direction of motion measured in
 axes y = ℓ, x = ℓ turned 90° clockwise seen from above.
 
 Without a calibrated camera both directions come from the image under one
-explicit assumption (:func:`hmmgait.vision.los.assumed_camera`, a
+explicit assumption (:func:`hmmgait.path.los.assumed_camera`, a
 :class:`hmmgait.path.camera.GroundCamera`): a pinhole camera with square
 pixels, the principal point at the image centre, no roll, tilted down by
 ``elevation_deg`` below the horizon, with a horizontal field of view
@@ -18,7 +18,7 @@ do not depend on the scale); ℓ is the direction from the point under the
 camera to the walker (on a tilted camera: from the image bottom towards the
 vanishing direction, roughly image-up, turned by the pixel's horizontal
 bearing), and the motion is the smoothed ground velocity
-(:func:`hmmgait.vision.los.motion_heading`).
+(:func:`hmmgait.path.los.motion_heading`).
 
 What is scored, per track (:func:`score_track`), on the rows that are
 walking, observed, not inferred, and where the reference is defined:
@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from hmmgait.graph.heading import heading_bin, view_heading_deg
-from hmmgait.vision.los import (DEFAULT_ELEVATION_DEG, DEFAULT_HFOV_DEG, assumed_camera,
+from hmmgait.path.los import (DEFAULT_ELEVATION_DEG, DEFAULT_HFOV_DEG, assumed_camera,
                                 los_heading, motion_heading)
 
 __all__ = ["DEFAULT_ELEVATION_DEG", "DEFAULT_HFOV_DEG", "assumed_camera", "los_heading",

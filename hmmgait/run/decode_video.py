@@ -75,7 +75,7 @@ class DecodeRequest:
         camera.json, else a 60° field of view; the elevation defaults to
         ``elevation``).
     motion_cue : κ of the view evidence from each tracked person's direction of
-        motion (:func:`hmmgait.vision.motion_cue.los_view_log_evidence`), for
+        motion (:func:`hmmgait.path.los.los_view_log_evidence`), for
         the people front end; None: :data:`DEFAULT_MOTION_CUE`, 0: off.  The
         camera is ``elevation`` (else :data:`DEFAULT_CAMERA_ELEVATION`) and
         ``hfov`` (else 60°) — an assumption, stated by the summary.
@@ -368,7 +368,7 @@ def motion_evidence(seq, req: DecodeRequest, image_size, n_views: int = 8, camer
     kappa = _motion_kappa(req)
     if kappa <= 0 or image_size is None or seq.foot_xy is None or seq.times_s is None:
         return None
-    from hmmgait.vision.motion_cue import los_view_log_evidence
+    from hmmgait.path.los import los_view_log_evidence
 
     elev, hfov = _camera(req)
     heights = np.array([np.nan if b is None else float(b[3]) for b in

@@ -44,7 +44,7 @@ def robust_track(times_s, values, observed=None, half_s: float = 0.25,
     again, a box switching between a person and their shadow — into the
     speed twice, as the jump enters and leaves its window; a median moves
     only when most of the window has moved.  Used for the direction of
-    motion (:func:`hmmgait.vision.los.motion_heading`).  Walking/standing
+    motion (:func:`hmmgait.path.los.motion_heading`).  Walking/standing
     below keeps the mean: on the real clips of issue 19 the front end's foot
     point often moves in steps (held for several frames, then jumping), which
     a median of half a second reads as standing: 15 of 60 walkers of

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hmmgait.graph.heading import view_heading_deg
 from hmmgait.path.camera import DEFAULT_HFOV_DEG, GroundCamera
 from hmmgait.vision.activity import robust_track
 
@@ -88,7 +89,7 @@ def motion_heading(times_s, foot_xy, camera: GroundCamera, observed=None, *, fra
     """
     if not camera.metric:
         raise ValueError("motion_heading needs a camera with a height (ground positions); "
-                         "see vision.los.assumed_camera")
+                         "see path.los.assumed_camera")
     t = np.asarray(times_s, float)
     T = t.size
     obs = np.ones(T, bool) if observed is None else np.asarray(observed, bool)
@@ -104,3 +105,50 @@ def motion_heading(times_s, foot_xy, camera: GroundCamera, observed=None, *, fra
     edge = (t - t[0] < half / 2) | (t[-1] - t < half / 2)
     psi[~(speed >= min_speed) | (frac < 0.5) | edge] = np.nan
     return psi
+
+
+def los_view_log_evidence(times_s, foot_xy, heights_px, observed, image_size, *,
+                          n_views: int = 8, elevation_deg: float = 45.0,
+                          hfov_deg: float = 60.0, kappa_max: float = 2.0,
+                          full_speed: float = 0.5, smooth_s: float = 1.0, camera=None,
+                          frames=None) -> np.ndarray:
+    """(T, n_views) log-evidence for each view from a tracked person's foot
+    points, in DESIGN.md's line-of-sight convention.
+
+    The direction of motion ψ̂ is the track's ground velocity relative to the
+    line of sight (:func:`hmmgait.path.los.motion_heading`: the foot points
+    cast on the ground of ``camera``, a metric
+    :class:`hmmgait.path.camera.GroundCamera`, else of the tilted pinhole
+    camera :func:`hmmgait.path.los.assumed_camera`, ``elevation_deg``
+    below the horizon, ``hfov_deg`` wide); people walk forwards, so
+    log e_t(V) = κ_t cos(ψ̂_t − ψ_V) with ψ_V the view's bin centre and
+    κ_t = κ_max · min(s_t / full_speed, 1)², s_t the image speed of the foot
+    point in body heights per second (0.75 for a brisk walk across the
+    image): a person hardly moving says nothing about where they face.
+    Rows not observed, or where ψ̂ is undefined, are 0.
+
+    Parameters
+    ----------
+    times_s : (T,) s; foot_xy : (T, 2) px; heights_px : (T,) box heights;
+    observed : (T,) bool; image_size : (width, height).
+    camera : a metric GroundCamera to use instead of the assumed one;
+    frames : (T,) 0-based frame numbers (a moving camera's pose).
+    """
+    from hmmgait.vision.activity import ground_speed
+
+    t = np.asarray(times_s, float)
+    T = t.size
+    obs = np.asarray(observed, bool)
+    out = np.zeros((T, n_views))
+    if T < 3:
+        return out
+    foot = np.asarray(foot_xy, float)
+    if camera is None or not camera.metric:
+        camera = assumed_camera(image_size, elevation_deg, hfov_deg)
+    psi = motion_heading(t, foot, camera, obs, frames=frames, smooth_s=smooth_s)
+    speed, _ = ground_speed(t, foot, np.asarray(heights_px, float), obs, smooth_s)
+    kappa = kappa_max * np.minimum(np.nan_to_num(speed) / full_speed, 1.0) ** 2
+    ok = obs & np.isfinite(psi)
+    psi_v = np.deg2rad(view_heading_deg(np.arange(1, n_views + 1), n_views))
+    out[ok] = kappa[ok, None] * np.cos(np.deg2rad(psi[ok])[:, None] - psi_v[None, :])
+    return out
