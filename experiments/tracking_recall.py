@@ -27,6 +27,7 @@ def main(argv=None) -> int:
                    help="comma-separated NAME:SEED (default: %(default)s)")
     p.add_argument("--frames", type=int, default=150, help="frames per scene (30 fps)")
     p.add_argument("--out", default=None, help="JSON file to write (default: print only)")
+    p.add_argument("--markdown", default=None, help="also write the by-cause table (markdown)")
     a = p.parse_args(argv)
     from hmmgait.evaluation.tracking import diagnose_scene
 
@@ -53,7 +54,32 @@ def main(argv=None) -> int:
     if a.out:
         Path(a.out).parent.mkdir(parents=True, exist_ok=True)
         Path(a.out).write_text(json.dumps(doc, indent=1) + "\n")
+    if a.markdown:
+        Path(a.markdown).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.markdown).write_text(markdown_table(doc) + "\n")
     return 0
+
+
+def markdown_table(doc: dict) -> str:
+    """One row per scene: recall, switches (per 1000 and by kind), precision, missed
+    person-frames by cause."""
+    from hmmgait.evaluation.tracking import CAUSES
+
+    head = ["scene", "seed", "ground", "person-frames", "recall %", "switches", "per 1000",
+            "switch kinds", "precision %", *CAUSES, "merged by cut", "stab. px (median)"]
+    lines = [f"`{doc['command']}` (commit {doc['commit']})", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in doc["results"]:
+        t = r["tracking"]
+        kinds = ", ".join(f"{k} {v}" for k, v in sorted(r.get("switches", {}).items()))
+        cut = ", ".join(f"{k} {v}" for k, v in sorted(r["merged_by_cut"].items()))
+        stab = r.get("stabilisation_px", {}).get("median")
+        cells = [r["scenario"], r["seed"], r["ground"], t["person_frames"], f"{t['recall']:.1f}",
+                 t["id_switches"], f"{t['id_switches_per_1000']:.1f}", kinds or "–",
+                 f"{t['precision']:.1f}", *(r["causes"][c] for c in CAUSES), cut or "–",
+                 "–" if stab is None else f"{stab:.1f}"]
+        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

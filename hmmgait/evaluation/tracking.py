@@ -30,7 +30,8 @@ def _pred_frame(item, include_predicted: bool):
 
 def evaluate_tracking(truth_frames, pred_frames, *, iou_threshold: float = 0.5,
                       min_height_px: float = 60.0, max_occluded: float = 0.5,
-                      include_predicted: bool = True, matched_out: list | None = None) -> dict:
+                      include_predicted: bool = True, matched_out: list | None = None,
+                      switches_out: list | None = None) -> dict:
     """Recall, precision and identity switches of a tracker against ground truth.
 
     Parameters
@@ -42,6 +43,8 @@ def evaluate_tracking(truth_frames, pred_frames, *, iou_threshold: float = 0.5,
     include_predicted : bool — count boxes the tracker only predicted.
     matched_out : list, optional — gets ``(frame, person_id)`` of every eligible
         person-frame that was matched (for :func:`diagnose_scene`).
+    switches_out : list, optional — gets ``(frame, person_id, old_track, new_track)``
+        of every identity switch (for :func:`diagnose_scene`).
 
     Returns
     -------
@@ -89,6 +92,8 @@ def evaluate_tracking(truth_frames, pred_frames, *, iou_threshold: float = 0.5,
                 k = pr[pairs[i]][0]
                 if g in last and last[g] != k:
                     switches += 1
+                    if switches_out is not None:
+                        switches_out.append((t_index, g, last[g], k))
                 last[g] = k
                 new_prev[g] = k
                 if ok:
@@ -207,6 +212,25 @@ def evaluate_scene_decoding(name: str = "crowd", n_frames: int = 150, seed: int 
             "tracks": rows_out, "weighted_mean": mean}
 
 
+def _switch_kinds(switches, obs) -> dict:
+    """Identity switches by kind: ``swap`` — the person's old track is still
+    reported (it went over to someone or something else); ``lost`` — the old
+    track is no longer reported (ended, or not yet handed on) and a new one
+    took the person over; each split by whether the new track was born in the
+    last second (``new``) or existed already (``old``)."""
+    seen = {}
+    for fo in obs:
+        for p in fo.people:
+            seen.setdefault(p.track_id, set()).add(fo.index)
+    first = {k: min(v) for k, v in seen.items()}
+    out = {}
+    for t, g, old, new in switches:
+        kind = "swap" if t in seen.get(old, ()) else "lost"
+        kind += "_new" if t - first.get(new, t) <= 30 else "_old"
+        out[kind] = out.get(kind, 0) + 1
+    return out
+
+
 #: the causes :func:`diagnose_scene` tells apart, in the order they are tested
 CAUSES = ("segmentation", "shadow", "filtered", "merged", "box", "tracking")
 
@@ -240,6 +264,7 @@ def diagnose_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, para
     dict: ``tracking`` (the :func:`evaluate_tracking` record), ``causes``
     (person-frames per cause), ``by_clothing`` (missed / eligible per clothing),
     ``stabilisation_px`` (median, 90th percentile, max; moving camera only),
+    ``switches`` (identity switches by kind, :func:`_switch_kinds`),
     ``mode`` (background model used).
     """
     import cv2
@@ -269,8 +294,9 @@ def diagnose_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, para
     obs = list(observe_people(scene.source(), params or PeopleParams(), trace=trace))
     truth = scene.truth()
     frames = [truth.frame(t) for t in range(len(scene))]
-    got = []
-    rec = evaluate_tracking(frames, obs, matched_out=got)
+    got, sw = [], []
+    rec = evaluate_tracking(frames, obs, matched_out=got, switches_out=sw)
+    switch_kinds = _switch_kinds(sw, obs)
     got = set(got)
     causes = dict.fromkeys(CAUSES, 0)
     clothing = [p.clothing for p in scene.people]
@@ -328,6 +354,7 @@ def diagnose_scene(name: str = "crowd", n_frames: int = 150, seed: int = 0, para
     out = {"scenario": scene.name, "seed": int(scene.seed), "frames": len(scene),
            "ground": scene.ground, "mode": trace.mode,
            "tracking": rec, "causes": causes, "merged_by_cut": merged_how,
+           "switches": switch_kinds,
            "by_clothing": {c: {"missed": m, "eligible": e} for c, (m, e) in by_cloth.items()}}
     if stab:
         out["stabilisation_px"] = {"median": float(np.median(stab)),
