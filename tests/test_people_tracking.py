@@ -200,3 +200,36 @@ def test_continuity_keeps_a_pair_through_an_ambiguous_frame():
     truth = _gt([[(1, A), (2, B)]] * 3)
     pred = [[(5, A), (6, B)], [(5, (6, 0, 30, 90)), (6, (4, 0, 30, 90))], [(5, A), (6, B)]]
     assert evaluate_tracking(truth, pred)["id_switches"] == 0
+
+
+def test_a_confirmed_track_coasts_through_an_oversize_detection():
+    # a walker moving 4 px/frame is confirmed; then for 5 frames the only detection is
+    # a box over two people (flagged oversize): the track keeps its id, is reported
+    # as predicted, and its filter follows the walk, not the merged box
+    fps = 30.0
+    tr = Tracker(PeopleParams(max_missed_s=1.0))
+    for t in range(20):
+        tr.predict(t / fps)
+        tr.step(t / fps, [Detection(_walker(t, 50, 4.0))])
+    (track,) = [k for k in tr.tracks if k.track_id is not None]
+    for t in range(20, 25):
+        tr.predict(t / fps)
+        merged = Detection((50 + 4.0 * t - 10, 60.0, 90.0, 140.0), oversize=True)
+        live = tr.step(t / fps, [merged])
+        assert [(k.track_id, d) for k, d in live] == [(track.track_id, None)]
+    x, y, w, h = track.box
+    # where the walk is at frame 24 (x0 = 50 + 4·24 = 146), not the merged box (136, 60, 90, 140)
+    assert abs(x - 146) < 4 and abs(w - 30) < 3 and abs(h - 90) < 3
+    assert len(tr.tracks) == 1          # the merged box did not start a new track
+
+
+def test_mark_oversize_uses_the_height_model():
+    from hmmgait.vision.tracking import HeightModel, mark_oversize
+
+    hm = HeightModel(min_samples=10)
+    for i in range(40):                 # people 90 px tall wherever their feet are
+        hm.add((10 * i, 100 + i, 30, 90))
+    one, two = Detection((0, 110, 30, 90)), Detection((0, 60, 40, 140))
+    wide = Detection((0, 110, 80, 90))
+    mark_oversize([one, two, wide], hm)
+    assert (one.oversize, two.oversize, wide.oversize) == (False, True, True)

@@ -49,6 +49,23 @@ class Detection:
     pixels: np.ndarray | None = None
     for_track: int | None = None
     how: str = "blob"             # how it was cut: blob, fit, tracks, rows, columns
+    oversize: bool = False        # bigger than one person where its feet are (people merged)
+
+
+#: a detection taller or wider than these (× the expected height at its feet) is
+#: taken to hold more than one person: a confirmed track that gets it is carried on
+#: its prediction (the merged box would drag its filter and its box over two people)
+OVERSIZE_H, OVERSIZE_W = 1.3, 0.75
+
+
+def mark_oversize(detections, heights) -> None:
+    """Set ``oversize`` on the detections bigger than one person (:data:`OVERSIZE_H`)."""
+    if heights is None:
+        return
+    for d in detections:
+        x, y, w, h = d.box
+        e = heights.expected(y + h)
+        d.oversize = e is not None and (h > OVERSIZE_H * e or w > OVERSIZE_W * e)
 
 
 def iou(a, b) -> float:
@@ -556,6 +573,13 @@ class Tracker:
         for i, tr in enumerate(tracks):
             if i in matches:
                 d = detections[matches[i]]
+                if d.oversize and tr.track_id is not None:
+                    # seen, but merged with someone: keep the identity, coast on the prediction
+                    tr.t_last = t
+                    tr.age_frames += 1
+                    out.append((tr, None))
+                    keep.append(tr)
+                    continue
                 tr.update(d.box, t)
                 tr.age_frames += 1
                 if tr.track_id is None and tr.hits >= N_INIT:
@@ -725,6 +749,7 @@ def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool
         else:
             fg = bm.foreground(rgb, people_small)
             dets = detect(fg, bp.scale, params.min_height_px, tracker.predictions(), heights)
+            mark_oversize(dets, heights)
             if trace is not None:
                 trace(index, fg, dets, bm, heights)
             live = tracker.step(t, dets)
