@@ -169,3 +169,40 @@ def test_a_still_camera_is_seen_still():
 def test_bad_mode_is_refused():
     with pytest.raises(ValueError, match="background must be one of"):
         BackgroundModel("magic")
+
+
+def _drifting_clip(n=61, size=(320, 240), noise=2.0, seed=8):
+    """Frames of a textured plane seen by a camera that drifts a fraction of a pixel
+    a frame and turns slowly; (frames, H_t) with H_t mapping the plane onto frame t."""
+    rng = np.random.default_rng(seed)
+    world = cv2.cvtColor(_texture(rng, (480, 640)), cv2.COLOR_GRAY2RGB)
+    frames, Hs = [], []
+    for t in range(n):
+        a = np.deg2rad(0.02 * t)
+        H = np.array([[np.cos(a), -np.sin(a), -120 - 0.43 * t],
+                      [np.sin(a), np.cos(a), -100 - 0.21 * t + 1.5 * np.sin(t / 4)],
+                      [1e-6 * t, 0.0, 1.0]])
+        f = cv2.warpPerspective(world, H, size, flags=cv2.INTER_LINEAR).astype(float)
+        f += rng.normal(0, noise, f.shape)
+        frames.append(np.clip(f, 0, 255).astype(np.uint8))
+        Hs.append(H)
+    return frames, Hs
+
+
+@pytest.mark.parametrize("rounds, ok", [(2, True), (0, False)])
+def test_warm_up_keyframes_are_registered_to_the_first(monkeypatch, rounds, ok):
+    # every keyframe's homography to the first frame within half a pixel of the
+    # true one (the chain of frame-to-frame estimates alone drifts further; the
+    # second case shows the test can fail)
+    frames, Hs = _drifting_clip()
+    orig = BackgroundModel._register_keys
+    monkeypatch.setattr(BackgroundModel, "_register_keys",
+                        lambda self, keys: orig(self, keys, rounds=rounds))
+    p = BackgroundParams(scale=0.5, stabilised_span_s=2.0)
+    bm = BackgroundModel("stabilised", fps=30.0, params=p)
+    bm.warm_up(iter(frames), len(frames))
+    idx = np.linspace(0, 59, p.stabilised_keyframes).round().astype(int)
+    assert len(bm.keys) == len(idx)
+    errs = [corner_motion(np.linalg.inv(Hs[0] @ np.linalg.inv(Hs[t])) @ k["G"], (320, 240))
+            for t, k in zip(idx, bm.keys)]
+    assert (max(errs) < 0.5) == ok, errs

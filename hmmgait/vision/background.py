@@ -306,7 +306,7 @@ class BackgroundModel:
                 if i == 0:
                     first_grey = grey
                 if i in k_stab:
-                    stab_keys.append(dict(full=rgb.copy(), small=small, G=G[-1].copy()))
+                    stab_keys.append(dict(full=rgb.copy(), small=small, G=G[-1].copy(), index=i))
             if mode in (None, "median") and i in k_fixed:
                 fixed_keys.append(dict(full=rgb.copy(), small=small, G=np.eye(3)))
             if i == n_stab - 1 and mode in (None, "stabilised"):
@@ -326,7 +326,16 @@ class BackgroundModel:
             mode = "median"
         self.mode = mode
         if mode == "stabilised":
-            self.keys = stab_keys
+            chained = [k["G"].copy() for k in stab_keys]
+            self.keys = self._register_keys(stab_keys)
+            # the warm-up frames' chained estimates (the pass's first predictions)
+            # corrected as the keyframe before them was
+            G = list(G)
+            for j, k in enumerate(self.keys):
+                C = k["G"] @ np.linalg.inv(chained[j])
+                end = self.keys[j + 1]["index"] if j + 1 < len(self.keys) else len(G)
+                for f in range(k["index"], min(end, len(G))):
+                    G[f] = C @ G[f]
             self._warm_H = G
         elif mode == "median":
             self.keys = fixed_keys
@@ -338,6 +347,35 @@ class BackgroundModel:
             self.keys = self.keys[1:]
         self._median = None
         return mode
+
+    def _register_keys(self, keys, rounds: int = 2):
+        """Keyframes registered straight to the first one.
+
+        The chain of frame-to-frame homographies that placed them drifts by a
+        fraction of a pixel a frame (measured on ``drift`` scenes: 20–25 px at
+        full resolution after 2 s, as much as the camera moved), and a median of
+        misregistered keyframes is a blurred ground: texture edges turn into
+        foreground and shadows lose the texture that tells them from people.
+        So each keyframe, warped into the first one's geometry by its chained
+        estimate, is registered again to the first (a small residual motion),
+        ``rounds`` times.
+        """
+        if len(keys) < 2:
+            return keys
+        s = self.p.scale
+        g0 = cv2.cvtColor(keys[0]["small"], cv2.COLOR_RGB2GRAY)
+        size = g0.shape[1::-1]
+        for k in keys[1:]:
+            grey = cv2.cvtColor(k["small"], cv2.COLOR_RGB2GRAY)
+            for _ in range(rounds):
+                warped = cv2.warpPerspective(grey, _scale_h(np.linalg.inv(keys[0]["G"]) @ k["G"], s),
+                                             size, flags=cv2.INTER_LINEAR,
+                                             borderMode=cv2.BORDER_REPLICATE)
+                R, n_in = frame_homography(warped, g0, seed=self.seed)
+                if not n_in:
+                    break
+                k["G"] = keys[0]["G"] @ _scale_h(R, 1.0 / s) @ np.linalg.inv(keys[0]["G"]) @ k["G"]
+        return keys
 
     # ---------------------------------------------------------- per frame
     def _background_small(self, size):
