@@ -73,7 +73,7 @@ class BackgroundParams:
     n_keyframes: int = 15
     key_interval_s: float = 1.0
     stabilised_keyframes: int = 9
-    stabilised_span_s: float = 2.0
+    stabilised_span_s: float = 4.0
     motion_px: float = 3.0
 
 
