@@ -233,3 +233,22 @@ def test_mark_oversize_uses_the_height_model():
     wide = Detection((0, 110, 80, 90))
     mark_oversize([one, two, wide], hm)
     assert (one.oversize, two.oversize, wide.oversize) == (False, True, True)
+
+
+def test_height_model_finds_single_people_under_a_majority_of_pairs():
+    # people 0.1·row + 60 px tall; 60 % of the boxes are pairs one behind the other
+    # (1.45× as tall, a little wider: they pass the one-person shape test): the
+    # line is the single people's, not the pairs'
+    from hmmgait.vision.tracking import HeightModel
+
+    rng = np.random.default_rng(3)
+    hm = HeightModel(seed=0)
+    for i in range(300):
+        bottom = rng.uniform(150, 520)
+        h = (0.1 * bottom + 60) * rng.uniform(0.97, 1.03)
+        w = (0.1 * bottom + 60) / 2.4
+        if rng.random() < 0.6:
+            h, w = 1.45 * h, 1.15 * w
+        hm.add((0, bottom - h, w, h))
+    for row in (200, 400, 500):
+        assert hm.expected(row) == pytest.approx(0.1 * row + 60, rel=0.05)

@@ -169,15 +169,42 @@ class HeightModel:
 
     def add(self, box):
         x, y, w, h = box
-        if 1.6 <= h / max(w, 1e-6) <= 4.5:
+        if 1.6 <= h / max(w, 1e-6) <= 3.4:      # one upright person (99 % of them)
             self.samples.append((y + h, h))
             self._bottom_max = max(self._bottom_max, y + h)
             self._dirty += 1
 
     def _ransac(self, a: np.ndarray):
+        """The single people's line: the best-supported line, unless a line
+        0.55–0.8 as high under it has at least ``LOWER_SHARE`` of its support — in
+        a dense crowd pairs one behind the other (1.3–1.8 people tall) can
+        outnumber single people, and their line is then the best supported."""
+        c = self._ransac_once(a)
+        if c is None:
+            return None
+        y, h = a[:, 0], a[:, 1]
+        pred = c[0] * y + c[1]
+        n_top = int((np.abs(h - pred) <= self.tol * np.maximum(pred, 1.0)).sum())
+        below = h < 0.85 * pred
+        if below.sum() >= max(15, self.LOWER_SHARE * n_top):
+            c2 = self._ransac_once(a[below])
+            if c2 is not None:
+                p2 = c2[0] * y + c2[1]
+                ratio = float(np.median(p2 / np.maximum(pred, 1e-6)))
+                n2 = int((np.abs(h - p2) <= self.tol * np.maximum(p2, 1.0)).sum())
+                if 0.55 <= ratio <= 0.8 and n2 >= self.LOWER_SHARE * n_top:
+                    return c2
+        return c
+
+    #: support (inliers), relative to the best line's, that a lower line needs
+    LOWER_SHARE = 0.5
+
+    def _ransac_once(self, a: np.ndarray):
         y, h = a[:, 0], a[:, 1]
         rng = np.random.default_rng(self.seed)
         n = len(a)
+        if n < 2:
+            return None
         best, best_in = None, 0
         for _ in range(200):
             i, j = rng.choice(n, 2, replace=False)
