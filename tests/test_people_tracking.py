@@ -201,3 +201,54 @@ def test_continuity_keeps_a_pair_through_an_ambiguous_frame():
     pred = [[(5, A), (6, B)], [(5, (6, 0, 30, 90)), (6, (4, 0, 30, 90))], [(5, A), (6, B)]]
     assert evaluate_tracking(truth, pred)["id_switches"] == 0
 
+
+def test_a_confirmed_track_coasts_through_an_oversize_detection():
+    # a walker moving 4 px/frame is confirmed; then for 5 frames the only detection is
+    # a box over two people (flagged oversize): the track keeps its id, is reported
+    # as predicted, and its filter follows the walk, not the merged box
+    fps = 30.0
+    tr = Tracker(PeopleParams(max_missed_s=1.0))
+    for t in range(20):
+        tr.predict(t / fps)
+        tr.step(t / fps, [Detection(_walker(t, 50, 4.0))])
+    (track,) = [k for k in tr.tracks if k.track_id is not None]
+    for t in range(20, 25):
+        tr.predict(t / fps)
+        merged = Detection((50 + 4.0 * t - 10, 60.0, 90.0, 140.0), oversize=True)
+        live = tr.step(t / fps, [merged])
+        assert [(k.track_id, d) for k, d in live] == [(track.track_id, None)]
+    x, y, w, h = track.box
+    # where the walk is at frame 24 (x0 = 50 + 4·24 = 146), not the merged box (136, 60, 90, 140)
+    assert abs(x - 146) < 4 and abs(w - 30) < 3 and abs(h - 90) < 3
+    assert len(tr.tracks) == 1          # the merged box did not start a new track
+
+
+def test_mark_oversize_uses_the_height_model():
+    from hmmgait.vision.tracking import HeightModel, mark_oversize
+
+    hm = HeightModel(min_samples=10)
+    for i in range(40):                 # people 90 px tall wherever their feet are
+        hm.add((10 * i, 100 + i, 30, 90))
+    one, two = Detection((0, 110, 30, 90)), Detection((0, 60, 40, 140))
+    wide = Detection((0, 110, 80, 90))
+    mark_oversize([one, two, wide], hm)
+    assert (one.oversize, two.oversize, wide.oversize) == (False, True, True)
+
+
+def test_height_model_finds_single_people_under_a_majority_of_pairs():
+    # people 0.1·row + 60 px tall; 60 % of the boxes are pairs one behind the other
+    # (1.45× as tall, a little wider: they pass the one-person shape test): the
+    # line is the single people's, not the pairs'
+    from hmmgait.vision.tracking import HeightModel
+
+    rng = np.random.default_rng(3)
+    hm = HeightModel(seed=0)
+    for i in range(300):
+        bottom = rng.uniform(150, 520)
+        h = (0.1 * bottom + 60) * rng.uniform(0.97, 1.03)
+        w = (0.1 * bottom + 60) / 2.4
+        if rng.random() < 0.6:
+            h, w = 1.45 * h, 1.15 * w
+        hm.add((0, bottom - h, w, h))
+    for row in (200, 400, 500):
+        assert hm.expected(row) == pytest.approx(0.1 * row + 60, rel=0.05)

@@ -49,6 +49,23 @@ class Detection:
     pixels: np.ndarray | None = None
     for_track: int | None = None
     how: str = "blob"             # how it was cut: blob, fit, tracks, rows, columns
+    oversize: bool = False        # bigger than one person where its feet are (people merged)
+
+
+#: a detection taller or wider than these (× the expected height at its feet) is
+#: taken to hold more than one person: a confirmed track that gets it is carried on
+#: its prediction (the merged box would drag its filter and its box over two people)
+OVERSIZE_H, OVERSIZE_W = 1.3, 0.75
+
+
+def mark_oversize(detections, heights) -> None:
+    """Set ``oversize`` on the detections bigger than one person (:data:`OVERSIZE_H`)."""
+    if heights is None:
+        return
+    for d in detections:
+        x, y, w, h = d.box
+        e = heights.expected(y + h)
+        d.oversize = e is not None and (h > OVERSIZE_H * e or w > OVERSIZE_W * e)
 
 
 def iou(a, b) -> float:
@@ -152,15 +169,42 @@ class HeightModel:
 
     def add(self, box):
         x, y, w, h = box
-        if 1.6 <= h / max(w, 1e-6) <= 4.5:
+        if 1.6 <= h / max(w, 1e-6) <= 3.4:      # one upright person (99 % of them)
             self.samples.append((y + h, h))
             self._bottom_max = max(self._bottom_max, y + h)
             self._dirty += 1
 
     def _ransac(self, a: np.ndarray):
+        """The single people's line: the best-supported line, unless a line
+        0.55–0.8 as high under it has at least ``LOWER_SHARE`` of its support — in
+        a dense crowd pairs one behind the other (1.3–1.8 people tall) can
+        outnumber single people, and their line is then the best supported."""
+        c = self._ransac_once(a)
+        if c is None:
+            return None
+        y, h = a[:, 0], a[:, 1]
+        pred = c[0] * y + c[1]
+        n_top = int((np.abs(h - pred) <= self.tol * np.maximum(pred, 1.0)).sum())
+        below = h < 0.85 * pred
+        if below.sum() >= max(15, self.LOWER_SHARE * n_top):
+            c2 = self._ransac_once(a[below])
+            if c2 is not None:
+                p2 = c2[0] * y + c2[1]
+                ratio = float(np.median(p2 / np.maximum(pred, 1e-6)))
+                n2 = int((np.abs(h - p2) <= self.tol * np.maximum(p2, 1.0)).sum())
+                if 0.55 <= ratio <= 0.8 and n2 >= self.LOWER_SHARE * n_top:
+                    return c2
+        return c
+
+    #: support (inliers), relative to the best line's, that a lower line needs
+    LOWER_SHARE = 0.5
+
+    def _ransac_once(self, a: np.ndarray):
         y, h = a[:, 0], a[:, 1]
         rng = np.random.default_rng(self.seed)
         n = len(a)
+        if n < 2:
+            return None
         best, best_in = None, 0
         for _ in range(200):
             i, j = rng.choice(n, 2, replace=False)
@@ -556,6 +600,13 @@ class Tracker:
         for i, tr in enumerate(tracks):
             if i in matches:
                 d = detections[matches[i]]
+                if d.oversize and tr.track_id is not None:
+                    # seen, but merged with someone: keep the identity, coast on the prediction
+                    tr.t_last = t
+                    tr.age_frames += 1
+                    out.append((tr, None))
+                    keep.append(tr)
+                    continue
                 tr.update(d.box, t)
                 tr.age_frames += 1
                 if tr.track_id is None and tr.hits >= N_INIT:
@@ -725,6 +776,7 @@ def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool
         else:
             fg = bm.foreground(rgb, people_small)
             dets = detect(fg, bp.scale, params.min_height_px, tracker.predictions(), heights)
+            mark_oversize(dets, heights)
             if trace is not None:
                 trace(index, fg, dets, bm, heights)
             live = tracker.step(t, dets)
