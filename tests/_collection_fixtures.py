@@ -87,12 +87,8 @@ def two_walkers(n=40, seed=0, size=(240, 320)):
     return out
 
 
-def save_random_cnn_bank(directory, seed=0) -> Path:
-    """A CNN model folder as `hmmgait train --features cnn` leaves it: a random
-    small CNN (``cnn.npz``) and a random linear bank on its features."""
-    from hmmgait.classify.store import save_bank
-    from hmmgait.run.cnn_workflow import CNN_FILE
-    from hmmgait.vision import cnn
+def random_small_cnn(seed=0) -> dict:
+    """The small CNN's arrays with He-initialised random weights (seeded)."""
     from hmmgait.vision.cnn_small import ARCH, small_shapes
 
     rng = np.random.default_rng(seed)
@@ -102,7 +98,16 @@ def save_random_cnn_bank(directory, seed=0) -> Path:
         arrays[k] = (rng.standard_normal(shape) * np.sqrt(2.0 / fan_in)
                      if k.endswith("weight") else np.zeros(shape)).astype(np.float32)
     arrays.update(arch=np.array(ARCH), mean=np.full(3, 0.4), std=np.full(3, 0.25))
-    ext = cnn.small_extractor(arrays)
+    return arrays
+
+
+def save_random_cnn_bank(directory, seed=0) -> Path:
+    """A CNN model folder as `hmmgait train --features cnn` leaves it: a random
+    small CNN (``cnn.npz``) and a random linear bank on its features."""
+    from hmmgait.classify.store import save_bank
+    from hmmgait.run.cnn_workflow import CNN_FILE
+    from hmmgait.vision import cnn
+    ext = cnn.small_extractor(random_small_cnn(seed))
     directory = Path(directory)
     save_bank(random_bank(seed, D=ext.n_features), directory, ext.describe())
     cnn.save_extractor(ext, directory / CNN_FILE)

@@ -10,16 +10,11 @@ from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
 from hmmgait.vision import cnn
 from hmmgait.vision.cnn_small import ARCH, INPUT, small_extractor, small_shapes, train_small_cnn
 
+from _collection_fixtures import random_small_cnn
+
 
 def _random_small(seed=0):
-    rng = np.random.default_rng(seed)
-    arrays = {}
-    for k, shape in small_shapes().items():
-        fan_in = int(np.prod(shape[1:])) if len(shape) > 1 else 1
-        arrays[k] = (rng.standard_normal(shape) * np.sqrt(2.0 / fan_in)
-                     if k.endswith("weight") else np.zeros(shape)).astype(np.float32)
-    arrays.update(arch=np.array(ARCH), mean=np.full(3, 0.4), std=np.full(3, 0.25))
-    return arrays
+    return random_small_cnn(seed)
 
 
 def test_small_cnn_file_round_trip_and_wrong_shape(tmp_path):
