@@ -337,3 +337,24 @@ def test_fixed_lag_recovers_the_unseen_start_from_later_frames():
     smooth = np.abs(circ_deg(registry.decode("pf-heading", sc, lag=30).heading_deg, heading))
     assert np.median(filt[5:20]) > 30.0
     assert np.median(smooth[5:20]) < 15.0
+
+
+def test_pf_heading_lag_looks_two_thirds_of_a_second_ahead_at_the_source_rate():
+    """pf-heading-lag's default look-ahead is ⅔ s at the measured rate: at 30 fps
+    the same run as lag=20 frames, at 25 fps as lag=17, at 10 fps as lag=7 (a
+    lag counted in frames looked 0.8 s ahead at 25 fps and 2 s at 10 fps)."""
+    from hmmgait.decode.particle.heading import resolved_lag
+
+    assert [resolved_lag(None, f) for f in (30.0, 25.0, 10.0, 1.0)] == [20, 17, 7, 1]
+    assert resolved_lag(5, 25.0) == 5
+    rng = np.random.default_rng(0)
+    lp = np.log(rng.dirichlet(np.ones(64), size=60))
+    sc = ArrayScores(c64_log_proba=lp)
+    for fps, frames in ((30.0, 20), (25.0, 17)):
+        a = registry.decode("pf-heading-lag", sc, fps=fps, seed=3)
+        b = registry.decode("pf-heading-lag", sc, fps=fps, seed=3, lag=frames)
+        c = registry.decode("pf-heading-lag", sc, fps=fps, seed=3, lag=frames + 3)
+        np.testing.assert_array_equal(a.states, b.states)
+        np.testing.assert_array_equal(a.marginals, b.marginals)
+        assert a.info["lag"] == frames
+        assert not np.array_equal(a.marginals, c.marginals)

@@ -57,7 +57,7 @@ DESCRIPTIONS: dict[str, str] = {
     "beam": "beam search of the conditional model (width 1 = DCS)",
     "pf": "particle filter over the 64 states",
     "pf-heading": "particle filter over phase, continuous heading and cadence (smooth path)",
-    "pf-heading-lag": "pf-heading reported 20 frames late from its particles' ancestors "
+    "pf-heading-lag": "pf-heading reported ⅔ s late (20 frames at 30 fps) from its particles' ancestors "
                       "(decode's default: best on every table)",
     "cadence-viterbi": "cadence-aware exact HMM (Erlang pose durations), most likely path",
     "cadence-smooth": "cadence-aware exact HMM, smoothed posteriors and a cadence estimate",

@@ -73,7 +73,7 @@ from hmmgait.errors import HmmgaitError
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 
 __all__ = ["HeadingFilterResult", "heading_filter", "c4_vote_log_evidence", "HeadingFilter",
-           "HeadingSmoother"]
+           "HeadingSmoother", "DEFAULT_LAG_S", "resolved_lag"]
 
 
 class HeadingFilterResult(NamedTuple):
@@ -100,6 +100,18 @@ class HeadingFilterResult(NamedTuple):
     resampled: np.ndarray
     log_likelihood: float
 
+
+
+#: pf-heading-lag's default look-ahead (s): ⅔ s, 20 frames at 30 fps
+DEFAULT_LAG_S = 2.0 / 3.0
+
+
+def resolved_lag(lag, fps) -> int:
+    """Frames of look-ahead: ``lag`` when given, else :data:`DEFAULT_LAG_S`
+    seconds at ``fps`` frames per second (rounded, at least 1)."""
+    if lag is not None:
+        return int(lag)
+    return max(1, int(round(DEFAULT_LAG_S * float(fps))))
 
 def c4_vote_log_evidence(cond_log_probs, state_space: StateSpace) -> np.ndarray:
     """(T, S) log of the mean probability the C4s of j's predecessors give j.
@@ -239,7 +251,7 @@ def heading_filter(log_evidence, observed=None, config: "HeadingFilter | None" =
     resampled = np.zeros(T, dtype=bool)
     log_lik = 0.0
     cyc = 0.0
-    lag = min(cfg.lag, max(T - 1, 0))
+    lag = min(resolved_lag(cfg.lag, fps), max(T - 1, 0))
     B = lag + 1
     if lag > 0:
         # ring buffers over the last lag + 1 frames (memory flat in T): the
@@ -382,7 +394,8 @@ class HeadingFilter(DecoderConfig):
         0 by default: on s3 it made the mirrored branch *more* likely.
     view_interpolation : {"cubic", "linear"} — see the module docstring.
     resampler, ess_threshold : as for the discrete filter.
-    lag : int — frames of look-ahead: 0 (default) reports each frame as it is
+    lag : int or None — frames of look-ahead (None: :data:`DEFAULT_LAG_S`
+        seconds at ``fps``, :func:`resolved_lag`): 0 (default) reports each frame as it is
         filtered; L > 0 reports frame t from the particles of frame t + L
         traced back to their ancestors (fixed-lag smoothing; ``pf-heading-lag``,
         :class:`HeadingSmoother`).  The filter's draws do not depend on it.
@@ -409,7 +422,7 @@ class HeadingFilter(DecoderConfig):
     view_interpolation: str = "cubic"
     resampler: str = "systematic"
     ess_threshold: float = 0.5
-    lag: int = 0
+    lag: int | None = 0
 
     name = "pf-heading"
     #: the scores it may ask for, by its ``evidence`` choice
@@ -443,13 +456,15 @@ class HeadingFilter(DecoderConfig):
             self._set(name, fraction(getattr(self, name), name))
         choice(self.view_interpolation, "view_interpolation", ("cubic", "linear"))
         check_resampler(self.resampler)
-        self._set("lag", non_negative_int(self.lag, "lag"))
+        if self.lag is not None:              # None: DEFAULT_LAG_S at the source's rate
+            self._set("lag", non_negative_int(self.lag, "lag"))
 
     def filter_options(self) -> dict:
         """The keyword arguments of :func:`heading_filter` this configuration sets."""
         skip = {"evidence"}
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
         out["fps"] = DEFAULT_FPS if self.fps is None else self.fps
+        out["lag"] = resolved_lag(self.lag, out["fps"])
         return out
 
     def decode(self, scores, *, init_state=None) -> Decoding:
@@ -495,12 +510,14 @@ class HeadingSmoother(HeadingFilter):
     back to their ancestors at t (fixed-lag smoothing along the particles'
     genealogy).  On a turn the filter's heading trails the walker and its
     phase trails a change of cadence; what the cloud believes about frame t
-    once it has seen ``lag`` more frames does not.  ``lag`` = 20 frames (⅔ s
-    at 30 fps, under one gait cycle) by default: the memory is ``lag + 1``
-    frames of particles, flat in the video's length; the latency is ``lag``
-    frames.
+    once it has seen ``lag`` more frames does not.  By default (``lag`` None)
+    the look-ahead is :data:`DEFAULT_LAG_S` = ⅔ s, under one gait cycle, at
+    the source's measured frame rate: 20 frames at 30 fps, 17 at 25 fps (a
+    lag counted in frames would look further ahead in a slower video); an
+    integer sets it in frames.  The memory is ``lag + 1`` frames of
+    particles, flat in the video's length; the latency is ``lag`` frames.
     """
 
-    lag: int = 20
+    lag: int | None = None
 
     name = "pf-heading-lag"
