@@ -206,3 +206,57 @@ def test_warm_up_keyframes_are_registered_to_the_first(monkeypatch, rounds, ok):
     errs = [corner_motion(np.linalg.inv(Hs[0] @ np.linalg.inv(Hs[t])) @ k["G"], (320, 240))
             for t, k in zip(idx, bm.keys)]
     assert (max(errs) < 0.5) == ok, errs
+
+
+def _old_chain(frames, n_stab, scale, seed=0):
+    """The warm-up's frame → first-frame homographies as the warm-up chained them
+    before it deferred them (kept as the reference): frame by frame as read."""
+    from hmmgait.vision.background import _scale_h
+
+    G, prev = [np.eye(3)], None
+    for i, rgb in enumerate(frames[:n_stab]):
+        if rgb is None:
+            if i > 0:
+                G.append(G[-1])
+            continue
+        small = cv2.resize(rgb, (int(round(rgb.shape[1] * scale)), int(round(rgb.shape[0] * scale))),
+                           interpolation=cv2.INTER_AREA)
+        grey = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY)
+        if i > 0:
+            H = np.eye(3)
+            if prev is not None:
+                H, _ = frame_homography(prev, grey, seed=seed)
+            G.append(G[-1] @ np.linalg.inv(_scale_h(H, 1.0 / scale)))
+        prev = grey
+    return G
+
+
+def test_deferred_warm_up_chain_is_the_chain_read_frame_by_frame(monkeypatch):
+    # unreadable frames inside the span too; registration off so that the warm-up's
+    # predictions are the chain itself
+    frames, _ = _drifting_clip(n=31)
+    frames[7] = None
+    frames[8] = None
+    monkeypatch.setattr(BackgroundModel, "_register_keys", lambda self, keys: keys)
+    p = BackgroundParams(scale=0.5, stabilised_span_s=1.0, stabilised_keyframes=5)
+    bm = BackgroundModel("auto", fps=30.0, params=p)
+    assert bm.warm_up(iter(frames), len(frames)) == "stabilised"
+    ref = _old_chain(frames, 30, 0.5)
+    assert len(bm._warm_H) == len(ref) == 30
+    for a, b in zip(bm._warm_H, ref):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+    for k in bm.keys:
+        np.testing.assert_array_equal(k["G"], ref[k["index"]])
+
+
+def test_a_still_camera_warm_up_estimates_only_the_motion_test(monkeypatch):
+    import hmmgait.vision.background as bgm
+
+    calls = []
+    orig = bgm.frame_homography
+    monkeypatch.setattr(bgm, "frame_homography", lambda *a, **k: calls.append(1) or orig(*a, **k))
+    rng = np.random.default_rng(7)
+    frames, _ = _clip(rng, 40, (30, 30, 30), grain=8.0)
+    bm = BackgroundModel("auto", fps=30.0, params=BackgroundParams(scale=1.0, warmup_s=1.0))
+    assert bm.warm_up(iter(frames), len(frames)) == "median"
+    assert len(calls) == 1          # first frame → last frame of the span; no chain

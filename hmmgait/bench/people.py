@@ -23,6 +23,10 @@ def run(quick: bool = False) -> dict:
     from hmmgait.vision.people import PeopleParams
     from hmmgait.vision.tracking import observe_people
 
+    # the Kalman filter's library (and the scipy.stats it imports: ~0.7 s) is
+    # imported on the first track; a one-off per process, not a per-frame cost
+    import filterpy.kalman  # noqa: F401
+
     n = 30 if quick else 90
     repeat = 1 if quick else 3
     scene = make_scene("crowd", n, seed=0, n_people=10, image_size=(1280, 720))

@@ -269,7 +269,9 @@ class BackgroundModel:
         """Draw the first keyframes from ``frames`` (an iterable of the video's first
         RGB frames, None for unreadable ones; at most :meth:`warmup_frames` are
         read, ``n_frames`` if the video is known to be shorter) and pick the mode
-        for ``auto``.  Only the keyframes are kept.  Returns the mode."""
+        for ``auto``.  Only the keyframes are kept, and until the mode is known the
+        grey frames of the motion test at ``scale`` (their frame-to-frame
+        homographies are estimated only for ``stabilised``).  Returns the mode."""
         n_fixed = max(1, int(round(self.p.warmup_s * self.fps)))
         n_stab = max(2, int(round(self.p.stabilised_span_s * self.fps)))
         if n_frames is not None:
@@ -279,7 +281,10 @@ class BackgroundModel:
         k_stab = set(np.linspace(0, n_stab - 1, min(self.p.stabilised_keyframes, n_stab))
                      .round().astype(int).tolist())
         fixed_keys, stab_keys = [], []
-        G = [np.eye(3)]
+        # the frame-to-frame homographies are chained only once the mode is known to
+        # be ``stabilised`` (a fixed camera needs none): the motion test alone needs
+        # the first and the last grey frame; the greys in between wait (at ``scale``)
+        greys = []                # (index, grey or None) of the frames before n_stab
         prev = first_grey = None
         mode = self.mode
         it = iter(frames)
@@ -290,7 +295,7 @@ class BackgroundModel:
         for i, rgb in enumerate(it):
             if rgb is None:
                 if i > 0 and mode in (None, "stabilised") and i < n_stab:
-                    G.append(G[-1])
+                    greys.append((i, None))
                 continue
             small = self._small(rgb)
             if mode == "mog2":
@@ -298,15 +303,12 @@ class BackgroundModel:
             elif mode in (None, "stabilised") and i < n_stab:
                 grey = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY)
                 if i > 0:
-                    H = np.eye(3)
-                    if prev is not None:
-                        H, _ = frame_homography(prev, grey, seed=self.seed)
-                    G.append(G[-1] @ np.linalg.inv(_scale_h(H, 1.0 / self.p.scale)))
+                    greys.append((i, grey))
                 prev = grey
                 if i == 0:
                     first_grey = grey
                 if i in k_stab:
-                    stab_keys.append(dict(full=rgb.copy(), small=small, G=G[-1].copy(), index=i))
+                    stab_keys.append(dict(full=rgb.copy(), small=small, index=i))
             if mode in (None, "median") and i in k_fixed:
                 fixed_keys.append(dict(full=rgb.copy(), small=small, G=np.eye(3)))
             if i == n_stab - 1 and mode in (None, "stabilised"):
@@ -326,6 +328,9 @@ class BackgroundModel:
             mode = "median"
         self.mode = mode
         if mode == "stabilised":
+            G = self._chain(first_grey, greys)
+            for k in stab_keys:
+                k["G"] = G[k["index"]].copy()
             chained = [k["G"].copy() for k in stab_keys]
             self.keys = self._register_keys(stab_keys)
             # the warm-up frames' chained estimates (the pass's first predictions)
@@ -347,6 +352,24 @@ class BackgroundModel:
             self.keys = self.keys[1:]
         self._median = None
         return mode
+
+    def _chain(self, first_grey, greys):
+        """Frame → first frame homographies (full resolution), one per frame from
+        frame 0, chained from frame-to-frame estimates at ``scale``; an unreadable
+        frame keeps the last one's, the next readable one is registered to the last
+        readable one (identity when frame 0 was unreadable)."""
+        G = [np.eye(3)]
+        prev = first_grey
+        for i, grey in greys:
+            if grey is None:
+                G.append(G[-1])
+                continue
+            H = np.eye(3)
+            if prev is not None:
+                H, _ = frame_homography(prev, grey, seed=self.seed)
+            G.append(G[-1] @ np.linalg.inv(_scale_h(H, 1.0 / self.p.scale)))
+            prev = grey
+        return G
 
     def _register_keys(self, keys, rounds: int = 2):
         """Keyframes registered straight to the first one.
