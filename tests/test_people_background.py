@@ -260,3 +260,64 @@ def test_a_still_camera_warm_up_estimates_only_the_motion_test(monkeypatch):
     bm = BackgroundModel("auto", fps=30.0, params=BackgroundParams(scale=1.0, warmup_s=1.0))
     assert bm.warm_up(iter(frames), len(frames)) == "median"
     assert len(calls) == 1          # first frame → last frame of the span; no chain
+
+
+def _old_shadow_mask(rgb, bg, candidates, params=BackgroundParams(), gain=1.0):
+    """shadow_mask as first written ((k, 3) ratios, NCC maps over the whole region),
+    kept as the reference of the faster one."""
+    out = np.zeros(candidates.shape, bool)
+    idx = np.flatnonzero(candidates)
+    if idx.size == 0:
+        return out
+    I = rgb.reshape(-1, 3)[idx].astype(np.float32)
+    B = bg.reshape(-1, 3)[idx].astype(np.float32) * np.float32(gain) + 1.0
+    r = (I + 1.0) / B
+    lum = r.mean(1)
+    lo, hi = params.shadow_ratio
+    ok = ((lum >= lo) & (lum <= hi)
+          & (np.abs(r - lum[:, None]).max(1) <= params.shadow_chroma * lum))
+    if not ok.any():
+        return out
+    rows, cols = np.unravel_index(idx[ok], candidates.shape)
+    r0, r1 = max(rows.min() - 3, 0), min(rows.max() + 4, candidates.shape[0])
+    c0, c1 = max(cols.min() - 3, 0), min(cols.max() + 4, candidates.shape[1])
+    gi = cv2.cvtColor(np.ascontiguousarray(rgb[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
+    gb = cv2.cvtColor(np.ascontiguousarray(bg[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
+    k = (5, 5)
+    mi, mb = cv2.blur(gi, k), cv2.blur(gb, k)
+    vi = np.maximum(cv2.blur(gi * gi, k) - mi * mi, 0)
+    vb = np.maximum(cv2.blur(gb * gb, k) - mb * mb, 0)
+    cov = cv2.blur(gi * gb, k) - mi * mb
+    ncc = cov / np.sqrt(vi * vb + 1e-3)
+    rr, cc = rows - r0, cols - c0
+    sb = np.sqrt(vb[rr, cc])
+    si = np.sqrt(vi[rr, cc])
+    flat = (sb < params.flat_std) & (si < params.flat_std * 1.5 + 1.0)
+    textured = ncc[rr, cc] >= params.shadow_ncc
+    out.reshape(-1)[idx[ok][flat | textured]] = True
+    weak = np.zeros_like(out)
+    weak.reshape(-1)[idx[ok]] = True
+    grown = cv2.dilate(out.view(np.uint8), np.ones((3, 3), np.uint8), iterations=2).view(bool)
+    return out | (weak & grown)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_shadow_mask_is_the_reference_one(seed):
+    # random textured ground, a darkened (shadow) patch, a coloured (person) patch,
+    # flat regions and noise; gains around 1; candidates a random subset
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(20, 90, 2)
+    bg = _floor(rng, (int(h), int(w)), colour=tuple(rng.integers(60, 220, 3)),
+                grain=float(rng.choice([0.5, 2.0, 12.0])))
+    rgb = bg.astype(float)
+    rgb[h // 4:3 * h // 4, : w // 2] *= rng.uniform(0.4, 0.9)           # shadow
+    rgb[h // 3:h // 2, w // 2:] = rng.integers(0, 256, 3)               # a person
+    rgb += rng.normal(0, 2.0, rgb.shape)
+    rgb = np.clip(rgb, 0, 255).astype(np.uint8)
+    cand = rng.random((int(h), int(w))) < rng.uniform(0.2, 1.0)
+    gain = float(rng.choice([1.0, rng.uniform(0.8, 1.25)]))
+    p = BackgroundParams()
+    ref = _old_shadow_mask(rgb, bg, cand, p, gain)
+    got = shadow_mask(rgb, bg, cand, p, gain)
+    assert ref.any() and (cand & ~ref).any()          # both outcomes present
+    np.testing.assert_array_equal(got, ref)

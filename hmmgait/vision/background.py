@@ -121,39 +121,46 @@ def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
     idx = np.flatnonzero(candidates)
     if idx.size == 0:
         return out
-    I = rgb.reshape(-1, 3)[idx].astype(np.float32)
-    B = bg.reshape(-1, 3)[idx].astype(np.float32) * np.float32(gain) + 1.0
-    r = (I + 1.0) / B                                          # (k, 3) per-channel ratio
-    lum = r.mean(1)
+    # per channel on the candidates only (an (k, 3) array reduced along its short
+    # axis costs several times more than three planes)
+    I8 = rgb.reshape(-1, 3)[idx]
+    B8 = bg.reshape(-1, 3)[idx]
+    g = np.float32(gain)
+    r = [(I8[:, c].astype(np.float32) + 1.0) / (B8[:, c].astype(np.float32) * g + 1.0)
+         for c in range(3)]                                    # per-channel ratio
+    lum = (r[0] + r[1] + r[2]) / np.float32(3)
+    dev = np.maximum(np.maximum(np.abs(r[0] - lum), np.abs(r[1] - lum)), np.abs(r[2] - lum))
     lo, hi = params.shadow_ratio
     # the colour kept: every channel darkened alike (relative to the darkening;
     # dark grey clothes on green grass differ by more)
-    ok = ((lum >= lo) & (lum <= hi)
-          & (np.abs(r - lum[:, None]).max(1) <= params.shadow_chroma * lum))
+    ok = (lum >= lo) & (lum <= hi) & (dev <= params.shadow_chroma * lum)
     if not ok.any():
         return out
-    # texture: correlation of local windows (computed on the candidates' bounding region)
-    rows, cols = np.unravel_index(idx[ok], candidates.shape)
+    # texture: correlation of local windows (the window sums over the candidates'
+    # bounding region, the rest of the arithmetic at the candidates only)
+    sel = idx[ok]
+    rows, cols = np.divmod(sel, candidates.shape[1])
     r0, r1 = max(rows.min() - 3, 0), min(rows.max() + 4, candidates.shape[0])
     c0, c1 = max(cols.min() - 3, 0), min(cols.max() + 4, candidates.shape[1])
     gi = cv2.cvtColor(np.ascontiguousarray(rgb[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
     gb = cv2.cvtColor(np.ascontiguousarray(bg[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
-    k = (5, 5)
-    mi, mb = cv2.blur(gi, k), cv2.blur(gb, k)
-    vi = np.maximum(cv2.blur(gi * gi, k) - mi * mi, 0)
-    vb = np.maximum(cv2.blur(gb * gb, k) - mb * mb, 0)
-    cov = cv2.blur(gi * gb, k) - mi * mb
+    at = (rows - r0) * (c1 - c0) + (cols - c0)                # flat index into the region
+
+    def mean5(a):
+        return cv2.blur(a, (5, 5)).reshape(-1)[at]
+    mi, mb = mean5(gi), mean5(gb)
+    vi = np.maximum(mean5(gi * gi) - mi * mi, 0)
+    vb = np.maximum(mean5(gb * gb) - mb * mb, 0)
+    cov = mean5(gi * gb) - mi * mb
     ncc = cov / np.sqrt(vi * vb + 1e-3)
-    rr, cc = rows - r0, cols - c0
-    sb = np.sqrt(vb[rr, cc])
-    si = np.sqrt(vi[rr, cc])
+    sb, si = np.sqrt(vb), np.sqrt(vi)
     flat = (sb < params.flat_std) & (si < params.flat_std * 1.5 + 1.0)
-    textured = ncc[rr, cc] >= params.shadow_ncc
-    out.reshape(-1)[idx[ok][flat | textured]] = True
+    textured = ncc >= params.shadow_ncc
+    out.reshape(-1)[sel[flat | textured]] = True
     # a shadow's soft edge (where the texture test straddles the step in
     # brightness) is shadow too when it touches the sure shadow
     weak = np.zeros_like(out)
-    weak.reshape(-1)[idx[ok]] = True
+    weak.reshape(-1)[sel] = True
     grown = cv2.dilate(out.view(np.uint8), np.ones((3, 3), np.uint8), iterations=2).view(bool)
     return out | (weak & grown)
 
