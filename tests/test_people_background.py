@@ -321,3 +321,16 @@ def test_shadow_mask_is_the_reference_one(seed):
     got = shadow_mask(rgb, bg, cand, p, gain)
     assert ref.any() and (cand & ~ref).any()          # both outcomes present
     np.testing.assert_array_equal(got, ref)
+
+
+@pytest.mark.parametrize("gain", [1.0, 0.83, 1.2])
+def test_colour_difference_is_the_largest_channel_difference(gain):
+    from hmmgait.vision.background import colour_difference
+
+    rng = np.random.default_rng(3)
+    a = rng.integers(0, 256, (37, 53, 3), dtype=np.uint8)
+    b = rng.integers(0, 256, (37, 53, 3), dtype=np.uint8)
+    # by hand: |a − round(gain·b) saturated| per channel, the largest
+    gb = np.clip(np.rint(b * gain), 0, 255) if gain != 1.0 else b.astype(float)
+    ref = np.abs(a.astype(float) - gb).max(-1)
+    np.testing.assert_array_equal(colour_difference(a, b, gain), ref.astype(np.uint8))

@@ -105,6 +105,9 @@ def colour_difference(rgb: np.ndarray, bg: np.ndarray, gain: float = 1.0) -> np.
     if abs(gain - 1.0) > 1e-3:
         bg = cv2.convertScaleAbs(bg, alpha=float(gain))
     d = cv2.absdiff(rgb, bg)
+    if d.ndim == 3 and d.shape[2] == 3 and d.size:
+        a, b, c = cv2.split(d)                 # contiguous planes: the max runs vectorised
+        return cv2.max(cv2.max(a, b), c)
     return np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
 
 
@@ -167,8 +170,11 @@ def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
 
 def _gain(rgb_small: np.ndarray, bg_small: np.ndarray) -> float:
     """Global brightness ratio frame / ground (auto exposure, clouds), robust to people."""
-    a = rgb_small[::4, ::4].astype(np.float32).sum(-1).ravel()
-    b = bg_small[::4, ::4].astype(np.float32).sum(-1).ravel() + 1.0
+    # channel sums of whole grey levels (exact in float32 whatever the order)
+    a = rgb_small[::4, ::4].astype(np.float32)
+    b = bg_small[::4, ::4].astype(np.float32)
+    a = (a[..., 0] + a[..., 1] + a[..., 2]).ravel()
+    b = (b[..., 0] + b[..., 1] + b[..., 2]).ravel() + 1.0
     r = a / b
     g = float(np.median(r))
     return g if 0.5 < g < 2.0 else 1.0

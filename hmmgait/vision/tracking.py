@@ -96,11 +96,9 @@ def iou_matrix(A, B) -> np.ndarray:
 # ------------------------------------------------------------------ detection
 def _components(fg: np.ndarray, min_area: int):
     n, lab, stats, _ = cv2.connectedComponentsWithStats(fg.view(np.uint8), connectivity=8)
-    comps = []
-    for i in range(1, n):
-        x, y, w, h, a = (int(v) for v in stats[i])
-        if a >= min_area:
-            comps.append([x, y, w, h, a, [i]])
+    big = 1 + np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= min_area)
+    comps = [[int(x), int(y), int(w), int(h), int(a), [int(i)]]
+             for i, (x, y, w, h, a) in zip(big, stats[big, :5].tolist())]
     return lab, comps
 
 
@@ -386,7 +384,7 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
     out = []
     for x, y, w, h, _, ids in comps:
         sub = lab[y:y + h, x:x + w]
-        blob = np.isin(sub, ids)
+        blob = sub == ids[0] if len(ids) == 1 else np.isin(sub, ids)
         owners = []
         for tid, pb in preds:
             # a track owns a blob when most of its predicted box's area is in it
@@ -476,13 +474,13 @@ def _split_by_predictions(blob, x0, y0, owners, s, shape):
     """One detection per owning track: each pixel to the track whose predicted box
     holds it; pixels several boxes hold go to the nearest person (lowest box bottom)."""
     h, w = blob.shape
-    yy, xx = np.mgrid[y0:y0 + h, x0:x0 + w]
+    yy, xx = np.arange(y0, y0 + h)[:, None], np.arange(x0, x0 + w)[None, :]
     order = sorted(owners, key=lambda o: -(o[1][1] + o[1][3]))      # nearest first
     taken = np.zeros_like(blob)
     out = []
     for tid, pb in order:
-        inside = ((xx >= pb[0] - 0.1 * pb[2]) & (xx < pb[0] + 1.1 * pb[2])
-                  & (yy >= pb[1] - 0.05 * pb[3]) & (yy < pb[1] + 1.05 * pb[3]))
+        inside = (((xx >= pb[0] - 0.1 * pb[2]) & (xx < pb[0] + 1.1 * pb[2]))
+                  & ((yy >= pb[1] - 0.05 * pb[3]) & (yy < pb[1] + 1.05 * pb[3])))
         part = blob & inside & ~taken
         taken |= part
         d = _detection(part, x0, y0, s, shape, for_track=tid)
