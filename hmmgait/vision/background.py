@@ -145,16 +145,22 @@ def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
     rows, cols = np.divmod(sel, candidates.shape[1])
     r0, r1 = max(rows.min() - 3, 0), min(rows.max() + 4, candidates.shape[0])
     c0, c1 = max(cols.min() - 3, 0), min(cols.max() + 4, candidates.shape[1])
-    gi = cv2.cvtColor(np.ascontiguousarray(rgb[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
-    gb = cv2.cvtColor(np.ascontiguousarray(bg[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
+    gi = cv2.cvtColor(np.ascontiguousarray(rgb[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY)
+    gb = cv2.cvtColor(np.ascontiguousarray(bg[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY)
     at = (rows - r0) * (c1 - c0) + (cols - c0)                # flat index into the region
+    k5 = (5, 5)
 
-    def mean5(a):
-        return cv2.blur(a, (5, 5)).reshape(-1)[at]
-    mi, mb = mean5(gi), mean5(gb)
-    vi = np.maximum(mean5(gi * gi) - mi * mi, 0)
-    vb = np.maximum(mean5(gb * gb) - mb * mb, 0)
-    cov = mean5(gi * gb) - mi * mb
+    def mean5(sums):
+        # 5×5 window sums of whole numbers are exact in any order; scaled as
+        # cv2.blur scales them (double 1/25, then float32): cv2.blur of the float
+        # grey levels, bit for bit, at the candidates only
+        return (sums.reshape(-1)[at].astype(np.float64) * (1.0 / 25)).astype(np.float32)
+    mi = mean5(cv2.boxFilter(gi, cv2.CV_32F, k5, normalize=False))
+    mb = mean5(cv2.boxFilter(gb, cv2.CV_32F, k5, normalize=False))
+    vi = np.maximum(mean5(cv2.sqrBoxFilter(gi, cv2.CV_32F, k5, normalize=False)) - mi * mi, 0)
+    vb = np.maximum(mean5(cv2.sqrBoxFilter(gb, cv2.CV_32F, k5, normalize=False)) - mb * mb, 0)
+    cov = mean5(cv2.boxFilter(cv2.multiply(gi, gb, dtype=cv2.CV_16U), cv2.CV_32F, k5,
+                              normalize=False)) - mi * mb
     ncc = cov / np.sqrt(vi * vb + 1e-3)
     sb, si = np.sqrt(vb), np.sqrt(vi)
     flat = (sb < params.flat_std) & (si < params.flat_std * 1.5 + 1.0)
