@@ -111,6 +111,15 @@ def colour_difference(rgb: np.ndarray, bg: np.ndarray, gain: float = 1.0) -> np.
     return np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
 
 
+def _gather_rgb(rgb: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """(k, ≥3) uint8: the pixels of an (H, W, 3) uint8 image at flat indices ``idx``
+    (channels 0–2 are the pixel's)."""
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        return rgb.reshape(-1, rgb.shape[-1])[idx]
+    words = cv2.cvtColor(rgb, cv2.COLOR_RGB2RGBA).reshape(-1).view(np.uint32)
+    return words[idx].view(np.uint8).reshape(-1, 4)
+
+
 def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
                 params: BackgroundParams = BackgroundParams(), gain: float = 1.0) -> np.ndarray:
     """(H, W) bool: which ``candidates`` pixels are the ground in shadow.
@@ -125,9 +134,10 @@ def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
     if idx.size == 0:
         return out
     # per channel on the candidates only (an (k, 3) array reduced along its short
-    # axis costs several times more than three planes)
-    I8 = rgb.reshape(-1, 3)[idx]
-    B8 = bg.reshape(-1, 3)[idx]
+    # axis costs several times more than three planes); pixels gathered as one
+    # 32-bit word each (RGBA), several times faster than 3-byte rows
+    I8 = _gather_rgb(rgb, idx)
+    B8 = _gather_rgb(bg, idx)
     g = np.float32(gain)
     r = [(I8[:, c].astype(np.float32) + 1.0) / (B8[:, c].astype(np.float32) * g + 1.0)
          for c in range(3)]                                    # per-channel ratio
@@ -157,10 +167,13 @@ def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
         return (sums.reshape(-1)[at].astype(np.float64) * (1.0 / 25)).astype(np.float32)
     mi = mean5(cv2.boxFilter(gi, cv2.CV_32F, k5, normalize=False))
     mb = mean5(cv2.boxFilter(gb, cv2.CV_32F, k5, normalize=False))
-    vi = np.maximum(mean5(cv2.sqrBoxFilter(gi, cv2.CV_32F, k5, normalize=False)) - mi * mi, 0)
-    vb = np.maximum(mean5(cv2.sqrBoxFilter(gb, cv2.CV_32F, k5, normalize=False)) - mb * mb, 0)
-    cov = mean5(cv2.boxFilter(cv2.multiply(gi, gb, dtype=cv2.CV_16U), cv2.CV_32F, k5,
-                              normalize=False)) - mi * mb
+
+    def sums5(a, b):                    # window sums of a·b (products exact in uint16)
+        return cv2.boxFilter(cv2.multiply(a, b, dtype=cv2.CV_16U), cv2.CV_32F, k5,
+                             normalize=False)
+    vi = np.maximum(mean5(sums5(gi, gi)) - mi * mi, 0)
+    vb = np.maximum(mean5(sums5(gb, gb)) - mb * mb, 0)
+    cov = mean5(sums5(gi, gb)) - mi * mb
     ncc = cov / np.sqrt(vi * vb + 1e-3)
     sb, si = np.sqrt(vb), np.sqrt(vi)
     flat = (sb < params.flat_std) & (si < params.flat_std * 1.5 + 1.0)
