@@ -252,3 +252,21 @@ def test_height_model_finds_single_people_under_a_majority_of_pairs():
         hm.add((0, bottom - h, w, h))
     for row in (200, 400, 500):
         assert hm.expected(row) == pytest.approx(0.1 * row + 60, rel=0.05)
+
+
+def test_own_region_is_the_window_of_the_dilated_full_mask():
+    # the old construction (whole coarse frame, dilated, then the window) as reference
+    import cv2
+
+    from hmmgait.vision.tracking import _own_region
+
+    rng = np.random.default_rng(5)
+    H, W = 40, 57
+    for _ in range(200):
+        pix = np.flatnonzero(rng.random(H * W) < rng.uniform(0.01, 0.3))
+        full = np.zeros((H, W), np.uint8)
+        full.reshape(-1)[pix] = 1
+        full = cv2.dilate(full, np.ones((3, 3), np.uint8))
+        y0, x0 = int(rng.integers(0, H + 3)), int(rng.integers(0, W + 3))
+        y1, x1 = y0 + int(rng.integers(0, 25)), x0 + int(rng.integers(0, 25))   # as _measure: 0 ≤ start ≤ end
+        np.testing.assert_array_equal(_own_region(pix, (H, W), y0, y1, x0, x1), full[y0:y1, x0:x1])

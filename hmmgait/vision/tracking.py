@@ -652,6 +652,24 @@ def _clip_box(box, shape):
     return (x0, y0, max(x1 - x0, 0), max(y1 - y0, 0))
 
 
+def _own_region(pixels, fg_shape, y0, y1, x0, x1) -> np.ndarray:
+    """``[y0:y1, x0:x1]`` of the coarse mask of ``pixels`` (flat indices) dilated by
+    3×3, built over that window and its one-pixel margin only (not the whole frame)."""
+    H, W = fg_shape
+    y0, x0 = min(max(y0, 0), H), min(max(x0, 0), W)
+    y1, x1 = min(max(y1, y0), H), min(max(x1, x0), W)
+    if y1 <= y0 or x1 <= x0:
+        return np.zeros((y1 - y0, x1 - x0), np.uint8)
+    my0, mx0 = max(y0 - 1, 0), max(x0 - 1, 0)
+    my1, mx1 = min(y1 + 1, H), min(x1 + 1, W)
+    rr, cc = np.divmod(np.asarray(pixels, np.int64), W)
+    inside = (rr >= my0) & (rr < my1) & (cc >= mx0) & (cc < mx1)
+    m = np.zeros((my1 - my0, mx1 - mx0), np.uint8)
+    m[rr[inside] - my0, cc[inside] - mx0] = 1
+    m = cv2.dilate(m, np.ones((3, 3), np.uint8))
+    return m[y0 - my0:y1 - my0, x0 - mx0:x1 - mx0]
+
+
 def _measure(bm, rgb, det: Detection, fg_shape, scale):
     """Full-resolution mask and tight box of one observed person (None if empty)."""
     H, W = rgb.shape[:2]
@@ -662,13 +680,10 @@ def _measure(bm, rgb, det: Detection, fg_shape, scale):
         return None
     m = bm.refine(rgb, box)
     # only the pixels of this detection (people near it, or sharing its blob)
-    own = np.zeros(fg_shape, np.uint8)
-    own.reshape(-1)[det.pixels] = 1
-    own = cv2.dilate(own, np.ones((3, 3), np.uint8))
     bx, by, bw, bh = box
     sx0, sy0 = int(bx * scale), int(by * scale)
     sx1, sy1 = int(np.ceil((bx + bw) * scale)), int(np.ceil((by + bh) * scale))
-    region = own[sy0:sy1, sx0:sx1]
+    region = _own_region(det.pixels, fg_shape, sy0, sy1, sx0, sx1)
     if region.size == 0:
         return None
     up = cv2.resize(region, (int(round((sx1 - sx0) / scale)), int(round((sy1 - sy0) / scale))),
