@@ -270,3 +270,20 @@ def test_own_region_is_the_window_of_the_dilated_full_mask():
         y0, x0 = int(rng.integers(0, H + 3)), int(rng.integers(0, W + 3))
         y1, x1 = y0 + int(rng.integers(0, 25)), x0 + int(rng.integers(0, 25))   # as _measure: 0 ≤ start ≤ end
         np.testing.assert_array_equal(_own_region(pix, (H, W), y0, y1, x0, x1), full[y0:y1, x0:x1])
+
+
+@pytest.mark.parametrize("density", [0.05, 0.3, 0.55])
+def test_connected_components_are_opencvs_default_ones(density):
+    import cv2
+
+    from hmmgait.vision.tracking import connected_components
+
+    rng = np.random.default_rng(int(density * 100))
+    for _ in range(20):
+        m = rng.random((int(rng.integers(1, 80)), int(rng.integers(1, 120)))) < density
+        m = cv2.dilate(m.view(np.uint8), np.ones((2, 2), np.uint8)).view(bool) if rng.random() < 0.5 else m
+        n, lab, st, _ = connected_components(m)
+        n0, lab0, st0, _ = cv2.connectedComponentsWithStats(m.view(np.uint8), connectivity=8)
+        assert n == n0
+        np.testing.assert_array_equal(lab, lab0)
+        np.testing.assert_array_equal(st, st0)

@@ -94,8 +94,17 @@ def iou_matrix(A, B) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ detection
+def connected_components(fg: np.ndarray):
+    """8-connected components of a bool mask: (n, labels int32, stats, centroids) as
+    ``cv2.connectedComponentsWithStats`` gives them (the same labels), by the
+    block-based algorithm (Grana's BBDT), which with stats costs a third of the
+    default's (Spaghetti's) time here."""
+    return cv2.connectedComponentsWithStatsWithAlgorithm(fg.view(np.uint8), 8, cv2.CV_32S,
+                                                         cv2.CCL_GRANA)
+
+
 def _components(fg: np.ndarray, min_area: int):
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(fg.view(np.uint8), connectivity=8)
+    n, lab, stats, _ = connected_components(fg)
     big = 1 + np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= min_area)
     comps = [[int(x), int(y), int(w), int(h), int(a), [int(i)]]
              for i, (x, y, w, h, a) in zip(big, stats[big, :5].tolist())]
