@@ -178,13 +178,15 @@ def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
     sb, si = np.sqrt(vb), np.sqrt(vi)
     flat = (sb < params.flat_std) & (si < params.flat_std * 1.5 + 1.0)
     textured = ncc >= params.shadow_ncc
-    out.reshape(-1)[sel[flat | textured]] = True
     # a shadow's soft edge (where the texture test straddles the step in
-    # brightness) is shadow too when it touches the sure shadow
-    weak = np.zeros_like(out)
-    weak.reshape(-1)[sel] = True
-    grown = cv2.dilate(out.view(np.uint8), np.ones((3, 3), np.uint8), iterations=2).view(bool)
-    return out | (weak & grown)
+    # brightness) is shadow too when it touches the sure shadow — all of it
+    # inside the region (the dilation's border adds nothing, as at the frame's)
+    sure = np.zeros((r1 - r0, c1 - c0), np.uint8)
+    sure.reshape(-1)[at[flat | textured]] = 1
+    grown = cv2.dilate(sure, np.ones((3, 3), np.uint8), iterations=2)
+    hit = grown.reshape(-1)[at] != 0            # every weak pixel touching the sure shadow
+    out.reshape(-1)[sel[hit]] = True            # (sure ones included: dilation keeps them)
+    return out
 
 
 def _gain(rgb_small: np.ndarray, bg_small: np.ndarray) -> float:
