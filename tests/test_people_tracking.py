@@ -287,3 +287,55 @@ def test_connected_components_are_opencvs_default_ones(density):
         assert n == n0
         np.testing.assert_array_equal(lab, lab0)
         np.testing.assert_array_equal(st, st0)
+
+
+def _old_group_fragments(comps):
+    """_group_fragments as first written (pairs tried in order, restart after a merge),
+    kept as the reference of the vectorised one."""
+    from hmmgait.vision.tracking import MIN_ASPECT
+
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(comps)):
+            for j in range(i + 1, len(comps)):
+                a, b = comps[i], comps[j]
+                ox = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
+                gap = max(a[1], b[1]) - min(a[1] + a[3], b[1] + b[3])
+                small = min(a[3], b[3]) < 0.6 * max(a[3], b[3])
+                if small and ox >= 0.5 * min(a[2], b[2]) and gap <= max(a[3], b[3]) / 3.0:
+                    x0, y0 = min(a[0], b[0]), min(a[1], b[1])
+                    x1, y1 = max(a[0] + a[2], b[0] + b[2]), max(a[1] + a[3], b[1] + b[3])
+                    if (y1 - y0) < MIN_ASPECT * 0.8 * (x1 - x0):
+                        continue
+                    comps[i] = [x0, y0, x1 - x0, y1 - y0, a[4] + b[4], a[5] + b[5]]
+                    comps.pop(j)
+                    changed = True
+                    break
+            if changed:
+                break
+    return comps
+
+
+def test_group_fragments_is_the_reference_one():
+    import copy
+
+    from hmmgait.vision.tracking import _group_fragments
+
+    rng = np.random.default_rng(11)
+    merged = 0
+    for _ in range(300):
+        n = int(rng.integers(0, 25))
+        comps = []
+        for k in range(n):
+            # people-sized boxes and pieces in a few columns, so that many pairs stack
+            x = int(rng.choice([20, 40, 60])) + int(rng.integers(-8, 9))
+            w = int(rng.integers(3, 20))
+            y = int(rng.integers(0, 120))
+            h = int(rng.integers(2, 60))
+            comps.append([x, y, w, h, int(rng.integers(4, 400)), [k + 1]])
+        ref = _old_group_fragments(copy.deepcopy(comps))
+        got = _group_fragments(copy.deepcopy(comps))
+        assert got == ref
+        merged += n - len(ref)
+    assert merged > 100            # the merges were exercised
