@@ -1,8 +1,16 @@
-"""The people front end per 1280×720 frame with ~10 people, one core: JPEG decode
-(the baseline) against background + detection + tracking + per-person masks
-(:func:`hmmgait.vision.tracking.observe_people`, fixed camera, after its
-warm-up), on a rendered ``crowd`` scene written as JPEGs.  Target: ≤ 3× the
-decode (issue 19).  Ratios of times measured in this run (best of N).
+"""The people front end per 1280×720 frame with 10 people, one core: JPEG decode
+(the baseline: ``read_image``, i.e. file read + ``cv2.imdecode`` + BGR→RGB, of
+the same frames) against background + detection + tracking + per-person masks
+(:func:`hmmgait.vision.tracking.observe_people` on the decoded frames, fixed
+camera), on a rendered ``crowd`` scene written as JPEGs.  Target: ≤ 3× the
+decode (issue 19).  Ratios of times measured in this run (best of N; N = 3,
+``--quick`` too: one sample of each is too noisy on a shared machine).
+
+The timed front end includes its warm-up (reading the clip's first frames once
+for the background's keyframes and the camera-motion test, here every frame of
+the clip, so each frame is read twice): an upper bound on the per-frame cost of
+a long video, where the warm-up is a few seconds once.  The Kalman filter's
+library is imported before timing (a one-off per process).
 """
 from __future__ import annotations
 
@@ -28,7 +36,7 @@ def run(quick: bool = False) -> dict:
     import filterpy.kalman  # noqa: F401
 
     n = 30 if quick else 90
-    repeat = 1 if quick else 3
+    repeat = 3
     scene = make_scene("crowd", n, seed=0, n_people=10, image_size=(1280, 720))
     with tempfile.TemporaryDirectory() as tmp:
         files = []
