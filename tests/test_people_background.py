@@ -334,3 +334,18 @@ def test_colour_difference_is_the_largest_channel_difference(gain):
     gb = np.clip(np.rint(b * gain), 0, 255) if gain != 1.0 else b.astype(float)
     ref = np.abs(a.astype(float) - gb).max(-1)
     np.testing.assert_array_equal(colour_difference(a, b, gain), ref.astype(np.uint8))
+
+
+def test_fixed_keyframes_past_the_motion_test_are_the_frames_themselves():
+    # keyframes drawn after the motion test's span (frames in between are only read)
+    rng = np.random.default_rng(9)
+    frames, _ = _clip(rng, 60, (30, 30, 30), grain=8.0)
+    p = BackgroundParams(scale=0.5, warmup_s=1.5, stabilised_span_s=0.5, n_keyframes=15)
+    bm = BackgroundModel("auto", fps=30.0, params=p)
+    assert bm.warm_up(iter(frames), len(frames)) == "median"
+    idx = np.linspace(0, 44, 15).round().astype(int)
+    assert len(bm.keys) == 15
+    for i, k in zip(idx, bm.keys):
+        np.testing.assert_array_equal(k["full"], frames[i])
+        np.testing.assert_array_equal(k["small"], cv2.resize(frames[i], (100, 60),
+                                                             interpolation=cv2.INTER_AREA))

@@ -331,10 +331,14 @@ class BackgroundModel:
                 if i > 0 and mode in (None, "stabilised") and i < n_stab:
                     greys.append((i, None))
                 continue
-            small = self._small(rgb)
+            chain = mode in (None, "stabilised") and i < n_stab
+            fixed_key = mode in (None, "median") and i in k_fixed
+            # a frame past the motion test that is no keyframe is only read
+            small = self._small(rgb) if (mode == "mog2" or chain or fixed_key) else None
+            full = None                     # one copy for both kinds of keyframe
             if mode == "mog2":
                 self._mog.apply(small, learningRate=-1)
-            elif mode in (None, "stabilised") and i < n_stab:
+            elif chain:
                 grey = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY)
                 if i > 0:
                     greys.append((i, grey))
@@ -342,9 +346,11 @@ class BackgroundModel:
                 if i == 0:
                     first_grey = grey
                 if i in k_stab:
-                    stab_keys.append(dict(full=rgb.copy(), small=small, index=i))
-            if mode in (None, "median") and i in k_fixed:
-                fixed_keys.append(dict(full=rgb.copy(), small=small, G=np.eye(3)))
+                    full = rgb.copy()
+                    stab_keys.append(dict(full=full, small=small, index=i))
+            if fixed_key:
+                fixed_keys.append(dict(full=rgb.copy() if full is None else full, small=small,
+                                       G=np.eye(3)))
             if i == n_stab - 1 and mode in (None, "stabilised"):
                 # the ground's motion from the first frame straight to this one (a
                 # chain of small noisy estimates would drift even for a still camera)

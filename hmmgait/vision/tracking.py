@@ -473,13 +473,13 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
 
 
 def _detection(part: np.ndarray, x0: int, y0: int, s: float, shape, for_track=None):
-    rows, cols = np.flatnonzero(part.any(1)), np.flatnonzero(part.any(0))
-    if rows.size == 0:
-        return None
     rr, cc = np.nonzero(part)
+    if rr.size == 0:
+        return None
     flat = (rr + y0) * shape[1] + (cc + x0)
-    box = ((x0 + cols[0]) / s, (y0 + rows[0]) / s, (cols[-1] - cols[0] + 1) / s,
-           (rows[-1] - rows[0] + 1) / s)
+    r0, r1 = int(rr[0]), int(rr[-1])               # row-major: rows ascending
+    c0, c1 = int(cc.min()), int(cc.max())
+    box = ((x0 + c0) / s, (y0 + r0) / s, (c1 - c0 + 1) / s, (r1 - r0 + 1) / s)
     return Detection(box, flat, for_track)
 
 
