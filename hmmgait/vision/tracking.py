@@ -114,32 +114,28 @@ def _components(fg: np.ndarray, min_area: int):
 def _group_fragments(comps):
     """Merge components stacked in one column (one person broken up by a
     colour close to the ground's) — horizontal overlap ≥ ½ of the narrower,
-    vertical gap ≤ ⅓ of the taller.  Pairs are merged one at a time, always the
-    first mergeable pair (i < j, in order), the merged box taking i's place."""
-    while len(comps) > 1:
-        box = np.array([c[:4] for c in comps], np.int64)
-        x, y, w, h = box.T
-        xe, ye = x + w, y + h
-        ox = np.minimum(xe[:, None], xe[None, :]) - np.maximum(x[:, None], x[None, :])
-        gap = np.maximum(y[:, None], y[None, :]) - np.minimum(ye[:, None], ye[None, :])
-        hmin = np.minimum(h[:, None], h[None, :])
-        hmax = np.maximum(h[:, None], h[None, :])
-        small = hmin < 0.6 * hmax                                  # a piece, not a person
-        ok = small & (ox >= 0.5 * np.minimum(w[:, None], w[None, :])) & (gap <= hmax / 3.0)
-        # a group no longer shaped like one person is two people
-        gw = np.maximum(xe[:, None], xe[None, :]) - np.minimum(x[:, None], x[None, :])
-        gh = np.maximum(ye[:, None], ye[None, :]) - np.minimum(y[:, None], y[None, :])
-        ok &= ~(gh < MIN_ASPECT * 0.8 * gw)
-        ok &= np.triu(np.ones(ok.shape, bool), 1)
-        hits = np.flatnonzero(ok)
-        if hits.size == 0:
-            break
-        i, j = divmod(int(hits[0]), len(comps))
-        a, b = comps[i], comps[j]
-        x0, y0 = min(a[0], b[0]), min(a[1], b[1])
-        x1, y1 = max(a[0] + a[2], b[0] + b[2]), max(a[1] + a[3], b[1] + b[3])
-        comps[i] = [x0, y0, x1 - x0, y1 - y0, a[4] + b[4], a[5] + b[5]]
-        comps.pop(j)
+    vertical gap ≤ ⅓ of the taller."""
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(comps)):
+            for j in range(i + 1, len(comps)):
+                a, b = comps[i], comps[j]
+                ox = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
+                gap = max(a[1], b[1]) - min(a[1] + a[3], b[1] + b[3])
+                small = min(a[3], b[3]) < 0.6 * max(a[3], b[3])   # a piece, not a person
+                if small and ox >= 0.5 * min(a[2], b[2]) and gap <= max(a[3], b[3]) / 3.0:
+                    x0, y0 = min(a[0], b[0]), min(a[1], b[1])
+                    x1, y1 = max(a[0] + a[2], b[0] + b[2]), max(a[1] + a[3], b[1] + b[3])
+                    # a group no longer shaped like one person is two people
+                    if (y1 - y0) < MIN_ASPECT * 0.8 * (x1 - x0):
+                        continue
+                    comps[i] = [x0, y0, x1 - x0, y1 - y0, a[4] + b[4], a[5] + b[5]]
+                    comps.pop(j)
+                    changed = True
+                    break
+            if changed:
+                break
     return comps
 
 
