@@ -349,3 +349,28 @@ def test_fixed_keyframes_past_the_motion_test_are_the_frames_themselves():
         np.testing.assert_array_equal(k["full"], frames[i])
         np.testing.assert_array_equal(k["small"], cv2.resize(frames[i], (100, 60),
                                                              interpolation=cv2.INTER_AREA))
+
+
+@pytest.mark.parametrize("n", [3, 5, 7, 9, 11, 13, 15])
+def test_median_network_selects_the_median_of_every_binary_input(n):
+    # the 0-1 principle: a comparator network that puts the median in the middle for
+    # every 0/1 input does so for every input
+    from hmmgait.vision.background import _median_network
+
+    bits = ((np.arange(2 ** n)[None, :] >> np.arange(n)[:, None]) & 1).astype(np.uint8)
+    a = list(bits)
+    for i, j, lo, hi in _median_network(n):
+        x, y = a[i], a[j]
+        if hi:
+            a[j] = np.maximum(x, y)
+        if lo:
+            a[i] = np.minimum(x, y)
+    np.testing.assert_array_equal(a[n // 2], (bits.sum(0) > n // 2).astype(np.uint8))
+
+
+def test_median_stack_of_many_and_of_an_even_number():
+    rng = np.random.default_rng(4)
+    for n in (2, 4, 17, 21):
+        a = [rng.integers(0, 256, (9, 4, 3), dtype=np.uint8) for _ in range(n)]
+        ref = np.median(np.stack(a[1:] if n % 2 == 0 else a), 0).astype(np.uint8)
+        np.testing.assert_array_equal(median_stack(a), ref)

@@ -31,6 +31,7 @@ the ground moves by more than ``motion_px`` pixels.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -78,10 +79,44 @@ class BackgroundParams:
 
 
 # ------------------------------------------------------------------ helpers
+def _batcher(n: int):
+    """Comparators (i < j) of Batcher's odd–even merge sort on ``n`` inputs (padded
+    to a power of two with +inf at the top: comparators reaching the padding drop)."""
+    N = 1
+    while N < n:
+        N *= 2
+    out, p = [], 1
+    while p < N:
+        k = p
+        while k >= 1:
+            for j in range(k % p, N - k, 2 * k):
+                for i in range(min(k, N - j - k)):
+                    if (i + j) // (2 * p) == (i + j + k) // (2 * p):
+                        out.append((i + j, i + j + k))
+            k //= 2
+        p *= 2
+    return [(i, j) for i, j in out if j < n]
+
+
+@lru_cache(maxsize=None)
+def _median_network(n: int):
+    """The comparators of :func:`_batcher` that the middle output depends on, each
+    with which of its outputs (min to i, max to j) is used: (i, j, lo, hi)."""
+    need, steps = {n // 2}, []
+    for i, j in reversed(_batcher(n)):
+        lo, hi = i in need, j in need
+        if lo or hi:
+            steps.append((i, j, lo, hi))
+            need |= {i, j}
+    return tuple(reversed(steps))
+
+
 def median_stack(images) -> np.ndarray:
-    """Per-pixel median of an odd number of equally shaped uint8 arrays (a
-    sorting network of ``np.minimum``/``np.maximum``: several times faster than
-    ``np.median`` over a stacked copy)."""
+    """Per-pixel median of an odd number of equally shaped uint8 arrays (an even
+    number: the newest odd number, the first dropped) — a median-selecting network
+    of ``np.minimum``/``np.maximum`` (Batcher's sorting network pruned to what the
+    middle output needs: 24 comparators for 9 images, 49 for 15), several times
+    faster than ``np.median`` over a stacked copy."""
     a = [np.asarray(im) for im in images]
     n = len(a)
     if n == 0:
@@ -91,12 +126,12 @@ def median_stack(images) -> np.ndarray:
         n -= 1
     if n == 1:
         return a[0].copy()
-    a = [x.copy() for x in a]
-    for rnd in range(n):                       # odd–even transposition sort
-        for i in range(rnd % 2, n - 1, 2):
-            lo = np.minimum(a[i], a[i + 1])
-            np.maximum(a[i], a[i + 1], out=a[i + 1])
-            a[i] = lo
+    for i, j, lo, hi in _median_network(n):
+        x, y = a[i], a[j]
+        if hi:
+            a[j] = np.maximum(x, y)
+        if lo:
+            a[i] = np.minimum(x, y)
     return a[n // 2]
 
 
