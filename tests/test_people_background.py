@@ -206,3 +206,171 @@ def test_warm_up_keyframes_are_registered_to_the_first(monkeypatch, rounds, ok):
     errs = [corner_motion(np.linalg.inv(Hs[0] @ np.linalg.inv(Hs[t])) @ k["G"], (320, 240))
             for t, k in zip(idx, bm.keys)]
     assert (max(errs) < 0.5) == ok, errs
+
+
+def _old_chain(frames, n_stab, scale, seed=0):
+    """The warm-up's frame → first-frame homographies as the warm-up chained them
+    before it deferred them (kept as the reference): frame by frame as read."""
+    from hmmgait.vision.background import _scale_h
+
+    G, prev = [np.eye(3)], None
+    for i, rgb in enumerate(frames[:n_stab]):
+        if rgb is None:
+            if i > 0:
+                G.append(G[-1])
+            continue
+        small = cv2.resize(rgb, (int(round(rgb.shape[1] * scale)), int(round(rgb.shape[0] * scale))),
+                           interpolation=cv2.INTER_AREA)
+        grey = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY)
+        if i > 0:
+            H = np.eye(3)
+            if prev is not None:
+                H, _ = frame_homography(prev, grey, seed=seed)
+            G.append(G[-1] @ np.linalg.inv(_scale_h(H, 1.0 / scale)))
+        prev = grey
+    return G
+
+
+def test_deferred_warm_up_chain_is_the_chain_read_frame_by_frame(monkeypatch):
+    # unreadable frames inside the span too; registration off so that the warm-up's
+    # predictions are the chain itself
+    frames, _ = _drifting_clip(n=31)
+    frames[7] = None
+    frames[8] = None
+    monkeypatch.setattr(BackgroundModel, "_register_keys", lambda self, keys: keys)
+    p = BackgroundParams(scale=0.5, stabilised_span_s=1.0, stabilised_keyframes=5)
+    bm = BackgroundModel("auto", fps=30.0, params=p)
+    assert bm.warm_up(iter(frames), len(frames)) == "stabilised"
+    ref = _old_chain(frames, 30, 0.5)
+    assert len(bm._warm_H) == len(ref) == 30
+    for a, b in zip(bm._warm_H, ref):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+    for k in bm.keys:
+        np.testing.assert_array_equal(k["G"], ref[k["index"]])
+
+
+def test_a_still_camera_warm_up_estimates_only_the_motion_test(monkeypatch):
+    import hmmgait.vision.background as bgm
+
+    calls = []
+    orig = bgm.frame_homography
+    monkeypatch.setattr(bgm, "frame_homography", lambda *a, **k: calls.append(1) or orig(*a, **k))
+    rng = np.random.default_rng(7)
+    frames, _ = _clip(rng, 40, (30, 30, 30), grain=8.0)
+    bm = BackgroundModel("auto", fps=30.0, params=BackgroundParams(scale=1.0, warmup_s=1.0))
+    assert bm.warm_up(iter(frames), len(frames)) == "median"
+    assert len(calls) == 1          # first frame → last frame of the span; no chain
+
+
+def _old_shadow_mask(rgb, bg, candidates, params=BackgroundParams(), gain=1.0):
+    """shadow_mask as first written ((k, 3) ratios, NCC maps over the whole region),
+    kept as the reference of the faster one."""
+    out = np.zeros(candidates.shape, bool)
+    idx = np.flatnonzero(candidates)
+    if idx.size == 0:
+        return out
+    I = rgb.reshape(-1, 3)[idx].astype(np.float32)
+    B = bg.reshape(-1, 3)[idx].astype(np.float32) * np.float32(gain) + 1.0
+    r = (I + 1.0) / B
+    lum = r.mean(1)
+    lo, hi = params.shadow_ratio
+    ok = ((lum >= lo) & (lum <= hi)
+          & (np.abs(r - lum[:, None]).max(1) <= params.shadow_chroma * lum))
+    if not ok.any():
+        return out
+    rows, cols = np.unravel_index(idx[ok], candidates.shape)
+    r0, r1 = max(rows.min() - 3, 0), min(rows.max() + 4, candidates.shape[0])
+    c0, c1 = max(cols.min() - 3, 0), min(cols.max() + 4, candidates.shape[1])
+    gi = cv2.cvtColor(np.ascontiguousarray(rgb[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
+    gb = cv2.cvtColor(np.ascontiguousarray(bg[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
+    k = (5, 5)
+    mi, mb = cv2.blur(gi, k), cv2.blur(gb, k)
+    vi = np.maximum(cv2.blur(gi * gi, k) - mi * mi, 0)
+    vb = np.maximum(cv2.blur(gb * gb, k) - mb * mb, 0)
+    cov = cv2.blur(gi * gb, k) - mi * mb
+    ncc = cov / np.sqrt(vi * vb + 1e-3)
+    rr, cc = rows - r0, cols - c0
+    sb = np.sqrt(vb[rr, cc])
+    si = np.sqrt(vi[rr, cc])
+    flat = (sb < params.flat_std) & (si < params.flat_std * 1.5 + 1.0)
+    textured = ncc[rr, cc] >= params.shadow_ncc
+    out.reshape(-1)[idx[ok][flat | textured]] = True
+    weak = np.zeros_like(out)
+    weak.reshape(-1)[idx[ok]] = True
+    grown = cv2.dilate(out.view(np.uint8), np.ones((3, 3), np.uint8), iterations=2).view(bool)
+    return out | (weak & grown)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_shadow_mask_is_the_reference_one(seed):
+    # random textured ground, a darkened (shadow) patch, a coloured (person) patch,
+    # flat regions and noise; gains around 1; candidates a random subset
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(20, 90, 2)
+    bg = _floor(rng, (int(h), int(w)), colour=tuple(rng.integers(60, 220, 3)),
+                grain=float(rng.choice([0.5, 2.0, 12.0])))
+    rgb = bg.astype(float)
+    rgb[h // 4:3 * h // 4, : w // 2] *= rng.uniform(0.4, 0.9)           # shadow
+    rgb[h // 3:h // 2, w // 2:] = rng.integers(0, 256, 3)               # a person
+    rgb += rng.normal(0, 2.0, rgb.shape)
+    rgb = np.clip(rgb, 0, 255).astype(np.uint8)
+    cand = rng.random((int(h), int(w))) < rng.uniform(0.2, 1.0)
+    gain = float(rng.choice([1.0, rng.uniform(0.8, 1.25)]))
+    p = BackgroundParams()
+    ref = _old_shadow_mask(rgb, bg, cand, p, gain)
+    got = shadow_mask(rgb, bg, cand, p, gain)
+    assert ref.any() and (cand & ~ref).any()          # both outcomes present
+    np.testing.assert_array_equal(got, ref)
+
+
+@pytest.mark.parametrize("gain", [1.0, 0.83, 1.2])
+def test_colour_difference_is_the_largest_channel_difference(gain):
+    from hmmgait.vision.background import colour_difference
+
+    rng = np.random.default_rng(3)
+    a = rng.integers(0, 256, (37, 53, 3), dtype=np.uint8)
+    b = rng.integers(0, 256, (37, 53, 3), dtype=np.uint8)
+    # by hand: |a − round(gain·b) saturated| per channel, the largest
+    gb = np.clip(np.rint(b * gain), 0, 255) if gain != 1.0 else b.astype(float)
+    ref = np.abs(a.astype(float) - gb).max(-1)
+    np.testing.assert_array_equal(colour_difference(a, b, gain), ref.astype(np.uint8))
+
+
+def test_fixed_keyframes_past_the_motion_test_are_the_frames_themselves():
+    # keyframes drawn after the motion test's span (frames in between are only read)
+    rng = np.random.default_rng(9)
+    frames, _ = _clip(rng, 60, (30, 30, 30), grain=8.0)
+    p = BackgroundParams(scale=0.5, warmup_s=1.5, stabilised_span_s=0.5, n_keyframes=15)
+    bm = BackgroundModel("auto", fps=30.0, params=p)
+    assert bm.warm_up(iter(frames), len(frames)) == "median"
+    idx = np.linspace(0, 44, 15).round().astype(int)
+    assert len(bm.keys) == 15
+    for i, k in zip(idx, bm.keys):
+        np.testing.assert_array_equal(k["full"], frames[i])
+        np.testing.assert_array_equal(k["small"], cv2.resize(frames[i], (100, 60),
+                                                             interpolation=cv2.INTER_AREA))
+
+
+@pytest.mark.parametrize("n", [3, 5, 7, 9, 11, 13, 15])
+def test_median_network_selects_the_median_of_every_binary_input(n):
+    # the 0-1 principle: a comparator network that puts the median in the middle for
+    # every 0/1 input does so for every input
+    from hmmgait.vision.background import _median_network
+
+    bits = ((np.arange(2 ** n)[None, :] >> np.arange(n)[:, None]) & 1).astype(np.uint8)
+    a = list(bits)
+    for i, j, lo, hi in _median_network(n):
+        x, y = a[i], a[j]
+        if hi:
+            a[j] = np.maximum(x, y)
+        if lo:
+            a[i] = np.minimum(x, y)
+    np.testing.assert_array_equal(a[n // 2], (bits.sum(0) > n // 2).astype(np.uint8))
+
+
+def test_median_stack_of_many_and_of_an_even_number():
+    rng = np.random.default_rng(4)
+    for n in (2, 4, 17, 21):
+        a = [rng.integers(0, 256, (9, 4, 3), dtype=np.uint8) for _ in range(n)]
+        ref = np.median(np.stack(a[1:] if n % 2 == 0 else a), 0).astype(np.uint8)
+        np.testing.assert_array_equal(median_stack(a), ref)

@@ -31,6 +31,7 @@ the ground moves by more than ``motion_px`` pixels.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -78,10 +79,44 @@ class BackgroundParams:
 
 
 # ------------------------------------------------------------------ helpers
+def _batcher(n: int):
+    """Comparators (i < j) of Batcher's odd–even merge sort on ``n`` inputs (padded
+    to a power of two with +inf at the top: comparators reaching the padding drop)."""
+    N = 1
+    while N < n:
+        N *= 2
+    out, p = [], 1
+    while p < N:
+        k = p
+        while k >= 1:
+            for j in range(k % p, N - k, 2 * k):
+                for i in range(min(k, N - j - k)):
+                    if (i + j) // (2 * p) == (i + j + k) // (2 * p):
+                        out.append((i + j, i + j + k))
+            k //= 2
+        p *= 2
+    return [(i, j) for i, j in out if j < n]
+
+
+@lru_cache(maxsize=None)
+def _median_network(n: int):
+    """The comparators of :func:`_batcher` that the middle output depends on, each
+    with which of its outputs (min to i, max to j) is used: (i, j, lo, hi)."""
+    need, steps = {n // 2}, []
+    for i, j in reversed(_batcher(n)):
+        lo, hi = i in need, j in need
+        if lo or hi:
+            steps.append((i, j, lo, hi))
+            need |= {i, j}
+    return tuple(reversed(steps))
+
+
 def median_stack(images) -> np.ndarray:
-    """Per-pixel median of an odd number of equally shaped uint8 arrays (a
-    sorting network of ``np.minimum``/``np.maximum``: several times faster than
-    ``np.median`` over a stacked copy)."""
+    """Per-pixel median of an odd number of equally shaped uint8 arrays (an even
+    number: the newest odd number, the first dropped) — a median-selecting network
+    of ``np.minimum``/``np.maximum`` (Batcher's sorting network pruned to what the
+    middle output needs: 24 comparators for 9 images, 49 for 15), several times
+    faster than ``np.median`` over a stacked copy."""
     a = [np.asarray(im) for im in images]
     n = len(a)
     if n == 0:
@@ -91,12 +126,12 @@ def median_stack(images) -> np.ndarray:
         n -= 1
     if n == 1:
         return a[0].copy()
-    a = [x.copy() for x in a]
-    for rnd in range(n):                       # odd–even transposition sort
-        for i in range(rnd % 2, n - 1, 2):
-            lo = np.minimum(a[i], a[i + 1])
-            np.maximum(a[i], a[i + 1], out=a[i + 1])
-            a[i] = lo
+    for i, j, lo, hi in _median_network(n):
+        x, y = a[i], a[j]
+        if hi:
+            a[j] = np.maximum(x, y)
+        if lo:
+            a[i] = np.minimum(x, y)
     return a[n // 2]
 
 
@@ -105,7 +140,19 @@ def colour_difference(rgb: np.ndarray, bg: np.ndarray, gain: float = 1.0) -> np.
     if abs(gain - 1.0) > 1e-3:
         bg = cv2.convertScaleAbs(bg, alpha=float(gain))
     d = cv2.absdiff(rgb, bg)
+    if d.ndim == 3 and d.shape[2] == 3 and d.size:
+        a, b, c = cv2.split(d)                 # contiguous planes: the max runs vectorised
+        return cv2.max(cv2.max(a, b), c)
     return np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
+
+
+def _gather_rgb(rgb: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """(k, ≥3) uint8: the pixels of an (H, W, 3) uint8 image at flat indices ``idx``
+    (channels 0–2 are the pixel's)."""
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        return rgb.reshape(-1, rgb.shape[-1])[idx]
+    words = cv2.cvtColor(rgb, cv2.COLOR_RGB2RGBA).reshape(-1).view(np.uint32)
+    return words[idx].view(np.uint8).reshape(-1, 4)
 
 
 def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
@@ -121,47 +168,69 @@ def shadow_mask(rgb: np.ndarray, bg: np.ndarray, candidates: np.ndarray,
     idx = np.flatnonzero(candidates)
     if idx.size == 0:
         return out
-    I = rgb.reshape(-1, 3)[idx].astype(np.float32)
-    B = bg.reshape(-1, 3)[idx].astype(np.float32) * np.float32(gain) + 1.0
-    r = (I + 1.0) / B                                          # (k, 3) per-channel ratio
-    lum = r.mean(1)
+    # per channel on the candidates only (an (k, 3) array reduced along its short
+    # axis costs several times more than three planes); pixels gathered as one
+    # 32-bit word each (RGBA), several times faster than 3-byte rows
+    I8 = _gather_rgb(rgb, idx)
+    B8 = _gather_rgb(bg, idx)
+    g = np.float32(gain)
+    r = [(I8[:, c].astype(np.float32) + 1.0) / (B8[:, c].astype(np.float32) * g + 1.0)
+         for c in range(3)]                                    # per-channel ratio
+    lum = (r[0] + r[1] + r[2]) / np.float32(3)
+    dev = np.maximum(np.maximum(np.abs(r[0] - lum), np.abs(r[1] - lum)), np.abs(r[2] - lum))
     lo, hi = params.shadow_ratio
     # the colour kept: every channel darkened alike (relative to the darkening;
     # dark grey clothes on green grass differ by more)
-    ok = ((lum >= lo) & (lum <= hi)
-          & (np.abs(r - lum[:, None]).max(1) <= params.shadow_chroma * lum))
+    ok = (lum >= lo) & (lum <= hi) & (dev <= params.shadow_chroma * lum)
     if not ok.any():
         return out
-    # texture: correlation of local windows (computed on the candidates' bounding region)
-    rows, cols = np.unravel_index(idx[ok], candidates.shape)
+    # texture: correlation of local windows (the window sums over the candidates'
+    # bounding region, the rest of the arithmetic at the candidates only)
+    sel = idx[ok]
+    rows, cols = np.divmod(sel, candidates.shape[1])
     r0, r1 = max(rows.min() - 3, 0), min(rows.max() + 4, candidates.shape[0])
     c0, c1 = max(cols.min() - 3, 0), min(cols.max() + 4, candidates.shape[1])
-    gi = cv2.cvtColor(np.ascontiguousarray(rgb[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
-    gb = cv2.cvtColor(np.ascontiguousarray(bg[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY).astype(np.float32)
-    k = (5, 5)
-    mi, mb = cv2.blur(gi, k), cv2.blur(gb, k)
-    vi = np.maximum(cv2.blur(gi * gi, k) - mi * mi, 0)
-    vb = np.maximum(cv2.blur(gb * gb, k) - mb * mb, 0)
-    cov = cv2.blur(gi * gb, k) - mi * mb
+    gi = cv2.cvtColor(np.ascontiguousarray(rgb[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY)
+    gb = cv2.cvtColor(np.ascontiguousarray(bg[r0:r1, c0:c1]), cv2.COLOR_RGB2GRAY)
+    at = (rows - r0) * (c1 - c0) + (cols - c0)                # flat index into the region
+    k5 = (5, 5)
+
+    def mean5(sums):
+        # 5×5 window sums of whole numbers are exact in any order; scaled as
+        # cv2.blur scales them (double 1/25, then float32): cv2.blur of the float
+        # grey levels, bit for bit, at the candidates only
+        return (sums.reshape(-1)[at].astype(np.float64) * (1.0 / 25)).astype(np.float32)
+    mi = mean5(cv2.boxFilter(gi, cv2.CV_32F, k5, normalize=False))
+    mb = mean5(cv2.boxFilter(gb, cv2.CV_32F, k5, normalize=False))
+
+    def sums5(a, b):                    # window sums of a·b (products exact in uint16)
+        return cv2.boxFilter(cv2.multiply(a, b, dtype=cv2.CV_16U), cv2.CV_32F, k5,
+                             normalize=False)
+    vi = np.maximum(mean5(sums5(gi, gi)) - mi * mi, 0)
+    vb = np.maximum(mean5(sums5(gb, gb)) - mb * mb, 0)
+    cov = mean5(sums5(gi, gb)) - mi * mb
     ncc = cov / np.sqrt(vi * vb + 1e-3)
-    rr, cc = rows - r0, cols - c0
-    sb = np.sqrt(vb[rr, cc])
-    si = np.sqrt(vi[rr, cc])
+    sb, si = np.sqrt(vb), np.sqrt(vi)
     flat = (sb < params.flat_std) & (si < params.flat_std * 1.5 + 1.0)
-    textured = ncc[rr, cc] >= params.shadow_ncc
-    out.reshape(-1)[idx[ok][flat | textured]] = True
+    textured = ncc >= params.shadow_ncc
     # a shadow's soft edge (where the texture test straddles the step in
-    # brightness) is shadow too when it touches the sure shadow
-    weak = np.zeros_like(out)
-    weak.reshape(-1)[idx[ok]] = True
-    grown = cv2.dilate(out.view(np.uint8), np.ones((3, 3), np.uint8), iterations=2).view(bool)
-    return out | (weak & grown)
+    # brightness) is shadow too when it touches the sure shadow — all of it
+    # inside the region (the dilation's border adds nothing, as at the frame's)
+    sure = np.zeros((r1 - r0, c1 - c0), np.uint8)
+    sure.reshape(-1)[at[flat | textured]] = 1
+    grown = cv2.dilate(sure, np.ones((3, 3), np.uint8), iterations=2)
+    hit = grown.reshape(-1)[at] != 0            # every weak pixel touching the sure shadow
+    out.reshape(-1)[sel[hit]] = True            # (sure ones included: dilation keeps them)
+    return out
 
 
 def _gain(rgb_small: np.ndarray, bg_small: np.ndarray) -> float:
     """Global brightness ratio frame / ground (auto exposure, clouds), robust to people."""
-    a = rgb_small[::4, ::4].astype(np.float32).sum(-1).ravel()
-    b = bg_small[::4, ::4].astype(np.float32).sum(-1).ravel() + 1.0
+    # channel sums of whole grey levels (exact in float32 whatever the order)
+    a = rgb_small[::4, ::4].astype(np.float32)
+    b = bg_small[::4, ::4].astype(np.float32)
+    a = (a[..., 0] + a[..., 1] + a[..., 2]).ravel()
+    b = (b[..., 0] + b[..., 1] + b[..., 2]).ravel() + 1.0
     r = a / b
     g = float(np.median(r))
     return g if 0.5 < g < 2.0 else 1.0
@@ -269,7 +338,9 @@ class BackgroundModel:
         """Draw the first keyframes from ``frames`` (an iterable of the video's first
         RGB frames, None for unreadable ones; at most :meth:`warmup_frames` are
         read, ``n_frames`` if the video is known to be shorter) and pick the mode
-        for ``auto``.  Only the keyframes are kept.  Returns the mode."""
+        for ``auto``.  Only the keyframes are kept, and until the mode is known the
+        grey frames of the motion test at ``scale`` (their frame-to-frame
+        homographies are estimated only for ``stabilised``).  Returns the mode."""
         n_fixed = max(1, int(round(self.p.warmup_s * self.fps)))
         n_stab = max(2, int(round(self.p.stabilised_span_s * self.fps)))
         if n_frames is not None:
@@ -279,7 +350,10 @@ class BackgroundModel:
         k_stab = set(np.linspace(0, n_stab - 1, min(self.p.stabilised_keyframes, n_stab))
                      .round().astype(int).tolist())
         fixed_keys, stab_keys = [], []
-        G = [np.eye(3)]
+        # the frame-to-frame homographies are chained only once the mode is known to
+        # be ``stabilised`` (a fixed camera needs none): the motion test alone needs
+        # the first and the last grey frame; the greys in between wait (at ``scale``)
+        greys = []                # (index, grey or None) of the frames before n_stab
         prev = first_grey = None
         mode = self.mode
         it = iter(frames)
@@ -290,25 +364,28 @@ class BackgroundModel:
         for i, rgb in enumerate(it):
             if rgb is None:
                 if i > 0 and mode in (None, "stabilised") and i < n_stab:
-                    G.append(G[-1])
+                    greys.append((i, None))
                 continue
-            small = self._small(rgb)
+            chain = mode in (None, "stabilised") and i < n_stab
+            fixed_key = mode in (None, "median") and i in k_fixed
+            # a frame past the motion test that is no keyframe is only read
+            small = self._small(rgb) if (mode == "mog2" or chain or fixed_key) else None
+            full = None                     # one copy for both kinds of keyframe
             if mode == "mog2":
                 self._mog.apply(small, learningRate=-1)
-            elif mode in (None, "stabilised") and i < n_stab:
+            elif chain:
                 grey = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY)
                 if i > 0:
-                    H = np.eye(3)
-                    if prev is not None:
-                        H, _ = frame_homography(prev, grey, seed=self.seed)
-                    G.append(G[-1] @ np.linalg.inv(_scale_h(H, 1.0 / self.p.scale)))
+                    greys.append((i, grey))
                 prev = grey
                 if i == 0:
                     first_grey = grey
                 if i in k_stab:
-                    stab_keys.append(dict(full=rgb.copy(), small=small, G=G[-1].copy(), index=i))
-            if mode in (None, "median") and i in k_fixed:
-                fixed_keys.append(dict(full=rgb.copy(), small=small, G=np.eye(3)))
+                    full = rgb.copy()
+                    stab_keys.append(dict(full=full, small=small, index=i))
+            if fixed_key:
+                fixed_keys.append(dict(full=rgb.copy() if full is None else full, small=small,
+                                       G=np.eye(3)))
             if i == n_stab - 1 and mode in (None, "stabilised"):
                 # the ground's motion from the first frame straight to this one (a
                 # chain of small noisy estimates would drift even for a still camera)
@@ -326,6 +403,9 @@ class BackgroundModel:
             mode = "median"
         self.mode = mode
         if mode == "stabilised":
+            G = self._chain(first_grey, greys)
+            for k in stab_keys:
+                k["G"] = G[k["index"]].copy()
             chained = [k["G"].copy() for k in stab_keys]
             self.keys = self._register_keys(stab_keys)
             # the warm-up frames' chained estimates (the pass's first predictions)
@@ -347,6 +427,24 @@ class BackgroundModel:
             self.keys = self.keys[1:]
         self._median = None
         return mode
+
+    def _chain(self, first_grey, greys):
+        """Frame → first frame homographies (full resolution), one per frame from
+        frame 0, chained from frame-to-frame estimates at ``scale``; an unreadable
+        frame keeps the last one's, the next readable one is registered to the last
+        readable one (identity when frame 0 was unreadable)."""
+        G = [np.eye(3)]
+        prev = first_grey
+        for i, grey in greys:
+            if grey is None:
+                G.append(G[-1])
+                continue
+            H = np.eye(3)
+            if prev is not None:
+                H, _ = frame_homography(prev, grey, seed=self.seed)
+            G.append(G[-1] @ np.linalg.inv(_scale_h(H, 1.0 / self.p.scale)))
+            prev = grey
+        return G
 
     def _register_keys(self, keys, rounds: int = 2):
         """Keyframes registered straight to the first one.

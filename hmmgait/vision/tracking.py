@@ -94,13 +94,20 @@ def iou_matrix(A, B) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ detection
+def connected_components(fg: np.ndarray):
+    """8-connected components of a bool mask: (n, labels int32, stats, centroids) as
+    ``cv2.connectedComponentsWithStats`` gives them (the same labels), by the
+    block-based algorithm (Grana's BBDT), which with stats costs a third of the
+    default's (Spaghetti's) time here."""
+    return cv2.connectedComponentsWithStatsWithAlgorithm(fg.view(np.uint8), 8, cv2.CV_32S,
+                                                         cv2.CCL_GRANA)
+
+
 def _components(fg: np.ndarray, min_area: int):
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(fg.view(np.uint8), connectivity=8)
-    comps = []
-    for i in range(1, n):
-        x, y, w, h, a = (int(v) for v in stats[i])
-        if a >= min_area:
-            comps.append([x, y, w, h, a, [i]])
+    n, lab, stats, _ = connected_components(fg)
+    big = 1 + np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= min_area)
+    comps = [[int(x), int(y), int(w), int(h), int(a), [int(i)]]
+             for i, (x, y, w, h, a) in zip(big, stats[big, :5].tolist())]
     return lab, comps
 
 
@@ -386,7 +393,7 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
     out = []
     for x, y, w, h, _, ids in comps:
         sub = lab[y:y + h, x:x + w]
-        blob = np.isin(sub, ids)
+        blob = sub == ids[0] if len(ids) == 1 else np.isin(sub, ids)
         owners = []
         for tid, pb in preds:
             # a track owns a blob when most of its predicted box's area is in it
@@ -462,13 +469,13 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
 
 
 def _detection(part: np.ndarray, x0: int, y0: int, s: float, shape, for_track=None):
-    rows, cols = np.flatnonzero(part.any(1)), np.flatnonzero(part.any(0))
-    if rows.size == 0:
-        return None
     rr, cc = np.nonzero(part)
+    if rr.size == 0:
+        return None
     flat = (rr + y0) * shape[1] + (cc + x0)
-    box = ((x0 + cols[0]) / s, (y0 + rows[0]) / s, (cols[-1] - cols[0] + 1) / s,
-           (rows[-1] - rows[0] + 1) / s)
+    r0, r1 = int(rr[0]), int(rr[-1])               # row-major: rows ascending
+    c0, c1 = int(cc.min()), int(cc.max())
+    box = ((x0 + c0) / s, (y0 + r0) / s, (c1 - c0 + 1) / s, (r1 - r0 + 1) / s)
     return Detection(box, flat, for_track)
 
 
@@ -476,13 +483,13 @@ def _split_by_predictions(blob, x0, y0, owners, s, shape):
     """One detection per owning track: each pixel to the track whose predicted box
     holds it; pixels several boxes hold go to the nearest person (lowest box bottom)."""
     h, w = blob.shape
-    yy, xx = np.mgrid[y0:y0 + h, x0:x0 + w]
+    yy, xx = np.arange(y0, y0 + h)[:, None], np.arange(x0, x0 + w)[None, :]
     order = sorted(owners, key=lambda o: -(o[1][1] + o[1][3]))      # nearest first
     taken = np.zeros_like(blob)
     out = []
     for tid, pb in order:
-        inside = ((xx >= pb[0] - 0.1 * pb[2]) & (xx < pb[0] + 1.1 * pb[2])
-                  & (yy >= pb[1] - 0.05 * pb[3]) & (yy < pb[1] + 1.05 * pb[3]))
+        inside = (((xx >= pb[0] - 0.1 * pb[2]) & (xx < pb[0] + 1.1 * pb[2]))
+                  & ((yy >= pb[1] - 0.05 * pb[3]) & (yy < pb[1] + 1.05 * pb[3])))
         part = blob & inside & ~taken
         taken |= part
         d = _detection(part, x0, y0, s, shape, for_track=tid)
@@ -654,6 +661,24 @@ def _clip_box(box, shape):
     return (x0, y0, max(x1 - x0, 0), max(y1 - y0, 0))
 
 
+def _own_region(pixels, fg_shape, y0, y1, x0, x1) -> np.ndarray:
+    """``[y0:y1, x0:x1]`` of the coarse mask of ``pixels`` (flat indices) dilated by
+    3×3, built over that window and its one-pixel margin only (not the whole frame)."""
+    H, W = fg_shape
+    y0, x0 = min(max(y0, 0), H), min(max(x0, 0), W)
+    y1, x1 = min(max(y1, y0), H), min(max(x1, x0), W)
+    if y1 <= y0 or x1 <= x0:
+        return np.zeros((y1 - y0, x1 - x0), np.uint8)
+    my0, mx0 = max(y0 - 1, 0), max(x0 - 1, 0)
+    my1, mx1 = min(y1 + 1, H), min(x1 + 1, W)
+    rr, cc = np.divmod(np.asarray(pixels, np.int64), W)
+    inside = (rr >= my0) & (rr < my1) & (cc >= mx0) & (cc < mx1)
+    m = np.zeros((my1 - my0, mx1 - mx0), np.uint8)
+    m[rr[inside] - my0, cc[inside] - mx0] = 1
+    m = cv2.dilate(m, np.ones((3, 3), np.uint8))
+    return m[y0 - my0:y1 - my0, x0 - mx0:x1 - mx0]
+
+
 def _measure(bm, rgb, det: Detection, fg_shape, scale):
     """Full-resolution mask and tight box of one observed person (None if empty)."""
     H, W = rgb.shape[:2]
@@ -664,13 +689,10 @@ def _measure(bm, rgb, det: Detection, fg_shape, scale):
         return None
     m = bm.refine(rgb, box)
     # only the pixels of this detection (people near it, or sharing its blob)
-    own = np.zeros(fg_shape, np.uint8)
-    own.reshape(-1)[det.pixels] = 1
-    own = cv2.dilate(own, np.ones((3, 3), np.uint8))
     bx, by, bw, bh = box
     sx0, sy0 = int(bx * scale), int(by * scale)
     sx1, sy1 = int(np.ceil((bx + bw) * scale)), int(np.ceil((by + bh) * scale))
-    region = own[sy0:sy1, sx0:sx1]
+    region = _own_region(det.pixels, fg_shape, sy0, sy1, sx0, sx1)
     if region.size == 0:
         return None
     up = cv2.resize(region, (int(round((sx1 - sx0) / scale)), int(round((sy1 - sy0) / scale))),
