@@ -91,7 +91,9 @@ def latency_frames(decoder: str, options: dict, n_frames: int) -> int:
         return min(int(options["lag"]), n_frames - 1)
     if decoder == "pf-heading-lag":
         from hmmgait.decode import registry
-        return min(int(options.get("lag", registry.config(decoder).lag)), n_frames - 1)
+        # the configuration's look-ahead in frames (⅔ s at the scenarios' 30 fps)
+        return min(int(registry.config(decoder, **options).filter_options()["lag"]),
+                   n_frames - 1)
     if decoder in ONLINE or decoder == "c64":
         return 0
     if decoder in OFFLINE or decoder in ("cond-viterbi", "beam"):
