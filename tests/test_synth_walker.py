@@ -165,3 +165,36 @@ def test_walker_leans_into_turns():
     np.testing.assert_allclose(dy, left[:, 12, 2] * np.tan(lean), rtol=1e-9)
     assert np.all(dy > 0.05) and np.all(right[:, 12, 1] - straight[:, 12, 1] < -0.05)
     np.testing.assert_allclose(left[:, :2, 1], straight[:, :2, 1], atol=0.02)   # feet stay
+
+
+@pytest.mark.parametrize("kind", ["subject", "walker"])
+def test_every_walker_lands_at_the_same_label_phase(kind):
+    """The pose labels mean one body configuration for every walker: the left
+    foot stops moving (its swing ends) at φ = LANDING_PHASE, whatever the gait.
+    (The furthest-ahead instant, used before, fell anywhere from the landing to
+    0.08 cycles before it: a third of the training walkers were labelled 0.04
+    cycles late.)"""
+    from hmmgait.synth.walker import LANDING_PHASE, draw_walker
+    fps = 600.0
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        subj = draw_subject(rng) if kind == "subject" else draw_walker(rng)
+        m = walk_path(paths.straight(40.0), subj, int(1.6 * fps / subj.cycle_rate), fps,
+                      phase0=0.3)
+        v = np.abs(np.diff(m.joints[:, LF, 0])) * fps            # left foot's ground speed
+        still = v < 1e-6
+        starts = np.flatnonzero(still[1:] & ~still[:-1]) + 1
+        ends = np.flatnonzero(still[:-1] & ~still[1:]) + 1
+        # the planted stance (a tenth of a cycle or more still; the foot also
+        # pauses for an instant at toe-off)
+        lands = np.array([a for a in starts if (ends[ends > a][:1] - a >= 0.1 * fps / subj.cycle_rate).all()
+                          and (ends > a).any()])
+        assert len(lands) >= 1
+        phi = np.mod(m.phase[lands], 1.0)
+        # one frame at 600 fps is ≤ 0.004 of a cycle
+        np.testing.assert_allclose(phi, LANDING_PHASE, atol=0.006)
+        # and the feet are furthest apart there (double support, left in front)
+        lead = m.joints[:, LF, 0] - m.joints[:, RF, 0]
+        k = lands[0]
+        window = slice(k - int(0.2 * fps / subj.cycle_rate), k + int(0.2 * fps / subj.cycle_rate))
+        assert abs(np.mod(m.phase[window][np.argmax(lead[window])], 1.0) - LANDING_PHASE) < 0.006

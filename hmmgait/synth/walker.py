@@ -8,7 +8,8 @@ planted on the ground (its u does not change while the pelvis moves on at
 speed v = step length × cadence), on straight lines and on curves alike.
 
 Kinematics (phase φ ∈ [0, 1): **left**-foot strike at 0, right strike at
-0.5, DESIGN.md — P1 = left heel strike).  The body is built on the
+0.5, DESIGN.md — P1 = left heel strike; the feet land at φ =
+:data:`LANDING_PHASE` and 0.5 + that).  The body is built on the
 internal right-strike cycle c = φ + ½, so the couplings below are stated
 for the right strike:
 
@@ -453,22 +454,37 @@ def local_walk(phase, subj: Subject, curvature=None):
     (T, 13, 3) float64 joints as (du, w, z): forward offset from the pelvis,
     left offset from the path, height.
     """
-    # DESIGN.md: φ = 0 is the LEFT heel strike, taken (as on recorded
-    # motion) where the foot is furthest ahead of the pelvis.  The
-    # kinematics below are written for a right foot landing at 0, so run
-    # them half a cycle on, and shift by the instant the landing foot is
-    # furthest ahead (a little before it lands: the pelvis moves on while
-    # the foot decelerates), so that walker and motion capture share one
-    # definition of the event.
-    phase = np.asarray(phase, dtype=np.float64) + 0.5 + strike_offset(subj)
+    # DESIGN.md: φ = 0 is the LEFT heel strike.  The kinematics below are
+    # written for a right foot landing at 0, so run them half a cycle on;
+    # the foot lands at φ = LANDING_PHASE for every walker (see there).
+    phase = np.asarray(phase, dtype=np.float64) + 0.5 - LANDING_PHASE
     return _local_walk_internal(phase, subj, curvature)
+
+
+#: Label phase (cycles) at which the walker's foot lands (its swing ends:
+#: initial contact, the feet furthest apart).  Fixed for every walker so that
+#: a body configuration always carries the same pose label.  The value is
+#: where the coordinate-based heel strike (furthest ahead of the pelvis,
+#: Zeni et al. 2008, as on recorded motion) puts the feet's widest spread on
+#: the two real captures (0.034 on the figure 8, 0.051 on the straight walk)
+#: and on the typical walker (0.042 for the default ``Subject``).  The
+#: walker's own furthest-ahead instant (:func:`strike_offset`) is no stable
+#: reference: its late-swing foot hovers near its most forward position, and
+#: small changes of the gait move the maximum between the landing and
+#: 0.03–0.08 cycles before it (/work/notes/s4/phase: 19 of 60 training
+#: walkers and s3 seed 2 had it at the landing, which shifted their pose
+#: labels by ~0.04 cycles, a third of a pose, against everybody else's).
+LANDING_PHASE = 0.04
 
 
 def strike_offset(subj: Subject) -> float:
     """Cycle position (in (−0.25, 0.25)) of the foot's furthest-ahead instant, from its landing.
 
     The swing foot lands at ``c = 0`` of its own cycle; the coordinate-based
-    heel strike (furthest ahead of the pelvis) comes slightly earlier.
+    heel strike (furthest ahead of the pelvis) comes at or slightly before
+    it.  A diagnostic: the labels use :data:`LANDING_PHASE` instead, since
+    this instant jumps between the landing and up to 0.08 cycles before it
+    with small changes of the gait.
     """
     c = np.linspace(-0.25, 0.25, 1001)
     J = _local_walk_internal(c, subj, None)
