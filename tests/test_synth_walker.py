@@ -137,17 +137,10 @@ def test_walker_resembles_real_motion_capture_pose_by_pose(reference):
     # the arm opposite the leading leg swings forward
     assert M[0, LF, 0] > M[0, RF, 0] + 0.2 and M[4, RF, 0] > M[4, LF, 0] + 0.2
     assert M[0, RHAND, 0] > M[0, LHAND, 0] and M[4, LHAND, 0] > M[4, RHAND, 0]
-    # step length (feet apart at double support, P1's mean) within 22 % of the
-    # real one.  Was 15 % until 2026-12-21, when the walker's phase became the
-    # alignment of its legs to a reference walker's (label_shift) instead of
-    # its furthest-ahead instant: this long-stepped walker now lands at
-    # φ = 0.033 (was 0.07), inside P1, and P1's mean spread is 0.72 against
-    # the capture's 0.59 (21 %; 0.67, 13 %, before).  The walker's widest
-    # spread is itself 19 % over the capture's (0.77 vs 0.65 of stature at the
-    # 98th percentile), whatever the labels: its stride, not its phase.
+    # step length (feet apart at double support) within 15 % of the real one
     ours = C[0, LF, 0] - C[0, RF, 0]
     real = M[0, LF, 0] - M[0, RF, 0]
-    assert abs(ours - real) / real < 0.22, (ours, real)
+    assert abs(ours - real) / real < 0.15
     # whole skeletons: mean joint distance ≤ 11 % of the stature in every pose
     # (the largest single terms are the hands, 0.13–0.21: BVH wrists vs our
     # palms; the legs of this brisk, long-stepped capture are within 0.10)
@@ -174,56 +167,34 @@ def test_walker_leans_into_turns():
     np.testing.assert_allclose(left[:, :2, 1], straight[:, :2, 1], atol=0.02)   # feet stay
 
 
-
-def _feet_cross_phase(subj, fps=600.0):
-    """Label phases at which the left foot passes the right one (walking a straight line)."""
-    m = walk_path(paths.straight(40.0), subj, int(2.2 * fps / subj.cycle_rate), fps, phase0=0.1)
-    lead = m.joints[:, LF, 0] - m.joints[:, RF, 0]
-    k = np.flatnonzero((lead[1:] > 0) & (lead[:-1] <= 0))
-    return np.mod(m.phase[k], 1.0)
-
-
 @pytest.mark.parametrize("kind", ["subject", "walker"])
-def test_every_walker_passes_its_feet_at_the_same_label_phase(kind):
-    """A pose label means one leg configuration for every walker: the swing foot
-    passes the stance foot at one phase (mid-swing, ≈ 0.79), whatever the gait.
-    (The furthest-ahead instant used before put it anywhere in 0.754–0.817:
-    s3 seed 2 and a third of the training walkers were labelled 0.04 cycles late.)"""
-    from hmmgait.synth.walker import draw_walker
-    phases = []
+def test_every_walker_lands_at_the_same_label_phase(kind):
+    """The pose labels mean one body configuration for every walker: the left
+    foot stops moving (its swing ends) at φ = LANDING_PHASE, whatever the gait.
+    (The furthest-ahead instant, used before, fell anywhere from the landing to
+    0.08 cycles before it: a third of the training walkers were labelled 0.04
+    cycles late.)"""
+    from hmmgait.synth.walker import LANDING_PHASE, draw_walker
+    fps = 600.0
     for seed in range(12):
         rng = np.random.default_rng(seed)
         subj = draw_subject(rng) if kind == "subject" else draw_walker(rng)
-        phases += list(_feet_cross_phase(subj))
-    assert len(phases) >= 12
-    assert np.ptp(phases) < 0.02, np.round(phases, 3)
-    assert 0.75 < np.mean(phases) < 0.83
-
-
-def test_label_shift_is_the_least_squares_alignment_to_the_reference():
-    """label_shift against brute force: every candidate shift of the leg cycle,
-    resampled directly (no FFT), scored by the summed squared distance to the
-    reference walker's legs; and the reference lands at LANDING_PHASE."""
-    from hmmgait.synth import walker as wk
-    N = 256
-    phi = np.arange(N) / N
-
-    def legs(subj, shift):
-        J = wk._local_walk_internal(phi + shift, subj, None)
-        pel = (J[:, 4] + J[:, 5]) / 2
-        return ((J[:, :4] - pel[:, None]) / subj.height)[:, :, [0, 2]]
-
-    ref = Subject()
-    assert abs((0.5 - wk.label_shift(ref)) - wk.LANDING_PHASE) < 1.0 / 512 + 1e-9
-    R = legs(ref, wk.label_shift(ref))
-    # the reference's left foot lands (its stance begins) at LANDING_PHASE
-    m = walk_path(paths.straight(20.0), ref, 2000, 600.0, phase0=0.5)
-    still = np.abs(np.diff(m.joints[:, LF, 0])) < 1e-9
-    first = np.flatnonzero(still[1:] & ~still[:-1] & (np.mod(m.phase[1:-1], 1) < 0.2))[0] + 1
-    assert abs(np.mod(m.phase[first], 1.0) - wk.LANDING_PHASE) < 0.005
-    for seed in (0, 3):
-        subj = wk.draw_walker(np.random.default_rng(seed))
-        cands = np.arange(0.3, 0.6, 0.002)
-        cost = [np.sum((legs(subj, c) - R) ** 2) for c in cands]
-        best = cands[int(np.argmin(cost))]
-        assert abs(wk.label_shift(subj) - best) < 0.004
+        m = walk_path(paths.straight(40.0), subj, int(1.6 * fps / subj.cycle_rate), fps,
+                      phase0=0.3)
+        v = np.abs(np.diff(m.joints[:, LF, 0])) * fps            # left foot's ground speed
+        still = v < 1e-6
+        starts = np.flatnonzero(still[1:] & ~still[:-1]) + 1
+        ends = np.flatnonzero(still[:-1] & ~still[1:]) + 1
+        # the planted stance (a tenth of a cycle or more still; the foot also
+        # pauses for an instant at toe-off)
+        lands = np.array([a for a in starts if (ends[ends > a][:1] - a >= 0.1 * fps / subj.cycle_rate).all()
+                          and (ends > a).any()])
+        assert len(lands) >= 1
+        phi = np.mod(m.phase[lands], 1.0)
+        # one frame at 600 fps is ≤ 0.004 of a cycle
+        np.testing.assert_allclose(phi, LANDING_PHASE, atol=0.006)
+        # and the feet are furthest apart there (double support, left in front)
+        lead = m.joints[:, LF, 0] - m.joints[:, RF, 0]
+        k = lands[0]
+        window = slice(k - int(0.2 * fps / subj.cycle_rate), k + int(0.2 * fps / subj.cycle_rate))
+        assert abs(np.mod(m.phase[window][np.argmax(lead[window])], 1.0) - LANDING_PHASE) < 0.006

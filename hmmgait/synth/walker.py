@@ -8,9 +8,8 @@ planted on the ground (its u does not change while the pelvis moves on at
 speed v = step length × cadence), on straight lines and on curves alike.
 
 Kinematics (phase φ ∈ [0, 1): **left**-foot strike at 0, right strike at
-0.5, DESIGN.md — P1 = left heel strike; every walker's cycle is aligned
-to a reference walker's whose feet land at φ = :data:`LANDING_PHASE` and
-0.5 + that, :func:`label_shift`).  The body is built on the
+0.5, DESIGN.md — P1 = left heel strike; the feet land at φ =
+:data:`LANDING_PHASE` and 0.5 + that).  The body is built on the
 internal right-strike cycle c = φ + ½, so the couplings below are stated
 for the right strike:
 
@@ -36,7 +35,6 @@ knee, 4 left hip, 5 right hip, 6 left hand, 7 right hand, 8 left elbow,
 from __future__ import annotations
 
 from dataclasses import dataclass, asdict, replace
-from functools import lru_cache
 
 import numpy as np
 
@@ -457,62 +455,26 @@ def local_walk(phase, subj: Subject, curvature=None):
     left offset from the path, height.
     """
     # DESIGN.md: φ = 0 is the LEFT heel strike.  The kinematics below are
-    # written for a right foot landing at 0; label_shift aligns every
-    # walker's legs to one reference cycle (see there).
-    phase = np.asarray(phase, dtype=np.float64) + label_shift(subj)
+    # written for a right foot landing at 0, so run them half a cycle on;
+    # the foot lands at φ = LANDING_PHASE for every walker (see there).
+    phase = np.asarray(phase, dtype=np.float64) + 0.5 - LANDING_PHASE
     return _local_walk_internal(phase, subj, curvature)
 
 
-#: Label phase (cycles) at which the reference walker (the default
-#: ``Subject``) lands its left foot (its swing ends, the feet furthest
-#: apart): where the coordinate-based heel strike (furthest ahead of the
-#: pelvis, Zeni et al. 2008, as on recorded motion) puts the feet's widest
-#: spread on the two real captures (0.034 on the figure 8, 0.051 on the
-#: straight walk) and on the default subject itself (0.042).
+#: Label phase (cycles) at which the walker's foot lands (its swing ends:
+#: initial contact, the feet furthest apart).  Fixed for every walker so that
+#: a body configuration always carries the same pose label.  The value is
+#: where the coordinate-based heel strike (furthest ahead of the pelvis,
+#: Zeni et al. 2008, as on recorded motion) puts the feet's widest spread on
+#: the two real captures (0.034 on the figure 8, 0.051 on the straight walk)
+#: and on the typical walker (0.042 for the default ``Subject``).  The
+#: walker's own furthest-ahead instant (:func:`strike_offset`) is no stable
+#: reference: its late-swing foot hovers near its most forward position, and
+#: small changes of the gait move the maximum between the landing and
+#: 0.03–0.08 cycles before it (/work/notes/s4/phase: 19 of 60 training
+#: walkers and s3 seed 2 had it at the landing, which shifted their pose
+#: labels by ~0.04 cycles, a third of a pose, against everybody else's).
 LANDING_PHASE = 0.04
-_ALIGN_SAMPLES = 512
-
-
-def _leg_cycle(subj: Subject) -> np.ndarray:
-    """(N, 8): feet and knees (forward, up) from the pelvis / stature over the internal cycle."""
-    c = np.arange(_ALIGN_SAMPLES) / _ALIGN_SAMPLES
-    J = _local_walk_internal(c, subj, None)
-    pel = (J[:, 4] + J[:, 5]) / 2
-    rel = (J[:, :4] - pel[:, None]) / subj.height
-    return rel[:, :, [0, 2]].reshape(len(c), -1)
-
-
-@lru_cache(maxsize=None)
-def _reference_spectrum() -> np.ndarray:
-    ref = _leg_cycle(Subject())
-    # on the label phase grid: the reference's left foot lands at LANDING_PHASE
-    k = int(round((0.5 - LANDING_PHASE) * _ALIGN_SAMPLES))
-    return np.fft.rfft(np.roll(ref, -k, axis=0), axis=0)
-
-
-@lru_cache(maxsize=4096)
-def label_shift(subj: Subject) -> float:
-    """Internal-cycle position (cycles) of the walker's label phase 0: ``c = φ + shift``.
-
-    The shift that best aligns the walker's legs (feet and knees relative to
-    the pelvis, in units of stature, over one cycle) with the reference
-    walker's, least squares over the cycle (circular cross-correlation,
-    sub-sample by a parabola).  A pose label thus means one leg
-    configuration for every walker.  The walker's own furthest-ahead
-    instant (:func:`strike_offset`), used before 2026-12-21, is no stable
-    reference: its late-swing foot hovers near its most forward position,
-    and small changes of the gait move the maximum between the landing and
-    0.08 cycles before it (/work/notes/s4/phase: 19 of 60 varied training
-    walkers and s3 seed 2 had it at the landing, which labelled them about
-    0.04 cycles, a third of a pose, late against everybody else).
-    """
-    W = np.fft.rfft(_leg_cycle(subj), axis=0)
-    corr = np.fft.irfft(np.sum(W * np.conj(_reference_spectrum()), axis=1), n=_ALIGN_SAMPLES)
-    i = int(np.argmax(corr))
-    a, b, c = corr[i - 1], corr[i], corr[(i + 1) % _ALIGN_SAMPLES]
-    den = a - 2 * b + c
-    frac = 0.0 if den == 0 else float(np.clip(0.5 * (a - c) / den, -0.5, 0.5))
-    return float(np.mod((i + frac) / _ALIGN_SAMPLES, 1.0))
 
 
 def strike_offset(subj: Subject) -> float:
@@ -520,7 +482,7 @@ def strike_offset(subj: Subject) -> float:
 
     The swing foot lands at ``c = 0`` of its own cycle; the coordinate-based
     heel strike (furthest ahead of the pelvis) comes at or slightly before
-    it.  A diagnostic: the labels use :func:`label_shift` instead, since
+    it.  A diagnostic: the labels use :data:`LANDING_PHASE` instead, since
     this instant jumps between the landing and up to 0.08 cycles before it
     with small changes of the gait.
     """
