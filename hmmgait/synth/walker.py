@@ -474,6 +474,12 @@ def local_walk(phase, subj: Subject, curvature=None):
 #: 0.03–0.08 cycles before it (/work/notes/s4/phase: 19 of 60 training
 #: walkers and s3 seed 2 had it at the landing, which shifted their pose
 #: labels by ~0.04 cycles, a third of a pose, against everybody else's).
+#: Measured with the retrained default bank (s2/s3 h10 seeds 0–2, e_pose with
+#: TE, mean): cadence-smooth 6.7 → 5.8 / 13.1 → 5.8 (s3 seed 2 24.4 → 5.3),
+#: pf-heading-lag 7.2 → 6.6 / 12.9 → 6.6.  Aligning each walker's whole leg
+#: cycle to a reference walker's instead was tried and is worse (s2 7.9 /
+#: 8.3): it lands the varied training walkers 0.01 cycles earlier on average
+#: than the test walkers, and the bank then reads every test walker late.
 LANDING_PHASE = 0.04
 
 
