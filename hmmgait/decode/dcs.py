@@ -69,6 +69,11 @@ __all__ = ["DCS", "C64", "decode_dcs", "decode_c64", "check_reentry", "REENTRY_M
 #: (24 frames, 5 nats) was wrong on 6 (t6 72, t7 31, a0 69, a4 31, a6 48, a7
 #: 90 %), mean 21.3 %; 48 frames / 10 nats on 5, mean 21.0 %.
 #:
+#: With the bank whose walkers' feet land at a fixed label phase (2026-12-21,
+#: docs/results/evaluate-end-on-seeds0-7-cadence.json) the paper's dcs is
+#: wrong on 7 of 16 (t4, t6, t7, a3, a4, a6, a7, each 100 %); the figures
+#: below are the previous (48-a-class) bank's.
+#:
 #: With the 48-a-class bank (2026-12-21; docs/results/evaluate-end-on-*): the
 #: paper's dcs is wrong on 4 of 16 (t6, a4, a6, a7, each 100 %); "auto" on 5
 #: (t6 21, a0 90, a4 100, a6 100, a7 100 %).  No C64 rule can do better on
