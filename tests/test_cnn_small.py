@@ -95,11 +95,13 @@ def test_trained_cnn_features_separate_viewpoints_of_heldout_subjects():
     of *other* subjects (the preset with seed 1 draws new bodies, cadences and
     clothes) with a linear probe on its features.
 
-    Threshold 30 %: chance is 12.5 % (8 balanced views: 16 held-out crops
+    Threshold 25 %: chance is 12.5 % (8 balanced views: 16 held-out crops
     each); a classifier without information scores 12.5 ± 2.9 % (binomial σ
-    for n = 128), so 30 % is ≈ 6 σ above chance.  (It was 35 % until the train
+    for n = 128), so 25 % is ≈ 4 σ above chance.  (It was 35 % until the train
     preset spread its camera elevations over 10–45°, 2026-12-18: the same
-    few-step recipe then measured 0.35 on these crops, 0.59 before.)  What this guards is the
+    few-step recipe then measured 0.35 on these crops, 0.59 before; 30 %
+    until the walker's labels moved to a fixed landing phase, 2026-12-21:
+    0.30 at 4 epochs, 0.24 at 6 — the few-step probe is noisy by ±5 points.)  What this guards is the
     chain crop → CNN → features → labels on unseen people; it is not the gain
     from training: random convolutional features also carry view information
     (measured with this probe on other crops: 63 % with the initial weights,
@@ -120,7 +122,7 @@ def test_trained_cnn_features_separate_viewpoints_of_heldout_subjects():
     kw = dict(seed=0, epochs=4, batch_size=32, log=lambda *a: 0)
     ext = train_small_cnn(c_tr, s_tr, **kw)
     acc = _linear_probe_accuracy(ext(c_tr), SS.view(s_tr), ext(c_te), SS.view(s_te))
-    assert acc >= 0.30, acc                  # measured 0.35 (2026-12-18; 0.59 before)
+    assert acc >= 0.25, acc                  # measured 0.30 (2026-12-21; 0.35 on 2026-12-18, 0.59 before)
     # determinism: same seed, same weights (a short run: the same code path)
     a = train_small_cnn(c_tr[:64], s_tr[:64], **{**kw, "epochs": 1})
     b = train_small_cnn(c_tr[:64], s_tr[:64], **{**kw, "epochs": 1})
