@@ -318,14 +318,18 @@ def decode_video(req: DecodeRequest, *, log=print, models=None) -> VideoDecode:
         notes.append(f"{len(sequences)} tracks; decoding the longest walking one (track "
                      f"{s.track_id}); --people all or --person ID for others")
     decode_idx = list(range(len(sequences))) if (req.tracks or req.people == "all") else chosen
-    from hmmgait.run.ground import run_camera
+    from hmmgait.run.ground import first_frame_size, run_camera
 
+    # one read of the first frame: the frame size of the path's camera and of the
+    # motion cue's
+    frame_size = first_frame_size(source) if source is not None else None
     # the path's camera: bearings from each person's foot points (paths on the ground)
-    camera = run_camera(source, info=sequences[0].info, hfov_deg=req.hfov,
+    camera = run_camera(source, info=sequences[0].info, frame_size=frame_size,
+                        hfov_deg=req.hfov,
                         height_m=req.camera_height,
                         elevation_deg=(req.camera_elevation if req.camera_elevation is not None
                                        else req.elevation))
-    size = _image_size(source) if segment == "auto" else None
+    size = tuple(frame_size) if segment == "auto" and frame_size is not None else None
     if size is not None and _motion_kappa(req) > 0:
         notes.append(f"motion cue κ={_motion_kappa(req):g} from each track's direction of "
                      f"motion, camera assumed {_camera(req)[0]:g}° below the horizon, "
@@ -336,16 +340,6 @@ def decode_video(req: DecodeRequest, *, log=print, models=None) -> VideoDecode:
     decoded = [runs[i] for i in sorted(runs, key=lambda i: sequences[i].track_id or 0)]
     return VideoDecode(people=people, decoded=decoded, tracks=tracks, segment=segment,
                        source=source, notes=notes, request=req)
-
-
-def _image_size(source):
-    """(width, height) of the first readable frame, or None."""
-    if source is None:
-        return None
-    for _, rgb, _ in source:
-        if rgb is not None:
-            return (int(rgb.shape[1]), int(rgb.shape[0]))
-    return None
 
 
 def _motion_kappa(req) -> float:

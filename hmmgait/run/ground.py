@@ -17,7 +17,7 @@ import numpy as np
 
 from hmmgait.path.camera import GroundCamera, GroundTrack, foot_points, ground_track
 
-__all__ = ["cycle_frames", "run_camera", "sequence_foot_points", "sequence_ground",
+__all__ = ["cycle_frames", "first_frame_size", "run_camera", "sequence_foot_points", "sequence_ground",
            "source_geometry"]
 
 
@@ -51,7 +51,8 @@ def sequence_ground(sequence, camera: GroundCamera | None) -> GroundTrack:
     return ground_track(camera, feet, frames)
 
 
-def _first_frame_size(source):
+def first_frame_size(source):
+    """[width, height] of the source's first readable frame, or None."""
     try:
         for _, rgb, _ in source:
             if rgb is not None:
@@ -73,7 +74,7 @@ def source_geometry(source) -> dict:
             out["camera"] = cam()
         except (FileNotFoundError, ValueError):
             pass
-    size = _first_frame_size(source)
+    size = first_frame_size(source)
     if size is not None:
         out["frame_size"] = size
     return out
@@ -105,7 +106,7 @@ def run_camera(source=None, *, info=None, frame_size=None, hfov_deg=None, elevat
     if frame_size is None:
         frame_size = info.get("frame_size")
     if frame_size is None and source is not None:
-        frame_size = _first_frame_size(source)
+        frame_size = first_frame_size(source)
     if frame_size is None:
         return None
     return GroundCamera.from_view(int(frame_size[0]), int(frame_size[1]), hfov_deg=hfov_deg,
