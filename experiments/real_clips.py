@@ -41,7 +41,6 @@ import argparse
 import csv
 import json
 import os
-import pickle
 import sys
 import time
 from pathlib import Path
@@ -120,6 +119,39 @@ def _reclassified(seq):
     return dataclasses.replace(seq, activity=act)
 
 
+def _save_cache(folder: Path, seqs, tracks, bank) -> None:
+    """The front end's scored tracks as score files (.npz + JSON, no pickle:
+    :func:`hmmgait.run.scorefile.save_person_scores`) and ``tracks.json``."""
+    from hmmgait.run.scorefile import bank_fingerprint, save_person_scores
+
+    folder.mkdir(parents=True, exist_ok=True)
+    walking = {t.track_id: t.walking_frames for t in tracks}
+    bank_id = bank_fingerprint(bank)
+    files = []
+    for i, q in enumerate(seqs):
+        files.append(f"person-{i}.npz")
+        save_person_scores(folder / files[-1], q, bank_id, walking.get(q.track_id))
+    (folder / "tracks.json").write_text(json.dumps({"files": files}))
+
+
+def _load_cache(folder: Path, bank):
+    """``(sequences, tracks)`` from :func:`_save_cache`'s folder, or None (absent,
+    or scored by another bank or code: scored again)."""
+    from types import SimpleNamespace
+
+    from hmmgait.run.scorefile import ScoreFileError, bank_fingerprint, load_person_scores
+
+    try:
+        files = json.loads((folder / "tracks.json").read_text())["files"]
+        got = [load_person_scores(folder / f, bank_id=bank_fingerprint(bank)) for f in files]
+    except (OSError, ValueError, KeyError, ScoreFileError):
+        return None
+    # decode_people reads a track's walking frames from its summary
+    tracks = [SimpleNamespace(track_id=q.track_id, walking_frames=w) for q, w in got
+              if w is not None]
+    return [q for q, _ in got], tracks
+
+
 def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print,
              cache=None, reclassify=False):
     from hmmgait.errors import HmmgaitError
@@ -138,12 +170,12 @@ def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print,
             size = (rgb.shape[1], rgb.shape[0])
             break
     t0 = time.perf_counter()
-    cached = None if cache is None else Path(cache) / f"{clip.name}-{frames or 'all'}.pkl"
-    if cached is not None and cached.is_file():
+    cached = None if cache is None else Path(cache) / f"{clip.name}-{frames or 'all'}"
+    got = None if cached is None else _load_cache(cached, bank)
+    if got is not None:
         # a throw-away local cache of the front end's output (never shared or committed):
         # re-decoding a clip with other decoder settings need not re-run the tracker
-        with open(cached, "rb") as fh:
-            seqs, tracks = pickle.load(fh)
+        seqs, tracks = got
         if reclassify:
             seqs = [_reclassified(q) for q in seqs]
     else:
@@ -151,9 +183,7 @@ def run_clip(clip: Path, decoders, cues, bank, features, frames=None, log=print,
                                     progress=False)
         seqs, tracks = list(seqs), list(tracks)
         if cached is not None:
-            cached.parent.mkdir(parents=True, exist_ok=True)
-            with open(cached, "wb") as fh:
-                pickle.dump((seqs, tracks), fh)
+            _save_cache(cached, seqs, tracks, bank)
     log(f"{clip.name}: {len(seqs)} tracks scored in {time.perf_counter() - t0:.0f} s, "
         f"{seqs[0].fps if seqs else float('nan'):.3g} fps measured; camera {cam}")
     rows, refused = [], []

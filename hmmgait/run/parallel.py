@@ -14,7 +14,8 @@ rows (about 1 KB a frame with the C64 only, 5 KB with the C4s) crosses a
 process boundary: each worker opens the video itself, seeks to its part's
 first frame and runs the per-chunk functions of :mod:`hmmgait.run.streaming`
 (``_segment_batch``, ``_score_rows``) on it; the workers start once, load
-the bank once (from its folder, or unpickled once from the parent) and
+the bank once (from its folder, or from a model folder the parent saved it
+to: .npz + JSON, no pickle) and
 take parts from a queue, so a slow worker does not hold the others up.
 
 What the workers cost beyond the serial stream's work (issue 23), kept
@@ -22,10 +23,10 @@ small: each worker runs one thread — OpenCV (``cv2.setNumThreads(1)``, one
 FFmpeg decoding thread), BLAS and OpenMP (environment set before the
 worker imports numpy, then ``threadpoolctl``) — since two workers with two
 threads each on two cores thrash; an in-memory bank (the C64 alone is
-260 MB) is pickled once with its arrays out of band into a temporary
-folder, and every worker maps those files (no 260 MB pipe transfer per
-worker, which also held each worker's start-up until the previous one had
-read it; one copy in memory); parts shrink towards the end of the video
+260 MB) is saved once as a model folder (.npz + JSON) into a temporary
+folder that every worker loads (no 260 MB pipe transfer per worker, which
+also held each worker's start-up until the previous one had read it; no
+pickle: loading a bank must not run code); parts shrink towards the end of the video
 (guided scheduling), so that no worker waits long for the other's last part.
 
 Parts start on the segmentation's whole-frame keyframes
@@ -94,36 +95,14 @@ class _one_thread_env:
 
 
 def _share_bank(bank, folder) -> dict:
-    """Pickle ``bank`` with its arrays out of band (protocol 5) into ``folder``:
-    ``{"shared_bank": folder, "n": number of buffers}`` for :func:`_load_shared_bank`."""
-    import pickle
-    from pathlib import Path
+    """Save ``bank`` as a model folder (bank.json + bank.npz, no pickle:
+    :func:`hmmgait.classify.store.save_bank`) under ``folder``; the spec
+    (``{"models": folder}``) each worker loads it from, once."""
+    from hmmgait.classify.store import save_bank
 
-    folder = Path(folder)
-    buffers = []
-    blob = pickle.dumps(bank, protocol=5, buffer_callback=buffers.append)
-    (folder / "bank.pkl").write_bytes(blob)
-    for i, b in enumerate(buffers):
-        with open(folder / f"buffer{i}.bin", "wb") as fh:
-            fh.write(b.raw())
-    return {"shared_bank": str(folder), "n": len(buffers)}
-
-
-def _load_shared_bank(spec: dict):
-    """The bank :func:`_share_bank` wrote, its arrays read-only views of the
-    mapped files (shared with the other workers through the page cache)."""
-    import mmap
-    import pickle
-    from pathlib import Path
-
-    folder = Path(spec["shared_bank"])
-    maps = []
-    for i in range(int(spec["n"])):
-        with open(folder / f"buffer{i}.bin", "rb") as fh:
-            size = fh.seek(0, 2)
-            maps.append(mmap.mmap(fh.fileno(), size, access=mmap.ACCESS_READ) if size
-                        else b"")
-    return pickle.loads((folder / "bank.pkl").read_bytes(), buffers=maps)
+    info = getattr(bank, "feature_info_", None) or {"name": "unknown"}
+    save_bank(bank, folder, feature_info=dict(info))
+    return {"models": str(folder)}
 
 
 def _init(bank_or_spec, params, homography, c4, blas_threads):
@@ -136,9 +115,7 @@ def _init(bank_or_spec, params, homography, c4, blas_threads):
         _W["limits"] = threadpool_limits(limits=int(blas_threads))
         cv2.setNumThreads(int(blas_threads))
         _W["capture_threads"] = int(blas_threads)
-    if isinstance(bank_or_spec, dict) and "shared_bank" in bank_or_spec:
-        bank = _load_shared_bank(bank_or_spec)
-    elif isinstance(bank_or_spec, dict):
+    if isinstance(bank_or_spec, dict):
         from hmmgait.run.inputs import load_bank_spec
         bank = load_bank_spec(bank_or_spec)
     else:
@@ -313,11 +290,15 @@ def score_frames_parallel(source, bank, params: SegmentParams = SegmentParams(),
     import tempfile
 
     ctx = mp.get_context("spawn")        # the parent may already run JAX's or BLAS's threads
-    bar = progress_bar(total, "scoring", progress)
-    got, failure = [], None
     tmp = tempfile.TemporaryDirectory(prefix="hmmgait-bank-")
     try:
         spec = bank_spec if bank_spec is not None else _share_bank(bank, tmp.name)
+    except ValueError as exc:                 # a learner with no linear weights
+        tmp.cleanup()
+        return serial(f"the bank cannot be saved for the workers ({exc})")
+    bar = progress_bar(total, "scoring", progress)
+    got, failure = [], None
+    try:
         init = (spec, params, homography, c4, blas_threads)
         with _one_thread_env() if blas_threads is not None else _nothing(), \
                 ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx, initializer=_init,

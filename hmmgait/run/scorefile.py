@@ -228,3 +228,38 @@ def load_scores(path, bank=None, bank_id: str | None = None, check_code: bool = 
                        times_s=None if times is None else times.astype(float),
                        info=dict(meta.get("info") or {}, bank=meta.get("bank"),
                                  code=meta.get("code")))
+
+
+#: ``info`` key of a person's score file: the tracked sequence's own fields
+PERSON_INFO_KEY = "collection_sequence"
+
+
+def save_person_scores(path, sequence, bank_id: str, walking_frames=None) -> None:
+    """Write one tracked person's :class:`~hmmgait.run.sequence.ScoredSequence`
+    (scores plus its track id, activity, inferred rows and foot points, and
+    the track's walking frame count) as a score file: .npz + JSON, no pickle,
+    no timings, so the bytes depend on the content only."""
+    seq = sequence
+    extra = {"track_id": seq.track_id,
+             "activity": None if seq.activity is None else [str(a) for a in seq.activity],
+             "inferred": None if seq.inferred is None else [bool(v) for v in seq.inferred],
+             "foot_xy": None if seq.foot_xy is None else np.asarray(seq.foot_xy, float).tolist(),
+             "walking_frames": None if walking_frames is None else int(walking_frames)}
+    save_scores(path, seq, bank_id=bank_id,
+                info={"scoring_seconds": None, PERSON_INFO_KEY: extra})
+
+
+def load_person_scores(path, bank_id: str | None = None):
+    """``(sequence, walking_frames)`` of a file :func:`save_person_scores` wrote
+    (raises :class:`ScoreFileError` as :func:`load_scores` does)."""
+    from dataclasses import replace
+
+    seq = load_scores(path, bank_id=bank_id)
+    info = dict(seq.info)
+    extra = info.pop(PERSON_INFO_KEY, None) or {}
+    arr = (lambda v, dt=None: None if v is None else np.asarray(v, dt))
+    seq = replace(seq, info=info, track_id=extra.get("track_id"),
+                  activity=arr(extra.get("activity")),
+                  inferred=arr(extra.get("inferred"), bool),
+                  foot_xy=arr(extra.get("foot_xy"), float))
+    return seq, extra.get("walking_frames")

@@ -287,7 +287,6 @@ REQUEST_FIELDS = ("segment", "people", "person", "gap_s", "camera_height",
                   "camera_elevation", "hfov", "motion_cue")
 _SCORING_FIELDS = ("segment", "params", "elevation", "skip_bad_frames")
 _SCORES_FORMAT = "hmmgait-collection-scores"
-_SEQ_EXTRA = "collection_sequence"     # info key of a score file: the track's own fields
 
 
 def _request(input, decoder, options, init_state, segment, elevation, step,
@@ -322,7 +321,7 @@ def _save_scores(folder: Path, vd, ident: dict, bank_id: str) -> None:
     """Every decoded person's scores under ``folder`` (``<track>.npz`` each) and,
     last, ``scores.json``: what made them and what decoding them needs."""
     from hmmgait.run.ground import source_geometry
-    from hmmgait.run.scorefile import save_scores
+    from hmmgait.run.scorefile import save_person_scores
     from hmmgait.util.atomic import write_text
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -331,15 +330,8 @@ def _save_scores(folder: Path, vd, ident: dict, bank_id: str) -> None:
     for p in vd.decoded:
         seq = p.sequence
         fname = "decode.npz" if seq.track_id is None else f"track-{int(seq.track_id)}.npz"
-        extra = {"track_id": seq.track_id,
-                 "activity": None if seq.activity is None else [str(a) for a in seq.activity],
-                 "inferred": None if seq.inferred is None else [bool(v) for v in seq.inferred],
-                 "foot_xy": (None if seq.foot_xy is None
-                             else np.asarray(seq.foot_xy, float).tolist()),
-                 "walking_frames": None if p.track is None else int(p.track.walking_frames)}
-        # no timings and no absolute path: the file's bytes depend on content only
-        save_scores(folder / fname, seq, bank_id=bank_id,
-                    info={"scoring_seconds": None, _SEQ_EXTRA: extra})
+        save_person_scores(folder / fname, seq, bank_id,
+                           walking_frames=None if p.track is None else p.track.walking_frames)
         files.append(fname)
     geometry = source_geometry(vd.source) if vd.source is not None else {}
     record = {"format": _SCORES_FORMAT, **ident, "resolved_segment": vd.segment,
@@ -352,9 +344,7 @@ def _load_scored(folder: Path, ident: dict, bank_id: str, decoder):
     """``(sequences, record)`` from a video's score folder when it was made from
     the same content, bank and scoring settings and holds what ``decoder``
     needs; else None."""
-    from dataclasses import replace
-
-    from hmmgait.run.scorefile import ScoreFileError, load_scores
+    from hmmgait.run.scorefile import ScoreFileError, load_person_scores
     from hmmgait.run.streaming import needs_c4
 
     try:
@@ -368,15 +358,9 @@ def _load_scored(folder: Path, ident: dict, bank_id: str, decoder):
     sequences, walking = [], []
     try:
         for fname in rec["files"]:
-            seq = load_scores(folder / fname, bank_id=bank_id)
-            info = dict(seq.info)
-            extra = info.pop(_SEQ_EXTRA, None) or {}
-            arr = (lambda v, dt=None: None if v is None else np.asarray(v, dt))
-            sequences.append(replace(seq, info=info, track_id=extra.get("track_id"),
-                                     activity=arr(extra.get("activity")),
-                                     inferred=arr(extra.get("inferred"), bool),
-                                     foot_xy=arr(extra.get("foot_xy"), float)))
-            walking.append(extra.get("walking_frames"))
+            seq, w = load_person_scores(folder / fname, bank_id=bank_id)
+            sequences.append(seq)
+            walking.append(w)
     except (ScoreFileError, FileNotFoundError, KeyError, TypeError):
         return None
     return sequences, walking, rec
