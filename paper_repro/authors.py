@@ -32,14 +32,15 @@ def _compare(name, bank, r, ref) -> dict:
             "first_view": int(r.views[0]), "last_view": int(r.views[-1])}
 
 
-def authors_inputs() -> dict:
+def authors_inputs(models=None) -> dict:
     """The authors' frames segmented, both banks' scores and the published run.
 
     ``{"present": False, "reason"}`` when the data is absent, else
     ``{"present": True, "dir", "features" (FeatureSet), "theirs" (their C4
     bank), "published" (their DCS from label 37), "ours" (our default bank's
     scores)}``.  Shared by :func:`authors_rows` and
-    :mod:`paper_repro.authors_geometry`.
+    :mod:`paper_repro.authors_geometry`.  ``models``: a model folder to use
+    instead of the default bank (``None``: the default bank).
     """
     from hmmgait.util.reference import reference_dir
 
@@ -62,7 +63,11 @@ def authors_inputs() -> dict:
     theirs = load_matlab_bank(d / "c4")
     published = decode("dcs", BankScores(theirs, fs.features, fs.missing),
                        init_state=SS.from_label(INIT_LABEL))
-    bank = default_bank(progress=False, log=lambda *a: None)
+    if models is None:
+        bank = default_bank(progress=False, log=lambda *a: None)
+    else:
+        from hmmgait.classify.store import load_bank
+        bank = load_bank(models)
     ours = score_features(bank, fs.features, fs.missing).to_scores(bank.state_space)
     return {"present": True, "dir": d, "features": fs, "theirs": theirs,
             "published": published, "ours": ours}

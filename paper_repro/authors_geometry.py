@@ -51,8 +51,13 @@ PRINCIPAL_OFFSETS_PX = (-40.0, 0.0, 40.0)
 HEADING_TOLERANCE_DEG = 2.0
 #: frames kept for the median background (every k-th frame, at least this many)
 BACKGROUND_FRAMES = 20
-#: decoders compared (our default bank; no start label, as the issue asks)
-DECODERS = ("dcs", "hmm-smooth", "cond-viterbi", "cond-smooth", "pf-heading", "pf-heading-lag")
+#: runs compared besides every registered decoder with its defaults (our default bank; no start
+#: label, as the issue asks): (row name, decoder, options)
+EXTRA_RUNS = (("dcs reentry=auto", "dcs", {"reentry": "auto"}),)
+#: the authors' frames were taken at 30 fps (decoders that read a frame rate get it)
+AUTHORS_FPS = 30.0
+#: seed of the decoders that draw random numbers (particle filters)
+SEED = 0
 
 
 # ---------------------------------------------------------------------------
@@ -415,15 +420,30 @@ def first_frame_of(views, v) -> int | None:
 # on the authors' data
 
 
-def authors_geometry(log=print) -> dict:
+def pose_agreement(poses, published_poses, n_poses: int) -> dict:
+    """Pose figures of one run against the published one: the share of frames
+    within one pose (cyclic), the number of pose changes and how many of them
+    go backwards (to the previous pose of the cycle, or further back)."""
+    from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
+
+    poses = np.asarray(poses)
+    step = (np.diff(poses) % n_poses)            # 0 stay, 1 advance, n-1 back one, ...
+    changed = step != 0
+    return {"pose_near_published": float(np.mean(SS.pose_distance(poses, published_poses) <= 1)),
+            "pose_changes": int(np.count_nonzero(changed)),
+            "pose_changes_backwards": int(np.count_nonzero(changed & (step > n_poses // 2)))}
+
+
+def authors_geometry(log=print, models=None) -> dict:
     """The reference on the authors' frames and every compared run; ``{"present": False, ...}``
-    when the data is absent."""
+    when the data is absent.  ``models``: a model folder instead of the default bank."""
     from paper_repro.authors import authors_inputs
 
-    data = authors_inputs()
+    data = authors_inputs(models)
     if not data["present"]:
         return data
-    from hmmgait.decode.registry import decode
+    from hmmgait.decode.registry import available, decode
+    from hmmgait.errors import HmmgaitError
     from hmmgait.graph.states import DEFAULT_STATE_SPACE as SS
     from hmmgait.vision.frames import open_frames
 
@@ -433,10 +453,15 @@ def authors_geometry(log=print) -> dict:
     foot = np.array([(b[0] + b[2] / 2.0, b[1] + b[3]) if b is not None else (np.nan, np.nan)
                      for b in fs.bboxes], float)
     geo = reference_views(frames, foot, (W, H))
+    bank = "our default bank" if models is None else f"bank {Path(models).name}"
     runs = {"published (authors' C4s, dcs from label 37)": data["published"]}
-    for name in DECODERS:
-        opts = {"fps": 30.0} if name.startswith("pf-heading") else {}
-        runs[f"{name} (our default bank)"] = decode(name, ours, **opts)
+    skipped = {}
+    for row, name, opts in [(n, n, {}) for n in available()] + list(EXTRA_RUNS):
+        try:
+            runs[f"{row} ({bank})"] = decode(name, ours, fps=AUTHORS_FPS, seed=SEED, **opts)
+        except HmmgaitError as exc:                # a decoder that refuses these frames
+            skipped[row] = str(exc)
+            log(f"[authors-geometry] {row}: not run ({exc})")
     published = data["published"]
     rows = []
     for name, r in runs.items():
@@ -444,9 +469,11 @@ def authors_geometry(log=print) -> dict:
         row = {"run": name, "views": "".join(map(str, v)),
                "first_V6": first_frame_of(v, 6),
                "view_same_published": float(np.mean(v == SS.view(published.states)))}
+        row.update(pose_agreement(SS.pose(r.states), SS.pose(published.states), SS.n_poses))
         row.update(agreement(v, geo))
         rows.append(row)
-    return {"present": True, **summary(geo), "rows": rows}
+    return {"present": True, **summary(geo), "rows": rows, "not_run": skipped,
+            "bank": bank if models is None else str(models)}
 
 
 def summary(geo: dict) -> dict:
@@ -483,10 +510,13 @@ def summary(geo: dict) -> dict:
 def markdown(doc: dict) -> str:
     if not doc.get("present"):
         return f"*{doc['reason']}*"
-    lines = ["| run | first V6 | = published | = geometry, line of sight (all / clear) | "
-             "= geometry, camera axes (all / clear) |", "|---|---|---|---|---|"]
+    lines = ["| run | first V6 | = published | pose within one of published | pose changes "
+             "(backwards) | = geometry, line of sight (all / clear) | "
+             "= geometry, camera axes (all / clear) |", "|---|---|---|---|---|---|---|"]
     for r in doc["rows"]:
         lines.append(f"| {r['run']} | {r['first_V6']} | {r['view_same_published']:.2f} | "
+                     f"{r['pose_near_published']:.2f} | {r['pose_changes']} "
+                     f"({r['pose_changes_backwards']}) | "
                      f"{r['view_same_geometry_los']:.2f} / "
                      f"{r['view_same_geometry_los_unambiguous']:.2f} | "
                      f"{r['view_same_geometry_cam']:.2f} / "
@@ -535,8 +565,10 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     p.add_argument("--out", default="paper_repro/results", help="output folder")
     p.add_argument("--figure", default="docs/figures/authors-geometry.png")
+    p.add_argument("--models", default=None,
+                   help="model folder to compare instead of the default bank")
     a = p.parse_args(argv)
-    doc = authors_geometry()
+    doc = authors_geometry(models=a.models)
     from hmmgait.util.atomic import write_text
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

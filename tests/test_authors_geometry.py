@@ -142,6 +142,18 @@ def test_agreement_counts_frames_and_leaves_out_ambiguous_ones():
     assert a["view_same_geometry_cam"] == 0.25
 
 
+def test_pose_agreement_counts_cyclic_neighbours_changes_and_backward_steps():
+    # poses 1..8; the published run advances one pose every two frames
+    pub = np.array([8, 8, 1, 1, 2, 2, 3, 3])
+    run = np.array([1, 1, 1, 8, 2, 6, 6, 3])      # 8→1 is one step forward across the cycle's end
+    a = G.pose_agreement(run, pub, 8)
+    # |1-8| cyclic = 1, 1-8 ok, 1-1, 8-1 = 1, 2-2, 6-2 = 4 (no), 6-3 = 3 (no), 3-3
+    assert a["pose_near_published"] == pytest.approx(6 / 8)
+    # changes: 1→8 (back one), 8→2 (forward two), 2→6 (four: neither way), 6→3 (back three)
+    assert a["pose_changes"] == 4
+    assert a["pose_changes_backwards"] == 2
+
+
 REF = reference_dir()
 HAVE = REF is not None and (REF / "uav-circle-h10" / "frames").is_dir() \
     and (REF / "uav-circle-h10" / "c4").is_dir()
@@ -170,6 +182,13 @@ def test_on_the_authors_frames():
     # our smoothers, in DESIGN.md's convention, read the real walker's view
     for name in ("hmm-smooth", "pf-heading-lag"):
         assert rows[name]["view_same_geometry_los_unambiguous"] >= 0.85, rows[name]
+    # issue 20's figures for the exact smoothers: view >= 0.90 of clear frames, poses within
+    # one of the published run on >= 0.93, 21-27 pose changes, none backwards
+    for name in ("hmm-smooth", "cadence-smooth"):
+        r = rows[name]
+        assert r["view_same_geometry_los_unambiguous"] >= 0.90, r
+        assert r["pose_near_published"] >= 0.93, r
+        assert 21 <= r["pose_changes"] <= 27 and r["pose_changes_backwards"] == 0, r
 
 
 def test_without_the_reference_data_it_says_so_and_writes_no_figure(tmp_path, monkeypatch, capsys):
