@@ -93,6 +93,7 @@ def test_folders_of_videos_synth_folders_and_clashing_names(tmp_path, videos):
 
 def test_steps_cadence_and_dominant_view_of_a_hand_made_decoding():
     from hmmgait.decode.result import Decoding
+    from hmmgait.path.trajectory import integrate
     from hmmgait.run.sequence import ScoreArrays, ScoredSequence
 
     # poses 8 1 1 2 3 4 5 5 6 7 8 1 at view 3, then view 4 for two frames:
@@ -105,12 +106,17 @@ def test_steps_cadence_and_dominant_view_of_a_hand_made_decoding():
     dec = Decoding("dcs", states, missing)
     arrays = ScoreArrays(None, None, None, None, np.zeros(64), missing, 6)
     seq = ScoredSequence(arrays, np.arange(1, 15), [None] * 14, [None] * 14, fps=7.0)
-    row = collection.sequence_row(dec, seq)
+    path = integrate(poses, np.zeros(14))
+    row = collection.sequence_row(dec, seq, path)
     assert row["steps"] == 3 and row["frames"] == 14 and row["missing"] == 2
     assert row["cadence_steps_per_s"] == pytest.approx(3 / (14 / 7.0))
     assert row["dominant_view"] == 3
     seq = ScoredSequence(arrays, np.arange(1, 15), [None] * 14, [None] * 14, fps=None)
-    assert collection.sequence_row(dec, seq)["cadence_steps_per_s"] is None
+    assert collection.sequence_row(dec, seq, path)["cadence_steps_per_s"] is None
+    # a held (standing) stretch over the second P1 entry takes no step there
+    held = np.zeros(14, bool)
+    held[10:12] = True
+    assert collection.sequence_row(dec, seq, integrate(poses, np.zeros(14), hold=held))["steps"] == 2
 
 
 def test_a_collection_asks_decode_for_every_person_unless_told_otherwise():
@@ -258,9 +264,17 @@ def crowd(tmp_path_factory):
     return d
 
 
-def _heel_strikes(poses) -> int:
-    """Frames entering P1 or P5 from another pose (counted here from the CSV)."""
-    return sum(1 for a, b in zip(poses, poses[1:]) if b != a and b in (1, 5))
+def _heel_strikes(poses, held) -> int:
+    """P1 or P5 reached by a forward move of 1-4 poses (every pose passed on the
+    way counts, as the path steps through them), none on held (inferred) rows;
+    counted here from the CSV."""
+    n = 0
+    for a, b, h in zip(poses, poses[1:], held[1:]):
+        d = (b - a) % 8
+        if h or not 1 <= d <= 4:
+            continue
+        n += sum(1 for k in range(1, d + 1) if (a - 1 + k) % 8 + 1 in (1, 5))
+    return n
 
 
 def test_a_collection_of_several_people_writes_what_decode_people_all_writes(
@@ -295,7 +309,8 @@ def test_a_collection_of_several_people_writes_what_decode_people_all_writes(
                 table = list(csvmod.DictReader(f))
             assert r["frames"] == len(table)
             assert r["missing"] == sum(int(t["missing"]) for t in table)
-            assert r["steps"] == _heel_strikes([int(t["pose"]) for t in table])
+            assert r["steps"] == _heel_strikes([int(t["pose"]) for t in table],
+                                               [t["inferred"] == "1" for t in table])
             assert r["decoder"] == "hmm-smooth" and r["status"] == "decoded"
     capsys.readouterr()
 

@@ -136,7 +136,7 @@ def summary_lines(result: VideoDecode, quiet: bool = False) -> list[str]:
         rate = f", {seq.fps:.3g} fps measured" if seq.fps and seq.times_s is not None else ""
         lines.append(f"{who}{dec.n_frames} frames, {int(dec.missing.sum())} missing"
                      + "".join(f", {e}" for e in extra)
-                     + f", {dec.pose_changes} pose changes, {p.steps} steps, "
+                     + f", {dec.pose_changes} pose changes, {p.heel_strikes} heel strikes, "
                      f"{evals.mean():.2f} binary SVM evaluations per frame "
                      f"({int(evals.sum())} in total), decoder {dec.decoder}{rate}")
     return lines

@@ -127,8 +127,9 @@ class PersonRun:
         return "person" if self.track_id is None else f"track {self.track_id}"
 
     @property
-    def steps(self) -> int:
-        return int(self.trajectory.n_steps)
+    def heel_strikes(self) -> int:
+        """Heel strikes on the drawn path (none on held standing / inferred rows)."""
+        return int(len(self.trajectory.foot_strikes(self.decoding.state_space.n_poses)))
 
 
 @dataclass(frozen=True)

@@ -240,17 +240,13 @@ def _models(spec: dict, bank_id: str):
     return bank, _CNN[key]
 
 
-def _steps(poses: np.ndarray, n_poses: int) -> int:
-    """Heel strikes: frames entering P1 (left) or P(n/2 + 1) (right) from another pose."""
-    poses = np.asarray(poses)
-    strike = (poses == 1) | (poses == n_poses // 2 + 1)
-    return int(np.count_nonzero(strike[1:] & (poses[1:] != poses[:-1])))
-
-
-def sequence_row(decoding, scored) -> dict:
+def sequence_row(decoding, scored, trajectory) -> dict:
     """One summary row (timing-free) of a decoded sequence.
 
-    ``steps`` counts heel strikes in the decoded poses; ``cadence_steps_per_s``
+    ``steps`` counts the heel strikes on the drawn path ``trajectory``
+    (:meth:`~hmmgait.path.trajectory.Trajectory.foot_strikes`: none on held
+    standing / inferred rows; the same count ``decode`` prints);
+    ``cadence_steps_per_s``
     divides them by the sequence's duration at the measured frame rate
     (``times_s`` where the front end gives timestamps); ``dominant_view`` is
     the most frequent decoded view over the frames with an observation.
@@ -258,7 +254,7 @@ def sequence_row(decoding, scored) -> dict:
     ss = decoding.state_space
     poses, views = decoding.poses, decoding.views
     present = ~np.asarray(decoding.missing, bool)
-    steps = _steps(poses, ss.n_poses)
+    steps = int(len(trajectory.foot_strikes(ss.n_poses)))
     fps = scored.fps
     duration = None
     times = getattr(scored, "times_s", None)
@@ -464,7 +460,7 @@ def decode_video(input: str, name: str, out_dir: str, key: str, bank: dict, bank
                          frame_numbers=p.sequence.frame_numbers, inferred=p.inferred)
         outputs[fname] = _sha256(folder / fname)
         rows.append({"video": name, "track": None if p.track_id is None else int(p.track_id),
-                     "input": str(input), **sequence_row(p.decoding, p.sequence)})
+                     "input": str(input), **sequence_row(p.decoding, p.sequence, p.trajectory)})
     result = {"rows": rows, "outputs": outputs, "scored_from": scored_from}
     record = {"format": RESULT_FORMAT, "key": key, "input": str(input),
               "input_sha256": input_sha256, "bank": bank_id, "decoder": decoder,
