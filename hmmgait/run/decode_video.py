@@ -313,20 +313,41 @@ def decode_video(req: DecodeRequest, *, log=print, models=None) -> VideoDecode:
         n = getattr(source, "frame_count", None) or (len(source) if source is not None else 0)
         raise HmmgaitError(f"{label}: no person found in any of its {n} frames (the people "
                            "front end kept no track; try --segment threshold with --roi)")
+    from hmmgait.run.ground import first_frame_size
+
+    # one read of the first frame: the frame size of the path's camera and of the
+    # motion cue's
+    frame_size = first_frame_size(source) if source is not None else None
+    return decode_scored_people(sequences, tracks, req, space, segment=segment, label=label,
+                                source=source, frame_size=frame_size, notes=notes)
+
+
+def decode_scored_people(sequences, tracks, req: DecodeRequest, space, *, segment: str,
+                         label: str, source=None, frame_size=None, info=None,
+                         notes=None) -> VideoDecode:
+    """The decoding stage of :func:`decode_video`, after scoring: choose the
+    people (``req.people`` / ``req.person``), build the path's camera, add the
+    motion cue and :func:`decode_people` each chosen track.
+
+    ``sequences``: the scored sequences (one per track); ``tracks``: the
+    front end's track summaries (or stand-ins with ``track_id`` and
+    ``walking_frames``); ``frame_size``: (width, height) pixels of the video,
+    which the motion cue needs (people front end only, ``segment == "auto"``);
+    ``info``: the camera information (default: the first sequence's). Also
+    the whole decode of a collection's score files
+    (:mod:`hmmgait.sweep.collection`), which never reads frames."""
+    from hmmgait.run.ground import run_camera
+
+    notes = [] if notes is None else notes
     chosen = select_people(sequences, tracks, req.people, req.person)
     if segment == "auto" and len(sequences) > 1 and req.people is None and req.person is None:
         s = sequences[chosen[0]]
         notes.append(f"{len(sequences)} tracks; decoding the longest walking one (track "
                      f"{s.track_id}); --people all or --person ID for others")
     decode_idx = list(range(len(sequences))) if (req.tracks or req.people == "all") else chosen
-    from hmmgait.run.ground import first_frame_size, run_camera
-
-    # one read of the first frame: the frame size of the path's camera and of the
-    # motion cue's
-    frame_size = first_frame_size(source) if source is not None else None
     # the path's camera: bearings from each person's foot points (paths on the ground)
-    camera = run_camera(source, info=sequences[0].info, frame_size=frame_size,
-                        hfov_deg=req.hfov,
+    camera = run_camera(source, info=sequences[0].info if info is None else info,
+                        frame_size=frame_size, hfov_deg=req.hfov,
                         height_m=req.camera_height,
                         elevation_deg=(req.camera_elevation if req.camera_elevation is not None
                                        else req.elevation))

@@ -40,7 +40,7 @@ segmentation — reads them instead of the frames
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import hashlib
 import io
 import json
@@ -364,31 +364,23 @@ def _load_scored(folder: Path, ident: dict, bank_id: str, decoder):
 
 def _decode_scored(sequences, walking, rec, req, space):
     """:class:`~hmmgait.run.decode_video.VideoDecode` of sequences read back
-    from score files: the rest of :func:`hmmgait.run.decode_video.decode_video`
-    (the same selection, camera, motion cue and :func:`decode_people`)."""
+    from score files: :func:`hmmgait.run.decode_video.decode_scored_people`
+    (the same selection, camera, motion cue and decode as ``decode``)."""
     from types import SimpleNamespace
 
-    from hmmgait.run.decode_video import VideoDecode, decode_people, select_people
-    from hmmgait.run.ground import run_camera
+    from hmmgait.run.decode_video import decode_scored_people
 
     # select_people reads a track's walking frames from its summary
     tracks = [SimpleNamespace(track_id=s.track_id, walking_frames=w)
               for s, w in zip(sequences, walking) if w is not None]
-    chosen = select_people(sequences, tracks, req.people, req.person)
-    decode_idx = list(range(len(sequences))) if (req.tracks or req.people == "all") else chosen
     geometry = rec.get("geometry") or {}
-    camera = run_camera(None, info={**geometry, **sequences[0].info}, hfov_deg=req.hfov,
-                        height_m=req.camera_height,
-                        elevation_deg=(req.camera_elevation if req.camera_elevation is not None
-                                       else req.elevation))
-    size = (tuple(geometry["frame_size"]) if rec.get("resolved_segment") == "auto"
-            and geometry.get("frame_size") else None)
-    runs = decode_people(sequences, tracks, decode_idx, req, space, chosen=chosen,
-                         label=Path(req.frames).name, image_size=size, camera=camera)
-    people = [runs[i] for i in chosen]
-    decoded = [runs[i] for i in sorted(runs, key=lambda i: sequences[i].track_id or 0)]
-    return VideoDecode(people=people, decoded=decoded, tracks=[], segment="scores",
-                       request=req)
+    auto = rec.get("resolved_segment") == "auto"
+    vd = decode_scored_people(
+        sequences, tracks, req, space, segment="auto" if auto else "scores",
+        label=Path(req.frames).name, info={**geometry, **sequences[0].info},
+        frame_size=(tuple(geometry["frame_size"]) if auto and geometry.get("frame_size")
+                    else None))
+    return replace(vd, tracks=[], segment="scores")
 
 
 def decode_video(input: str, name: str, out_dir: str, key: str, bank: dict, bank_id: str,
