@@ -224,3 +224,24 @@ def test_c4_weight_adds_the_c4_vote_and_needs_c4_scores():
     with pytest.raises(HmmgaitError, match="c4_weight"):
         registry.decode("cadence-smooth", ArrayScores(c64_log_proba=log_softmax(logit, axis=1)),
                         c4_weight=1.0)
+
+
+@pytest.mark.parametrize("name,frames_at", [("hmm-lag", {30.0: 8, 25.0: 7, 10.0: 3}),
+                                            ("cadence-lag", {30.0: 4, 25.0: 3, 12.0: 2})])
+def test_default_lag_is_a_time_resolved_at_the_measured_rate(name, frames_at):
+    """hmm-lag's default look-ahead is 4/15 s and cadence-lag's 2/15 s at the
+    source's frame rate: the 8 and 4 frames they always had at 30 fps (the
+    same run as the explicit lag), fewer frames in a slower video (a lag in
+    frames would look 2.5× further ahead at 12 fps)."""
+    sc, _ = walk_scores(T=90)
+    for fps, frames in frames_at.items():
+        cfg = registry.run_config(name, fps=fps)
+        assert cfg.lag is None and cfg.lag_frames() == frames
+        a = registry.decode(name, sc, fps=fps)
+        b = registry.decode(name, sc, fps=fps, lag=frames)
+        c = registry.decode(name, sc, fps=fps, lag=frames + 2)
+        assert a.info["lag"] == frames
+        np.testing.assert_array_equal(a.marginals, b.marginals)
+        assert not np.allclose(a.marginals, c.marginals)
+    # an explicit lag is frames, whatever the rate
+    assert registry.run_config(name, {"lag": 5}, fps=10.0).lag_frames() == 5

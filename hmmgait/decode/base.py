@@ -21,7 +21,7 @@ from hmmgait.graph.model import GaitModel
 from hmmgait.graph.states import DEFAULT_STATE_SPACE, StateSpace
 from hmmgait.graph.transitions import DEFAULT_FPS, Transitions, stay_probability
 
-__all__ = ["DecoderConfig", "positive_int", "non_negative_int", "fraction", "non_negative",
+__all__ = ["DecoderConfig", "lag_frames", "positive_int", "non_negative_int", "fraction", "non_negative",
            "choice", "flag", "optional", "check_scores", "check_init_state",
            "TransitionFields"]
 
@@ -41,6 +41,17 @@ def non_negative_int(value, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
         raise HmmgaitError(f"{name} must be an integer ≥ 0, got {value!r}")
     return int(value)
+
+
+def lag_frames(lag, fps, default_seconds: float) -> int:
+    """Frames of look-ahead of a fixed-lag decoder: ``lag`` (frames) when given,
+    else ``default_seconds`` at ``fps`` frames per second (None: 30), rounded,
+    at least 1 — so a default look-ahead is a time, not a frame count that
+    would look further ahead in a slower video."""
+    if lag is not None:
+        return int(lag)
+    rate = DEFAULT_FPS if fps is None else float(fps)
+    return max(1, int(round(float(default_seconds) * rate)))
 
 
 def non_negative(value, name: str) -> float:

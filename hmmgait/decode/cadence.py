@@ -83,8 +83,8 @@ said): evidence_weight 0.5 → 6.2/6.1, 1.0 → 6.4/5.8 (seed 0), 0.3 →
 are almost all one bin ahead of the truth on the circle (the C64 leads the
 hips' heading in a turn): a filter lags and so scores better on the view
 (cadence-lag lag 0: 8.1/3.8, lag 4: 6.7/3.9, lag 10: 6.2/5.2; smoother
-5.8/5.5) — ``lag`` is 4. EM (em_iters 3) changes little (5.4/5.0 against
-5.6/5.0) at 3× the time.
+5.8/5.5) — ``lag`` is 4 frames at 30 fps (:data:`CADENCE_LAG_S`, a time).
+EM (em_iters 3) changes little (5.4/5.0 against 5.6/5.0) at 3× the time.
 ``experiments/durations.py`` has the per-scenario comparison.
 
 Measured on s2 h = 10 m seeds 0–2 (32-a-class bank): the video's cadence
@@ -102,7 +102,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hmmgait.decode.base import (DecoderConfig, check_init_state, check_scores, choice,
-                                 fraction, non_negative, non_negative_int, positive_int)
+                                 fraction, lag_frames, non_negative, non_negative_int,
+                                 positive_int)
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
@@ -129,6 +130,10 @@ def cadence_summary(cadence_post, cadences_hz):
              "q95": float(q[2])}
     return mean, interval, video
 
+
+#: ``cadence-lag``'s default look-ahead (s): 2/15 s, the 4 frames it had at 30 fps
+#: (module docstring: a filter lags the C64's early view changes in a turn)
+CADENCE_LAG_S = 4.0 / 30.0
 
 #: ``turn_lead`` default (frames): off, module docstring "Turn lead" (why)
 TURN_LEAD = 0.0
@@ -281,7 +286,10 @@ class Cadence(DecoderConfig):
         less than an independent observation).
     em_iters : int — EM iterations of the cadence prior and ``p_change`` on
         this video before decoding (0: none).
-    lag : int — frames of look-ahead (``cadence-lag`` only).
+    lag : int or None — frames of look-ahead (``cadence-lag`` only); None
+        (default): :data:`CADENCE_LAG_S` = 2/15 s ≈ 0.13 s at the source's
+        measured frame rate (``fps``, else 30): 4 frames at 30 fps, 3 at 25 fps,
+        1 at 10 fps (:func:`~hmmgait.decode.base.lag_frames`).
     turn_lead : float — frames by which the C64's view leads the path's
         heading in a turn (module docstring, "Turn lead"); 0: off.  Not in
         ``cadence-lag`` (the heading rate is smoothed over future frames).
@@ -303,7 +311,7 @@ class Cadence(DecoderConfig):
     view_cells: int = 3
     evidence_weight: float = 0.3
     em_iters: int = 0
-    lag: int = 4
+    lag: int | None = None
     turn_lead: float = TURN_LEAD
     turn_sigma: float = 10.0
     c4_weight: float = 0.0
@@ -339,7 +347,8 @@ class Cadence(DecoderConfig):
             self._set(name, fraction(getattr(self, name), name))
         self._set("evidence_weight", non_negative(self.evidence_weight, "evidence_weight"))
         self._set("em_iters", non_negative_int(self.em_iters, "em_iters"))
-        self._set("lag", non_negative_int(self.lag, "lag"))
+        if self.lag is not None:              # None: CADENCE_LAG_S at the source's rate
+            self._set("lag", non_negative_int(self.lag, "lag"))
         self._set("turn_lead", non_negative(self.turn_lead, "turn_lead"))
         self._set("turn_sigma", non_negative(self.turn_sigma, "turn_sigma"))
         self._set("c4_weight", non_negative(self.c4_weight, "c4_weight"))
@@ -350,6 +359,10 @@ class Cadence(DecoderConfig):
     @property
     def name(self) -> str:
         return f"cadence-{self.mode}"
+
+    def lag_frames(self) -> int:
+        """The look-ahead in frames (``lag``, else :data:`CADENCE_LAG_S` at ``fps``)."""
+        return lag_frames(self.lag, self.fps, CADENCE_LAG_S)
 
     def model(self, fps: float | None = None) -> C.CadenceModel:
         """The cadence model at the configured (or the source's) frame rate."""
@@ -396,7 +409,7 @@ class Cadence(DecoderConfig):
         graph = C.build_graph(model, fss)
         li = C.expanded_init(model, graph, init_state=init_state)
         if self.mode == "lag":
-            post = C.fixed_lag(graph, emit, observed, li, self.lag, self.backend)
+            post = C.fixed_lag(graph, emit, observed, li, self.lag_frames(), self.backend)
             ll = None
         else:
             post = C.smooth(graph, emit, observed, li, self.backend, edge_counts=False)
@@ -421,7 +434,7 @@ class Cadence(DecoderConfig):
                                   None if self.mode == "lag" else
                                   "log-likelihood of the (tempered) scores")})
         if self.mode == "lag":
-            info["lag"] = self.lag
+            info["lag"] = self.lag_frames()
         return Decoding(decoder=self.name, states=states, missing=~observed,
                         confidence=marg[np.arange(len(states)), states], marginals=marg,
                         log_prob=lp, binary_evaluations=meter.binary_evaluations,

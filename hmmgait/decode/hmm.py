@@ -33,7 +33,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hmmgait.decode.base import (TransitionFields, check_init_state, check_scores, choice,
-                                 non_negative_int)
+                                 lag_frames, non_negative_int)
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.graph import kernels as K
@@ -172,6 +172,8 @@ def run_kernels(kind, backend, succ, lt, emit, observed, log_init, lag=None):
 
 
 HMM_MODES = ("viterbi", "smooth", "filter", "lag")
+#: ``hmm-lag``'s default look-ahead (s): 4/15 s, the 8 frames it had at 30 fps
+HMM_LAG_S = 8.0 / 30.0
 BACKENDS = ("numpy", "jax")
 
 
@@ -189,13 +191,16 @@ class HMM(TransitionFields):
         the graph prior (:class:`~hmmgait.decode.base.TransitionFields`).
     em_iters : int — Baum–Welch iterations on this video before decoding.
     backend : {"numpy", "jax"}
-    lag : int — frames of look-ahead (``hmm-lag`` only).
+    lag : int or None — frames of look-ahead (``hmm-lag`` only); None
+        (default): :data:`HMM_LAG_S` = 4/15 s ≈ 0.27 s at the source's measured
+        frame rate (``fps``, else 30): 8 frames at 30 fps, 7 at 25 fps, 3 at
+        10 fps (:func:`~hmmgait.decode.base.lag_frames`).
     """
 
     mode: str = "viterbi"
     em_iters: int = 0
     backend: str = "numpy"
-    lag: int = 8
+    lag: int | None = None
 
     #: fields a mode does not use (not offered as options of that name)
     hidden_fields = {m: ("lag",) for m in ("viterbi", "smooth", "filter")}
@@ -210,7 +215,12 @@ class HMM(TransitionFields):
         if isinstance(self.lag, (int, np.integer)) and not isinstance(self.lag, bool) \
                 and self.lag < 0:
             raise HmmgaitError(f"lag must be ≥ 0 frames, got {self.lag}")
-        self._set("lag", non_negative_int(self.lag, "lag"))
+        if self.lag is not None:              # None: HMM_LAG_S at the source's rate
+            self._set("lag", non_negative_int(self.lag, "lag"))
+
+    def lag_frames(self) -> int:
+        """The look-ahead in frames (``lag``, else :data:`HMM_LAG_S` at ``fps``)."""
+        return lag_frames(self.lag, self.fps, HMM_LAG_S)
 
     @property
     def name(self) -> str:
@@ -222,12 +232,13 @@ class HMM(TransitionFields):
         meter = CostMeter(scores)
         succ, lt, emit, observed, log_init, info = hmm_inputs(
             meter, self.model(state_space=ss), init_state, self.em_iters, self.name)
+        lag = self.lag_frames() if self.mode == "lag" else None
         if self.mode == "lag":
-            info["lag"] = self.lag
+            info["lag"] = lag
         info["log_prob"] = ("log P(path, scores)" if self.mode == "viterbi" else
                             None if self.mode == "lag" else "log-likelihood of the scores")
         return kernel_decoding(self.name, self.mode, self.backend, meter, ss,
-                               (succ, lt, emit, observed, log_init), info, self.lag)
+                               (succ, lt, emit, observed, log_init), info, lag)
 
 
 def kernel_decoding(name, mode, backend, meter, state_space, inputs, info, lag=None):

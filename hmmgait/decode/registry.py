@@ -51,7 +51,7 @@ DESCRIPTIONS: dict[str, str] = {
     "hmm-viterbi": "masked HMM on calibrated C64 posteriors, most likely path",
     "hmm-smooth": "masked HMM, per-frame smoothed posteriors (offline)",
     "hmm-filter": "masked HMM, filtered posteriors (online, no look-ahead)",
-    "hmm-lag": "masked HMM, fixed-lag smoothing (online with a delay)",
+    "hmm-lag": "masked HMM, fixed-lag smoothing (online, 4/15 s late: 8 frames at 30 fps)",
     "cond-viterbi": "conditional model over the C4 bank (DCS's model, decoded exactly) + C64",
     "cond-smooth": "conditional model over the C4 bank, smoothed posteriors",
     "beam": "beam search of the conditional model (width 1 = DCS)",
@@ -61,7 +61,8 @@ DESCRIPTIONS: dict[str, str] = {
                       "(decode's default: best on every table)",
     "cadence-viterbi": "cadence-aware exact HMM (Erlang pose durations), most likely path",
     "cadence-smooth": "cadence-aware exact HMM, smoothed posteriors and a cadence estimate",
-    "cadence-lag": "cadence-aware exact HMM, fixed-lag smoothing (online with a delay)",
+    "cadence-lag": "cadence-aware exact HMM, fixed-lag smoothing (online, 2/15 s late: 4 "
+                   "frames at 30 fps)",
 }
 
 

@@ -109,9 +109,8 @@ DEFAULT_LAG_S = 2.0 / 3.0
 def resolved_lag(lag, fps) -> int:
     """Frames of look-ahead: ``lag`` when given, else :data:`DEFAULT_LAG_S`
     seconds at ``fps`` frames per second (rounded, at least 1)."""
-    if lag is not None:
-        return int(lag)
-    return max(1, int(round(DEFAULT_LAG_S * float(fps))))
+    from hmmgait.decode.base import lag_frames
+    return lag_frames(lag, fps, DEFAULT_LAG_S)
 
 def c4_vote_log_evidence(cond_log_probs, state_space: StateSpace) -> np.ndarray:
     """(T, S) log of the mean probability the C4s of j's predecessors give j.
