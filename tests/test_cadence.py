@@ -88,6 +88,50 @@ def test_rows_of_the_expanded_chain_sum_to_one_and_match_the_written_out_matrix(
     assert g.n_edges <= 10 * g.n_states
 
 
+@pytest.mark.parametrize("backend,r", [("numpy", 2), ("numba", 3)])
+def test_several_ticks_a_frame_equal_brute_force_over_the_r_step_chain(backend, r):
+    """ticks_per_frame r (low frame rates): a frame's transition is the one-tick
+    chain's r-th power, written out densely here; smoothing, Viterbi and the
+    likelihood match enumeration over every frame-level path, EM's expected
+    tick moves sum to r per frame, and every frame move is r steps along the mask."""
+    from dataclasses import replace
+    model = replace(tiny_model(prior=(0.4, 0.6)), ticks_per_frame=r)
+    g = C.build_graph(model, SS)
+    A1, base, bins = dense_expanded(tiny_model(prior=(0.4, 0.6)), SS)
+    A = np.linalg.matrix_power(A1, r)
+    B = np.zeros_like(A)
+    np.add.at(B, (g.src, g.dst), np.exp(g.log_p))
+    np.testing.assert_allclose(B, A, atol=1e-15)
+    np.testing.assert_allclose(g.kind_counts.sum(1), r, atol=1e-12)
+    # base moves: within r poses along the successor chain
+    reach = np.linalg.matrix_power(_one_step(SS), r) > 0
+    assert reach[g.src // g.n_sub, g.dst // g.n_sub].all()
+    emit, obs = problem(7, 3, (1,))
+    li = C.expanded_init(model, g)
+    paths, lp = enumerate_paths(A, base, emit, obs, li)
+    post = C.smooth(g, emit, obs, li, backend)
+    assert post.log_likelihood == pytest.approx(logsumexp(lp), abs=1e-10)
+    w = np.exp(lp - logsumexp(lp))
+    for t in range(3):
+        np.testing.assert_allclose(post.marginals[t], np.bincount(base[paths[:, t]], weights=w,
+                                                                  minlength=9), atol=1e-12)
+    vit = C.viterbi(g, emit, obs, li, backend)
+    best = int(np.argmax(lp))
+    np.testing.assert_array_equal(vit.expanded, paths[best])
+    assert vit.log_prob == pytest.approx(lp[best], abs=1e-10)
+    fitted, hist = C.fit_em(model, SS, [problem(s, 12)[0] for s in range(3)], n_iter=4,
+                            backend=backend)
+    assert np.all(np.diff(hist) >= -1e-9) and fitted.ticks_per_frame == r
+
+
+def _one_step(ss):
+    """(S, S) 0/1: j is i itself or one of i's successors on the mask."""
+    m = np.eye(ss.n_states, dtype=int)
+    for i in range(ss.n_states):
+        m[i, ss.successors[i]] = 1
+    return m
+
+
 @pytest.mark.parametrize("backend,T,missing", [("numpy", 3, ()), ("numba", 3, ()),
                                                ("numpy", 3, (1,)), ("numba", 3, (0,)),
                                                ("numba", 4, (0, 3))])
@@ -270,8 +314,11 @@ def test_bad_parameters_are_refused_with_the_field_named():
         C.CadenceModel((1.0,), (0,), (0.5,))
     with pytest.raises(HmmgaitError, match="increasing"):
         C.CadenceModel((1.0, 0.9), (1, 1), (0.5, 0.5))
-    with pytest.raises(HmmgaitError, match="too slow"):
-        C.CadenceModel.from_gait(fps=5.0)
+    # at most two frames a gait cycle (1.25 Hz at 2.5 fps): forward and backward alias
+    with pytest.raises(HmmgaitError, match="2.5 fps is too slow.*more than 2.5 fps"):
+        C.CadenceModel.from_gait(fps=2.5)
+    with pytest.raises(HmmgaitError, match="ticks_per_frame"):
+        C.CadenceModel((1.0,), (1,), (0.5,), ticks_per_frame=0)
     g = C.build_graph(tiny_model(), SS)
     with pytest.raises(HmmgaitError, match="log_emit"):
         C.smooth(g, np.zeros((3, 5)), None, np.zeros(g.n_states))

@@ -32,8 +32,8 @@ def test_registered_with_their_options():
         registry.config("cadence-smooth", n_bins=0)
     with pytest.raises(HmmgaitError, match="unknown option"):
         registry.config("cadence-smooth", lag=3)
-    with pytest.raises(HmmgaitError, match="too slow"):
-        registry.config("cadence-smooth", fps=6)
+    with pytest.raises(HmmgaitError, match="2 fps is too slow.*more than 2.5 fps"):
+        registry.config("cadence-smooth", fps=2)
 
 
 @pytest.mark.parametrize("fpp,hz", [(3, 1.25), (5, 0.75)])
@@ -245,3 +245,25 @@ def test_default_lag_is_a_time_resolved_at_the_measured_rate(name, frames_at):
         assert not np.allclose(a.marginals, c.marginals)
     # an explicit lag is frames, whatever the rate
     assert registry.run_config(name, {"lag": 5}, fps=10.0).lag_frames() == 5
+
+
+@pytest.mark.parametrize("fpp", [3, 4, 5])
+def test_a_10_fps_walk_decodes_close_to_its_30_fps_self(fpp):
+    """Every third frame of a 30 fps walk, decoded at 10 fps (as the 10 fps real
+    clips): a pose lasts 0.9–1.7 frames, so a frame is two chain ticks and may
+    advance two poses along the mask; the smoothed and fixed-lag paths are
+    about as right as at 30 fps on the same frames, the cadence estimate finds
+    the walker's, and the Viterbi path never moves more than two poses a frame."""
+    sc, truth = walk_scores(frames_per_pose=fpp, T=480, seed=1)
+    sub = ArrayScores(c64_log_proba=sc.c64_log_proba()[::3], missing=sc.missing[::3])
+    t = truth[::3]
+    for name, slack in (("cadence-smooth", 0.07), ("cadence-lag", 0.1)):
+        full = np.mean(registry.decode(name, sc, fps=30.0).states[::3] == t)
+        low = registry.decode(name, sub, fps=10.0)
+        assert low.info["model"]["ticks_per_frame"] == 2
+        assert np.mean(low.states == t) >= full - slack
+    steps = registry.decode("cadence-smooth", sub, fps=10.0).info["cadence_steps_per_s"]
+    assert abs(steps["median"] - 2 * 30.0 / (8 * fpp)) < 0.25
+    v = registry.decode("cadence-viterbi", sub, fps=10.0).states
+    advance = (SS.pose(v[1:]) - SS.pose(v[:-1])) % 8
+    assert advance.max() <= 2 and np.all(np.abs((SS.view(v[1:]) - SS.view(v[:-1]) + 4) % 8 - 4) <= 1)

@@ -63,6 +63,13 @@ costs on the circles and the capture (e_view w = 0 / 1 / 3, measured at
 turn_lead 5: s2 3.00 / 3.46 / 3.67, s3 2.93 / 3.05 / 3.17, capture 27.1 /
 27.1 / 29.0) and 384 more binary learners per frame; hence off by default.
 
+Low frame rates (:mod:`hmmgait.graph.cadence`, "Low frame rates"): below
+20 fps a frame is several ticks of the chain (two at 10 fps), so a pose may
+last less than a frame and a frame may advance two poses along the mask.
+Every third frame of s2 (h 10 m, seeds 0–2) decoded at 10 fps (2026-12-24,
+48-a-class bank): cadence-smooth e_pose / e_view with TE 8.4 / 3.6 % against
+5.8 / 3.8 at 30 fps; below 2.5 fps (two frames a cycle at 1.25 Hz) it refuses.
+
 Every decoder also returns the posterior over cadence: per frame the
 posterior mean in steps per second (two steps per gait cycle) and its
 5–95 % interval (``Decoding.cadence_steps_per_s``,
@@ -426,6 +433,7 @@ class Cadence(DecoderConfig):
         seconds = time.perf_counter() - t0
         mean, interval, video = cadence_summary(post.cadence, model.cadences_hz)
         info.update({"model": model.as_dict(), "expanded_states": graph.n_states,
+                     "ticks_per_frame": model.ticks_per_frame,
                      "edges": graph.n_edges, "evidence_weight": self.evidence_weight,
                      "view_cells": R, "turn_lead": lead, "c4_weight": self.c4_weight,
                      "backend": self.backend, "log_likelihood": ll,

@@ -38,6 +38,23 @@ scaling) and :func:`smooth` / :func:`viterbi` / :func:`fixed_lag` take
 EM (:func:`fit_em`) re-estimates the cadence prior π (the bin distribution
 of the first frame) and ``p_change`` from expected counts on unlabelled
 video; the emissions and durations stay fixed.
+
+Low frame rates.  The chain moves one sub-step — so one pose — per step at
+most, and its durations need a pose to last two or more steps to be an
+Erlang rather than a geometric one.  At 30 fps a pose lasts 3–5 frames
+(0.75–1.25 Hz), so a step is a frame; at 10 fps (the real clips) it lasts
+1.0–1.7 frames.  There the chain runs on r ticks a frame
+(:func:`ticks_per_frame`: the fewest that give a pose ≥ 2 ticks at the
+fastest cadence; r = 2 at 10 fps, 1 at 20 fps and above), durations are in
+ticks, and one frame's transition is the chain's r-step one (A^r, sparse:
+the pairs r ticks apart, every one along the mask — a frame may advance up
+to r poses and turn up to r heading cells, never off the graph).  The
+recursions are unchanged (an edge is a frame's move), so they stay exact
+and O(T · edges); A^r has ~2× the edges at r = 2.  EM counts each frame
+edge's expected tick moves (``CadenceGraph.kind_counts``), so its M-step
+stays exact.  Below :func:`min_fps` (two frames a gait cycle at the fastest
+cadence, 2.5 fps for 1.25 Hz) the model refuses: a frame that covers half
+a cycle or more cannot tell a forward walk from a backward one.
 """
 from __future__ import annotations
 
@@ -51,6 +68,7 @@ from hmmgait.graph.states import ADVANCE, DEFAULT_STATE_SPACE, TURN_MINUS, TURN_
 from hmmgait.graph.transitions import DEFAULT_FPS, DEFAULT_P_TURN
 
 __all__ = ["CadenceModel", "CadenceGraph", "CadencePosterior", "CadencePath", "build_graph",
+           "ticks_per_frame", "min_fps",
            "expanded_init", "forward", "smooth", "viterbi", "fixed_lag", "fit_em",
            "cadence_quantiles", "EDGE_KINDS"]
 
@@ -70,6 +88,42 @@ def _positive(v, name):
     return v
 
 
+#: at most this many chain steps per frame (a frame's edges grow ~ r²)
+MAX_TICKS = 16
+#: a pose lasts at least this many ticks at the fastest cadence, so every bin
+#: keeps two or more sub-steps (an Erlang duration, not a geometric one)
+MIN_TICKS_PER_POSE = 2
+
+
+def min_fps(cadence_max_hz: float) -> float:
+    """The lowest frame rate the cadence model decodes (fps): above two frames
+    per gait cycle at the fastest cadence (Nyquist for the gait cycle: a frame
+    that covers half a cycle or more cannot tell a forward walk from a
+    backward one, and the phase aliases)."""
+    return 2.0 * float(cadence_max_hz)
+
+
+def ticks_per_frame(fps: float, cadence_max_hz: float, n_poses: int = 8) -> int:
+    """r = ⌈MIN_TICKS_PER_POSE · n_poses · c_max / fps⌉ chain steps per frame, ≥ 1.
+
+    At 30 fps (c_max 1.25 Hz, 8 poses: a pose lasts 3 frames) r = 1, the
+    chain of old; at 10 fps a pose lasts 1 frame at c_max, so r = 2 ticks of
+    0.05 s keep two sub-steps a pose and let a frame advance up to two poses
+    along the mask.  Raises :class:`HmmgaitError` below :func:`min_fps`.
+    """
+    fps, c = float(fps), float(cadence_max_hz)
+    if fps <= min_fps(c):
+        raise HmmgaitError(f"{fps:g} fps is too slow for a cadence of {c:g} Hz: the cadence "
+                           f"model needs more than {min_fps(c):g} fps (two frames per gait "
+                           f"cycle; at {fps:g} fps a frame covers {c / fps:.2f} of a cycle, "
+                           "so a forward walk and a backward one look the same)")
+    r = max(1, int(np.ceil(MIN_TICKS_PER_POSE * n_poses * c / fps - 1e-9)))
+    if r > MAX_TICKS:
+        raise HmmgaitError(f"{fps:g} fps is too slow for a cadence of {c:g} Hz: it needs "
+                           f"{r} chain steps a frame, more than {MAX_TICKS}")
+    return r
+
+
 @dataclass(frozen=True)
 class CadenceModel:
     """Parameters of the cadence-aware chain.
@@ -84,6 +138,10 @@ class CadenceModel:
     prior : (K,) cadence prior π (bin distribution of the first frame),
         uniform when None.
     fps : the frame rate the durations were built for (informational).
+    ticks_per_frame : int r ≥ 1 — steps of the sub-step chain per video frame
+        (module docstring, "Low frame rates"): durations, ``substeps`` and
+        ``advance`` are in ticks of 1 / (r · fps) s, and one frame's
+        transition is the chain's r-step one.
 
     Use :meth:`from_gait` to build one from a frame rate and a cadence range.
     """
@@ -96,6 +154,7 @@ class CadenceModel:
     p_turn_plus: float = DEFAULT_P_TURN
     prior: tuple | None = None
     fps: float = DEFAULT_FPS
+    ticks_per_frame: int = 1
 
     def __post_init__(self):
         c = np.asarray(self.cadences_hz, float).ravel()
@@ -127,6 +186,10 @@ class CadenceModel:
                 raise HmmgaitError(f"prior must be {K} non-negative weights, got {p.tolist()}")
             object.__setattr__(self, "prior", tuple(float(x) for x in p / p.sum()))
         object.__setattr__(self, "fps", _positive(self.fps, "fps"))
+        r = self.ticks_per_frame
+        if isinstance(r, bool) or not float(r).is_integer() or not 1 <= int(r) <= MAX_TICKS:
+            raise HmmgaitError(f"ticks_per_frame must be an integer in 1…{MAX_TICKS}, got {r!r}")
+        object.__setattr__(self, "ticks_per_frame", int(r))
 
     @classmethod
     def from_gait(cls, fps: float = DEFAULT_FPS, cadence_range=(0.75, 1.25), n_bins: int = 5,
@@ -137,8 +200,10 @@ class CadenceModel:
 
         ``regularity`` ρ ∈ (0, 1] sets how many sub-steps a pose has:
         D_k = clip(⌈ρ · m_k⌉, 1, ⌊m_k⌋, ``max_substeps``) where m_k is the
-        mean pose duration in frames, so ρ → 0 is the HMM's geometric duration
-        and ρ = 1 an (almost) fixed one; q_k = D_k / m_k keeps the mean.
+        mean pose duration in ticks, so ρ → 0 is the HMM's geometric duration
+        and ρ = 1 an (almost) fixed one; q_k = D_k / m_k keeps the mean.  The
+        ticks per frame r are :func:`ticks_per_frame` (1 at 20 fps and above
+        for the default range, so there a tick is a frame).
         """
         fps = _positive(fps, "fps")
         lo, hi = (_positive(x, "cadence_range") for x in cadence_range)
@@ -150,16 +215,13 @@ class CadenceModel:
         if not 0 < rho <= 1:
             raise HmmgaitError(f"regularity must be in (0, 1], got {regularity}")
         c = np.linspace(lo, hi, n_bins) if n_bins > 1 else np.array([lo])
-        m = fps / (n_poses * c)
-        if np.any(m < 1.0):
-            raise HmmgaitError(f"{fps:g} fps is too slow for a cadence of {c.max():g} Hz: a "
-                               f"pose would last {m.min():.2f} frames (the graph advances one "
-                               "pose per frame at most)")
+        r = ticks_per_frame(fps, float(c.max()), n_poses)
+        m = r * fps / (n_poses * c)                   # mean ticks per pose, ≥ 2
         # ceil, not round: a bin whose mean is just above an integer n (3.1
         # frames) then gets n near-deterministic stages rather than n − 1 loose ones
         d = np.clip(np.ceil(rho * m - 1e-9), 1, np.minimum(np.floor(m), max_substeps)).astype(int)
         return cls(tuple(c), tuple(d), tuple(np.minimum(d / m, 1.0)), p_change, p_turn, p_turn,
-                   None, fps)
+                   None, fps, r)
 
     @property
     def n_bins(self) -> int:
@@ -175,13 +237,14 @@ class CadenceModel:
         return np.full(K, 1.0 / K) if self.prior is None else np.asarray(self.prior)
 
     def mean_frames_per_pose(self) -> np.ndarray:
-        return np.asarray(self.substeps) / np.asarray(self.advance)
+        return np.asarray(self.substeps) / np.asarray(self.advance) / self.ticks_per_frame
 
     def as_dict(self) -> dict:
         return {"cadences_hz": list(self.cadences_hz), "substeps": list(self.substeps),
                 "advance": list(self.advance), "p_change": self.p_change,
                 "p_turn_minus": self.p_turn_minus, "p_turn_plus": self.p_turn_plus,
-                "prior": list(self.prior_array()), "fps": self.fps}
+                "prior": list(self.prior_array()), "fps": self.fps,
+                "ticks_per_frame": self.ticks_per_frame}
 
 
 class CadenceGraph(NamedTuple):
@@ -191,6 +254,12 @@ class CadenceGraph(NamedTuple):
     state of e is e // M and its emission is tied).  Edges with probability
     0 are left out.  ``in_*`` are the edges sorted by destination with CSR
     pointers ``in_ptr`` (N + 1,); ``out_*`` sorted by source (``out_ptr``).
+    An edge is one frame's transition: with ``ticks_per_frame`` r > 1 it is
+    the chain's r-step move from ``src`` to ``dst`` (all the r-tick paths
+    between them, summed); ``kind_counts[e, κ]`` is the expected number of
+    single-tick moves of kind κ (:data:`EDGE_KINDS`) on edge e given that
+    the frame took it (one-hot when r = 1: ``kind``), what EM counts.
+    ``kind`` is then the most frequent kind (informational).
     """
 
     n_base: int
@@ -204,6 +273,8 @@ class CadenceGraph(NamedTuple):
     in_ptr: np.ndarray          # (N + 1,)
     out_order: np.ndarray       # (E,) edge ids sorted by src
     out_ptr: np.ndarray         # (N + 1,)
+    kind_counts: np.ndarray | None = None   # (E, 5) expected chain moves of each kind
+    ticks_per_frame: int = 1
 
     @property
     def n_states(self) -> int:
@@ -263,6 +334,11 @@ def build_graph(model: CadenceModel, state_space: StateSpace = DEFAULT_STATE_SPA
     log_p = np.log(np.tile(p, S))
     kinds = np.tile(kind, S)
     N = S * M
+    r = model.ticks_per_frame
+    kind_counts = np.eye(len(EDGE_KINDS))[kinds]
+    if r > 1:
+        src, dst, log_p, kind_counts = _frame_edges(src, dst, np.exp(log_p), kinds, N, r)
+        kinds = np.argmax(kind_counts, axis=1)
     in_order = np.argsort(dst, kind="stable")
     out_order = np.argsort(src, kind="stable")
     in_ptr = np.concatenate([[0], np.cumsum(np.bincount(dst, minlength=N))])
@@ -270,8 +346,41 @@ def build_graph(model: CadenceModel, state_space: StateSpace = DEFAULT_STATE_SPA
     if np.any(np.diff(in_ptr) == 0):
         raise HmmgaitError("the cadence graph has an expanded state no edge enters")
     return CadenceGraph(S, M, bin_of_sub, src.astype(np.int64), dst.astype(np.int64), log_p,
-                        kinds, in_order.astype(np.int64), in_ptr.astype(np.int64),
-                        out_order.astype(np.int64), out_ptr.astype(np.int64))
+                        kinds.astype(np.int64), in_order.astype(np.int64),
+                        in_ptr.astype(np.int64), out_order.astype(np.int64),
+                        out_ptr.astype(np.int64), kind_counts, r)
+
+
+def _frame_edges(src, dst, p, kinds, N, r):
+    """One frame of r chain ticks: the edge list of A^r (A the one-tick chain,
+    sparse), and per edge the expected count of each kind of tick move given
+    the frame went src → dst: Σ_s (A^s A_κ A^(r−1−s))[i, j] / A^r[i, j]
+    (A_κ: A's moves of kind κ).  Sparse products: the frame's edges are the
+    r-step reachable pairs, all along the mask (a tick never leaves it)."""
+    import scipy.sparse as sp
+
+    A = sp.csr_matrix((p, (src, dst)), shape=(N, N))
+    powers = [sp.identity(N, format="csr"), A]
+    for _ in range(r - 1):
+        powers.append(powers[-1] @ A)
+    P = powers[r].tocoo()
+    keep = P.data > 0
+    i, j, prob = P.row[keep].astype(np.int64), P.col[keep].astype(np.int64), P.data[keep]
+    order = np.lexsort((j, i))                       # by source, then destination
+    i, j, prob = i[order], j[order], prob[order]
+    key = i * N + j
+    counts = np.zeros((i.size, len(EDGE_KINDS)))
+    for k in range(len(EDGE_KINDS)):
+        sel = kinds == k
+        if not sel.any():
+            continue
+        Ak = sp.csr_matrix((p[sel], (src[sel], dst[sel])), shape=(N, N))
+        Ck = sum(powers[s] @ Ak @ powers[r - 1 - s] for s in range(r)).tocoo()
+        ck_key = Ck.row.astype(np.int64) * N + Ck.col
+        pos = np.minimum(np.searchsorted(key, ck_key), key.size - 1)
+        ok = key[pos] == ck_key                      # Ck's pattern is within A^r's
+        np.add.at(counts[:, k], pos[ok], Ck.data[ok])
+    return i, j, np.log(prob), counts / prob[:, None]
 
 
 def _sub_log_weights(model: CadenceModel) -> np.ndarray:
@@ -589,7 +698,7 @@ def fit_em(model: CadenceModel, state_space: StateSpace, log_emits, observed=Non
         for e, o in zip(log_emits, observed):
             post = smooth(graph, e, o, li, backend)
             ll += post.log_likelihood
-            counts += np.bincount(graph.kind, weights=post.edge_counts, minlength=len(EDGE_KINDS))
+            counts += post.edge_counts @ graph.kind_counts     # tick moves of each kind
             first_bins += post.cadence[0]
         history.append(float(ll))
         if len(history) > 1 and history[-1] - history[-2] < tol:
