@@ -267,3 +267,29 @@ def test_a_10_fps_walk_decodes_close_to_its_30_fps_self(fpp):
     v = registry.decode("cadence-viterbi", sub, fps=10.0).states
     advance = (SS.pose(v[1:]) - SS.pose(v[:-1])) % 8
     assert advance.max() <= 2 and np.all(np.abs((SS.view(v[1:]) - SS.view(v[:-1]) + 4) % 8 - 4) <= 1)
+
+
+def test_view_first_decision_picks_the_view_of_largest_marginal():
+    """One pose of view 2 holds 0.3 of the mass, view 5's eight poses 0.7 between
+    them: the joint arg-max says view 2, the view-first rule (fewest expected view
+    errors) view 5 and its best pose; the smoother uses it, the fixed lag and
+    decision="joint" the joint arg-max."""
+    from hmmgait.decode.cadence import view_first_states
+
+    m = np.zeros((1, 64))
+    m[0, SS.index(3, 2)] = 0.3
+    m[0, [SS.index(p, 5) for p in range(1, 9)]] = 0.7 / 8
+    m[0, SS.index(6, 5)] += 0.01
+    m /= m.sum()
+    assert SS.view(int(np.argmax(m[0]))) == 2
+    assert view_first_states(m, SS).tolist() == [SS.index(6, 5)]
+    sc, _ = walk_scores(T=120)
+    d = registry.decode("cadence-smooth", sc)
+    np.testing.assert_array_equal(d.states, view_first_states(d.marginals, SS))
+    j = registry.decode("cadence-smooth", sc, decision="joint")
+    np.testing.assert_array_equal(j.states, np.argmax(j.marginals, axis=1))
+    lag = registry.decode("cadence-lag", sc)
+    np.testing.assert_array_equal(lag.states, np.argmax(lag.marginals, axis=1))
+    assert "decision" not in registry.options_of("cadence-viterbi")
+    with pytest.raises(HmmgaitError, match="decision"):
+        registry.config("cadence-smooth", decision="mean")

@@ -63,6 +63,24 @@ costs on the circles and the capture (e_view w = 0 / 1 / 3, measured at
 turn_lead 5: s2 3.00 / 3.46 / 3.67, s3 2.93 / 3.05 / 3.17, capture 27.1 /
 27.1 / 29.0) and 384 more binary learners per frame; hence off by default.
 
+Decision (``decision``, smoother and fixed lag): a frame's view is the arg-max
+of its view marginal (the 64 marginals summed over poses), then its pose the
+most probable in that view — the choice that minimises the expected number
+of view errors (the e_view figure), where the arg-max of the 64 can pick a
+view whose one pose is sharp while the other view holds more mass.  The
+frame's pose is rarely changed by it.  Measured (cadence-smooth, e_pose /
+e_view with TE %, 2026-12-24, 48-a-class bank; joint arg-max → view first):
+s2 h 10 m seeds 0–2 5.79 / 3.79 → 5.79 / 3.58, s3 5.81 / 4.02 → 5.79 / 4.01,
+the figure-8 capture (h 10 m, d 30 m) 17.29 / 16.17 → 17.29 / 16.17, its
+same-path control 10.15 / 14.29 → 10.90 / 13.16.  In ``cadence-lag`` it
+helped s2 (3.92 → 3.71) and s3 (2.93 → 2.76) but cost the capture (24.44
+→ 25.19), so the fixed lag keeps the joint arg-max by default.  What it cannot fix: every
+view error left on these beds is one bin, in a turn, within 10 frames of a
+true view change, early on the synthetic circles (the walker's trunk leads
+the path, "Turn lead") and late on the capture; and the truth's view
+changes fall between pose advances (7 of 10 on s2 seed 0), where the mask
+lets a view change only with a pose.
+
 Low frame rates (:mod:`hmmgait.graph.cadence`, "Low frame rates"): below
 20 fps a frame is several ticks of the chain (two at 10 fps), so a pose may
 last less than a frame and a frame may advance two poses along the mask.
@@ -164,6 +182,16 @@ def c4_vote(meter, ss: StateSpace, name: str = "cadence"):
     v = c4_vote_log_evidence(cond, ss)
     with np.errstate(invalid="ignore"):
         return v - np.max(np.where(np.isfinite(v), v, -np.inf), axis=1, keepdims=True)
+
+
+def view_first_states(marg, ss: StateSpace):
+    """(T,) states from (T, S) marginals: the view of largest marginal (summed
+    over poses), then the most probable pose in that view (module docstring,
+    "Decision": the per-frame choice with the fewest expected view errors)."""
+    m = np.asarray(marg, float).reshape(-1, ss.n_views, ss.n_poses)
+    v = np.argmax(m.sum(axis=2), axis=1)
+    p = np.argmax(m[np.arange(m.shape[0]), v], axis=1)
+    return ss.n_poses * v + p
 
 
 def cell_state_space(ss: StateSpace, cells: int) -> StateSpace:
@@ -304,6 +332,12 @@ class Cadence(DecoderConfig):
         the heading rate.
     c4_weight : float — weight of the C4 bank's vote (module docstring, "C4
         vote"); 0 (default): the C64 alone, 2016 binary learners per frame.
+    decision : {"view", "joint"} or None — how ``cadence-smooth`` /
+        ``cadence-lag`` pick a frame's state from its marginals: "view" the
+        view with the largest view marginal, then that view's most probable
+        pose (module docstring, "Decision"); "joint" the arg-max of the 64.
+        None (default): "view" for the smoother, "joint" for the fixed lag
+        (there "view" cost the capture 2 frames of view).
     backend : {"numba", "numpy"} — compiled loops or the numpy reference.
     """
 
@@ -322,10 +356,11 @@ class Cadence(DecoderConfig):
     turn_lead: float = TURN_LEAD
     turn_sigma: float = 10.0
     c4_weight: float = 0.0
+    decision: str | None = None
     backend: str = "numba"
 
     #: fields a mode does not use (not offered as options of that name)
-    hidden_fields = {"viterbi": ("lag",), "smooth": ("lag",),
+    hidden_fields = {"viterbi": ("lag", "decision"), "smooth": ("lag",),
                      "lag": ("turn_lead", "turn_sigma")}
     # emissions from the C64 only (no C4 conditional term)
     @property
@@ -337,6 +372,8 @@ class Cadence(DecoderConfig):
     def __post_init__(self):
         choice(self.mode, "mode", CADENCE_MODES)
         choice(self.backend, "backend", ("numba", "numpy"))
+        if self.decision is not None:
+            choice(self.decision, "decision", ("view", "joint"))
         if self.fps is not None:
             self._set("fps", non_negative(self.fps, "fps") or None)
         try:
@@ -366,6 +403,12 @@ class Cadence(DecoderConfig):
     @property
     def name(self) -> str:
         return f"cadence-{self.mode}"
+
+    def decision_rule(self) -> str:
+        """``decision``, or the mode's default (smooth: "view", lag: "joint")."""
+        if self.decision is not None:
+            return self.decision
+        return "joint" if self.mode == "lag" else "view"
 
     def lag_frames(self) -> int:
         """The look-ahead in frames (``lag``, else :data:`CADENCE_LAG_S` at ``fps``)."""
@@ -428,6 +471,8 @@ class Cadence(DecoderConfig):
             # the MAP path's own cadence bin per frame, in steps per second
             info["path_steps_per_s"] = [round(2.0 * float(model.cadences_hz[k]), 4)
                                         for k in vit.cadence_bins]
+        elif self.decision_rule() == "view":
+            states, lp = view_first_states(marg, ss), ll
         else:
             states, lp = np.argmax(marg, axis=1), ll
         seconds = time.perf_counter() - t0
