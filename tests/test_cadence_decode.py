@@ -293,3 +293,29 @@ def test_view_first_decision_picks_the_view_of_largest_marginal():
     assert "decision" not in registry.options_of("cadence-viterbi")
     with pytest.raises(HmmgaitError, match="decision"):
         registry.config("cadence-smooth", decision="mean")
+
+
+def test_low_fps_experiment_keeps_every_kth_frame_of_scores_and_truth():
+    """experiments/low_fps.every_kth: frames 0, k, 2k … of the scores, boxes and
+    labels, at 1/k of the frame rate (what a 10 fps camera would have seen)."""
+    from experiments import low_fps as X
+    from hmmgait.evaluation.scenarios import PreparedScenario
+    from hmmgait.run.sequence import ScoreArrays, ScoredSequence
+
+    T = 10
+    c64 = np.arange(T * 64, dtype=float).reshape(T, 64)
+    arrays = ScoreArrays(c4_loss=None, c4_log_proba=None, c64_loss=-c64, c64_log_proba=c64,
+                         class_log_prior=np.zeros(64), missing=np.arange(T) % 4 == 1,
+                         c4_learners=1, c64_learners=2016)
+    sc = ScoredSequence(arrays=arrays, frame_numbers=np.arange(1, T + 1), reasons=[None] * T,
+                        bboxes=[(t, 0, 1, 1) for t in range(T)], fps=30.0)
+    prep = PreparedScenario("s2", 10.0, 0, "off", "hog", {"state": np.arange(T), "name": "x"},
+                            None, scored=sc)
+    sub = X.every_kth(prep, 3)
+    assert sub.scored.fps == 10.0
+    np.testing.assert_array_equal(sub.scored.frame_numbers, [1, 4, 7, 10])
+    np.testing.assert_array_equal(sub.scored.arrays.c64_log_proba, c64[[0, 3, 6, 9]])
+    np.testing.assert_array_equal(sub.scored.missing, [False, False, False, True])
+    assert [b[0] for b in sub.scored.bboxes] == [0, 3, 6, 9]
+    np.testing.assert_array_equal(sub.true_states, [0, 3, 6, 9])
+    assert X.every_kth(prep, 1) is prep

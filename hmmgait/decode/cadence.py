@@ -84,9 +84,12 @@ lets a view change only with a pose.
 Low frame rates (:mod:`hmmgait.graph.cadence`, "Low frame rates"): below
 20 fps a frame is several ticks of the chain (two at 10 fps), so a pose may
 last less than a frame and a frame may advance two poses along the mask.
-Every third frame of s2 (h 10 m, seeds 0–2) decoded at 10 fps (2026-12-24,
-48-a-class bank): cadence-smooth e_pose / e_view with TE 8.4 / 3.6 % against
-5.8 / 3.8 at 30 fps; below 2.5 fps (two frames a cycle at 1.25 Hz) it refuses.
+Every third frame of s2 (h 10 m, seeds 0–2) decoded at 10 fps
+(``experiments/low_fps.py``, 2026-12-24, 48-a-class bank): cadence-smooth
+e_pose / e_view with TE 8.4 / 3.4 % against 5.8 / 3.6 at 30 fps; the
+Viterbi path degrades more (19.7 / 3.0 against 8.2 / 4.3); below 2.5 fps
+(two frames a cycle at 1.25 Hz) it refuses.  The real 10 fps clip
+example_01 decodes (41 frames of its longest walker, 1.97 steps/s).
 
 Every decoder also returns the posterior over cadence: per frame the
 posterior mean in steps per second (two steps per gait cycle) and its
