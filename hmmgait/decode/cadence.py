@@ -79,7 +79,16 @@ view error left on these beds is one bin, in a turn, within 10 frames of a
 true view change, early on the synthetic circles (the walker's trunk leads
 the path, "Turn lead") and late on the capture; and the truth's view
 changes fall between pose advances (7 of 10 on s2 seed 0), where the mask
-lets a view change only with a pose.
+lets a view change only with a pose.  Tried on the same beds and not kept
+(cadence-smooth e_view s2 / s3 / capture / control, view-first decision
+3.58 / 4.02 / 16.17 / 13.16): a heading random walk in time (a view may
+change on any tick, 27°/√s) 3.75 / 4.00 / 18.05 / 13.53 (joint arg-max);
+cells' likelihoods mixed linearly between the two bins instead of the
+cubic on log scores 3.67 / 3.89 / 16.54 / 12.41; the view part of the C64
+score (log Σ_poses) weighted 0.75 or 0.5 of the pose part 3.54 / 3.95 /
+16.92 / 13.53 and 3.21 / 4.16 / 16.17 / 12.78; p_turn 0.1 / 0.3, 5 cells,
+evidence_weight 0.5, a one-sided p_turn (0.3 / 0.05, what EM of the turn
+moves would drift to): each moves one bed 1–3 frames either way.
 
 Low frame rates (:mod:`hmmgait.graph.cadence`, "Low frame rates"): below
 20 fps a frame is several ticks of the chain (two at 10 fps), so a pose may
