@@ -32,8 +32,8 @@ def test_registered_with_their_options():
         registry.config("cadence-smooth", n_bins=0)
     with pytest.raises(HmmgaitError, match="unknown option"):
         registry.config("cadence-smooth", lag=3)
-    with pytest.raises(HmmgaitError, match="too slow"):
-        registry.config("cadence-smooth", fps=6)
+    with pytest.raises(HmmgaitError, match="2 fps is too slow.*more than 2.5 fps"):
+        registry.config("cadence-smooth", fps=2)
 
 
 @pytest.mark.parametrize("fpp,hz", [(3, 1.25), (5, 0.75)])
@@ -224,3 +224,98 @@ def test_c4_weight_adds_the_c4_vote_and_needs_c4_scores():
     with pytest.raises(HmmgaitError, match="c4_weight"):
         registry.decode("cadence-smooth", ArrayScores(c64_log_proba=log_softmax(logit, axis=1)),
                         c4_weight=1.0)
+
+
+@pytest.mark.parametrize("name,frames_at", [("hmm-lag", {30.0: 8, 25.0: 7, 10.0: 3}),
+                                            ("cadence-lag", {30.0: 4, 25.0: 3, 12.0: 2})])
+def test_default_lag_is_a_time_resolved_at_the_measured_rate(name, frames_at):
+    """hmm-lag's default look-ahead is 4/15 s and cadence-lag's 2/15 s at the
+    source's frame rate: the 8 and 4 frames they always had at 30 fps (the
+    same run as the explicit lag), fewer frames in a slower video (a lag in
+    frames would look 2.5× further ahead at 12 fps)."""
+    sc, _ = walk_scores(T=90)
+    for fps, frames in frames_at.items():
+        cfg = registry.run_config(name, fps=fps)
+        assert cfg.lag is None and cfg.lag_frames() == frames
+        a = registry.decode(name, sc, fps=fps)
+        b = registry.decode(name, sc, fps=fps, lag=frames)
+        c = registry.decode(name, sc, fps=fps, lag=frames + 2)
+        assert a.info["lag"] == frames
+        np.testing.assert_array_equal(a.marginals, b.marginals)
+        assert not np.allclose(a.marginals, c.marginals)
+    # an explicit lag is frames, whatever the rate
+    assert registry.run_config(name, {"lag": 5}, fps=10.0).lag_frames() == 5
+
+
+@pytest.mark.parametrize("fpp", [3, 4, 5])
+def test_a_10_fps_walk_decodes_close_to_its_30_fps_self(fpp):
+    """Every third frame of a 30 fps walk, decoded at 10 fps (as the 10 fps real
+    clips): a pose lasts 0.9–1.7 frames, so a frame is two chain ticks and may
+    advance two poses along the mask; the smoothed and fixed-lag paths are
+    about as right as at 30 fps on the same frames, the cadence estimate finds
+    the walker's, and the Viterbi path never moves more than two poses a frame."""
+    sc, truth = walk_scores(frames_per_pose=fpp, T=480, seed=1)
+    sub = ArrayScores(c64_log_proba=sc.c64_log_proba()[::3], missing=sc.missing[::3])
+    t = truth[::3]
+    for name, slack in (("cadence-smooth", 0.07), ("cadence-lag", 0.1)):
+        full = np.mean(registry.decode(name, sc, fps=30.0).states[::3] == t)
+        low = registry.decode(name, sub, fps=10.0)
+        assert low.info["model"]["ticks_per_frame"] == 2
+        assert np.mean(low.states == t) >= full - slack
+    steps = registry.decode("cadence-smooth", sub, fps=10.0).info["cadence_steps_per_s"]
+    assert abs(steps["median"] - 2 * 30.0 / (8 * fpp)) < 0.25
+    v = registry.decode("cadence-viterbi", sub, fps=10.0).states
+    advance = (SS.pose(v[1:]) - SS.pose(v[:-1])) % 8
+    assert advance.max() <= 2 and np.all(np.abs((SS.view(v[1:]) - SS.view(v[:-1]) + 4) % 8 - 4) <= 1)
+
+
+def test_view_first_decision_picks_the_view_of_largest_marginal():
+    """One pose of view 2 holds 0.3 of the mass, view 5's eight poses 0.7 between
+    them: the joint arg-max says view 2, the view-first rule (fewest expected view
+    errors) view 5 and its best pose; the smoother uses it, the fixed lag and
+    decision="joint" the joint arg-max."""
+    from hmmgait.decode.cadence import view_first_states
+
+    m = np.zeros((1, 64))
+    m[0, SS.index(3, 2)] = 0.3
+    m[0, [SS.index(p, 5) for p in range(1, 9)]] = 0.7 / 8
+    m[0, SS.index(6, 5)] += 0.01
+    m /= m.sum()
+    assert SS.view(int(np.argmax(m[0]))) == 2
+    assert view_first_states(m, SS).tolist() == [SS.index(6, 5)]
+    sc, _ = walk_scores(T=120)
+    d = registry.decode("cadence-smooth", sc)
+    np.testing.assert_array_equal(d.states, view_first_states(d.marginals, SS))
+    j = registry.decode("cadence-smooth", sc, decision="joint")
+    np.testing.assert_array_equal(j.states, np.argmax(j.marginals, axis=1))
+    lag = registry.decode("cadence-lag", sc)
+    np.testing.assert_array_equal(lag.states, np.argmax(lag.marginals, axis=1))
+    assert "decision" not in registry.options_of("cadence-viterbi")
+    with pytest.raises(HmmgaitError, match="decision"):
+        registry.config("cadence-smooth", decision="mean")
+
+
+def test_low_fps_experiment_keeps_every_kth_frame_of_scores_and_truth():
+    """experiments/low_fps.every_kth: frames 0, k, 2k … of the scores, boxes and
+    labels, at 1/k of the frame rate (what a 10 fps camera would have seen)."""
+    from experiments import low_fps as X
+    from hmmgait.evaluation.scenarios import PreparedScenario
+    from hmmgait.run.sequence import ScoreArrays, ScoredSequence
+
+    T = 10
+    c64 = np.arange(T * 64, dtype=float).reshape(T, 64)
+    arrays = ScoreArrays(c4_loss=None, c4_log_proba=None, c64_loss=-c64, c64_log_proba=c64,
+                         class_log_prior=np.zeros(64), missing=np.arange(T) % 4 == 1,
+                         c4_learners=1, c64_learners=2016)
+    sc = ScoredSequence(arrays=arrays, frame_numbers=np.arange(1, T + 1), reasons=[None] * T,
+                        bboxes=[(t, 0, 1, 1) for t in range(T)], fps=30.0)
+    prep = PreparedScenario("s2", 10.0, 0, "off", "hog", {"state": np.arange(T), "name": "x"},
+                            None, scored=sc)
+    sub = X.every_kth(prep, 3)
+    assert sub.scored.fps == 10.0
+    np.testing.assert_array_equal(sub.scored.frame_numbers, [1, 4, 7, 10])
+    np.testing.assert_array_equal(sub.scored.arrays.c64_log_proba, c64[[0, 3, 6, 9]])
+    np.testing.assert_array_equal(sub.scored.missing, [False, False, False, True])
+    assert [b[0] for b in sub.scored.bboxes] == [0, 3, 6, 9]
+    np.testing.assert_array_equal(sub.true_states, [0, 3, 6, 9])
+    assert X.every_kth(prep, 1) is prep

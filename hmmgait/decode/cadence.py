@@ -63,6 +63,43 @@ costs on the circles and the capture (e_view w = 0 / 1 / 3, measured at
 turn_lead 5: s2 3.00 / 3.46 / 3.67, s3 2.93 / 3.05 / 3.17, capture 27.1 /
 27.1 / 29.0) and 384 more binary learners per frame; hence off by default.
 
+Decision (``decision``, smoother and fixed lag): a frame's view is the arg-max
+of its view marginal (the 64 marginals summed over poses), then its pose the
+most probable in that view — the choice that minimises the expected number
+of view errors (the e_view figure), where the arg-max of the 64 can pick a
+view whose one pose is sharp while the other view holds more mass.  The
+frame's pose is rarely changed by it.  Measured (cadence-smooth, e_pose /
+e_view with TE %, 2026-12-24, 48-a-class bank; joint arg-max → view first):
+s2 h 10 m seeds 0–2 5.79 / 3.79 → 5.79 / 3.58, s3 5.81 / 4.02 → 5.79 / 4.01,
+the figure-8 capture (h 10 m, d 30 m) 17.29 / 16.17 → 17.29 / 16.17, its
+same-path control 10.15 / 14.29 → 10.90 / 13.16.  In ``cadence-lag`` it
+helped s2 (3.92 → 3.71) and s3 (2.93 → 2.76) but cost the capture (24.44
+→ 25.19), so the fixed lag keeps the joint arg-max by default.  What it cannot fix: every
+view error left on these beds is one bin, in a turn, within 10 frames of a
+true view change, early on the synthetic circles (the walker's trunk leads
+the path, "Turn lead") and late on the capture; and the truth's view
+changes fall between pose advances (7 of 10 on s2 seed 0), where the mask
+lets a view change only with a pose.  Tried on the same beds and not kept
+(cadence-smooth e_view s2 / s3 / capture / control, view-first decision
+3.58 / 4.02 / 16.17 / 13.16): a heading random walk in time (a view may
+change on any tick, 27°/√s) 3.75 / 4.00 / 18.05 / 13.53 (joint arg-max);
+cells' likelihoods mixed linearly between the two bins instead of the
+cubic on log scores 3.67 / 3.89 / 16.54 / 12.41; the view part of the C64
+score (log Σ_poses) weighted 0.75 or 0.5 of the pose part 3.54 / 3.95 /
+16.92 / 13.53 and 3.21 / 4.16 / 16.17 / 12.78; p_turn 0.1 / 0.3, 5 cells,
+evidence_weight 0.5, a one-sided p_turn (0.3 / 0.05, what EM of the turn
+moves would drift to): each moves one bed 1–3 frames either way.
+
+Low frame rates (:mod:`hmmgait.graph.cadence`, "Low frame rates"): below
+20 fps a frame is several ticks of the chain (two at 10 fps), so a pose may
+last less than a frame and a frame may advance two poses along the mask.
+Every third frame of s2 (h 10 m, seeds 0–2) decoded at 10 fps
+(``experiments/low_fps.py``, 2026-12-24, 48-a-class bank): cadence-smooth
+e_pose / e_view with TE 8.4 / 3.4 % against 5.8 / 3.6 at 30 fps; the
+Viterbi path degrades more (19.7 / 3.0 against 8.2 / 4.3); below 2.5 fps
+(two frames a cycle at 1.25 Hz) it refuses.  The real 10 fps clip
+example_01 decodes (41 frames of its longest walker, 1.97 steps/s).
+
 Every decoder also returns the posterior over cadence: per frame the
 posterior mean in steps per second (two steps per gait cycle) and its
 5–95 % interval (``Decoding.cadence_steps_per_s``,
@@ -83,8 +120,8 @@ said): evidence_weight 0.5 → 6.2/6.1, 1.0 → 6.4/5.8 (seed 0), 0.3 →
 are almost all one bin ahead of the truth on the circle (the C64 leads the
 hips' heading in a turn): a filter lags and so scores better on the view
 (cadence-lag lag 0: 8.1/3.8, lag 4: 6.7/3.9, lag 10: 6.2/5.2; smoother
-5.8/5.5) — ``lag`` is 4. EM (em_iters 3) changes little (5.4/5.0 against
-5.6/5.0) at 3× the time.
+5.8/5.5) — ``lag`` is 4 frames at 30 fps (:data:`CADENCE_LAG_S`, a time).
+EM (em_iters 3) changes little (5.4/5.0 against 5.6/5.0) at 3× the time.
 ``experiments/durations.py`` has the per-scenario comparison.
 
 Measured on s2 h = 10 m seeds 0–2 (32-a-class bank): the video's cadence
@@ -102,7 +139,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hmmgait.decode.base import (DecoderConfig, check_init_state, check_scores, choice,
-                                 fraction, non_negative, non_negative_int, positive_int)
+                                 fraction, lag_frames, non_negative, non_negative_int,
+                                 positive_int)
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.errors import HmmgaitError
@@ -130,6 +168,10 @@ def cadence_summary(cadence_post, cadences_hz):
     return mean, interval, video
 
 
+#: ``cadence-lag``'s default look-ahead (s): 2/15 s, the 4 frames it had at 30 fps
+#: (module docstring: a filter lags the C64's early view changes in a turn)
+CADENCE_LAG_S = 4.0 / 30.0
+
 #: ``turn_lead`` default (frames): off, module docstring "Turn lead" (why)
 TURN_LEAD = 0.0
 
@@ -152,6 +194,16 @@ def c4_vote(meter, ss: StateSpace, name: str = "cadence"):
     v = c4_vote_log_evidence(cond, ss)
     with np.errstate(invalid="ignore"):
         return v - np.max(np.where(np.isfinite(v), v, -np.inf), axis=1, keepdims=True)
+
+
+def view_first_states(marg, ss: StateSpace):
+    """(T,) states from (T, S) marginals: the view of largest marginal (summed
+    over poses), then the most probable pose in that view (module docstring,
+    "Decision": the per-frame choice with the fewest expected view errors)."""
+    m = np.asarray(marg, float).reshape(-1, ss.n_views, ss.n_poses)
+    v = np.argmax(m.sum(axis=2), axis=1)
+    p = np.argmax(m[np.arange(m.shape[0]), v], axis=1)
+    return ss.n_poses * v + p
 
 
 def cell_state_space(ss: StateSpace, cells: int) -> StateSpace:
@@ -281,7 +333,10 @@ class Cadence(DecoderConfig):
         less than an independent observation).
     em_iters : int — EM iterations of the cadence prior and ``p_change`` on
         this video before decoding (0: none).
-    lag : int — frames of look-ahead (``cadence-lag`` only).
+    lag : int or None — frames of look-ahead (``cadence-lag`` only); None
+        (default): :data:`CADENCE_LAG_S` = 2/15 s ≈ 0.13 s at the source's
+        measured frame rate (``fps``, else 30): 4 frames at 30 fps, 3 at 25 fps,
+        1 at 10 fps (:func:`~hmmgait.decode.base.lag_frames`).
     turn_lead : float — frames by which the C64's view leads the path's
         heading in a turn (module docstring, "Turn lead"); 0: off.  Not in
         ``cadence-lag`` (the heading rate is smoothed over future frames).
@@ -289,6 +344,12 @@ class Cadence(DecoderConfig):
         the heading rate.
     c4_weight : float — weight of the C4 bank's vote (module docstring, "C4
         vote"); 0 (default): the C64 alone, 2016 binary learners per frame.
+    decision : {"view", "joint"} or None — how ``cadence-smooth`` /
+        ``cadence-lag`` pick a frame's state from its marginals: "view" the
+        view with the largest view marginal, then that view's most probable
+        pose (module docstring, "Decision"); "joint" the arg-max of the 64.
+        None (default): "view" for the smoother, "joint" for the fixed lag
+        (there "view" cost the capture 2 frames of view).
     backend : {"numba", "numpy"} — compiled loops or the numpy reference.
     """
 
@@ -303,14 +364,15 @@ class Cadence(DecoderConfig):
     view_cells: int = 3
     evidence_weight: float = 0.3
     em_iters: int = 0
-    lag: int = 4
+    lag: int | None = None
     turn_lead: float = TURN_LEAD
     turn_sigma: float = 10.0
     c4_weight: float = 0.0
+    decision: str | None = None
     backend: str = "numba"
 
     #: fields a mode does not use (not offered as options of that name)
-    hidden_fields = {"viterbi": ("lag",), "smooth": ("lag",),
+    hidden_fields = {"viterbi": ("lag", "decision"), "smooth": ("lag",),
                      "lag": ("turn_lead", "turn_sigma")}
     # emissions from the C64 only (no C4 conditional term)
     @property
@@ -322,6 +384,8 @@ class Cadence(DecoderConfig):
     def __post_init__(self):
         choice(self.mode, "mode", CADENCE_MODES)
         choice(self.backend, "backend", ("numba", "numpy"))
+        if self.decision is not None:
+            choice(self.decision, "decision", ("view", "joint"))
         if self.fps is not None:
             self._set("fps", non_negative(self.fps, "fps") or None)
         try:
@@ -339,7 +403,8 @@ class Cadence(DecoderConfig):
             self._set(name, fraction(getattr(self, name), name))
         self._set("evidence_weight", non_negative(self.evidence_weight, "evidence_weight"))
         self._set("em_iters", non_negative_int(self.em_iters, "em_iters"))
-        self._set("lag", non_negative_int(self.lag, "lag"))
+        if self.lag is not None:              # None: CADENCE_LAG_S at the source's rate
+            self._set("lag", non_negative_int(self.lag, "lag"))
         self._set("turn_lead", non_negative(self.turn_lead, "turn_lead"))
         self._set("turn_sigma", non_negative(self.turn_sigma, "turn_sigma"))
         self._set("c4_weight", non_negative(self.c4_weight, "c4_weight"))
@@ -350,6 +415,16 @@ class Cadence(DecoderConfig):
     @property
     def name(self) -> str:
         return f"cadence-{self.mode}"
+
+    def decision_rule(self) -> str:
+        """``decision``, or the mode's default (smooth: "view", lag: "joint")."""
+        if self.decision is not None:
+            return self.decision
+        return "joint" if self.mode == "lag" else "view"
+
+    def lag_frames(self) -> int:
+        """The look-ahead in frames (``lag``, else :data:`CADENCE_LAG_S` at ``fps``)."""
+        return lag_frames(self.lag, self.fps, CADENCE_LAG_S)
 
     def model(self, fps: float | None = None) -> C.CadenceModel:
         """The cadence model at the configured (or the source's) frame rate."""
@@ -396,7 +471,7 @@ class Cadence(DecoderConfig):
         graph = C.build_graph(model, fss)
         li = C.expanded_init(model, graph, init_state=init_state)
         if self.mode == "lag":
-            post = C.fixed_lag(graph, emit, observed, li, self.lag, self.backend)
+            post = C.fixed_lag(graph, emit, observed, li, self.lag_frames(), self.backend)
             ll = None
         else:
             post = C.smooth(graph, emit, observed, li, self.backend, edge_counts=False)
@@ -408,11 +483,14 @@ class Cadence(DecoderConfig):
             # the MAP path's own cadence bin per frame, in steps per second
             info["path_steps_per_s"] = [round(2.0 * float(model.cadences_hz[k]), 4)
                                         for k in vit.cadence_bins]
+        elif self.decision_rule() == "view":
+            states, lp = view_first_states(marg, ss), ll
         else:
             states, lp = np.argmax(marg, axis=1), ll
         seconds = time.perf_counter() - t0
         mean, interval, video = cadence_summary(post.cadence, model.cadences_hz)
         info.update({"model": model.as_dict(), "expanded_states": graph.n_states,
+                     "ticks_per_frame": model.ticks_per_frame,
                      "edges": graph.n_edges, "evidence_weight": self.evidence_weight,
                      "view_cells": R, "turn_lead": lead, "c4_weight": self.c4_weight,
                      "backend": self.backend, "log_likelihood": ll,
@@ -421,7 +499,7 @@ class Cadence(DecoderConfig):
                                   None if self.mode == "lag" else
                                   "log-likelihood of the (tempered) scores")})
         if self.mode == "lag":
-            info["lag"] = self.lag
+            info["lag"] = self.lag_frames()
         return Decoding(decoder=self.name, states=states, missing=~observed,
                         confidence=marg[np.arange(len(states)), states], marginals=marg,
                         log_prob=lp, binary_evaluations=meter.binary_evaluations,
