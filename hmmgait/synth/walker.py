@@ -82,6 +82,8 @@ class Subject:
     arm_lead: float = 0.0           # cycles by which the arm swing leads the opposite leg
     swing_skew: float = 1.0         # < 1: the swing foot moves forward early, lands slowly
     leg_extension: float = 0.985    # pelvis height / full leg reach in stance (knee flexion)
+    arm_abduction_deg: float = 9.0  # upper arm and forearm out from the body's side plane
+    elbow_swing_flex_deg: float = 0.0   # extra elbow flexion at the front of the arm swing
 
     @property
     def speed(self) -> float:
@@ -176,6 +178,50 @@ def draw_walker(rng: np.random.Generator, *, speed_range=(0.7, 2.2)) -> Subject:
         # step width (ankle to ankle) 0.05–0.16 m: adults walk with their feet
         # about 0.1 m apart, closer than their hip joints (0.16–0.22 m)
         step_width_frac=float(rng.uniform(0.3, 0.85)),
+    )
+
+
+#: The training draw of the upper body and build (:func:`draw_build`), at 1.75 m
+#: (scaled with height): joint centres from the midline, arm segment
+#: fractions of height, abduction (degrees).  Down to the shared straight
+#: capture's narrow 0.10 m shoulders and 0.065 m hips (at its 1.59 m), its
+#: short arms (0.153 / 0.14 of height) and its 17–19° abduction.
+BUILD_SHOULDER_HALF_WIDTH = (0.10, 0.21)
+BUILD_HIP_HALF_WIDTH = (0.065, 0.11)
+BUILD_UPPER_ARM_FRAC = (0.15, 0.195)
+BUILD_FOREARM_FRAC = (0.14, 0.18)
+BUILD_ABDUCTION_DEG = (5.0, 20.0)
+
+
+def draw_build(rng: np.random.Generator, subj: Subject) -> Subject:
+    """``subj`` with a random upper body and build for training (issue 20, item 0).
+
+    The bank learns front from back on the walker's silhouettes; drawn only
+    around our default build (0.19 m shoulders, arms hanging 9° out, the
+    elbow bent 20° throughout the swing) it read a real walker's back —
+    narrow shoulders, arms out at 17–19°, elbow straight behind the body
+    and bent 50–60° in front — as a front.  Shoulder and hip widths, arm
+    lengths and abduction are drawn over ``BUILD_*``; the arm swing is
+    widened by up to 1.8× (the capture swings ±36°); half the walkers bend
+    the elbow with the swing as the capture does (2–10° resting, 30–60°
+    more at the front), the others keep their drawn elbow flexion.  Leg
+    kinematics are not touched.
+    """
+    sc = subj.height / 1.75
+    style = float(rng.uniform(0.0, 1.0))
+    elbow, front = subj.elbow_flex_deg, 0.0
+    if style < 0.5:
+        elbow, front = float(rng.uniform(2.0, 10.0)), float(rng.uniform(30.0, 60.0))
+    return replace(
+        subj,
+        shoulder_half_width=float(rng.uniform(*BUILD_SHOULDER_HALF_WIDTH)) * sc,
+        hip_half_width=float(rng.uniform(*BUILD_HIP_HALF_WIDTH)) * sc,
+        upper_arm_frac=float(rng.uniform(*BUILD_UPPER_ARM_FRAC)),
+        forearm_frac=float(rng.uniform(*BUILD_FOREARM_FRAC)),
+        arm_abduction_deg=float(rng.uniform(*BUILD_ABDUCTION_DEG)),
+        arm_swing_deg=float(min(subj.arm_swing_deg * rng.uniform(1.0, 1.8), 45.0)),
+        elbow_flex_deg=elbow,
+        elbow_swing_flex_deg=front,
     )
 
 
@@ -539,25 +585,7 @@ def _local_walk_internal(phase, subj: Subject, curvature):
     right_sh = neck_base + Rt @ np.array([0.0, -subj.shoulder_half_width, 0.0])
     head = neck_base + np.array([0.035 * sc, 0.0, (0.935 - subj.shoulder_frac) * H])
 
-    # arms: left forward at the right strike; elbows flex more when forward
-    amp = np.deg2rad(subj.arm_swing_deg)
-    arms = []
-    centre = np.deg2rad(subj.arm_centre_deg)
-    arm_phase = 2 * np.pi * (phase + subj.arm_lead)
-    for side, sh in ((1.0, left_sh), (-1.0, right_sh)):
-        swing = centre + side * amp * np.cos(arm_phase)
-        flex = np.deg2rad(subj.elbow_flex_deg) + np.deg2rad(15.0) * np.maximum(0.0, np.sin(swing))
-        abd = np.deg2rad(9.0)
-        upper = np.stack([np.sin(swing), np.full(T, side * np.sin(abd)), -np.cos(swing)], -1)
-        fore = np.stack([np.sin(swing + flex), np.full(T, side * np.sin(abd)),
-                         -np.cos(swing + flex)], -1)
-        upper = (Rt @ upper[..., None])[..., 0]
-        fore = (Rt @ fore[..., None])[..., 0]
-        upper /= np.linalg.norm(upper, axis=-1, keepdims=True)
-        fore /= np.linalg.norm(fore, axis=-1, keepdims=True)
-        elbow = sh + subj.upper_arm_frac * H * upper
-        hand = elbow + subj.forearm_frac * H * fore
-        arms.append((elbow, hand))
+    arms = [_arm(phase, subj, side, sh, Rt) for side, sh in ((1.0, left_sh), (-1.0, right_sh))]
     (l_elbow, l_hand), (r_elbow, r_hand) = arms
 
     joints = np.stack([left_foot, right_foot, left_knee, right_knee, left_hip, right_hip,
@@ -570,6 +598,40 @@ def _local_walk_internal(phase, subj: Subject, curvature):
                         -np.deg2rad(10.0), np.deg2rad(10.0))
     joints[..., 1] += joints[..., 2] * np.tan(turn_lean)[:, None]
     return joints
+
+
+def _arm(phase, subj: Subject, side: float, shoulder, Rt):
+    """Elbow and hand (T, 3) of one arm (``side`` +1 left, −1 right) in the local frame.
+
+    The arm swings opposite to the legs (left forward at the right strike)
+    about ``arm_centre_deg``.  The elbow flexes by ``elbow_flex_deg``, a
+    little more when the upper arm points forward (15° × sin of its angle),
+    and by up to ``elbow_swing_flex_deg`` more towards the front of the
+    swing (weight ((1 + cos)/2)², 0 at the back): a recorded straight walk
+    (the shared youthful capture) holds the elbow almost straight (2–4°)
+    behind the body and bends it by 50–60° in front.  Both segments lean
+    ``arm_abduction_deg`` out of the body's side plane (17–19° on that
+    capture, whose shoulders are narrow).  ``shoulder`` (T, 3), ``Rt``
+    (T, 3, 3) the thorax rotation.
+    """
+    T = phase.shape[0]
+    amp = np.deg2rad(subj.arm_swing_deg)
+    centre = np.deg2rad(subj.arm_centre_deg)
+    c = side * np.cos(2 * np.pi * (phase + subj.arm_lead))      # +1 at the front of the swing
+    swing = centre + amp * c
+    front = ((1.0 + c) / 2) ** 2
+    flex = (np.deg2rad(subj.elbow_flex_deg) + np.deg2rad(15.0) * np.maximum(0.0, np.sin(swing))
+            + np.deg2rad(subj.elbow_swing_flex_deg) * front)
+    lat = np.full(T, side * np.sin(np.deg2rad(subj.arm_abduction_deg)))
+    upper = np.stack([np.sin(swing), lat, -np.cos(swing)], -1)
+    fore = np.stack([np.sin(swing + flex), lat, -np.cos(swing + flex)], -1)
+    upper = (Rt @ upper[..., None])[..., 0]
+    fore = (Rt @ fore[..., None])[..., 0]
+    upper /= np.linalg.norm(upper, axis=-1, keepdims=True)
+    fore /= np.linalg.norm(fore, axis=-1, keepdims=True)
+    elbow = shoulder + subj.upper_arm_frac * subj.height * upper
+    hand = elbow + subj.forearm_frac * subj.height * fore
+    return elbow, hand
 
 
 @dataclass(frozen=True)
