@@ -191,6 +191,13 @@ BUILD_HIP_HALF_WIDTH = (0.065, 0.11)
 BUILD_UPPER_ARM_FRAC = (0.15, 0.195)
 BUILD_FOREARM_FRAC = (0.14, 0.18)
 BUILD_ABDUCTION_DEG = (5.0, 20.0)
+#: added to the walker's speed-driven trunk lean (degrees), then clipped to BUILD_LEAN_DEG
+BUILD_LEAN_SHIFT_DEG = (-6.0, 2.0)
+BUILD_LEAN_DEG = (-6.0, 10.0)
+
+
+import os as _os  # XP
+_XP_LEAN = _os.environ.get('HMMGAIT_XP_LEAN', '0') == '1'  # XP
 
 
 def draw_build(rng: np.random.Generator, subj: Subject) -> Subject:
@@ -222,6 +229,8 @@ def draw_build(rng: np.random.Generator, subj: Subject) -> Subject:
         arm_swing_deg=float(min(subj.arm_swing_deg * rng.uniform(1.0, 1.8), 45.0)),
         elbow_flex_deg=elbow,
         elbow_swing_flex_deg=front,
+        trunk_lean_deg=float(np.clip(subj.trunk_lean_deg + rng.uniform(*BUILD_LEAN_SHIFT_DEG),
+                                     *BUILD_LEAN_DEG)) if _XP_LEAN else subj.trunk_lean_deg,
     )
 
 
@@ -610,8 +619,10 @@ def _arm(phase, subj: Subject, side: float, shoulder, Rt):
     swing (weight ((1 + cos)/2)², 0 at the back): a recorded straight walk
     (the shared youthful capture) holds the elbow almost straight (2–4°)
     behind the body and bends it by 50–60° in front.  Both segments lean
-    ``arm_abduction_deg`` out of the body's side plane (17–19° on that
-    capture, whose shoulders are narrow).  ``shoulder`` (T, 3), ``Rt``
+    ``arm_abduction_deg`` (a) out of the body's side plane (17–19° on that
+    capture, whose shoulders are narrow; exactly: the segment directions
+    get a lateral component sin a before normalising, so an arm hanging
+    straight leans atan(sin a) out, 8.9° at the default 9°).  ``shoulder`` (T, 3), ``Rt``
     (T, 3, 3) the thorax rotation.
     """
     T = phase.shape[0]
