@@ -81,3 +81,30 @@ def test_bank_reads_the_real_walker_front_and_back(straight, bank, direction):
     right, mirrored = _shares(bank, j, fps, view, control=False)
     assert right >= 0.7, f"the real walker {direction}: C64 right on {right:.0%} of frames"
     assert mirrored <= 0.25, f"the real walker {direction}: C64 mirrored on {mirrored:.0%}"
+
+
+def _agreement(bank, joints, fps, view):
+    """Per-frame C64 views of the capture and of our walker on its path: (agree, capture right,
+    control right) shares."""
+    real, truth = _c64_views(bank, joints, fps, control=False)
+    ours, truth_c = _c64_views(bank, joints, fps, control=True)
+    assert np.all(truth == view) and np.all(truth_c == view)
+    return float(np.mean(real == ours)), float(np.mean(real == view)), float(np.mean(ours == view))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", [
+    pytest.param("away", marks=pytest.mark.xfail(
+        strict=True, reason="issue 20 item 0 still open: walking away, the default bank reads our "
+        "walker as V7 but the real walker mostly as V3 (2026-12-24, s6-frontback: per-frame "
+        "agreement 0.3-0.5 over banks trained with the wider build draw)")),
+    "towards"])
+def test_bank_reads_the_real_walker_as_our_walker_on_its_path(straight, bank, direction):
+    """The shared straight walk and our walker on its path and timing, read frame by frame:
+    the same view on most frames, and that view the true one (issue 20 item 0)."""
+    joints, fps = straight
+    j, view = (joints, 7) if direction == "away" else (joints * np.array([-1.0, -1.0, 1.0]), 3)
+    agree, real, ours = _agreement(bank, j, fps, view)
+    assert agree >= 0.7, (f"{direction}: the bank reads the real walker as it reads ours on "
+                          f"{agree:.0%} of frames (real right {real:.0%}, ours {ours:.0%})")
+    assert min(real, ours) >= 0.7, f"{direction}: real right {real:.0%}, ours {ours:.0%}"

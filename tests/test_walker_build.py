@@ -75,6 +75,9 @@ def test_draw_build_changes_the_upper_body_and_build_only(seed):
                             (b.forearm_frac, W.BUILD_FOREARM_FRAC),
                             (b.arm_abduction_deg, W.BUILD_ABDUCTION_DEG)):
         assert lo <= value <= hi
+    lo, hi = W.BUILD_LEAN_DEG
+    assert lo <= b.trunk_lean_deg <= hi
+    assert b.trunk_lean_deg <= subj.trunk_lean_deg + W.BUILD_LEAN_SHIFT_DEG[1] + 1e-9
     assert subj.arm_swing_deg <= b.arm_swing_deg <= max(1.8 * subj.arm_swing_deg, 45.0)
     kept = ("height", "hip_frac", "knee_frac", "ankle_frac", "foot_length", "cadence",
             "step_length", "stance_fraction", "swing_skew", "leg_extension", "clearance_m",
@@ -91,3 +94,16 @@ def test_draw_build_reaches_the_capture_build():
     assert (sh <= 0.11).sum() >= 10 and (sh >= 0.20).sum() >= 10
     bending = np.mean([b.elbow_swing_flex_deg >= 30.0 for b in bs])
     assert 0.35 <= bending <= 0.65
+
+
+def test_train_preset_varied_walkers_carry_the_drawn_build():
+    """The train preset's varied walkers get draw_build (narrow to broad shoulders, elbows bending
+    with the swing); the paper's six circle subjects keep draw_subject's build."""
+    from hmmgait.synth.scenarios import TRAIN_SUBJECTS, _train_groups
+    groups = _train_groups(0, 10.0)
+    paper, varied = groups[:2 * TRAIN_SUBJECTS], groups[2 * TRAIN_SUBJECTS:]
+    assert all(g.subject.elbow_swing_flex_deg == 0.0 and g.subject.arm_abduction_deg == 9.0
+               for g in paper)
+    rel = np.array([g.subject.shoulder_half_width / g.subject.scale for g in varied])
+    assert rel.min() < 0.12 and rel.max() > 0.19
+    assert sum(g.subject.elbow_swing_flex_deg >= 30.0 for g in varied) >= len(varied) // 4

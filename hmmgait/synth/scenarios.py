@@ -52,6 +52,10 @@ from hmmgait.synth.walker import Motion, Subject, draw_subject, walk_path, walk_
 FPS = 30.0
 TRAIN_SUBJECTS = 6
 TRAIN_VARIED = 60
+# the varied walkers' upper body and build from walker.draw_build (issue 20
+# item 0; /work/notes/s5/frontback): away C64 right on the shared straight
+# walk over train seeds 0/1/2: 37.3/27.0/40.6 % without, 47.1/53.7/57.0 % with
+TRAIN_BUILD = True
 TRAIN_ELEVATION_DEG = (10.0, 45.0)     # the varied walks' camera elevations …
 TRAIN_ELEVATION_CORE_DEG = (14.0, 22.0)  # … half of them here (the paper's d = 25–40 m at h = 10)
 # silhouettes per class: 48 (3072 in all).  With the varied walkers and the
@@ -276,7 +280,7 @@ def _train_groups(seed: int, height: float) -> list:
       other half (``TRAIN_ELEVATION_DEG``); ground distance
       ``height / tan(elevation)``: 10–57 m at h = 10 m.
     """
-    from hmmgait.synth.walker import draw_walker
+    from hmmgait.synth.walker import draw_build, draw_walker
     groups = []
     camera0 = cam.hovering((0.0, 0.0), height, 30.0, 1)
     for i in range(TRAIN_SUBJECTS):
@@ -293,6 +297,9 @@ def _train_groups(seed: int, height: float) -> list:
         rng = _rng("train-varied", seed, i)
         subj = draw_walker(rng)
         p, kind, clockwise, length = _varied_path(rng, subj)
+        if TRAIN_BUILD:
+            # a stream of its own: the walk (speed, path, timing) is as without it
+            subj = draw_build(_rng("train-build", seed, i), subj)
         n = int(np.ceil(length / subj.speed * FPS)) + 1
         m = walk_path(p, subj, n, FPS, phase0=rng.uniform(0, 1))
         centre = (m.position.min(0) + m.position.max(0)) / 2

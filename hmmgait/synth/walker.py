@@ -196,10 +196,6 @@ BUILD_LEAN_SHIFT_DEG = (-6.0, 2.0)
 BUILD_LEAN_DEG = (-6.0, 10.0)
 
 
-import os as _os  # XP
-_XP_LEAN = _os.environ.get('HMMGAIT_XP_LEAN', '0') == '1'  # XP
-
-
 def draw_build(rng: np.random.Generator, subj: Subject) -> Subject:
     """``subj`` with a random upper body and build for training (issue 20, item 0).
 
@@ -211,8 +207,12 @@ def draw_build(rng: np.random.Generator, subj: Subject) -> Subject:
     lengths and abduction are drawn over ``BUILD_*``; the arm swing is
     widened by up to 1.8× (the capture swings ±36°); half the walkers bend
     the elbow with the swing as the capture does (2–10° resting, 30–60°
-    more at the front), the others keep their drawn elbow flexion.  Leg
-    kinematics are not touched.
+    more at the front), the others keep their drawn elbow flexion.  The
+    trunk lean, which :func:`draw_walker` ties to speed (0–10° forward), is
+    shifted by ``BUILD_LEAN_SHIFT_DEG`` (the capture leans 4° back; the
+    end-on test walkers the bank reads backwards, away seeds 4 and 7, are
+    slow and upright), so a lean seen from an elevated camera is no front
+    or back cue.  Leg kinematics are not touched.
     """
     sc = subj.height / 1.75
     style = float(rng.uniform(0.0, 1.0))
@@ -230,7 +230,7 @@ def draw_build(rng: np.random.Generator, subj: Subject) -> Subject:
         elbow_flex_deg=elbow,
         elbow_swing_flex_deg=front,
         trunk_lean_deg=float(np.clip(subj.trunk_lean_deg + rng.uniform(*BUILD_LEAN_SHIFT_DEG),
-                                     *BUILD_LEAN_DEG)) if _XP_LEAN else subj.trunk_lean_deg,
+                                     *BUILD_LEAN_DEG)),
     )
 
 
