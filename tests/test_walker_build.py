@@ -96,10 +96,21 @@ def test_draw_build_reaches_the_capture_build():
     assert 0.35 <= bending <= 0.65
 
 
-def test_train_preset_varied_walkers_carry_the_drawn_build():
-    """The train preset's varied walkers get draw_build (narrow to broad shoulders, elbows bending
-    with the swing); the paper's six circle subjects keep draw_subject's build."""
+def test_train_preset_without_the_build_draw_is_unchanged():
+    """TRAIN_BUILD off (the default): the varied walkers are draw_walker's, arms as before."""
+    from hmmgait.synth import scenarios as S
+    assert S.TRAIN_BUILD is False
+    groups = S._train_groups(0, 10.0)
+    for i, g in enumerate(groups[2 * S.TRAIN_SUBJECTS:2 * S.TRAIN_SUBJECTS + 5]):
+        assert g.subject == W.draw_walker(S._rng("train-varied", 0, i))
+
+
+def test_train_preset_varied_walkers_carry_the_drawn_build(monkeypatch):
+    """TRAIN_BUILD on: the varied walkers get draw_build (narrow to broad shoulders, elbows
+    bending with the swing); the paper's six circle subjects keep draw_subject's build."""
+    from hmmgait.synth import scenarios as S
     from hmmgait.synth.scenarios import TRAIN_SUBJECTS, _train_groups
+    monkeypatch.setattr(S, "TRAIN_BUILD", True)
     groups = _train_groups(0, 10.0)
     paper, varied = groups[:2 * TRAIN_SUBJECTS], groups[2 * TRAIN_SUBJECTS:]
     assert all(g.subject.elbow_swing_flex_deg == 0.0 and g.subject.arm_abduction_deg == 9.0

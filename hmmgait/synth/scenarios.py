@@ -53,9 +53,12 @@ FPS = 30.0
 TRAIN_SUBJECTS = 6
 TRAIN_VARIED = 60
 # the varied walkers' upper body and build from walker.draw_build (issue 20
-# item 0; /work/notes/s5/frontback): away C64 right on the shared straight
-# walk over train seeds 0/1/2: 37.3/27.0/40.6 % without, 47.1/53.7/57.0 % with
-TRAIN_BUILD = True
+# item 0; /work/notes/s5/frontback).  Off: on the shared straight walk away
+# it raises the C64's per-frame right view over train seeds 0/1/2 from
+# 37.3/27.0/40.6 % to 47.1/53.7/57.0 % (target 70 %) and takes the end-on
+# away seed 4 back for every soft decoder, but costs s2/s3 seed 0 up to
+# +2.2 points of e_view (dcs; cadence-smooth s2 +1.5) and beam +4.6/+7.4 e_pose
+TRAIN_BUILD = False
 TRAIN_ELEVATION_DEG = (10.0, 45.0)     # the varied walks' camera elevations …
 TRAIN_ELEVATION_CORE_DEG = (14.0, 22.0)  # … half of them here (the paper's d = 25–40 m at h = 10)
 # silhouettes per class: 48 (3072 in all).  With the varied walkers and the
