@@ -96,8 +96,8 @@ def _agreement(bank, joints, fps, view):
 @pytest.mark.parametrize("direction", [
     pytest.param("away", marks=pytest.mark.xfail(
         strict=True, reason="issue 20 item 0 still open: walking away, the default bank reads our "
-        "walker as V7 but the real walker mostly as V3 (2026-12-24, s6-frontback: per-frame "
-        "agreement 0.3-0.5 over banks trained with the wider build draw)")),
+        "walker as V7 (93 %) but the real walker mostly as V3: per-frame agreement 0.23 on masks "
+        "(2026-12-24, s6-frontback; 0.37/0.47/0.49 with the build draw, train seeds 0/1/2)")),
     "towards"])
 def test_bank_reads_the_real_walker_as_our_walker_on_its_path(straight, bank, direction):
     """The shared straight walk and our walker on its path and timing, read frame by frame:
