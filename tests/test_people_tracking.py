@@ -287,3 +287,63 @@ def test_connected_components_are_opencvs_default_ones(density):
         assert n == n0
         np.testing.assert_array_equal(lab, lab0)
         np.testing.assert_array_equal(st, st0)
+
+
+def test_height_model_is_the_lower_edge_of_boxes_made_taller_by_shadows():
+    # people 0.1·row + 60 px tall; measured boxes never shorter, often taller (the
+    # shadow at the feet, a head behind) — as measured on crowd seed 1: 40 % within
+    # 4 %, the rest 4–50 % taller; the inliers' median is ~10 % too tall, the line
+    # must be the people's own height (within 3 %; the unscaled line is 6–7 % high)
+    from hmmgait.vision.tracking import HeightModel
+
+    rng = np.random.default_rng(11)
+    hm = HeightModel(seed=0)
+    for i in range(300):
+        bottom = rng.uniform(150, 520)
+        true_h = 0.1 * bottom + 60
+        h = true_h * (1.0 + (rng.uniform(0, 0.04) if rng.random() < 0.4 else rng.uniform(0.04, 0.5)))
+        hm.add((0, bottom - h, true_h / 2.4, h))
+    for row in (200, 400, 500):
+        assert hm.expected(row) == pytest.approx(0.1 * row + 60, rel=0.03)
+
+
+class _Heights:
+    """A height model stand-in: everyone is ``h`` pixels tall."""
+
+    def __init__(self, h):
+        self.h = float(h)
+
+    def expected(self, bottom):
+        return self.h
+
+
+def _two_people_one_behind():
+    """A blob of two 90 px people, the far one (feet row 130) half behind the near
+    one (feet row 150): too wide and too tall for one person."""
+    fg = np.zeros((240, 300), bool)
+    near, far = (100, 60, 30, 90), (124, 40, 30, 90)
+    for x, y, w, h in (near, far):
+        fg[y:y + h, x:x + w] = True
+    return fg, near, far
+
+
+@pytest.mark.parametrize("order", [1, -1])
+def test_a_blob_over_two_predicted_people_is_split_for_each_track(order):
+    fg, near, far = _two_people_one_behind()
+    preds = [(4, near), (6, far)][::order]
+    dets = detect(fg, 1.0, 40, preds, _Heights(90))
+    mine = {d.for_track: d for d in dets if d.for_track is not None}
+    assert sorted(mine) == [4, 6]
+    # each track's detection lies on its own person, not the other one
+    assert iou(mine[4].box, near) > 0.6 and iou(mine[4].box, near) > iou(mine[4].box, far)
+    assert iou(mine[6].box, far) > 0.5 and iou(mine[6].box, far) > iou(mine[6].box, near)
+    # and nothing else is made of the blob (no third, untracked person)
+    assert len(dets) == 2
+
+
+def test_two_tracks_on_one_person_get_one_detection_the_older_one():
+    fg, near, far = _two_people_one_behind()
+    dup = (near[0] + 3, near[1] + 2, near[2], near[3])     # a second track on the near person
+    dets = detect(fg, 1.0, 40, [(9, dup), (4, near), (6, far)], _Heights(90))
+    owners = sorted(d.for_track for d in dets if d.for_track is not None)
+    assert owners == [4, 6]                  # the duplicate (9, younger) gets none

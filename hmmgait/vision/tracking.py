@@ -55,7 +55,7 @@ class Detection:
 #: a detection taller or wider than these (× the expected height at its feet) is
 #: taken to hold more than one person: a confirmed track that gets it is carried on
 #: its prediction (the merged box would drag its filter and its box over two people)
-OVERSIZE_H, OVERSIZE_W = 1.3, 0.75
+OVERSIZE_H, OVERSIZE_W = 1.4, 0.8
 
 
 def mark_oversize(detections, heights) -> None:
@@ -200,8 +200,24 @@ class HeightModel:
                 ratio = float(np.median(p2 / np.maximum(pred, 1e-6)))
                 n2 = int((np.abs(h - p2) <= self.tol * np.maximum(p2, 1.0)).sum())
                 if 0.55 <= ratio <= 0.8 and n2 >= self.LOWER_SHARE * n_top:
-                    return c2
-        return c
+                    c = c2
+        return self._lower_edge(a, c)
+
+    #: quantile of the inliers' height / line ratio the line is scaled to
+    LOW_QUANTILE = 0.25
+
+    def _lower_edge(self, a: np.ndarray, c):
+        """Scale the line to the lower part of its inliers: a measured box is
+        rarely shorter than its person but often taller (the shadow at the feet,
+        the head of someone just behind), so the inliers' median sits ~10 % above
+        the people's true height; a low quantile of them does not."""
+        y, h = a[:, 0], a[:, 1]
+        pred = np.maximum(c[0] * y + c[1], 1e-6)
+        inl = np.abs(h - pred) <= self.tol * pred
+        if inl.sum() < 10:
+            return c
+        k = float(np.quantile(h[inl] / pred[inl], self.LOW_QUANTILE))
+        return np.asarray(c, float) * k
 
     #: support (inliers), relative to the best line's, that a lower line needs
     LOWER_SHARE = 0.5
@@ -272,6 +288,13 @@ FIT_WIDTH = 0.35
 #: smallest share of a fitted window that must be foreground (a person's fill of
 #: their own box is 0.4–0.6)
 FIT_FILL = 0.3
+#: how far (× the expected height) a track's window is searched from its
+#: predicted feet: rows, and columns either side of its predicted centre
+SEED_ROWS, SEED_COLS = 0.1, 0.15
+SEEDED_FIT = True
+#: a free window of a blob with tracks in it that overlaps one of their predicted
+#: boxes by more than this is dropped
+FREE_IOU = 0.3
 #: the same for the second and later windows of a blob (a person partly hidden
 #: behind one found already; what one walker's stride leaves outside its window
 #: fills under a tenth)
@@ -283,7 +306,8 @@ def _window_sums(ii: np.ndarray, top, bottom, left, right):
     return ii[bottom, right] - ii[top, right] - ii[bottom, left] + ii[top, left]
 
 
-def fit_people(blob: np.ndarray, expected_h, max_people: int = 8):
+def fit_people(blob: np.ndarray, expected_h, max_people: int = 8, seeds=None,
+               with_owners: bool = False):
     """Explain a blob as people of the expected size, one window at a time.
 
     A window is a person's box where the feet are: ``expected_h(bottom_row)``
@@ -301,47 +325,71 @@ def fit_people(blob: np.ndarray, expected_h, max_people: int = 8):
     expected_h : callable — bottom row (0-based, blob pixels) → expected height
         (blob pixels) of a person whose feet are on that row, or None.
     max_people : int
+    seeds : list of (key, bottom_row, centre_col), optional — people known to be
+        in the blob (tracks' predicted feet, blob pixels): each is fitted first,
+        nearest (lowest feet) first, with a window searched only within
+        ``SEED_ROWS`` / ``SEED_COLS`` × its expected height of the prediction, so
+        a track keeps its own person when a group merges into one blob; a seed
+        with no window there (hidden) gets none.  Free windows follow.
+    with_owners : bool — also return each mask's seed key (None: a free window).
 
     Returns
     -------
-    list of (h, w) bool masks, one per person found (may be empty).
+    list of (h, w) bool masks, one per person found (may be empty); with
+    ``with_owners``, ``(masks, keys)``.
     """
     h, w = blob.shape
     rows = np.arange(h)
     eh = np.array([expected_h(r) or 0.0 for r in rows], float)
     eh = np.minimum(eh, h + 0.5 * eh)        # a window may stick out of the blob's top
     ok = eh >= 4
+    empty = ([], []) if with_owners else []
     if not ok.any():
-        return []
+        return empty
     ew = np.maximum(FIT_WIDTH * eh, 2.0)
     remaining = blob.copy()
-    windows = []
-    for _ in range(max_people):
+    windows, keys = [], []
+    cx = np.arange(w) + 0.5
+    queue = sorted(seeds or [], key=lambda q: -q[1])       # nearest (lowest feet) first
+    free_left = max_people
+    while free_left > 0:
+        seed = queue.pop(0) if queue else None
         ii = np.zeros((h + 1, w + 1), np.int64)
         ii[1:, 1:] = remaining.astype(np.int64).cumsum(0).cumsum(1)
         best = None
-        for r in np.flatnonzero(ok):
+        rows_ok = ok.copy()
+        if seed is not None:
+            e0 = expected_h(int(np.clip(round(seed[1]) - 1, 0, h - 1))) or float(np.max(eh))
+            rows_ok &= np.abs(rows + 1 - seed[1]) <= SEED_ROWS * e0
+        for r in np.flatnonzero(rows_ok):
             bottom = r + 1
             top = max(int(round(bottom - eh[r])), 0)
             half = ew[r] / 2.0
-            cx = np.arange(w) + 0.5
             left = np.clip(np.round(cx - half).astype(int), 0, w)
             right = np.clip(np.round(cx + half).astype(int), 0, w)
             n = _window_sums(ii, top, bottom, left, right)
             area = eh[r] * ew[r]                           # the full window's area
             score = n - (area - n) / 3.0
+            if seed is not None:
+                score = np.where(np.abs(cx - seed[2]) <= SEED_COLS * eh[r], score, -np.inf)
             j = int(np.argmax(score))
             # later windows: people partly behind the ones found already show less
             fill = FIT_FILL if not windows else FIT_FILL_NEXT
-            if n[j] >= fill * area and (best is None or score[j] > best[0]):
+            if (np.isfinite(score[j]) and n[j] >= fill * area
+                    and (best is None or score[j] > best[0])):
                 best = (score[j], top, bottom, int(left[j]), int(right[j]))
+        if seed is None:
+            free_left -= 1
         if best is None:
-            break
+            if seed is None:
+                break
+            continue
         _, top, bottom, left, right = best
         remaining[top:bottom, left:right] = False
         windows.append((top, bottom, left, right))
+        keys.append(None if seed is None else seed[0])
     if not windows:
-        return []
+        return empty
     # every blob pixel to the window nearest it — by column from the window's centre
     # (people side by side meet half-way), by row outside the window's span (one
     # behind the other); pixels over a window's width from every window, or a
@@ -361,7 +409,7 @@ def fit_people(blob: np.ndarray, expected_h, max_people: int = 8):
         sel = close & (near == i)
         m[rr[sel], cc[sel]] = True
         out.append(m)
-    return out
+    return (out, keys) if with_owners else out
 
 
 def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), heights=None):
@@ -413,10 +461,19 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
             def eh(r, y=y):
                 e = heights.expected((y + r + 1) / s)
                 return None if e is None else e * s
-            for part in fit_people(blob, eh):
-                d = _detection(part, x, y, s, fg.shape)
-                if d is not None and d.box[3] >= 0.5 * min_height_px:
-                    d.how = "fit"
+            # the tracks that own the blob are fitted first, each near its
+            # prediction, so the people of a merged group keep their identities
+            seeds = [(tid, pb[1] + pb[3] - y, pb[0] + pb[2] / 2.0 - x)
+                     for tid, pb in _distinct(owners)]
+            parts, keys = fit_people(blob, eh, seeds=seeds if SEEDED_FIT else None,
+                                     with_owners=True)
+            for part, key in zip(parts, keys):
+                d = _detection(part, x, y, s, fg.shape, for_track=key)
+                if d is not None and key is None and SEEDED_FIT and owners and max(
+                        iou(d.box, pb / s) for _, pb in owners) > FREE_IOU:
+                    continue          # what a tracked person's window left: not a new person
+                if d is not None and (key is not None or d.box[3] >= 0.5 * min_height_px):
+                    d.how = "fit" if key is None else "fit-track"
                     out.append(d)
             continue
         if not owners and exp is not None and (h / s > 1.45 * exp or w / s > 0.7 * exp):
@@ -466,6 +523,22 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
         if d is not None:
             out.append(d)
     return out
+
+
+#: two tracks whose predicted boxes overlap more than this are taken to follow one
+#: person (a duplicate): only the older one is fitted as a seed
+DUPLICATE_IOU = 0.5
+
+
+def _distinct(owners):
+    """The owners (track id, predicted box) without duplicates: of tracks whose
+    predicted boxes overlap by IoU > :data:`DUPLICATE_IOU`, the older (smaller
+    internal id) only — two seeds on one person would take it in turns."""
+    keep = []
+    for tid, pb in sorted(owners, key=lambda o: o[0]):
+        if all(iou(pb, kb) <= DUPLICATE_IOU for _, kb in keep):
+            keep.append((tid, pb))
+    return keep
 
 
 def _detection(part: np.ndarray, x0: int, y0: int, s: float, shape, for_track=None):
