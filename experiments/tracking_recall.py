@@ -28,14 +28,23 @@ def main(argv=None) -> int:
     p.add_argument("--frames", type=int, default=150, help="frames per scene (30 fps)")
     p.add_argument("--out", default=None, help="JSON file to write (default: print only)")
     p.add_argument("--markdown", default=None, help="also write the by-cause table (markdown)")
+    p.add_argument("--seeded-fit", action="store_true",
+                   help="opt-in: fit merged blobs with the owning tracks' windows first")
+    p.add_argument("--height-quantile", type=float, default=None,
+                   help="opt-in: scale the height line to this quantile of its inliers (e.g. 0.25)")
     a = p.parse_args(argv)
     from hmmgait.evaluation.tracking import diagnose_scene
+    from hmmgait.vision.people import PeopleParams
+
+    params = PeopleParams(seeded_fit=a.seeded_fit, height_low_quantile=a.height_quantile)
+    extra = (" --seeded-fit" if a.seeded_fit else "") + (
+        f" --height-quantile {a.height_quantile}" if a.height_quantile is not None else "")
 
     rows = []
     for item in a.scenes.split(","):
         name, seed = item.split(":")
         t0 = time.perf_counter()
-        r = diagnose_scene(name, a.frames, int(seed))
+        r = diagnose_scene(name, a.frames, int(seed), params=params)
         r["seconds"] = time.perf_counter() - t0
         tr = r["tracking"]
         print(f"{name} seed {seed} ({r['ground']}, {r['mode']}): recall {tr['recall']:.1f} %, "
@@ -49,7 +58,7 @@ def main(argv=None) -> int:
     except OSError:
         commit = ""
     doc = {"command": "PYTHONPATH=. nice -n 10 python3 experiments/tracking_recall.py "
-                      f"--scenes {a.scenes} --frames {a.frames}",
+                      f"--scenes {a.scenes} --frames {a.frames}{extra}",
            "commit": commit, "results": rows}
     if a.out:
         Path(a.out).parent.mkdir(parents=True, exist_ok=True)

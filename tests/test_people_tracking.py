@@ -297,7 +297,7 @@ def test_height_model_is_the_lower_edge_of_boxes_made_taller_by_shadows():
     from hmmgait.vision.tracking import HeightModel
 
     rng = np.random.default_rng(11)
-    hm = HeightModel(seed=0)
+    hm = HeightModel(seed=0, low_quantile=0.25)
     for i in range(300):
         bottom = rng.uniform(150, 520)
         true_h = 0.1 * bottom + 60
@@ -331,7 +331,7 @@ def _two_people_one_behind():
 def test_a_blob_over_two_predicted_people_is_split_for_each_track(order):
     fg, near, far = _two_people_one_behind()
     preds = [(4, near), (6, far)][::order]
-    dets = detect(fg, 1.0, 40, preds, _Heights(90))
+    dets = detect(fg, 1.0, 40, preds, _Heights(90), seeded_fit=True)
     mine = {d.for_track: d for d in dets if d.for_track is not None}
     assert sorted(mine) == [4, 6]
     # each track's detection lies on its own person, not the other one
@@ -344,6 +344,6 @@ def test_a_blob_over_two_predicted_people_is_split_for_each_track(order):
 def test_two_tracks_on_one_person_get_one_detection_the_older_one():
     fg, near, far = _two_people_one_behind()
     dup = (near[0] + 3, near[1] + 2, near[2], near[3])     # a second track on the near person
-    dets = detect(fg, 1.0, 40, [(9, dup), (4, near), (6, far)], _Heights(90))
+    dets = detect(fg, 1.0, 40, [(9, dup), (4, near), (6, far)], _Heights(90), seeded_fit=True)
     owners = sorted(d.for_track for d in dets if d.for_track is not None)
     assert owners == [4, 6]                  # the duplicate (9, younger) gets none

@@ -43,6 +43,13 @@ class PeopleParams:
         Tracks shorter than this (seconds) are dropped as clutter.
     seed : int
         For any randomised step (e.g. RANSAC); same seed, same tracks.
+    seeded_fit : bool
+        Opt-in (off: it raised recall but also identity switches on the
+        crowd/drift scenes): blobs too big for one person are fitted with the
+        owning tracks' windows first (``tracking.detect``).
+    height_low_quantile : float or None
+        Opt-in: scale the expected-height line to this quantile of its inliers
+        (e.g. 0.25; ``tracking.HeightModel``); None: the inliers' fit.
     """
 
     background: str = "auto"
@@ -50,6 +57,8 @@ class PeopleParams:
     max_missed_s: float = 1.0
     min_track_s: float = 0.5
     seed: int = 0
+    seeded_fit: bool = False
+    height_low_quantile: float | None = None
 
 
 @dataclass(frozen=True)

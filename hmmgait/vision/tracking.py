@@ -55,7 +55,7 @@ class Detection:
 #: a detection taller or wider than these (× the expected height at its feet) is
 #: taken to hold more than one person: a confirmed track that gets it is carried on
 #: its prediction (the merged box would drag its filter and its box over two people)
-OVERSIZE_H, OVERSIZE_W = 1.4, 0.8
+OVERSIZE_H, OVERSIZE_W = 1.3, 0.75
 
 
 def mark_oversize(detections, heights) -> None:
@@ -165,8 +165,10 @@ class HeightModel:
     trusted.
     """
 
-    def __init__(self, min_samples: int = 30, tol: float = 0.12, seed: int = 0):
+    def __init__(self, min_samples: int = 30, tol: float = 0.12, seed: int = 0,
+                 low_quantile: float | None = None):
         self.samples: deque = deque(maxlen=600)
+        self.low_quantile = None if low_quantile is None else float(low_quantile)
         self.min_samples = int(min_samples)
         self.tol = float(tol)
         self.seed = int(seed)
@@ -203,20 +205,22 @@ class HeightModel:
                     c = c2
         return self._lower_edge(a, c)
 
-    #: quantile of the inliers' height / line ratio the line is scaled to
-    LOW_QUANTILE = 0.25
-
     def _lower_edge(self, a: np.ndarray, c):
-        """Scale the line to the lower part of its inliers: a measured box is
-        rarely shorter than its person but often taller (the shadow at the feet,
-        the head of someone just behind), so the inliers' median sits ~10 % above
-        the people's true height; a low quantile of them does not."""
+        """With ``low_quantile`` (opt-in; e.g. 0.25): scale the line to that
+        quantile of its inliers' height / line ratio.  A measured box is rarely
+        shorter than its person but often taller (the shadow at the feet, the
+        head of someone just behind), so the inliers' line sits ~10 % above the
+        people's true height (crowd seed 1); a low quantile of them does not.
+        Off by default: on the crowd/drift subset it raised recall but also
+        identity switches (docs/results/people/tracking_recall.md)."""
+        if self.low_quantile is None:
+            return c
         y, h = a[:, 0], a[:, 1]
         pred = np.maximum(c[0] * y + c[1], 1e-6)
         inl = np.abs(h - pred) <= self.tol * pred
         if inl.sum() < 10:
             return c
-        k = float(np.quantile(h[inl] / pred[inl], self.LOW_QUANTILE))
+        k = float(np.quantile(h[inl] / pred[inl], self.low_quantile))
         return np.asarray(c, float) * k
 
     #: support (inliers), relative to the best line's, that a lower line needs
@@ -291,7 +295,6 @@ FIT_FILL = 0.3
 #: how far (× the expected height) a track's window is searched from its
 #: predicted feet: rows, and columns either side of its predicted centre
 SEED_ROWS, SEED_COLS = 0.1, 0.15
-SEEDED_FIT = True
 #: a free window of a blob with tracks in it that overlaps one of their predicted
 #: boxes by more than this is dropped
 FREE_IOU = 0.3
@@ -412,7 +415,8 @@ def fit_people(blob: np.ndarray, expected_h, max_people: int = 8, seeds=None,
     return (out, keys) if with_owners else out
 
 
-def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), heights=None):
+def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), heights=None,
+           seeded_fit: bool = False):
     """Person detections in a coarse foreground mask.
 
     Parameters
@@ -423,6 +427,12 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
         detection may be; parts of tracked people may be smaller.
     predictions : list of (track_id, (x, y, w, h)) — confirmed tracks'
         predicted boxes (full resolution), used to split blobs they share.
+    heights : HeightModel or None — expected person height by feet row.
+    seeded_fit : bool — opt-in: a blob too big for one person is fitted with the
+        windows of the tracks that own it first, each near its prediction
+        (:func:`fit_people` ``seeds``; detections ``for_track``, ``how="fit-track"``).
+        Off by default: on the crowd/drift subset it raised recall by 2–19 points
+        but roughly doubled identity switches on three of six scenes.
 
     Returns
     -------
@@ -465,11 +475,11 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
             # prediction, so the people of a merged group keep their identities
             seeds = [(tid, pb[1] + pb[3] - y, pb[0] + pb[2] / 2.0 - x)
                      for tid, pb in _distinct(owners)]
-            parts, keys = fit_people(blob, eh, seeds=seeds if SEEDED_FIT else None,
+            parts, keys = fit_people(blob, eh, seeds=seeds if seeded_fit else None,
                                      with_owners=True)
             for part, key in zip(parts, keys):
                 d = _detection(part, x, y, s, fg.shape, for_track=key)
-                if d is not None and key is None and SEEDED_FIT and owners and max(
+                if d is not None and key is None and seeded_fit and owners and max(
                         iou(d.box, pb / s) for _, pb in owners) > FREE_IOU:
                     continue          # what a tracked person's window left: not a new person
                 if d is not None and (key is not None or d.box[3] >= 0.5 * min_height_px):
@@ -850,7 +860,7 @@ def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool
         del head
     bm.warm_up(warm_frames(), n_frames=total)
     tracker = Tracker(params)
-    heights = HeightModel()
+    heights = HeightModel(low_quantile=params.height_low_quantile)
     pending: deque = deque()
     obs_of: dict = {}                 # internal id → {index: PersonObservation}
     bar = progress_bar(None, total, "people", progress) if progress else None
@@ -870,7 +880,8 @@ def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool
             live = tracker.step(t, [])
         else:
             fg = bm.foreground(rgb, people_small)
-            dets = detect(fg, bp.scale, params.min_height_px, tracker.predictions(), heights)
+            dets = detect(fg, bp.scale, params.min_height_px, tracker.predictions(), heights,
+                          seeded_fit=params.seeded_fit)
             mark_oversize(dets, heights)
             if trace is not None:
                 trace(index, fg, dets, bm, heights)
