@@ -347,3 +347,41 @@ def test_two_tracks_on_one_person_get_one_detection_the_older_one():
     dets = detect(fg, 1.0, 40, [(9, dup), (4, near), (6, far)], _Heights(90), seeded_fit=True)
     owners = sorted(d.for_track for d in dets if d.for_track is not None)
     assert owners == [4, 6]                  # the duplicate (9, younger) gets none
+
+
+def _bounce(weight):
+    """Two people walk towards each other, meet at frame 20 and both turn back;
+    A wears red, B blue.  Returns the identity switches of the tracker."""
+    red, blue = np.array([200.0, 40, 40, 50, 50, 60]), np.array([40.0, 60, 190, 50, 50, 60])
+    frames, truth = [], []
+    for t in range(45):
+        s = t if t <= 20 else 40 - t          # distance walked, back after the meeting
+        a, b = _walker(s, 100, 5.0), _walker(s, 300, -5.0)
+        frames.append([(a, red), (b, blue)])
+        truth.append([(1, a, 1.0, 90), (2, b, 1.0, 90)])
+    tracker = Tracker(PeopleParams(appearance_weight=weight))
+    out = []
+    for t, dets in enumerate(frames):
+        tracker.predict(t / 30.0)
+        live = tracker.step(t / 30.0, [Detection(b, colour=c) for b, c in dets])
+        out.append([(tr.track_id, d.box) for tr, d in live if tr.track_id is not None and d is not None])
+    return evaluate_tracking(truth, out)["id_switches"]
+
+
+def test_clothes_colour_keeps_identities_when_people_turn_back_at_a_meeting():
+    # on boxes and motion alone each track follows its momentum onto the other person
+    assert _bounce(0.0) >= 1
+    # with the colour in the cost each keeps its own person
+    assert _bounce(0.5) == 0
+
+
+def test_set_colours_is_the_mean_of_each_half():
+    from hmmgait.vision.tracking import set_colours
+
+    small = np.zeros((20, 10, 3), np.uint8)
+    small[2:6, 3:6] = (200, 10, 10)           # top
+    small[6:10, 3:6] = (10, 10, 200)          # trousers
+    rr, cc = np.nonzero(np.any(small > 0, axis=2))
+    d = Detection((0, 0, 1, 1), pixels=rr * 10 + cc)
+    set_colours([d], small)
+    np.testing.assert_allclose(d.colour, [200, 10, 10, 10, 10, 200])

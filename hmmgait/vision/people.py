@@ -50,6 +50,11 @@ class PeopleParams:
     height_low_quantile : float or None
         Opt-in: scale the expected-height line to this quantile of its inliers
         (e.g. 0.25; ``tracking.HeightModel``); None: the inliers' fit.
+    appearance_weight : float
+        Opt-in: weight of the clothes' colour difference (track vs detection,
+        ``tracking.set_colours``) in the tracker's assignment cost (0: boxes and
+        motion only; on crowd seeds 0–2 neither 0.5 nor 1 lowered the switches
+        consistently).
     """
 
     background: str = "auto"
@@ -59,6 +64,7 @@ class PeopleParams:
     seed: int = 0
     seeded_fit: bool = False
     height_low_quantile: float | None = None
+    appearance_weight: float = 0.0
 
 
 @dataclass(frozen=True)

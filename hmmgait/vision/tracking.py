@@ -50,6 +50,7 @@ class Detection:
     for_track: int | None = None
     how: str = "blob"             # how it was cut: blob, fit, tracks, rows, columns
     oversize: bool = False        # bigger than one person where its feet are (people merged)
+    colour: np.ndarray | None = None   # (6,) mean RGB of its upper and lower half (appearance)
 
 
 #: a detection taller or wider than these (× the expected height at its feet) is
@@ -601,6 +602,7 @@ class _Track:
         self.t_last = t               # last detection time
         self.t = t                    # time of the state
         self.age_frames = 1
+        self.colour = None            # (6,) running mean RGB, upper and lower half
 
     @property
     def box(self):
@@ -627,6 +629,48 @@ class _Track:
         self.kf.update(np.array([x + w / 2, y + h / 2, w, h]), R=R)
         self.hits += 1
         self.t_last = t
+
+
+#: how fast a track's colour follows its detections' (per matched frame)
+COLOUR_RATE = 0.2
+#: RGB distance (per channel mean, 0–255) that counts as "a different person" (cost 1)
+COLOUR_SCALE = 60.0
+
+
+def _colour_cost(tracks, detections) -> np.ndarray:
+    """(K, D) appearance cost: the RMS difference of the track's running colour and
+    the detection's (upper and lower half mean RGB) over :data:`COLOUR_SCALE`,
+    capped at 1.5; 0 where either has no colour yet.  Clothes tell crossing people
+    apart where boxes and motion do not."""
+    out = np.zeros((len(tracks), len(detections)))
+    tc = [tr.colour for tr in tracks]
+    dc = [d.colour for d in detections]
+    ti = [i for i, c in enumerate(tc) if c is not None]
+    dj = [j for j, c in enumerate(dc) if c is not None]
+    if ti and dj:
+        A = np.stack([tc[i] for i in ti])
+        B = np.stack([dc[j] for j in dj])
+        dist = np.sqrt(((A[:, None, :] - B[None, :, :]) ** 2).mean(-1)) / COLOUR_SCALE
+        out[np.ix_(ti, dj)] = np.minimum(dist, 1.5)
+    return out
+
+
+def set_colours(detections, small_rgb: np.ndarray) -> None:
+    """Set each detection's ``colour``: the mean RGB of its coarse pixels in the
+    upper and in the lower half of its rows (top and trousers), from the frame
+    resized to the coarse mask (``small_rgb`` (h, w, 3))."""
+    flat = small_rgb.reshape(-1, 3).astype(np.float32)
+    W = small_rgb.shape[1]
+    for d in detections:
+        if d.pixels is None or len(d.pixels) < 4:
+            continue
+        px = np.asarray(d.pixels, np.int64)
+        rows = px // W
+        mid = 0.5 * (rows.min() + rows.max())
+        up, lo = px[rows <= mid], px[rows > mid]
+        if up.size == 0 or lo.size == 0:
+            continue
+        d.colour = np.concatenate([flat[up].mean(0), flat[lo].mean(0)])
 
 
 class Tracker:
@@ -668,6 +712,8 @@ class Tracker:
             dist = np.hypot(pc[:, None, 0] - dc[None, :, 0], pc[:, None, 1] - dc[None, :, 1])
             ndist = dist / np.maximum(pc[:, None, 2], 1.0)
             cost = (1.0 - I) + 0.5 * ndist
+            if self.p.appearance_weight > 0:
+                cost = cost + self.p.appearance_weight * _colour_cost(tracks, detections)
             gate = (I >= 0.1) | (ndist < 0.5)
             for j, d in enumerate(detections):
                 if d.for_track is not None:
@@ -698,6 +744,9 @@ class Tracker:
                     keep.append(tr)
                     continue
                 tr.update(d.box, t)
+                if d.colour is not None:
+                    tr.colour = (d.colour.copy() if tr.colour is None
+                                 else (1 - COLOUR_RATE) * tr.colour + COLOUR_RATE * d.colour)
                 tr.age_frames += 1
                 if tr.track_id is None and tr.hits >= N_INIT:
                     tr.track_id = self._next_public
@@ -883,6 +932,8 @@ def observe_people(source, params: PeopleParams = PeopleParams(), progress: bool
             dets = detect(fg, bp.scale, params.min_height_px, tracker.predictions(), heights,
                           seeded_fit=params.seeded_fit)
             mark_oversize(dets, heights)
+            if params.appearance_weight > 0:
+                set_colours(dets, cv2.resize(rgb, fg.shape[::-1], interpolation=cv2.INTER_AREA))
             if trace is not None:
                 trace(index, fg, dets, bm, heights)
             live = tracker.step(t, dets)
