@@ -32,13 +32,17 @@ def main(argv=None) -> int:
                    help="opt-in: fit merged blobs with the owning tracks' windows first")
     p.add_argument("--height-quantile", type=float, default=None,
                    help="opt-in: scale the height line to this quantile of its inliers (e.g. 0.25)")
+    p.add_argument("--appearance-weight", type=float, default=0.0,
+                   help="opt-in: weight of the clothes' colour in the tracker's cost (e.g. 1)")
     a = p.parse_args(argv)
     from hmmgait.evaluation.tracking import diagnose_scene
     from hmmgait.vision.people import PeopleParams
 
-    params = PeopleParams(seeded_fit=a.seeded_fit, height_low_quantile=a.height_quantile)
+    params = PeopleParams(seeded_fit=a.seeded_fit, height_low_quantile=a.height_quantile,
+                          appearance_weight=a.appearance_weight)
     extra = (" --seeded-fit" if a.seeded_fit else "") + (
-        f" --height-quantile {a.height_quantile}" if a.height_quantile is not None else "")
+        f" --height-quantile {a.height_quantile}" if a.height_quantile is not None else "") + (
+        f" --appearance-weight {a.appearance_weight}" if a.appearance_weight else "")
 
     rows = []
     for item in a.scenes.split(","):
