@@ -1,12 +1,19 @@
 """``hmmgait train``: fit the classifier bank (C64 + 64 C4) on labelled silhouettes.
 
     hmmgait train --data DIR [DIR …] --features hog --out MODEL_DIR [--seed N]
+                  [--masks clean|front-end|both] [--front-end-scenes N]
+                  [--front-end-frames F] [--front-end-per-class K]
                   [--calibration-fraction F] [--coding onevsone|onevsall] [--no-c64]
                   [--no-refit] [--n-jobs N] [--quiet]
 
-Reads one or more synth folders (``hmmgait synth``: ``silhouettes.npz`` and
-``labels.csv``), turns every mask into features
-(:func:`hmmgait.run.training.load_training_data`), fits, calibrates and saves
+``--masks clean`` (the default) reads one or more synth folders (``hmmgait
+synth``: ``silhouettes.npz`` and ``labels.csv``) and turns every mask into
+features (:func:`hmmgait.run.training.load_training_data`); ``--masks
+front-end`` renders RGB training scenes and trains on the silhouettes the
+people front end cuts from them, each with the label of the rendered person
+it matches (:mod:`hmmgait.run.front_end_data`; no ``--data``); ``--masks
+both`` uses the ``--data`` folders and the front-end source together.  Then
+it fits, calibrates and saves
 the bank (:func:`hmmgait.run.training.fit_bank`), which writes
 ``MODEL_DIR/training_report.json``: sample counts, absent
 states, held-out accuracy of C64 and of the C4s, calibration figures
@@ -26,9 +33,21 @@ from hmmgait.run.training import REPORT_NAME, fit_bank, load_training_data  # no
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--data", nargs="+", required=True, metavar="DIR",
+    parser.add_argument("--data", nargs="+", default=None, metavar="DIR",
                         help="synth folder(s) with silhouettes.npz and labels.csv "
-                             "(e.g. from `hmmgait synth --scenario train --no-rgb`)")
+                             "(e.g. from `hmmgait synth --scenario train --no-rgb`); needed "
+                             "by --masks clean and both")
+    parser.add_argument("--masks", choices=("clean", "front-end", "both"), default="clean",
+                        help="training silhouettes: the --data folders' clean masks (default), "
+                             "the people front end's masks of rendered RGB scenes "
+                             "(run/front_end_data.py; seeded by --seed), or both")
+    parser.add_argument("--front-end-scenes", type=int, default=40, metavar="N",
+                        help="--masks front-end/both: training scenes rendered (default 40)")
+    parser.add_argument("--front-end-frames", type=int, default=90, metavar="F",
+                        help="--masks front-end/both: frames per scene, 30 fps (default 90)")
+    parser.add_argument("--front-end-per-class", type=int, default=48, metavar="K",
+                        help="--masks front-end/both: at most K front-end silhouettes per "
+                             "state (default 48, as the clean train preset; 0 = all)")
     parser.add_argument("--features", choices=("hog", "cnn"), default="hog",
                         help="feature extractor (default hog, the paper's 32292-value HOG)")
     parser.add_argument("--cnn-weights", metavar="FILE",
@@ -56,13 +75,36 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     log = (lambda *a, **k: None) if args.quiet else (lambda *a, **k: print(*a, **k))
     progress = sys.stderr.isatty() and not args.quiet
-    for d in args.data:
+    masks = getattr(args, "masks", "clean")
+    if masks == "front-end" and args.data:
+        raise HmmgaitError("--masks front-end renders its own scenes: drop --data (or use "
+                           "--masks both to add the folders' clean masks)")
+    if masks != "front-end" and not args.data:
+        raise HmmgaitError(f"--masks {masks} needs --data DIR [DIR …] (synth folders of clean "
+                           "masks); --masks front-end needs none")
+    for d in args.data or ():
         input_folder(d, "--data", "a synth folder with silhouettes.npz and labels.csv")
     out = Path(args.out)
     output_folder(out, "--out")
     cnn_weights = getattr(args, "cnn_weights", None)
     if cnn_weights is not None and args.features != "cnn":
         raise HmmgaitError("--cnn-weights needs --features cnn")
+    if masks != "clean" and args.features != "hog":
+        raise HmmgaitError(f"--masks {masks} needs --features hog (the front end cuts "
+                           "silhouettes, not the RGB crops a CNN reads)")
+    fe_params = None
+    if masks != "clean":
+        from hmmgait.run.front_end_data import FrontEndDataParams
+        for flag, v in (("--front-end-scenes", args.front_end_scenes),
+                        ("--front-end-frames", args.front_end_frames)):
+            if v < 1:
+                raise HmmgaitError(f"{flag} must be ≥ 1, got {v}")
+        if args.front_end_per_class < 0:
+            raise HmmgaitError(f"--front-end-per-class must be ≥ 0, got "
+                               f"{args.front_end_per_class}")
+        fe_params = FrontEndDataParams(n_scenes=args.front_end_scenes,
+                                       frames=args.front_end_frames,
+                                       per_class=args.front_end_per_class or None)
     if not 0.0 <= args.calibration_fraction < 1.0:
         raise HmmgaitError(f"--calibration-fraction must be in [0, 1), got "
                            f"{args.calibration_fraction}")
@@ -76,7 +118,8 @@ def run(args) -> int:
         t0 = time.perf_counter()
         X, y, per, params = synth_training_data(args.data, extractor, progress, log)
     else:
-        X, y, per, params = load_training_data(args.data, args.features, progress, log)
+        X, y, per, params = training_data(args.data or [], masks, fe_params, args.seed,
+                                          progress, log)
     t_feat = time.perf_counter() - t0
     log(f"[train] fitting {'C4s' if args.no_c64 else 'C64 + 64 C4'} ({coding}) on {len(y)} "
         f"samples × {X.shape[1]} features…")
@@ -126,6 +169,30 @@ def run(args) -> int:
           f"{rep['seconds_fit_calibrate_refit']:.1f} s; features {t_feat:.1f} s), "
           f"{report['model_bytes'] / 1e6:.1f} MB")
     return 0
+
+
+def training_data(dirs, masks: str, fe_params, seed: int, progress: bool, log):
+    """HOG features and states of the ``--masks`` choice: the clean folders, the
+    front-end source, or both stacked (one per-source record each)."""
+    import numpy as np
+
+    from hmmgait.run.front_end_data import load_front_end_data
+
+    Xs, ys, per, params = [], [], [], None
+    if masks in ("clean", "both"):
+        X, y, per, params = load_training_data(dirs, "hog", progress, log)
+        Xs.append(X)
+        ys.append(y)
+    if masks in ("front-end", "both"):
+        X, y, rec, fe_seg = load_front_end_data(seed, fe_params, "hog", progress, log)
+        if params is not None and params != fe_seg:       # pragma: no cover
+            raise HmmgaitError("the clean folders and the front-end source were normalised "
+                               "with different segmentation settings")
+        params = fe_seg
+        Xs.append(X)
+        ys.append(y)
+        per = list(per) + [rec]
+    return np.concatenate(Xs), np.concatenate(ys), per, params
 
 
 def verdicts(rep: dict) -> list:

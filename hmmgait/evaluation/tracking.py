@@ -139,40 +139,59 @@ def evaluate_scene_decoding(name: str = "crowd", n_frames: int = 150, seed: int 
                             decoder: str = "pf-heading-lag", image_size=None,
                             params=None) -> dict:
     """Per-track decode errors through the people front end against the same
-    walker's clean (alone, unoccluded) mask, on the same frames.
-
-    Each track is assigned to the person it overlaps (IoU ≥ 0.5) on most of
-    its rows; errors (DESIGN.md e_pose / e_view with TE, %) are taken over the
-    rows where the track is observed, matched to that person and the person
-    walks.  The clean run scores the person's rendered mask on the track's
-    frames with the same bank and decoder.
-    """
-    from hmmgait.evaluation.metrics import error_rates
-    from hmmgait.run.people import _silhouette, score_people
-    from hmmgait.run.sequence import ScoreArrays, ScoredSequence
-    from hmmgait.run.streaming import _score_rows, decode_scored, needs_c4
+    walker's clean (alone, unoccluded) mask, on the same frames
+    (:func:`scene_track_errors` for one decoder on a new scene)."""
     from hmmgait.synth.crowd import CROWD_SIZE, make_scene
-    from hmmgait.vision.hog import hog_matlab
-    from hmmgait.vision.people import PeopleParams
-    from hmmgait.vision.segment import SegmentParams
 
     if bank is None:
         from hmmgait.run.workflow import default_bank
         bank = default_bank(progress=False)
     scene = make_scene(name, n_frames, seed, image_size=image_size or CROWD_SIZE)
+    out = scene_track_errors(scene, bank, (decoder,), params=params)[decoder]
+    return {"scenario": name, "seed": int(seed), "frames": int(n_frames), "decoder": decoder,
+            **out}
+
+
+def scene_track_errors(scene, bank, decoders, params=None, observations=None,
+                       min_rows: int = 15) -> dict:
+    """Per-track decode errors of several decoders through the people front end
+    on a CrowdScene, each beside the same walker's clean mask on the same frames.
+
+    Each track is assigned to the person it overlaps (IoU ≥ 0.5) on most of
+    its rows (:func:`match_sequence`); errors (DESIGN.md e_pose / e_view with
+    and without TE, %) are taken over the rows where the track is observed,
+    matched to that person and the person walks (tracks with fewer than
+    ``min_rows`` such rows are left out).  The clean run scores the person's
+    rendered mask on the track's frames with the same bank and decoder.
+    ``observations``: the scene's FrameObservations from an earlier pass (the
+    front end does not depend on the bank: several banks, one front-end pass).
+
+    Returns
+    -------
+    ``{decoder: {"tracks": [per-track record], "weighted_mean": {figure: value}}}``,
+    means weighted by the scored rows.
+    """
+    from hmmgait.evaluation.metrics import error_rates
+    from hmmgait.run.people import _silhouette, score_people
+    from hmmgait.run.sequence import ScoreArrays, ScoredSequence
+    from hmmgait.run.streaming import _score_rows, decode_scored, needs_c4
+    from hmmgait.vision.hog import hog_matlab
+    from hmmgait.vision.people import PeopleParams
+    from hmmgait.vision.segment import SegmentParams
+
     truth = scene.truth()
-    c4 = needs_c4(decoder)
-    seqs, _ = score_people(scene.source(), bank, people_params=params or PeopleParams(), c4=c4)
+    c4 = any(needs_c4(d) for d in decoders)
+    seqs, _ = score_people(scene.source(), bank, people_params=params or PeopleParams(), c4=c4,
+                           observations=observations)
     S = bank.state_space.n_states
-    rows_out = []
+    figures = ("e_pose_te", "e_view_te", "e_pose_no_te", "e_view_no_te")
+    rows_out = {d: [] for d in decoders}
     for q in seqs:
         idx = q.frame_numbers - 1
         k, match = match_sequence(q, truth)
         use = match[:, k] & ~q.missing & (truth.activity[idx, k] == "walking")
-        if use.sum() < 15:
+        if use.sum() < min_rows:
             continue
-        dec = decode_scored(q, decoder)
-        e = error_rates(truth.state[idx, k], dec.decoding.states, ~use)
         # the same walker, the same frames, its clean mask
         imgs, present = [], np.zeros(len(idx), bool)
         for r, t in enumerate(idx):
@@ -190,19 +209,24 @@ def evaluate_scene_decoding(name: str = "crowd", n_frames: int = 150, seed: int 
                              c64_learners=bank.c64_n_learners if bank.has_c64 else None)
         clean = ScoredSequence(arrays=arrays, frame_numbers=q.frame_numbers,
                                reasons=[None] * len(idx), bboxes=[None] * len(idx), fps=q.fps)
-        dc = decode_scored(clean, decoder)
-        ec = error_rates(truth.state[idx, k], dc.decoding.states, ~use)
-        rows_out.append({"track": int(q.track_id), "person": int(truth.track_ids[k]),
-                         "rows": int(len(idx)), "scored_rows": int(use.sum()),
-                         "e_pose_te": e["e_pose_te"], "e_view_te": e["e_view_te"],
-                         "clean_e_pose_te": ec["e_pose_te"], "clean_e_view_te": ec["e_view_te"]})
-    mean = {}
-    if rows_out:
-        w = np.array([r["scored_rows"] for r in rows_out], float)
-        for key in ("e_pose_te", "e_view_te", "clean_e_pose_te", "clean_e_view_te"):
-            mean[key] = float(np.average([r[key] for r in rows_out], weights=w))
-    return {"scenario": name, "seed": int(seed), "frames": int(n_frames), "decoder": decoder,
-            "tracks": rows_out, "weighted_mean": mean}
+        for d in decoders:
+            e = error_rates(truth.state[idx, k], decode_scored(q, d).decoding.states, ~use)
+            ec = error_rates(truth.state[idx, k], decode_scored(clean, d).decoding.states, ~use)
+            rec = {"track": int(q.track_id), "person": int(truth.track_ids[k]),
+                   "rows": int(len(idx)), "scored_rows": int(use.sum())}
+            rec.update({f: e[f] for f in figures})
+            rec.update({f"clean_{f}": ec[f] for f in figures})
+            rows_out[d].append(rec)
+    out = {}
+    for d, rows in rows_out.items():
+        mean = {}
+        if rows:
+            w = np.array([r["scored_rows"] for r in rows], float)
+            for key in figures + tuple(f"clean_{f}" for f in figures):
+                mean[key] = float(np.average([r[key] for r in rows], weights=w))
+            mean["scored_rows"] = int(w.sum())
+        out[d] = {"tracks": rows, "weighted_mean": mean}
+    return out
 
 
 def _switch_kinds(switches, obs) -> dict:

@@ -90,7 +90,7 @@ def _silhouette(mask: np.ndarray, params: SegmentParams):
 def score_people(source, bank, *, people_params: PeopleParams = PeopleParams(),
                  segment_params: SegmentParams = SegmentParams(), features="hog",
                  progress: bool = False, chunk: int = 64, c4: bool = True,
-                 background_params=None):
+                 background_params=None, observations=None):
     """Score every tracked person of a video with ``bank``.
 
     Parameters
@@ -105,6 +105,10 @@ def score_people(source, bank, *, people_params: PeopleParams = PeopleParams(),
     chunk : int — silhouettes featurised and scored together, per track.
     c4 : bool — also score the 64 C4s (False: the C64 only).
     background_params : hmmgait.vision.background.BackgroundParams, optional
+    observations : iterable of FrameObservations, optional — what
+        ``observe_people(source, people_params, …)`` gave, kept from an earlier
+        pass: the front end is then not run again (scoring one video with
+        several banks); ``source`` only names the video.
 
     Returns
     -------
@@ -135,8 +139,10 @@ def score_people(source, bank, *, people_params: PeopleParams = PeopleParams(),
     times = []
     n_frames = 0
     with limit:
-        for fo in observe_people(source, people_params, progress=progress,
-                                 background_params=background_params):
+        if observations is None:
+            observations = observe_people(source, people_params, progress=progress,
+                                          background_params=background_params)
+        for fo in observations:
             n_frames += 1
             times.append(fo.time_s)
             for p in fo.people:

@@ -164,12 +164,14 @@ def _timing(n: int, fps: float, subj: Subject, moving: np.ndarray, phase0: float
     return phase0 + subj.cycle_rate * tm, s0 + subj.speed * tm
 
 
-def _people(rng: np.random.Generator, n_people: int, n: int, fps: float, area) -> list[Person]:
-    """Walkers crossing ``area`` = (x0, x1, y0, y1) (m) and some who stop there."""
+def _people(rng: np.random.Generator, n_people: int, n: int, fps: float, area,
+            n_stop: int | None = None) -> list[Person]:
+    """Walkers crossing ``area`` = (x0, x1, y0, y1) (m) and some who stop there
+    (``n_stop``, default a quarter of them and at least one)."""
     x0, x1, y0, y1 = area
     centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
     half = np.array([(x1 - x0) / 2, (y1 - y0) / 2])
-    n_stop = max(1, n_people // 4)
+    n_stop = max(1, n_people // 4) if n_stop is None else int(n_stop)
     kinds = ["light", "dark", "colour"]
     people = []
     for i in range(n_people):
@@ -219,6 +221,10 @@ class CrowdScene:
     sun : (3,) float — the light's direction of travel (unit, z < 0).
     shadow_gain : float — ground brightness inside a shadow.
     noise_sigma : float — sensor noise (grey levels).
+    blur_sigma : float — Gaussian blur of the finished frame (pixels; 0 = none):
+        motion / focus blur of a cheap camera.
+    jpeg_quality : int or None — the frame goes through JPEG at this quality
+        (1–100; None = none): the compression of a streamed or recorded video.
     info : dict
     """
 
@@ -235,6 +241,8 @@ class CrowdScene:
     texture_res: float
     seed: int
     info: dict = field(default_factory=dict)
+    blur_sigma: float = 0.0
+    jpeg_quality: int | None = None
     _truth: PersonTruth | None = None
     _bg: np.ndarray | None = None
     _noise: tuple | None = None
@@ -319,6 +327,18 @@ class CrowdScene:
             k = (t * 7919) % h
             cv2.add(img, self._noise[0][k:k + h], dst=img)
             cv2.subtract(img, self._noise[1][k:k + h], dst=img)
+        return self._degrade(img)
+
+    def _degrade(self, img: np.ndarray) -> np.ndarray:
+        """Blur, then JPEG round trip (what a camera and its encoder do, in that order)."""
+        if self.blur_sigma > 0:
+            img = cv2.GaussianBlur(img, (0, 0), float(self.blur_sigma))
+        if self.jpeg_quality is not None:
+            ok, buf = cv2.imencode(".jpg", img[..., ::-1],
+                                   [cv2.IMWRITE_JPEG_QUALITY, int(self.jpeg_quality)])
+            if not ok:                                   # pragma: no cover
+                raise RuntimeError("JPEG encoding of a rendered frame failed")
+            img = cv2.imdecode(buf, cv2.IMREAD_COLOR)[..., ::-1].copy()
         return img
 
     def person_mask(self, k: int, t: int) -> np.ndarray:
@@ -421,7 +441,9 @@ def _rotate(R: np.ndarray, pan: float, tilt: float) -> np.ndarray:
 def make_scene(name: str = "crowd", n_frames: int = 300, seed: int = 0, *,
                n_people: int | None = None, image_size=CROWD_SIZE, height: float = 10.0,
                distance: float = 14.0, ground: str | None = None, drift_m: float | None = None,
-               shake_deg: float | None = None, noise_sigma: float = 2.0) -> CrowdScene:
+               shake_deg: float | None = None, noise_sigma: float = 2.0,
+               blur_sigma: float = 0.0, jpeg_quality: int | None = None,
+               n_standing: int | None = None) -> CrowdScene:
     """The ``crowd`` or ``drift`` scene (see the module docstring), deterministic for a seed.
 
     Parameters
@@ -434,7 +456,15 @@ def make_scene(name: str = "crowd", n_frames: int = 300, seed: int = 0, *,
     ground : "tiles", "grass" or "asphalt" (default by seed; drift: grass or asphalt)
     drift_m, shake_deg : camera drift amplitude (m) and shake (degrees rms);
         defaults 0 for crowd, 0.5 m and 0.15° for drift.
+    blur_sigma, jpeg_quality : frame blur (pixels) and JPEG quality (None: no
+        compression); defaults none, so the test scenes are as they were.
+    n_standing : int, optional — people who stop and stand a while (default a
+        quarter of them, at least one).
     """
+    if jpeg_quality is not None and not 1 <= int(jpeg_quality) <= 100:
+        raise ValueError(f"jpeg_quality must be in 1..100, got {jpeg_quality}")
+    if not blur_sigma >= 0:
+        raise ValueError(f"blur_sigma must be ≥ 0, got {blur_sigma}")
     if name not in ("crowd", "drift"):
         raise ValueError(f"scene must be 'crowd' or 'drift', got {name!r}")
     if int(n_frames) < 1:
@@ -471,7 +501,7 @@ def make_scene(name: str = "crowd", n_frames: int = 300, seed: int = 0, *,
     half_x = 0.5 * abs(corners[2, 0] - corners[3, 0])
     area = (-half_x * 0.9, half_x * 0.9, y0, y1)
     k = int(rng.integers(6, 13)) if n_people is None else int(n_people)
-    people = _people(rng, k, n, FPS, area)
+    people = _people(rng, k, n, FPS, area, n_standing)
     people = [Person(p.track_id, p.subject, p.shape, p.motion, p.colours, p.standing,
                      labels_table(p.motion.phase, p.motion.heading, p.motion.position,
                                   camera.positions[:, :2]), p.clothing) for p in people]
@@ -483,9 +513,55 @@ def make_scene(name: str = "crowd", n_frames: int = 300, seed: int = 0, *,
             "standing_people": int(sum(p.standing.any() for p in people)),
             "clothing": [p.clothing for p in people], "camera_height_m": float(height),
             "camera_distance_m": float(distance), "drift_m": float(drift_m),
-            "shake_deg": float(shake_deg), "image_size": list(map(int, image_size))}
+            "shake_deg": float(shake_deg), "image_size": list(map(int, image_size)),
+            "blur_sigma": float(blur_sigma),
+            "jpeg_quality": None if jpeg_quality is None else int(jpeg_quality)}
     return CrowdScene(name, camera, people, FPS, ground, sun, float(rng.uniform(0.5, 0.65)),
-                      float(noise_sigma), texture, lo, res, int(seed), info)
+                      float(noise_sigma), texture, lo, res, int(seed), info,
+                      blur_sigma=float(blur_sigma),
+                      jpeg_quality=None if jpeg_quality is None else int(jpeg_quality))
+
+
+#: training scenes' seeds start here, far from the test scenes' (0, 1, 2, …)
+TRAINING_SEED_BASE = 1_000_000
+
+
+def make_training_scene(seed: int, index: int, n_frames: int = 90) -> CrowdScene:
+    """Scene ``index`` of the front-end training source (``hmmgait train --masks
+    front-end``), deterministic for ``(seed, index)``.
+
+    A ``crowd`` scene (or, one time in three, ``drift``: the camera drifting
+    and shaking) with 1–4 people, so that about a third of the scenes have a
+    walker alone and the others people crossing and occluding one another
+    (one of them standing a while when there are three or more); the ground, the camera distance (12–26 m
+    at h = 10 m: elevations 21–40°, people ≈ 60–120 px tall), clothing (light,
+    dark or coloured, drawn per person, not in turn), blur (none or σ 0.5–1.2
+    px) and JPEG compression (none or quality 35–90) by draw.  Its seed is
+    ``TRAINING_SEED_BASE + 1000 · seed + index``: never a test scene's.
+    """
+    from dataclasses import replace
+
+    rng = _rng("crowd-training", int(seed), int(index))
+    name = "drift" if rng.random() < 1.0 / 3.0 else "crowd"
+    n_people = int(rng.choice([1, 2, 3, 4], p=[0.3, 0.25, 0.25, 0.2]))
+    ground = GROUNDS[int(rng.integers(3))]
+    distance = float(rng.uniform(12.0, 26.0))
+    blur = float(rng.uniform(0.5, 1.2)) if rng.random() < 0.5 else 0.0
+    quality = int(rng.integers(35, 91)) if rng.random() < 0.6 else None
+    # standing people only as obstacles: their frames are no walking samples
+    scene = make_scene(name, n_frames, TRAINING_SEED_BASE + 1000 * int(seed) + int(index),
+                       n_people=n_people, distance=distance, ground=ground,
+                       blur_sigma=blur, jpeg_quality=quality,
+                       n_standing=1 if n_people >= 3 else 0)
+    kinds = sorted(_TOPS)
+    people = []
+    for p in scene.people:
+        kind = kinds[int(rng.integers(len(kinds)))]
+        people.append(replace(p, colours=_colours(rng, kind), clothing=kind))
+    scene.people = people
+    scene.info.update({"clothing": [p.clothing for p in people], "training_index": int(index),
+                       "training_seed": int(seed)})
+    return scene
 
 
 def generate_crowd(name: str, seed: int = 0, out=None, progress: bool = True,
