@@ -148,6 +148,31 @@ def test_same_seed_same_data():
     assert np.bincount(a.states).max() <= 3
 
 
+def test_saved_samples_round_trip_and_refuse_other_settings(tmp_path):
+    from hmmgait.run.front_end_data import load_samples, save_samples
+
+    p = FrontEndDataParams(n_scenes=1, frames=30, per_class=None)
+    a = front_end_samples(2, p, progress=False, log=lambda *x: None)
+    f = tmp_path / "s.npz"
+    save_samples(f, a, 2, p)
+    b = load_samples(f, 2, p)
+    np.testing.assert_array_equal(a.images, b.images)
+    np.testing.assert_array_equal(a.frame, b.frame)
+    assert b.dropped == a.dropped
+    with pytest.raises(ValueError, match="s.npz.*seed"):
+        load_samples(f, 3, p)
+    with pytest.raises(ValueError, match="params"):
+        load_samples(f, 2, FrontEndDataParams(n_scenes=2, frames=30, per_class=None))
+    # a smaller selection is taken from the file, class by class
+    c = load_samples(f, 2, FrontEndDataParams(n_scenes=1, frames=30, per_class=1))
+    assert np.bincount(c.states).max() == 1
+    assert set(c.states.tolist()) == set(a.states.tolist())
+    f2 = tmp_path / "s2.npz"
+    save_samples(f2, c, 2, FrontEndDataParams(n_scenes=1, frames=30, per_class=1))
+    with pytest.raises(ValueError, match="at most 1 samples a class"):
+        load_samples(f2, 2, FrontEndDataParams(n_scenes=1, frames=30, per_class=2))
+
+
 def _tripwire(*a, **k):
     raise AssertionError("the bad argument should have been refused before this point")
 
@@ -181,7 +206,7 @@ def test_train_front_end_masks_end_to_end(tmp_path, monkeypatch):
 
     real = fed.load_front_end_data
 
-    def small(seed, params, features, progress, log):
+    def small(seed, params, features, progress, log, samples_file=None):
         # every state needs samples for the bank: tile a small real source over them
         X, y, per, seg = real(seed, FrontEndDataParams(n_scenes=1, frames=40, per_class=None),
                               features, progress, log)

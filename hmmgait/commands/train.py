@@ -3,6 +3,7 @@
     hmmgait train --data DIR [DIR …] --features hog --out MODEL_DIR [--seed N]
                   [--masks clean|front-end|both] [--front-end-scenes N]
                   [--front-end-frames F] [--front-end-per-class K]
+                  [--front-end-samples FILE.npz]
                   [--calibration-fraction F] [--coding onevsone|onevsall] [--no-c64]
                   [--no-refit] [--n-jobs N] [--quiet]
 
@@ -48,6 +49,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--front-end-per-class", type=int, default=48, metavar="K",
                         help="--masks front-end/both: at most K front-end silhouettes per "
                              "state (default 48, as the clean train preset; 0 = all)")
+    parser.add_argument("--front-end-samples", metavar="FILE.npz", default=None,
+                        help="--masks front-end/both: read the front-end silhouettes from FILE "
+                             "when it exists (made with the same seed, settings and code), "
+                             "else make them and save them there (.npz + JSON, no pickle)")
     parser.add_argument("--features", choices=("hog", "cnn"), default="hog",
                         help="feature extractor (default hog, the paper's 32292-value HOG)")
     parser.add_argument("--cnn-weights", metavar="FILE",
@@ -93,6 +98,8 @@ def run(args) -> int:
         raise HmmgaitError(f"--masks {masks} needs --features hog (the front end cuts "
                            "silhouettes, not the RGB crops a CNN reads)")
     fe_params = None
+    if getattr(args, "front_end_samples", None) and masks == "clean":
+        raise HmmgaitError("--front-end-samples needs --masks front-end or both")
     if masks != "clean":
         from hmmgait.run.front_end_data import FrontEndDataParams
         for flag, v in (("--front-end-scenes", args.front_end_scenes),
@@ -119,7 +126,8 @@ def run(args) -> int:
         X, y, per, params = synth_training_data(args.data, extractor, progress, log)
     else:
         X, y, per, params = training_data(args.data or [], masks, fe_params, args.seed,
-                                          progress, log)
+                                          progress, log,
+                                          getattr(args, "front_end_samples", None))
     t_feat = time.perf_counter() - t0
     log(f"[train] fitting {'C4s' if args.no_c64 else 'C64 + 64 C4'} ({coding}) on {len(y)} "
         f"samples × {X.shape[1]} features…")
@@ -171,7 +179,8 @@ def run(args) -> int:
     return 0
 
 
-def training_data(dirs, masks: str, fe_params, seed: int, progress: bool, log):
+def training_data(dirs, masks: str, fe_params, seed: int, progress: bool, log,
+                  samples_file=None):
     """HOG features and states of the ``--masks`` choice: the clean folders, the
     front-end source, or both stacked (one per-source record each)."""
     import numpy as np
@@ -184,7 +193,8 @@ def training_data(dirs, masks: str, fe_params, seed: int, progress: bool, log):
         Xs.append(X)
         ys.append(y)
     if masks in ("front-end", "both"):
-        X, y, rec, fe_seg = load_front_end_data(seed, fe_params, "hog", progress, log)
+        X, y, rec, fe_seg = load_front_end_data(seed, fe_params, "hog", progress, log,
+                                                samples_file=samples_file)
         if params is not None and params != fe_seg:       # pragma: no cover
             raise HmmgaitError("the clean folders and the front-end source were normalised "
                                "with different segmentation settings")

@@ -37,7 +37,8 @@ from hmmgait.vision.people import PeopleParams
 from hmmgait.vision.segment import SegmentParams
 
 __all__ = ["FrontEndDataParams", "FrontEndSamples", "scene_samples", "front_end_samples",
-           "select_per_class", "load_front_end_data", "DROP_REASONS"]
+           "select_per_class", "load_front_end_data", "save_samples", "load_samples",
+           "DROP_REASONS"]
 
 DROP_REASONS = ("predicted", "unmatched", "ambiguous", "standing", "no_silhouette")
 
@@ -250,10 +251,66 @@ def front_end_samples(seed: int = 0, params: FrontEndDataParams = FrontEndDataPa
     return out
 
 
+def _meta(seed: int, params: FrontEndDataParams) -> dict:
+    """What a saved sample file was made from: the seed, the parameters and the
+    code that renders and cuts (the default bank's source hash)."""
+    from hmmgait.run.workflow import code_fingerprint
+    return {"seed": int(seed), "params": asdict(params), "code": code_fingerprint()}
+
+
+def save_samples(path, samples: FrontEndSamples, seed: int, params: FrontEndDataParams) -> None:
+    """``samples`` as one ``.npz`` (arrays, and its metadata as a JSON string; no pickle)."""
+    import json
+
+    from hmmgait.util.atomic import write_bytes
+    import io
+
+    meta = {**_meta(seed, params), "dropped": samples.dropped, "scenes": samples.scenes,
+            "seconds": samples.seconds}
+    buf = io.BytesIO()
+    np.savez_compressed(buf, images=samples.images, states=samples.states, scene=samples.scene,
+                        person=samples.person, frame=samples.frame,
+                        meta=np.array(json.dumps(meta)))
+    write_bytes(path, buf.getvalue())
+
+
+def load_samples(path, seed: int, params: FrontEndDataParams) -> FrontEndSamples:
+    """The samples saved in ``path``, re-selected down to ``params.per_class`` when
+    the file holds more a class; a ``ValueError`` naming the file when they were
+    made with another seed, other scenes or matching, other code, or a smaller
+    selection than asked for."""
+    import json
+
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(str(z["meta"]))
+        want = _meta(seed, params)
+        have_pc, want_pc = meta.get("params", {}).get("per_class"), params.per_class
+        same = {k: v for k, v in want["params"].items() if k != "per_class"}
+        got = {k: v for k, v in meta.get("params", {}).items() if k != "per_class"}
+        for key, a, b in (("seed", meta.get("seed"), want["seed"]), ("params", got, same),
+                          ("code", meta.get("code"), want["code"])):
+            if a != b:
+                raise ValueError(f"{path}: front-end samples made with {key} {a}, not {b}: "
+                                 "delete the file or name another one")
+        if have_pc is not None and (want_pc is None or want_pc > have_pc):
+            raise ValueError(f"{path}: holds at most {have_pc} samples a class, "
+                             f"{want_pc or 'all'} asked for: delete the file or name another one")
+        s = FrontEndSamples(z["images"], z["states"], z["scene"], z["person"], z["frame"],
+                            meta["dropped"], meta["scenes"], float(meta["seconds"]))
+    if want_pc is not None and want_pc != have_pc:
+        s = s.take(select_per_class(s.states, s.scene * 1000 + s.person, want_pc, seed))
+    return s
+
+
 def load_front_end_data(seed: int = 0, params: FrontEndDataParams = FrontEndDataParams(),
-                        features: str = "hog", progress: bool = True, log=print):
+                        features: str = "hog", progress: bool = True, log=print,
+                        samples_file=None):
     """``(X (n, D) float32, states (n,), per-source record, SegmentParams)`` as
-    :func:`hmmgait.run.training.load_training_data` returns for clean folders."""
+    :func:`hmmgait.run.training.load_training_data` returns for clean folders.
+    ``samples_file``: a ``.npz`` the silhouettes are read from when it exists
+    (made with the same seed, parameters and code) and written to otherwise."""
+    from pathlib import Path
+
     from hmmgait.run.pipeline import _featuriser
     from hmmgait.run.streaming import _featurise
 
@@ -261,7 +318,13 @@ def load_front_end_data(seed: int = 0, params: FrontEndDataParams = FrontEndData
         raise ValueError(f"front-end masks give silhouettes, not RGB crops: features "
                          f"{features!r} is not available (use hog)")
     seg = SegmentParams()
-    s = front_end_samples(seed, params, segment_params=seg, progress=progress, log=log)
+    if samples_file is not None and Path(samples_file).is_file():
+        s = load_samples(samples_file, seed, params)
+        log(f"[train] front-end masks: {len(s)} silhouettes from {samples_file}")
+    else:
+        s = front_end_samples(seed, params, segment_params=seg, progress=progress, log=log)
+        if samples_file is not None:
+            save_samples(samples_file, s, seed, params)
     if len(s) == 0:
         from hmmgait.errors import HmmgaitError
         raise HmmgaitError("the front-end training scenes gave no labelled silhouettes")
