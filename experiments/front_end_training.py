@@ -201,6 +201,9 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=str(ROOT / "docs" / "results" / "experiments"))
     p.add_argument("--name", default="front_end_training")
     p.add_argument("--answer", default=None, help="text of the answer paragraph (markdown)")
+    p.add_argument("--add", default=None, metavar="FILE.json",
+                   help="an earlier run's JSON (other banks, the same scenes) to report beside "
+                        "this one's")
     a = p.parse_args(argv)
 
     from hmmgait.classify.store import load_bank
@@ -238,10 +241,20 @@ def main(argv=None) -> int:
     cmd = ("PYTHONPATH=. nice -n 10 python3 experiments/front_end_training.py "
            f"--banks {a.banks} --clean-scenes {a.clean_scenes} "
            f"--front-end-scenes {a.front_end_scenes} --frames {a.frames} --decoders {a.decoders}")
+    seconds = time.perf_counter() - t0
+    if a.add:
+        old = json.loads(Path(a.add).read_text())
+        if [list(s) for s in fe_scenes] != old["front_end_scenes"]:
+            raise SystemExit(f"{a.add}: other front-end scenes ({old['front_end_scenes']})")
+        info = {**old["banks"], **info}
+        clean = old["clean"] + clean
+        fe = old["front_end"] + fe
+        cmd = old["command"] + " ; then " + cmd + f" --add {a.add}"
+        seconds += float(old.get("seconds", 0.0))
     doc = {"question": " ".join(__doc__.strip().split("\n\n")[0].split()),
            "command": cmd, "commit": commit, "banks": info, "decoders": list(decoders),
            "front_end_scenes": [list(s) for s in fe_scenes],
-           "seconds": time.perf_counter() - t0,
+           "seconds": seconds,
            "clean": clean, "front_end": fe, "front_end_pooled": pooled(fe),
            "answer": a.answer}
     out = Path(a.out)

@@ -222,3 +222,31 @@ def test_train_front_end_masks_end_to_end(tmp_path, monkeypatch):
     rep = json.loads((out / "training_report.json").read_text())
     assert rep["data"][-1]["source"] == "front-end"
     assert rep["data"][-1]["dropped"]["observed"] > 0
+
+
+def test_scene_track_errors_of_a_perfect_front_end_equal_the_clean_masks():
+    """Observations that are each person's own clean mask in its own box: every
+    track is its person and its errors are the clean run's, decoder by decoder."""
+    from hmmgait.bench._timing import random_bank
+    from hmmgait.evaluation.tracking import scene_track_errors
+
+    scene = make_scene("crowd", 40, seed=3, image_size=(960, 540), n_people=3, n_standing=0)
+    tr = scene.truth()
+    obs = []
+    for t in range(len(scene)):
+        people = []
+        for k in range(len(scene.people)):
+            if np.isfinite(tr.boxes[t, k, 0]):
+                box = tuple(int(v) for v in tr.boxes[t, k])
+                people.append(PersonObservation(k + 1, box, _crop(scene.person_mask(k, t), box),
+                                                tuple(tr.foot_xy[t, k])))
+        obs.append(FrameObservations(t, t + 1, t / 30.0, tuple(people)))
+    got = scene_track_errors(scene, random_bank(), ("c64", "dcs"), observations=obs)
+    for d in ("c64", "dcs"):
+        rows = got[d]["tracks"]
+        assert rows, d
+        for r in rows:
+            assert r["track"] == r["person"]
+            for f in ("e_pose_te", "e_view_te", "e_pose_no_te", "e_view_no_te"):
+                assert r[f] == pytest.approx(r[f"clean_{f}"]), (d, r)
+        assert got[d]["weighted_mean"]["scored_rows"] == sum(r["scored_rows"] for r in rows)
