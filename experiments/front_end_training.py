@@ -26,10 +26,19 @@ Tests, decoders c64, dcs, cadence-smooth, pf-heading-lag:
    walkers' clean masks on the same frames (``clean_*``).  The front end runs
    once per scene; its observations are scored by each bank.
 
+Answer (docs/results/experiments/front_end_training.md; s2/s3 seed 0, crowd 0/1 +
+drift 2, 2744 front-end rows): B alone is no better through the front end
+(pf-heading-lag 32.3/30.0 → 32.5/28.6) and twice as wrong on s2/s3; C lowers
+the front-end view error (30.0 → 17.6; cadence-smooth 21.9 → 13.6) for about a
+point on s2/s3 (cadence-smooth s2 5.9/4.2 → 7.1/4.6).
+
     PYTHONPATH=. nice -n 10 python3 -m hmmgait train --masks front-end --front-end-scenes 48 \\
-        --seed 0 --out B
+        --front-end-samples fe.npz --seed 0 --out B
+    PYTHONPATH=. nice -n 10 python3 -m hmmgait synth --scenario train --no-rgb --out clean
+    PYTHONPATH=. nice -n 10 python3 -m hmmgait train --masks both --data clean \\
+        --front-end-scenes 48 --front-end-samples fe.npz --seed 0 --out C
     PYTHONPATH=. nice -n 10 python3 experiments/front_end_training.py \\
-        --banks A=~/.cache/hmmgait/bank-hog-seed0-b2056195b3,B=B \\
+        --banks A=~/.cache/hmmgait/bank-hog-seed0-b2056195b3,B=B,C=C \\
         --out docs/results/experiments
 """
 from __future__ import annotations
@@ -194,7 +203,7 @@ def main(argv=None) -> int:
     p.add_argument("--banks", required=True,
                    help="NAME=MODEL_DIR,… (e.g. A=<default bank>,B=<front-end bank>)")
     p.add_argument("--clean-scenes", default="s2:0,s3:0", help="NAME:SEED,… (h = 10 m)")
-    p.add_argument("--front-end-scenes", default="crowd:0,crowd:1,drift:1,drift:2",
+    p.add_argument("--front-end-scenes", default="crowd:0,crowd:1,drift:2",
                    help="NAME:SEED,… of crowd / drift scenes")
     p.add_argument("--frames", type=int, default=150, help="frames per front-end scene")
     p.add_argument("--decoders", default=",".join(DECODERS))
