@@ -23,9 +23,15 @@ def test_parts_cover_the_video_once_and_start_on_keyframes(n, workers, per):
 
 
 def _same(a, b):
-    for k in ("c4_loss", "c4_log_proba", "c64_loss", "c64_log_proba", "missing"):
+    # the same up to rounding, not bit for bit: BLAS chooses its kernel by the
+    # batch's shape, so a frame scored in a part of the video can differ in the
+    # last bit from the same frame in the whole (1 ulp on AMD EPYC / OpenBLAS);
+    # a wrong or reordered row is off by far more
+    for k in ("c4_loss", "c4_log_proba", "c64_loss", "c64_log_proba"):
         x, y = getattr(a.arrays, k), getattr(b.arrays, k)
-        assert (x is None and y is None) or np.array_equal(x, y), k
+        assert (x is None and y is None) or (
+            x.shape == y.shape and np.allclose(x, y, rtol=1e-10, atol=1e-12)), k
+    np.testing.assert_array_equal(a.arrays.missing, b.arrays.missing)
     np.testing.assert_array_equal(a.frame_numbers, b.frame_numbers)
     assert a.reasons == b.reasons and a.bboxes == b.bboxes and a.fps == b.fps
     assert list(a.images) == list(b.images)

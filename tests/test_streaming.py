@@ -88,8 +88,14 @@ def test_streaming_scores_equal_in_memory_scores_and_decodings(bank, folder):
 def test_worker_processes_give_the_same_scores_in_order(bank, folder):
     one = score_frames(folder, bank, progress=False)
     two = score_frames(folder, bank, workers=2, chunk=5, progress=False)
+    # up to rounding (BLAS picks its kernel by the batch's shape: chunks of 5
+    # against one batch can differ in the last bit), and the same decodings
     for a, b in zip(_arrays(one), _arrays(two)):
-        np.testing.assert_array_equal(a, b)
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+    np.testing.assert_array_equal(one.missing, two.missing)
+    for name in ("hmm-smooth", "dcs", "cond-viterbi"):
+        np.testing.assert_array_equal(decode_scored(one, name, state_space=SS).decoding.states,
+                                      decode_scored(two, name, state_space=SS).decoding.states)
     assert one.bboxes == two.bboxes and one.reasons == two.reasons
 
 

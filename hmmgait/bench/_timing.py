@@ -15,6 +15,23 @@ def best_of(fn, repeat: int):
     return best, out
 
 
+def same_scores(a, b) -> bool:
+    """Whether two score arrays are the same up to floating-point rounding.
+
+    Not bit for bit: BLAS picks its matrix-product kernel by the batch's
+    shape (and the machine), so a frame scored in a batch of 5 can differ in
+    the last bit from the same frame scored in a batch of 256 (measured: 1 ulp
+    on AMD EPYC with OpenBLAS).  A wrong, missing or reordered row differs by
+    far more than this tolerance (relative 1e-5: a float32 bank's rounding).
+    """
+    import numpy as np
+
+    if a is None or b is None:
+        return a is None and b is None
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and bool(np.allclose(a, b, rtol=1e-5, atol=1e-8))
+
+
 def reference_frames():
     """The authors' 1280×720 JPEGs and their ROI, or (None, None) when absent."""
     from hmmgait.util.reference import reference_dir

@@ -49,7 +49,7 @@ def _cpu_s() -> float:
 def run(quick: bool = False) -> dict:
     from pathlib import Path
 
-    from hmmgait.bench._timing import random_bank
+    from hmmgait.bench._timing import random_bank, same_scores
     from hmmgait.run.parallel import score_frames_parallel
     from hmmgait.run.streaming import decode_scored, score_frames
 
@@ -76,7 +76,7 @@ def run(quick: bool = False) -> dict:
     out[f"decode.parallel_{n}_frames.cpu_s_1_worker"] = cpu1
     out[f"decode.parallel_{n}_frames.cpu_s_2_workers"] = cpu2
     out[f"decode.parallel_{n}_frames.same_scores"] = bool(
-        np.array_equal(one.arrays.c64_log_proba, two.arrays.c64_log_proba)
+        same_scores(one.arrays.c64_log_proba, two.arrays.c64_log_proba)
         and np.array_equal(one.missing, two.missing))
     out["decode.parallel.source"] = "synthetic 1280x720 MP4 (mp4v), full-size random bank, C64"
     return out

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from hmmgait.bench._timing import random_bank, reference_frames, synthetic_jpegs
+from hmmgait.bench._timing import random_bank, reference_frames, same_scores, synthetic_jpegs
 
 
 def _decode_once(folder, bank, params, workers):
@@ -53,8 +53,8 @@ def run(quick: bool = False) -> dict:
     out["decode.frames_per_s_1_worker"] = n / t1
     out["decode.frames_per_s"] = n / t2                      # 2 workers: the target's setting
     out["decode.workers"] = 2
-    out["decode.same_scores_1_and_2_workers"] = bool(
-        np.array_equal(scored.arrays.c64_log_proba, scored2.arrays.c64_log_proba))
+    out["decode.same_scores_1_and_2_workers"] = same_scores(scored.arrays.c64_log_proba,
+                                                            scored2.arrays.c64_log_proba)
     scores = scored.scores(bank.state_space)
     dcs = decode("dcs", scores, state_space=bank.state_space, init_state=36)
     c64 = decode("c64", scored.scores(bank.state_space), state_space=bank.state_space)
