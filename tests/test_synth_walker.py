@@ -137,17 +137,18 @@ def test_walker_resembles_real_motion_capture_pose_by_pose(reference):
     # the arm opposite the leading leg swings forward
     assert M[0, LF, 0] > M[0, RF, 0] + 0.2 and M[4, RF, 0] > M[4, LF, 0] + 0.2
     assert M[0, RHAND, 0] > M[0, LHAND, 0] and M[4, LHAND, 0] > M[4, RHAND, 0]
-    # step length (feet apart at double support, P1's mean) within 22 % of the
-    # real one.  Was 15 % until 2026-12-21, when the walker's feet were made to
-    # land at φ = LANDING_PHASE = 0.04 instead of at its own furthest-ahead
-    # instant: this long-stepped walker now lands at 0.04 (was 0.07), inside
-    # P1, and P1's mean spread is 0.71 against the capture's 0.59 (20 %; 0.67,
-    # 13 %, before).  The walker's widest spread is itself 19 % over the
-    # capture's (0.77 vs 0.65 of stature, its 98th percentile), whatever the
-    # labels: its stride, not its phase.
+    # step length (feet apart at double support, P1's mean) within 15 % of the
+    # real one (measured 14.5 %, 0.676 vs 0.590 of the head height).  It was
+    # loosened to 22 % on 2026-12-21 (the fixed landing phase put the walker's
+    # widest spread inside P1: 20 %); the cause was the walker's stride
+    # geometry, not its labels: its landing foot was half a step ahead of the
+    # pelvis (the captures: 0.36-0.42) and its trailing heel still flat at the
+    # other foot's landing (the captures' ankles are 4-6 cm up), so its
+    # widest spread was the whole step.  LANDING_SHARE 0.44 and the terminal
+    # stance heel rise (walker._heel_rise_deg) bring it to the capture's.
     ours = C[0, LF, 0] - C[0, RF, 0]
     real = M[0, LF, 0] - M[0, RF, 0]
-    assert abs(ours - real) / real < 0.22, (ours, real)
+    assert abs(ours - real) / real < 0.15, (ours, real)
     # whole skeletons: mean joint distance ≤ 11 % of the stature in every pose
     # (the largest single terms are the hands, 0.13–0.21: BVH wrists vs our
     # palms; the legs of this brisk, long-stepped capture are within 0.10)

@@ -201,11 +201,27 @@ NORMATIVE_THIGH_DEG = ((0.00, 20.0), (0.12, 20.0), (0.31, 2.0), (0.50, -18.0), (
                        (0.75, 17.0), (0.87, 25.0), (1.00, 20.0))
 
 
+# The walker's own angle targets, in the same form as the normative tables
+# (limb-cycle position, degrees; stance points against a stance of 0.62).
+# They follow Perry & Burnfield's shape but sit between that norm and the
+# two shared captures (both walk with more knee flexion than the textbook
+# adult): a little more flexion at initial contact and in loading response
+# and mid-stance, the pre-swing flexion starting earlier, the swing peak
+# 0.02 of a cycle earlier, and a thigh that is not swung past its landing
+# angle in terminal swing (the captures hold it: 30–31° / 23–24° from
+# φ 0.85 to the strike; the norm drops 25 → 20°).  Measured by
+# experiments/walker_realism.py; the captures are compared, never fitted.
+WALKER_KNEE_DEG = ((0.00, 10.0), (0.14, 22.0), (0.33, 11.0), (0.43, 11.0), (0.50, 19.0),
+                   (0.56, 29.0), (0.62, 37.0), (0.70, 68.0), (0.80, 56.0), (0.85, 40.0),
+                   (0.90, 20.0), (0.95, 7.0), (1.00, 10.0))
+WALKER_THIGH_DEG = ((0.00, 20.0), (0.12, 20.0), (0.31, 2.0), (0.50, -18.0), (0.62, -10.0), (0.75, 12.0), (0.92, 19.0), (1.00, 20.0))
+
+
 #: Share of the step by which the landing foot is ahead of the pelvis (the
 #: rest is the trailing foot behind it).
-LANDING_SHARE = 0.5
+LANDING_SHARE = 0.44
 #: the trailing foot's greatest roll onto its ball before toe-off (degrees)
-MAX_ROLL_DEG = 60.0
+MAX_ROLL_DEG = 70.0
 
 
 def _warp_cycle(c, beta):
@@ -245,6 +261,34 @@ def _ball_roll(rise, ankle_h, ball):
     return ball - R * np.cos(a)
 
 
+#: the trailing foot's roll onto its ball (degrees) at the other foot's
+#: initial contact (c = 0.5): the heel has risen since terminal stance began
+#: (the shared captures' ankles are 4–6 cm up by then, ≈ 20–25° of roll)
+HEEL_RISE_DEG = 16.0
+
+
+#: limb-cycle position from which the trailing leg lets the pelvis down to
+#: the next landing height (reached at the other foot's contact, c = 0.5)
+TERMINAL_TAPER_FROM = 0.38
+
+
+def _heel_rise_deg(c, beta):
+    """Least roll of a planted foot onto its ball (degrees) at limb-cycle ``c``.
+
+    Heel rise begins with terminal stance (Perry & Burnfield: 31 % of the
+    cycle, 0.5 of the stance) and grows smoothly (quadratic in time) to
+    :data:`HEEL_RISE_DEG` at the other foot's initial contact (c = 0.5),
+    then on at the same rate through pre-swing (capped at
+    :data:`MAX_ROLL_DEG`); the leg's reach may roll it further
+    (:func:`_leg_paths`).  Zero in swing.
+    """
+    c = np.mod(np.asarray(c, float), 1.0)
+    c0 = 0.5 * beta
+    x = np.maximum(c - c0, 0.0) / (0.5 - c0)
+    deg = HEEL_RISE_DEG * np.where(x <= 1.0, x ** 2, 1.0 + 2.0 * (x - 1.0))
+    return np.where(c < beta, np.minimum(deg, MAX_ROLL_DEG), 0.0)
+
+
 def _leg_reach(knee_deg, l1, l2):
     """Hip-to-ankle distance (m) of a leg with thigh ``l1``, shank ``l2`` and knee flexion."""
     k = np.deg2rad(knee_deg)
@@ -275,9 +319,9 @@ def _thigh_gain(subj: Subject, l1, l2) -> float:
     """
     a = LANDING_SHARE * subj.step_length
     th = np.deg2rad(np.linspace(0.0, 60.0, 601))
-    k0 = np.deg2rad(NORMATIVE_KNEE_DEG[0][1])
+    k0 = np.deg2rad(WALKER_KNEE_DEG[0][1])
     du = l1 * np.sin(th) + l2 * np.sin(th - k0)
-    return float(th[int(np.argmin(np.abs(du - a)))] / np.deg2rad(NORMATIVE_THIGH_DEG[0][1]))
+    return float(th[int(np.argmin(np.abs(du - a)))] / np.deg2rad(WALKER_THIGH_DEG[0][1]))
 
 
 def _leg_angles(u, zr, l1, l2):
@@ -304,8 +348,8 @@ def _swing_ankle(c, subj: Subject, hip_z, start, end, l1, l2):
     gain = _thigh_gain(subj, l1, l2)
 
     def norm(cc):
-        return (gain * np.deg2rad(normative_curve(cc, NORMATIVE_THIGH_DEG, beta)),
-                np.deg2rad(normative_curve(cc, NORMATIVE_KNEE_DEG, beta)))
+        return (gain * np.deg2rad(normative_curve(cc, WALKER_THIGH_DEG, beta)),
+                np.deg2rad(normative_curve(cc, WALKER_KNEE_DEG, beta)))
 
     th, kn = norm(c)
     (th0, kn0), (th1, kn1) = norm(np.array([beta])), norm(np.array([0.0]))
@@ -341,14 +385,23 @@ def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w)
     z_nominal = ankle_h + subj.leg_extension * (l1 + l2)
 
     def knee_t(c):
-        return normative_curve(c, NORMATIVE_KNEE_DEG, beta)
-
-    def carried(c, du, horiz_lat2):
-        """Pelvis height a planted leg at cycle c (first half of stance) carries."""
-        reach = _leg_reach(knee_t(c), l1, l2)
-        return ankle_h + np.sqrt(np.maximum(reach ** 2 - du ** 2 - horiz_lat2, 0.0))
+        return normative_curve(c, WALKER_KNEE_DEG, beta)
 
     R, a0 = np.hypot(ball, ankle_h), np.arctan2(ankle_h, ball)
+
+    def carried(c, du, horiz_lat2):
+        """Pelvis height a planted leg at cycle c (first half of stance) carries.
+
+        From terminal stance on its heel has risen (:func:`_heel_rise_deg`),
+        which lifts and advances the ankle: the leg carries the pelvis from
+        there at its target knee flexion, instead of bending to keep the
+        risen heel.
+        """
+        reach = _leg_reach(knee_t(c), l1, l2)
+        theta = np.deg2rad(_heel_rise_deg(c, beta))
+        u = du + ball - R * np.cos(a0 + theta)
+        z = R * np.sin(a0 + theta)
+        return z + np.sqrt(np.maximum(reach ** 2 - u ** 2 - horiz_lat2, 0.0))
 
     def rolled(c, du, hip_z, lat2):
         """Ankle (u, z) of a planted foot whose heel rises as far as the leg needs.
@@ -369,7 +422,7 @@ def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w)
         u0, z0 = ankle(np.zeros_like(du))
         fits = u0 ** 2 + (hip_z - z0) ** 2 + lat2 <= reach2
         theta = np.where((c < 0.3) | fits, 0.0, hi)
-        return ankle(theta)
+        return ankle(np.maximum(theta, np.deg2rad(_heel_rise_deg(c, beta))))
 
     cs = (np.mod(phase_r + 0.5, 1.0), np.mod(phase_r, 1.0))          # left, right
     legs = []
@@ -394,8 +447,15 @@ def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w)
                         preswing_reach(one * beta, _foot_local(one * beta, subj)[0], lat0))
     # in terminal stance the heel rises rather than let the pelvis sink
     # below the height the next landing leg will carry it at
-    heights = [np.where(c < 0.5, np.maximum(carried(c, du, lat2),
-                                            np.where(c >= 0.3, hip_land, 0.0)) - dz, np.inf)
+    # (its heel rising since terminal stance began lifts the pelvis it
+    # carries); towards the other foot's contact the pelvis comes down to
+    # that landing height, continuously, the trailing knee starting to
+    # flex as it does (the captures: 8–13° / 13–17° at c ≈ 0.45–0.5)
+    def terminal(c, du, lat2):
+        up = np.maximum(carried(c, du, lat2), np.where(c >= 0.3, hip_land, 0.0))
+        taper = 1.0 - _minimum_jerk((c - TERMINAL_TAPER_FROM) / (0.5 - TERMINAL_TAPER_FROM))
+        return np.where(c >= 0.3, hip_land + (up - hip_land) * taper, up)
+    heights = [np.where(c < 0.5, terminal(c, du, lat2) - dz, np.inf)
                for c, du, lat2, dz in legs]
     # in pre-swing the pelvis stays low enough for the trailing leg to reach
     # its foot, rolled at most MAX_ROLL_DEG onto the ball, at its target knee
