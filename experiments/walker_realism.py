@@ -16,14 +16,18 @@ them); the normative curves as transcribed.  RMS differences in degrees
 over the 20 bins; the knee's swing peak (bins 0.5–1) and loading-response
 peak (bins 0–0.3) with their bin starts.  No bank, no rendering: seconds.
 
-Answer (run of 2026-12-18): the walker now has one swing knee peak (≈ 60°
-in the φ 0.70–0.80 bins; the previous walker peaked twice, ≈ 50° at
-0.55–0.6 and ≈ 60° at 0.85) and a loading-response flexion of ≈ 18° at
-φ 0.10–0.15 (was none: 7°).  RMS knee difference to the figure-8 capture
-per phase bin: default walker 7.3° (previous walker 16.0°), the 20 drawn
-walkers 5.8–9.4° (median 7.0°); to the normative curve 5.9°.  The straight
-capture ("youthful" style) keeps its knee bent more through stance (≥ 13°,
-a 39° loading peak): 7.7° from the figure-8 capture, 12.9° from the norm.
+Answer (run of 2026-12-24, the walker of issue 20 item 1: its own knee and
+thigh targets between the norm and the captures, heel rise from terminal
+stance, landing foot 0.44 of a step ahead of the pelvis): one swing knee
+peak, 63.8° in the φ 0.70–0.75 bin (was 60.7° at 0.75–0.80), a
+loading-response flexion of 21.8° at φ 0.15–0.20 (was 17.6°).  RMS knee
+difference per phase bin, default walker: 6.5° to the figure-8 capture
+(was 7.1°), 9.1° to the straight capture (was 12.4°), 10.3° to the
+normative curve (was 5.5°: the norm is less flexed in stance than both
+captures); the 20 drawn walkers 5.9–11.8° to the figure-8 capture (median
+8.7°).  The straight capture ("youthful" style) keeps its knee bent more
+through stance (≥ 13°, a 39° loading peak): 7.7° from the figure-8
+capture, 12.9° from the norm.  The run of 2026-12-18 (previous walker):
 Silhouettes (--silhouettes, h = 10 m, d = 30 m, 160×96): the capture's
 shoulder rows are 7–8 px narrower than our walker's on its path (33–34 vs
 41 px: its skeleton's arm joints are 0.10 m from the midline) and its legs
@@ -47,6 +51,7 @@ NAME = "walker_realism"
 N_BINS = 20
 N_DRAWN = 20
 FIGURE = ROOT / "docs" / "figures" / "walker-joint-angles.png"
+#: the curves behind the figure, one row per phase bin (beside the figure)
 CAPTURES = {"figure-8 capture": "figure8_walk_13joints_30fps.npz",
             "straight capture": "straight_walk_youthful_13joints_30fps_metric.npz"}
 
@@ -84,6 +89,7 @@ def curves() -> dict:
 def summary_rows(cs: dict) -> list:
     from hmmgait.synth.gait_angles import rms_difference
     target = cs.get("figure-8 capture")
+    straight = cs.get("straight capture")
     norm = cs["normative (Perry & Burnfield 2010)"]
     starts = np.arange(N_BINS) / N_BINS
     rows = []
@@ -97,6 +103,7 @@ def summary_rows(cs: dict) -> list:
             "curve": name,
             "knee_rms_vs_capture": None if target is None else rms_difference(knee, target["knee"]),
             "thigh_rms_vs_capture": None if target is None else rms_difference(c["thigh"], target["thigh"]),
+            "knee_rms_vs_straight": None if straight is None else rms_difference(knee, straight["knee"]),
             "knee_rms_vs_normative": rms_difference(knee, norm["knee"]),
             "swing_peak_deg": float(np.nanmax(knee[swing])),
             "swing_peak_phase": float(starts[swing][int(np.nanargmax(knee[swing]))]),
@@ -107,6 +114,7 @@ def summary_rows(cs: dict) -> list:
         rows.append({"curve": f"walkers drawn, knee RMS vs capture: min / median / max",
                      "knee_rms_vs_capture": float(np.median(drawn)),
                      "thigh_rms_vs_capture": None, "knee_rms_vs_normative": None,
+                     "knee_rms_vs_straight": None,
                      "swing_peak_deg": float(np.min(drawn)), "swing_peak_phase": None,
                      "loading_peak_deg": float(np.max(drawn)), "loading_peak_phase": None})
     return rows
@@ -139,6 +147,20 @@ def figure(cs: dict):
     axes[1].set_title("thigh (grey line: normative toe-off)")
     fig.tight_layout()
     return fig
+
+
+def write_csv(cs: dict, path) -> None:
+    """The plotted curves (degrees) per phase bin: bin start, bin centre, then
+    ``<curve> knee`` and ``<curve> thigh`` columns (NaN: no samples)."""
+    import csv
+    names = [n for n in cs if not n.startswith("_")]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["phase_bin_start", "phase_bin_centre"]
+                   + [f"{n} {k}" for n in names for k in ("knee", "thigh")])
+        for i in range(N_BINS):
+            w.writerow([f"{i / N_BINS:.3f}", f"{(i + 0.5) / N_BINS:.3f}"]
+                       + [f"{float(cs[n][k][i]):.2f}" for n in names for k in ("knee", "thigh")])
 
 
 SILHOUETTES = ROOT / "docs" / "figures" / "straight-walk-silhouettes.png"
@@ -230,6 +252,7 @@ def main(argv=None):
     fig = figure(cs)
     Path(args.figure).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.figure, dpi=110, bbox_inches="tight")
+    write_csv(cs, Path(args.figure).with_suffix(".csv"))
     extra = {}
     from hmmgait.util.reference import reference_dir
     ref = reference_dir()
@@ -242,10 +265,11 @@ def main(argv=None):
                   time.perf_counter() - t0, question=header_question(__doc__),
                   setup=" ".join(__doc__.split("Set-up:", 1)[1].split("Answer")[0].split()),
                   answer=header_answer(__doc__), rows=rows,
-                  columns=["curve", "knee_rms_vs_capture", "thigh_rms_vs_capture",
+                  columns=["curve", "knee_rms_vs_capture", "knee_rms_vs_straight", "thigh_rms_vs_capture",
                            "knee_rms_vs_normative", "swing_peak_deg", "swing_peak_phase",
                            "loading_peak_deg", "loading_peak_phase"],
-                  headers=["curve", "knee RMS vs fig-8 (°)", "thigh RMS vs fig-8 (°)",
+                  headers=["curve", "knee RMS vs fig-8 (°)", "knee RMS vs straight (°)",
+                           "thigh RMS vs fig-8 (°)",
                            "knee RMS vs norm (°)", "swing knee peak (°)", "at φ",
                            "loading peak (°)", "at φ"],
                   figure=fig, extra={**extra, "curves": {k: v for k, v in cs.items()
