@@ -91,3 +91,28 @@ def test_knee_within_10_degrees_of_the_real_captures(reference, capture):
         pytest.skip(f"{path} not found")
     real = motion_curves(*load_motion(path), N)["knee"]
     assert rms_difference(walker_curves(Subject(), N)["knee"], real) <= 10.0
+
+
+def test_coordinate_based_strike_stays_just_before_the_fixed_landing():
+    """The s2/s3 test walkers (seeds 0–2): the heel strike found by Zeni et al.'s
+    coordinate-based method (foot furthest ahead of the pelvis, as on the
+    captures) comes 0.02–0.06 cycles before the fixed landing
+    (LANDING_PHASE; the captures' widest spread is 0.034 / 0.051 after their
+    strike) and at one label phase for every walker (within ±0.01 of their
+    median), so a change of the legs does not move the walkers' labels
+    against the captures'."""
+    from hmmgait.synth.motion import gait_events
+    from hmmgait.synth.scenarios import _setup
+    strikes = []
+    for name in ("s2", "s3"):
+        for seed in (0, 1, 2):
+            m = _setup(name, 10.0, seed, 400).motion
+            ev = gait_events(m.joints, m.fps, m.heading)
+            ph = np.interp(np.concatenate([ev["left_strike"], ev["right_strike"]]),
+                           np.arange(len(m.phase)), m.phase)
+            n_left = len(ev["left_strike"])
+            ph[n_left:] -= 0.5
+            strikes.append(float(np.median(np.mod(ph + 0.5, 1.0) - 0.5)))
+    strikes = np.array(strikes)
+    assert np.all((LANDING_PHASE - strikes >= 0.02) & (LANDING_PHASE - strikes <= 0.06)), strikes
+    assert np.all(np.abs(strikes - np.median(strikes)) <= 0.01), strikes
