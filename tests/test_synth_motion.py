@@ -49,6 +49,10 @@ def test_walker_heel_strikes_are_where_the_foot_is_furthest_ahead():
     for foot, phi0 in ((0, 0.0), (1, 0.5)):
         ahead = np.sum((m.joints[:, foot, :2] - pel) * fwd, -1)
         k = np.flatnonzero((ahead[1:-1] > ahead[:-2]) & (ahead[1:-1] >= ahead[2:])) + 1
+        # the strides' maxima, ahead of the pelvis: in late pre-swing a foot
+        # rolled to MAX_ROLL_DEG stays put on its ball for a moment while the
+        # pelvis moves on (a local maximum 0.37 m behind it, φ ≈ 0.63)
+        k = k[ahead[k] > 0]
         d = np.mod(m.phase[k] - phi0 + 0.5, 1.0) - 0.5
         assert len(k) >= 4 and np.abs(d).max() < 0.01
 
