@@ -206,19 +206,26 @@ NORMATIVE_THIGH_DEG = ((0.00, 20.0), (0.12, 20.0), (0.31, 2.0), (0.50, -18.0), (
 # They follow Perry & Burnfield's shape but sit between that norm and the
 # two shared captures (both walk with more knee flexion than the textbook
 # adult): a little more flexion at initial contact and in loading response
-# and mid-stance, the pre-swing flexion starting earlier, the swing peak
-# 0.02 of a cycle earlier, and a thigh that is not swung past its landing
-# angle in terminal swing (the captures hold it: 30–31° / 23–24° from
-# φ 0.85 to the strike; the norm drops 25 → 20°).  Measured by
-# experiments/walker_realism.py; the captures are compared, never fitted.
+# and mid-stance, the pre-swing flexion starting earlier (from 0.43), the
+# swing peak 0.03 of a cycle earlier (0.70) and higher (68°), and a thigh
+# that is not swung past its landing angle in terminal swing (the captures
+# hold it: 30–31° / 23–24° from φ 0.85 to the strike; the norm drops
+# 25 → 20°; a thigh still rising into the landing also keeps the
+# coordinate-based strike where it was, 0.03–0.05 before the landing).
+# Measured by experiments/walker_realism.py (docs/synth.md); the captures
+# are compared, never fitted.
 WALKER_KNEE_DEG = ((0.00, 10.0), (0.14, 22.0), (0.33, 11.0), (0.43, 11.0), (0.50, 19.0),
                    (0.56, 29.0), (0.62, 37.0), (0.70, 68.0), (0.80, 56.0), (0.85, 40.0),
                    (0.90, 20.0), (0.95, 7.0), (1.00, 10.0))
-WALKER_THIGH_DEG = ((0.00, 20.0), (0.12, 20.0), (0.31, 2.0), (0.50, -18.0), (0.62, -10.0), (0.75, 12.0), (0.92, 19.0), (1.00, 20.0))
+WALKER_THIGH_DEG = ((0.00, 20.0), (0.12, 20.0), (0.31, 2.0), (0.50, -18.0), (0.62, -10.0),
+                    (0.75, 12.0), (0.92, 19.0), (1.00, 20.0))
 
 
 #: Share of the step by which the landing foot is ahead of the pelvis (the
-#: rest is the trailing foot behind it).
+#: rest is the trailing foot behind it).  The shared captures land 0.36–0.42
+#: of a step ahead (ankle ahead of the hip midpoint at their strikes); 0.5,
+#: used before, with a trailing heel still flat made the walker's widest foot
+#: spread the whole step, 19 % over the figure-8 capture's.
 LANDING_SHARE = 0.44
 #: the trailing foot's greatest roll onto its ball before toe-off (degrees)
 MAX_ROLL_DEG = 70.0
