@@ -27,11 +27,12 @@ normative curve (was 5.5°: the norm is less flexed in stance than both
 captures); the 20 drawn walkers 5.9–11.8° to the figure-8 capture (median
 8.7°).  The straight capture ("youthful" style) keeps its knee bent more
 through stance (≥ 13°, a 39° loading peak): 7.7° from the figure-8
-capture, 12.9° from the norm.  The run of 2026-12-18 (previous walker):
+capture, 12.9° from the norm.
 Silhouettes (--silhouettes, h = 10 m, d = 30 m, 160×96): the capture's
 shoulder rows are 7–8 px narrower than our walker's on its path (33–34 vs
 41 px: its skeleton's arm joints are 0.10 m from the midline) and its legs
-show a gap on 29–34 % of the shin rows (our walker: 6–7 %).
+show a gap on 29–34 % of the shin rows (our walker: 4–8 % on 2026-12-24, 6–7 %
+before).
 """
 from __future__ import annotations
 
