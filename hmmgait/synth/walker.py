@@ -53,6 +53,20 @@ class Subject:
     Segment lengths are fractions of ``height`` (adult anthropometric
     proportions); thicknesses are radii in metres for a 1.75 m person and
     scale with height.
+
+    ``legs`` names the leg model (:data:`LEG_MODELS`):
+
+    * ``"classic"`` (default, :data:`CLASSIC_LEGS`): Perry & Burnfield's
+      normative knee/thigh targets, the landing foot half a step ahead of
+      the pelvis, the trailing heel flat until the leg's reach needs it to
+      rise, roll-off up to 60°.  The walker the default bank is trained on.
+    * ``"person"`` (:data:`PERSON_LEGS`, opt-in): the walker's own targets
+      between the norm and the shared captures (more stance flexion, swing
+      peak 68° at 0.70), landing 0.44 of a step ahead, a heel rise from
+      terminal stance (16° at the other foot's contact) with the pelvis
+      tapering down to the landing height, roll-off up to 70°.  Closer to
+      the captures' knees, but as the bank's walker it costs the s2 view
+      and the straight capture's pose (docs/synth.md).
     """
 
     height: float = 1.75
@@ -82,6 +96,7 @@ class Subject:
     arm_lead: float = 0.0           # cycles by which the arm swing leads the opposite leg
     swing_skew: float = 1.0         # < 1: the swing foot moves forward early, lands slowly
     leg_extension: float = 0.985    # pelvis height / full leg reach in stance (knee flexion)
+    legs: str = "classic"           # leg model: "classic" or "person" (LEG_MODELS)
 
     @property
     def speed(self) -> float:
@@ -97,8 +112,12 @@ class Subject:
     def scale(self) -> float:
         return self.height / 1.75
 
+    def __post_init__(self):
+        leg_model(self)                 # an unknown leg model fails here, by name
+
     def to_dict(self) -> dict:
-        return {k: float(v) for k, v in asdict(self).items()}
+        """Fields as JSON-ready values: numbers as float, ``legs`` as its name."""
+        return {k: v if isinstance(v, str) else float(v) for k, v in asdict(self).items()}
 
 
 def draw_subject(rng: np.random.Generator, *, cadence_range=(100.0, 120.0)) -> Subject:
@@ -201,7 +220,8 @@ NORMATIVE_THIGH_DEG = ((0.00, 20.0), (0.12, 20.0), (0.31, 2.0), (0.50, -18.0), (
                        (0.75, 17.0), (0.87, 25.0), (1.00, 20.0))
 
 
-# The walker's own angle targets, in the same form as the normative tables
+# The person legs' own angle targets (:data:`PERSON_LEGS`, opt-in), in the
+# same form as the normative tables
 # (limb-cycle position, degrees; stance points against a stance of 0.62).
 # They follow Perry & Burnfield's shape but sit between that norm and the
 # two shared captures (both walk with more knee flexion than the textbook
@@ -221,14 +241,56 @@ WALKER_THIGH_DEG = ((0.00, 20.0), (0.12, 20.0), (0.31, 2.0), (0.50, -18.0), (0.6
                     (0.75, 12.0), (0.92, 19.0), (1.00, 20.0))
 
 
-#: Share of the step by which the landing foot is ahead of the pelvis (the
-#: rest is the trailing foot behind it).  The shared captures land 0.36–0.42
-#: of a step ahead (ankle ahead of the hip midpoint at their strikes); 0.5,
-#: used before, with a trailing heel still flat made the walker's widest foot
-#: spread the whole step, 19 % over the figure-8 capture's.
-LANDING_SHARE = 0.44
-#: the trailing foot's greatest roll onto its ball before toe-off (degrees)
-MAX_ROLL_DEG = 70.0
+@dataclass(frozen=True)
+class LegModel:
+    """The leg kinematics a :class:`Subject` walks with (``Subject.legs``).
+
+    ``knee_deg`` / ``thigh_deg``: target tables (limb-cycle position,
+    degrees), as :data:`NORMATIVE_KNEE_DEG`.  ``landing_share``: share of
+    the step by which the landing foot is ahead of the pelvis (the rest is
+    the trailing foot behind it).  ``max_roll_deg``: the trailing foot's
+    greatest roll onto its ball before toe-off.  ``heel_rise_deg``: its
+    roll at the other foot's initial contact (c = 0.5), risen since
+    terminal stance began (:func:`_heel_rise_deg`); 0: the heel stays flat
+    until the leg's reach needs it up.  ``terminal_taper_from``: limb-cycle
+    position from which the trailing leg lets the pelvis down to the next
+    landing height (reached at c = 0.5); None: no taper, the pelvis is held
+    at least at that height through terminal stance.
+    """
+
+    name: str
+    knee_deg: tuple
+    thigh_deg: tuple
+    landing_share: float
+    max_roll_deg: float
+    heel_rise_deg: float = 0.0
+    terminal_taper_from: float | None = None
+
+
+#: The default legs (the default bank's walker): Perry & Burnfield's
+#: normative targets, landing half a step ahead, the trailing heel flat
+#: until the leg's reach lifts it.
+CLASSIC_LEGS = LegModel("classic", NORMATIVE_KNEE_DEG, NORMATIVE_THIGH_DEG,
+                        landing_share=0.5, max_roll_deg=60.0)
+#: Opt-in person-like legs (issue 20 item 1, docs/synth.md): the walker's
+#: own targets; the shared captures land 0.36–0.42 of a step ahead (ankle
+#: ahead of the hip midpoint at their strikes) — 0.5 with a trailing heel
+#: still flat made the walker's widest foot spread the whole step, 19 % over
+#: the figure-8 capture's; their ankles are 4–6 cm up at the other foot's
+#: contact (≈ 20–25° of roll), hence a 16° heel rise by then.
+PERSON_LEGS = LegModel("person", WALKER_KNEE_DEG, WALKER_THIGH_DEG,
+                       landing_share=0.44, max_roll_deg=70.0,
+                       heel_rise_deg=16.0, terminal_taper_from=0.38)
+LEG_MODELS = {m.name: m for m in (CLASSIC_LEGS, PERSON_LEGS)}
+
+
+def leg_model(subj: Subject) -> LegModel:
+    """The :class:`LegModel` named by ``subj.legs``; ValueError naming the choices."""
+    try:
+        return LEG_MODELS[subj.legs]
+    except KeyError:
+        raise ValueError(f"Subject.legs={subj.legs!r}: unknown leg model "
+                         f"(choose one of {sorted(LEG_MODELS)})") from None
 
 
 def _warp_cycle(c, beta):
@@ -268,32 +330,22 @@ def _ball_roll(rise, ankle_h, ball):
     return ball - R * np.cos(a)
 
 
-#: the trailing foot's roll onto its ball (degrees) at the other foot's
-#: initial contact (c = 0.5): the heel has risen since terminal stance began
-#: (the shared captures' ankles are 4–6 cm up by then, ≈ 20–25° of roll)
-HEEL_RISE_DEG = 16.0
-
-
-#: limb-cycle position from which the trailing leg lets the pelvis down to
-#: the next landing height (reached at the other foot's contact, c = 0.5)
-TERMINAL_TAPER_FROM = 0.38
-
-
-def _heel_rise_deg(c, beta):
+def _heel_rise_deg(c, beta, legs: LegModel):
     """Least roll of a planted foot onto its ball (degrees) at limb-cycle ``c``.
 
     Heel rise begins with terminal stance (Perry & Burnfield: 31 % of the
     cycle, 0.5 of the stance) and grows smoothly (quadratic in time) to
-    :data:`HEEL_RISE_DEG` at the other foot's initial contact (c = 0.5),
+    ``legs.heel_rise_deg`` at the other foot's initial contact (c = 0.5),
     then on at the same rate through pre-swing (capped at
-    :data:`MAX_ROLL_DEG`); the leg's reach may roll it further
-    (:func:`_leg_paths`).  Zero in swing.
+    ``legs.max_roll_deg``); the leg's reach may roll it further
+    (:func:`_leg_paths`).  Zero in swing (and throughout for a model
+    without heel rise).
     """
     c = np.mod(np.asarray(c, float), 1.0)
     c0 = 0.5 * beta
     x = np.maximum(c - c0, 0.0) / (0.5 - c0)
-    deg = HEEL_RISE_DEG * np.where(x <= 1.0, x ** 2, 1.0 + 2.0 * (x - 1.0))
-    return np.where(c < beta, np.minimum(deg, MAX_ROLL_DEG), 0.0)
+    deg = legs.heel_rise_deg * np.where(x <= 1.0, x ** 2, 1.0 + 2.0 * (x - 1.0))
+    return np.where(c < beta, np.minimum(deg, legs.max_roll_deg), 0.0)
 
 
 def _leg_reach(knee_deg, l1, l2):
@@ -311,7 +363,7 @@ def _foot_local(c, subj: Subject):
     :func:`_swing_ankle`), the flat ankle height (m) and the swing mask.
     """
     s, beta = subj.step_length, subj.stance_fraction
-    a = LANDING_SHARE * s            # the foot lands this far ahead of the pelvis
+    a = leg_model(subj).landing_share * s   # the foot lands this far ahead of the pelvis
     ankle = subj.ankle_frac * subj.height
     c = np.mod(c, 1.0)
     du = a - 2 * s * c
@@ -324,11 +376,12 @@ def _thigh_gain(subj: Subject, l1, l2) -> float:
     The normative thigh is 20° forward at initial contact for a typical
     step; a longer step (relative to the leg) swings the thigh further.
     """
-    a = LANDING_SHARE * subj.step_length
+    legs = leg_model(subj)
+    a = legs.landing_share * subj.step_length
     th = np.deg2rad(np.linspace(0.0, 60.0, 601))
-    k0 = np.deg2rad(WALKER_KNEE_DEG[0][1])
+    k0 = np.deg2rad(legs.knee_deg[0][1])
     du = l1 * np.sin(th) + l2 * np.sin(th - k0)
-    return float(th[int(np.argmin(np.abs(du - a)))] / np.deg2rad(WALKER_THIGH_DEG[0][1]))
+    return float(th[int(np.argmin(np.abs(du - a)))] / np.deg2rad(legs.thigh_deg[0][1]))
 
 
 def _leg_angles(u, zr, l1, l2):
@@ -353,10 +406,11 @@ def _swing_ankle(c, subj: Subject, hip_z, start, end, l1, l2):
     """
     beta = subj.stance_fraction
     gain = _thigh_gain(subj, l1, l2)
+    legs = leg_model(subj)
 
     def norm(cc):
-        return (gain * np.deg2rad(normative_curve(cc, WALKER_THIGH_DEG, beta)),
-                np.deg2rad(normative_curve(cc, WALKER_KNEE_DEG, beta)))
+        return (gain * np.deg2rad(normative_curve(cc, legs.thigh_deg, beta)),
+                np.deg2rad(normative_curve(cc, legs.knee_deg, beta)))
 
     th, kn = norm(c)
     (th0, kn0), (th1, kn1) = norm(np.array([beta])), norm(np.array([0.0]))
@@ -390,24 +444,29 @@ def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w)
     ankle_h = subj.ankle_frac * H
     ball = 0.55 * subj.foot_length
     z_nominal = ankle_h + subj.leg_extension * (l1 + l2)
+    legs_m = leg_model(subj)
 
     def knee_t(c):
-        return normative_curve(c, WALKER_KNEE_DEG, beta)
+        return normative_curve(c, legs_m.knee_deg, beta)
 
     R, a0 = np.hypot(ball, ankle_h), np.arctan2(ankle_h, ball)
 
     def carried(c, du, horiz_lat2):
         """Pelvis height a planted leg at cycle c (first half of stance) carries.
 
-        From terminal stance on its heel has risen (:func:`_heel_rise_deg`),
-        which lifts and advances the ankle: the leg carries the pelvis from
-        there at its target knee flexion, instead of bending to keep the
-        risen heel.
+        With a heel rise (person legs), from terminal stance on its heel has
+        risen (:func:`_heel_rise_deg`), which lifts and advances the ankle:
+        the leg carries the pelvis from there at its target knee flexion,
+        instead of bending to keep the risen heel.  Without (classic legs)
+        the ankle is the flat foot's.
         """
         reach = _leg_reach(knee_t(c), l1, l2)
-        theta = np.deg2rad(_heel_rise_deg(c, beta))
-        u = du + ball - R * np.cos(a0 + theta)
-        z = R * np.sin(a0 + theta)
+        if legs_m.heel_rise_deg > 0:
+            theta = np.deg2rad(_heel_rise_deg(c, beta, legs_m))
+            u = du + ball - R * np.cos(a0 + theta)
+            z = R * np.sin(a0 + theta)
+        else:
+            u, z = du, ankle_h
         return z + np.sqrt(np.maximum(reach ** 2 - u ** 2 - horiz_lat2, 0.0))
 
     def rolled(c, du, hip_z, lat2):
@@ -429,7 +488,9 @@ def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w)
         u0, z0 = ankle(np.zeros_like(du))
         fits = u0 ** 2 + (hip_z - z0) ** 2 + lat2 <= reach2
         theta = np.where((c < 0.3) | fits, 0.0, hi)
-        return ankle(np.maximum(theta, np.deg2rad(_heel_rise_deg(c, beta))))
+        if legs_m.heel_rise_deg > 0:       # at least the terminal-stance heel rise
+            theta = np.maximum(theta, np.deg2rad(_heel_rise_deg(c, beta, legs_m)))
+        return ankle(theta)
 
     cs = (np.mod(phase_r + 0.5, 1.0), np.mod(phase_r, 1.0))          # left, right
     legs = []
@@ -445,7 +506,7 @@ def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w)
         du_o = _foot_local(one * c_other, subj)[0]
         return np.minimum(z_nominal, carried(one * c_other, du_o, lat0))
     def preswing_reach(c, du, lat2):
-        theta = np.deg2rad(MAX_ROLL_DEG)
+        theta = np.deg2rad(legs_m.max_roll_deg)
         u, z = du + ball - R * np.cos(a0 + theta), R * np.sin(a0 + theta)
         reach = _leg_reach(knee_t(c), l1, l2)
         return z + np.sqrt(np.maximum(reach ** 2 - u ** 2 - lat2, 0.0))
@@ -454,25 +515,28 @@ def _leg_paths(phase_r, subj: Subject, hip_off, drop, sway, leg_lengths, foot_w)
                         preswing_reach(one * beta, _foot_local(one * beta, subj)[0], lat0))
     # in terminal stance the heel rises rather than let the pelvis sink
     # below the height the next landing leg will carry it at
-    # (its heel rising since terminal stance began lifts the pelvis it
-    # carries); towards the other foot's contact the pelvis comes down to
-    # that landing height, continuously, the trailing knee starting to
-    # flex as it does (the captures: 8–13° / 13–17° at c ≈ 0.45–0.5)
+    # (person legs: its heel rising since terminal stance began lifts the
+    # pelvis it carries; towards the other foot's contact the pelvis comes
+    # down to that landing height, continuously, the trailing knee starting
+    # to flex as it does — the captures: 8–13° / 13–17° at c ≈ 0.45–0.5)
     def terminal(c, du, lat2):
         up = np.maximum(carried(c, du, lat2), np.where(c >= 0.3, hip_land, 0.0))
-        taper = 1.0 - _minimum_jerk((c - TERMINAL_TAPER_FROM) / (0.5 - TERMINAL_TAPER_FROM))
+        c_from = legs_m.terminal_taper_from
+        if c_from is None:
+            return up
+        taper = 1.0 - _minimum_jerk((c - c_from) / (0.5 - c_from))
         return np.where(c >= 0.3, hip_land + (up - hip_land) * taper, up)
     heights = [np.where(c < 0.5, terminal(c, du, lat2) - dz, np.inf)
                for c, du, lat2, dz in legs]
     # in pre-swing the pelvis stays low enough for the trailing leg to reach
-    # its foot, rolled at most MAX_ROLL_DEG onto the ball, at its target knee
+    # its foot, rolled at most legs.max_roll_deg onto the ball, at its target knee
     # flexion (long, fast steps: the leading knee flexes more in loading)
     heights += [np.where((c >= 0.5) & (c < beta), preswing_reach(c, du, lat2) - dz, np.inf)
                 for c, du, lat2, dz in legs]
     z_pelvis = np.minimum(z_nominal, np.minimum.reduce(heights))
     u_to, z_to = rolled(one * beta, _foot_local(one * beta, subj)[0], hip_to, lat0)
     start = (u_to, z_to - hip_to)
-    end = (LANDING_SHARE * s * one, ankle_h - hip_land)
+    end = (legs_m.landing_share * s * one, ankle_h - hip_land)
     feet = []
     for (c, du, lat2, dz), off in zip(legs, hip_off):
         hip_z = z_pelvis + dz
