@@ -38,20 +38,23 @@ def test_extremes_hand_made_signal():
     assert len(extremes(x, 30.0, kind="min")) == len(peaks) - 1
 
 
-def test_walker_heel_strikes_are_where_the_foot_is_furthest_ahead():
+@pytest.mark.parametrize("legs", ["classic", "person"])
+def test_walker_heel_strikes_are_where_the_foot_is_furthest_ahead(legs):
     """DESIGN.md: φ = 0 is the left heel strike, taken where the left foot is
-    furthest ahead of the pelvis along the walking direction; φ = 0.5 the right."""
+    furthest ahead of the pelvis along the walking direction; φ = 0.5 the right.
+    Both leg models (Subject.legs)."""
     from hmmgait.synth.walker import Subject
-    subj = Subject()
+    subj = Subject(legs=legs)
     m = walk_path(paths.circle(3.0), subj, 600, 120.0)
     fwd = np.stack([np.cos(m.heading), np.sin(m.heading)], -1)
     pel = (m.joints[:, 4, :2] + m.joints[:, 5, :2]) / 2
     for foot, phi0 in ((0, 0.0), (1, 0.5)):
         ahead = np.sum((m.joints[:, foot, :2] - pel) * fwd, -1)
         k = np.flatnonzero((ahead[1:-1] > ahead[:-2]) & (ahead[1:-1] >= ahead[2:])) + 1
-        # the strides' maxima, ahead of the pelvis: in late pre-swing a foot
-        # rolled to MAX_ROLL_DEG stays put on its ball for a moment while the
-        # pelvis moves on (a local maximum 0.37 m behind it, φ ≈ 0.63)
+        # the strides' maxima, ahead of the pelvis: with the person legs a
+        # foot rolled to their max_roll_deg (70°) in late pre-swing stays put
+        # on its ball for a moment while the pelvis moves on (a local maximum
+        # 0.37 m behind it, φ ≈ 0.63); the classic legs have none behind it
         k = k[ahead[k] > 0]
         d = np.mod(m.phase[k] - phi0 + 0.5, 1.0) - 0.5
         assert len(k) >= 4 and np.abs(d).max() < 0.01

@@ -1,4 +1,6 @@
 """The walker's kinematics against DESIGN.md's pose conventions and gait invariants."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -99,8 +101,16 @@ def test_feet_match_the_ground_truth_pose_on_a_curved_path():
     assert np.all(lead[pose == 5] < -0.3)
 
 
-def test_walker_resembles_real_motion_capture_pose_by_pose(reference):
+# P1 step-length bound per leg model (see the comment at the assertion)
+P1_STEP_BOUND = {"classic": 0.22, "person": 0.15}
+
+
+@pytest.mark.parametrize("legs", sorted(P1_STEP_BOUND))
+def test_walker_resembles_real_motion_capture_pose_by_pose(reference, legs):
     """Bin the real figure-8 walk by its foot-derived pose and compare with our walker.
+
+    Both leg models (``Subject.legs``): the default classic legs and the
+    opt-in person legs; only the P1 step-length bound differs.
 
     Both are expressed in the walker's body frame (x forward from the hips'
     heading, y left, z up) and divided by the head joint's height.  Joint
@@ -127,7 +137,7 @@ def test_walker_resembles_real_motion_capture_pose_by_pose(reference):
     stride = np.median(np.linalg.norm(np.diff(j[np.round(t).astype(int), 0, :2], axis=0), axis=1))
     stature = float(np.median(j[:, 12, 2] - j[:, :2, 2].min(1))) / 0.935
     subj = Subject(height=stature, cadence=120.0 * fps / np.median(np.diff(t)),
-                   step_length=stride / 2)
+                   step_length=stride / 2, legs=legs)
     # binned exactly like the capture (each pose's mean over its 1/8 cycle)
     phi = np.linspace(0, 1, 800, endpoint=False)
     W = local_walk(phi, subj)
@@ -137,18 +147,24 @@ def test_walker_resembles_real_motion_capture_pose_by_pose(reference):
     # the arm opposite the leading leg swings forward
     assert M[0, LF, 0] > M[0, RF, 0] + 0.2 and M[4, RF, 0] > M[4, LF, 0] + 0.2
     assert M[0, RHAND, 0] > M[0, LHAND, 0] and M[4, LHAND, 0] > M[4, RHAND, 0]
-    # step length (feet apart at double support, P1's mean) within 15 % of the
-    # real one (measured 14.5 %, 0.676 vs 0.590 of the head height).  It was
-    # loosened to 22 % on 2026-12-21 (the fixed landing phase put the walker's
-    # widest spread inside P1: 20 %); the cause was the walker's stride
-    # geometry, not its labels: its landing foot was half a step ahead of the
-    # pelvis (the captures: 0.36-0.42) and its trailing heel still flat at the
-    # other foot's landing (the captures' ankles are 4-6 cm up), so its
-    # widest spread was the whole step.  LANDING_SHARE 0.44 and the terminal
-    # stance heel rise (walker._heel_rise_deg) bring it to the capture's.
+    # step length (feet apart at double support, P1's mean) against the real
+    # one.  Classic legs (the default): within 22 %.  It was 15 % until
+    # 2026-12-21, when the walker's feet were made to land at φ =
+    # LANDING_PHASE = 0.04 instead of at its own furthest-ahead instant: this
+    # long-stepped walker now lands at 0.04 (was 0.07), inside P1, and P1's
+    # mean spread is 0.71 against the capture's 0.59 (20 %; 0.67, 13 %,
+    # before).  The cause is the classic legs' stride geometry, not the
+    # labels: the landing foot half a step ahead of the pelvis (the captures:
+    # 0.36-0.42) and the trailing heel still flat at the other foot's landing
+    # (the captures' ankles are 4-6 cm up), so the widest spread is the whole
+    # step, 19 % over the capture's.  Person legs: within 15 % (measured
+    # 14.5 %, 0.676 vs 0.590 of the head height) — landing 0.44 of a step
+    # ahead and the terminal-stance heel rise (walker._heel_rise_deg) bring it
+    # to the capture's.  The default stays classic (docs/synth.md: the person
+    # legs as the bank's walker cost the s2 view and the straight capture).
     ours = C[0, LF, 0] - C[0, RF, 0]
     real = M[0, LF, 0] - M[0, RF, 0]
-    assert abs(ours - real) / real < 0.15, (ours, real)
+    assert abs(ours - real) / real < P1_STEP_BOUND[legs], (legs, ours, real)
     # whole skeletons: mean joint distance ≤ 11 % of the stature in every pose
     # (the largest single terms are the hands, 0.13–0.21: BVH wrists vs our
     # palms; the legs of this brisk, long-stepped capture are within 0.10)
@@ -175,8 +191,9 @@ def test_walker_leans_into_turns():
     np.testing.assert_allclose(left[:, :2, 1], straight[:, :2, 1], atol=0.02)   # feet stay
 
 
+@pytest.mark.parametrize("legs", ["classic", "person"])
 @pytest.mark.parametrize("kind", ["subject", "walker"])
-def test_every_walker_lands_at_the_same_label_phase(kind):
+def test_every_walker_lands_at_the_same_label_phase(kind, legs):
     """The pose labels mean one body configuration for every walker: the left
     foot stops moving (its swing ends) at φ = LANDING_PHASE, whatever the gait.
     (The furthest-ahead instant, used before, fell anywhere from the landing to
@@ -186,7 +203,7 @@ def test_every_walker_lands_at_the_same_label_phase(kind):
     fps = 600.0
     for seed in range(12):
         rng = np.random.default_rng(seed)
-        subj = draw_subject(rng) if kind == "subject" else draw_walker(rng)
+        subj = replace(draw_subject(rng) if kind == "subject" else draw_walker(rng), legs=legs)
         m = walk_path(paths.straight(40.0), subj, int(1.6 * fps / subj.cycle_rate), fps,
                       phase0=0.3)
         v = np.abs(np.diff(m.joints[:, LF, 0])) * fps            # left foot's ground speed
@@ -206,3 +223,27 @@ def test_every_walker_lands_at_the_same_label_phase(kind):
         k = lands[0]
         window = slice(k - int(0.2 * fps / subj.cycle_rate), k + int(0.2 * fps / subj.cycle_rate))
         assert abs(np.mod(m.phase[window][np.argmax(lead[window])], 1.0) - LANDING_PHASE) < 0.006
+
+
+def test_leg_models_default_classic_and_unknown_name_fails():
+    """Subject.legs: "classic" by default (the default bank's walker), "person"
+    opt-in; an unknown name fails at construction, naming the choices."""
+    from hmmgait.synth.walker import CLASSIC_LEGS, LEG_MODELS, PERSON_LEGS, leg_model
+    assert Subject().legs == "classic" and leg_model(Subject()) is CLASSIC_LEGS
+    assert leg_model(Subject(legs="person")) is PERSON_LEGS
+    assert sorted(LEG_MODELS) == ["classic", "person"]
+    with pytest.raises(ValueError, match=r"legs='knees'.*classic.*person"):
+        Subject(legs="knees")
+    assert Subject(legs="person").to_dict()["legs"] == "person"
+
+
+@pytest.mark.parametrize("legs, share", [("classic", 0.5), ("person", 0.44)])
+def test_landing_foot_is_the_leg_models_share_of_a_step_ahead(legs, share):
+    """At the left landing (φ = LANDING_PHASE) the flat left ankle is the leg
+    model's landing share of the step ahead of the pelvis (classic: half a
+    step; person: 0.44, the shared captures land 0.36-0.42 ahead)."""
+    from hmmgait.synth.walker import LANDING_PHASE
+    for subj in (Subject(legs=legs), Subject(legs=legs, height=1.9, step_length=0.85)):
+        J = local_walk(np.array([LANDING_PHASE]), subj)[0]
+        ahead = J[LF, 0] - (J[4, 0] + J[5, 0]) / 2
+        assert abs(ahead / subj.step_length - share) < 0.01, (legs, ahead / subj.step_length)

@@ -1,4 +1,10 @@
-"""The walker's sagittal knee and thigh against real gait (hmmgait issue 20, item 1).
+"""The person legs' sagittal knee and thigh against real gait (hmmgait issue 20, item 1).
+
+These test the opt-in leg model ``Subject(legs="person")``
+(:data:`hmmgait.synth.walker.PERSON_LEGS`); the default ``"classic"`` legs
+(the default bank's walker) are tested by test_synth_walker.py and
+test_synth_motion.py, and are not meant to meet these bounds (their knee is
+12.4° RMS from the straight capture, docs/synth.md).
 
 Curves are binned by the limb's own gait phase (20 bins, label phase: the
 left strike at φ = 0, as :mod:`hmmgait.synth.gait_angles` bins them).  The
@@ -6,6 +12,8 @@ normative comparison uses Perry & Burnfield's curve as transcribed in
 :data:`hmmgait.synth.walker.NORMATIVE_KNEE_DEG` and needs no shared data;
 the capture comparison skips when ../shared/reference is absent.
 """
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -13,6 +21,13 @@ from hmmgait.synth.gait_angles import motion_curves, rms_difference, walker_curv
 from hmmgait.synth.walker import (LANDING_PHASE, NORMATIVE_KNEE_DEG, Subject, draw_subject,
                                   draw_walker,
                                   local_walk, normative_curve)
+
+PERSON = Subject(legs="person")
+
+
+def person(subj: Subject) -> Subject:
+    """The same body and gait with the person legs."""
+    return replace(subj, legs="person")
 
 N = 20
 STARTS = np.arange(N) / N
@@ -25,13 +40,13 @@ def _local_maxima(x):
 
 @pytest.mark.parametrize("who", ["default", "subject0", "subject1", "subject2", "walker0", "walker2"])
 def test_one_swing_knee_peak_near_0_7_and_a_loading_response(who):
-    """The default walker, test subjects (draw_subject, as in s2/s3) and two
+    """Person legs on: the default body, test subjects (draw_subject, as in s2/s3) and two
     drawn training walkers (draw_walker seeds 0 and 2: 0.7 and 1.2 m/s).
     Not draw_walker seed 1 (1.8 m/s, 0.49 × stature steps): the other leg's
     toe-off dips its pelvis and puts a 26° spike in the loading bin."""
     rng = np.random.default_rng(int(who[-1]) if who[-1].isdigit() else 0)
-    subj = (Subject() if who == "default" else
-            draw_subject(rng) if who.startswith("subject") else draw_walker(rng))
+    subj = person(Subject() if who == "default" else
+                  draw_subject(rng) if who.startswith("subject") else draw_walker(rng))
     knee = walker_curves(subj, N)["knee"]
     swing = STARTS >= 0.5
     # one knee peak in the swing half, 55-72° in the bins starting 0.65-0.75
@@ -54,12 +69,12 @@ def test_one_swing_knee_peak_near_0_7_and_a_loading_response(who):
 
 
 def test_knee_close_to_the_normative_curve():
-    """Perry & Burnfield (2010): the default walker within 11° RMS, its swing
+    """Perry & Burnfield (2010): the default body with person legs within 11° RMS, its swing
     peak within 0.05 of a cycle of the norm's (the norm's 0 is the initial
     contact, the walker's label phase has it at LANDING_PHASE)."""
     c = (np.arange(N) + 0.5) / N
     norm = normative_curve(c, NORMATIVE_KNEE_DEG)
-    knee = walker_curves(Subject(), N)["knee"]
+    knee = walker_curves(PERSON, N)["knee"]
     assert rms_difference(knee, norm) <= 11.0
     assert abs(c[np.argmax(knee)] - (c[np.argmax(norm)] + LANDING_PHASE)) <= 0.05
 
@@ -68,7 +83,7 @@ def test_heel_rises_before_the_other_foot_lands_and_rolls_off_in_pre_swing():
     """Terminal stance / pre-swing: the trailing (right) ankle is up at the left
     landing and higher still just before toe-off, while both feet stay on or
     above the ground and the pelvis moves smoothly (one pelvis for both feet)."""
-    subj = Subject()
+    subj = PERSON
     phase = np.arange(400) / 400.0
     J = local_walk(phase, subj)
     flat = subj.ankle_frac * subj.height
@@ -90,23 +105,28 @@ def test_knee_within_10_degrees_of_the_real_captures(reference, capture):
     if not path.is_file():
         pytest.skip(f"{path} not found")
     real = motion_curves(*load_motion(path), N)["knee"]
-    assert rms_difference(walker_curves(Subject(), N)["knee"], real) <= 10.0
+    assert rms_difference(walker_curves(PERSON, N)["knee"], real) <= 10.0
 
 
 def test_coordinate_based_strike_stays_just_before_the_fixed_landing():
-    """The s2/s3 test walkers (seeds 0–2): the heel strike found by Zeni et al.'s
+    """The s2/s3 test walkers (seeds 0–2) with person legs, on their scenario's
+    path (r = 5 m circle / figure 8), from their phase: the heel strike found by Zeni et al.'s
     coordinate-based method (foot furthest ahead of the pelvis, as on the
     captures) comes 0.02–0.06 cycles before the fixed landing
     (LANDING_PHASE; the captures' widest spread is 0.034 / 0.051 after their
     strike) and at one label phase for every walker (within ±0.01 of their
     median), so a change of the legs does not move the walkers' labels
     against the captures'."""
+    from hmmgait.synth import paths
     from hmmgait.synth.motion import gait_events
-    from hmmgait.synth.scenarios import _setup
+    from hmmgait.synth.scenarios import FPS, _setup
+    from hmmgait.synth.walker import walk_path
     strikes = []
     for name in ("s2", "s3"):
         for seed in (0, 1, 2):
-            m = _setup(name, 10.0, seed, 400).motion
+            setup = _setup(name, 10.0, seed, 400)
+            p = paths.circle(5.0) if name == "s2" else paths.figure8(5.0, repeats=6.0)
+            m = walk_path(p, person(setup.subject), 400, FPS, phase0=float(setup.motion.phase[0]))
             ev = gait_events(m.joints, m.fps, m.heading)
             ph = np.interp(np.concatenate([ev["left_strike"], ev["right_strike"]]),
                            np.arange(len(m.phase)), m.phase)
