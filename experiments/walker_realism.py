@@ -7,8 +7,10 @@ published normative curve (Perry & Burnfield 2010, hand-transcribed in
 hmmgait/synth/walker.py) — does the walker have one swing knee peak near
 φ ≈ 0.7 and a loading-response flexion near φ ≈ 0.15?
 
-Set-up: the default walker (Subject(): 1.75 m, 110 steps/min, 0.70 m
-steps) and 20 walkers drawn by draw_walker (seed 0; 0.7–2.2 m/s) on a
+Set-up: for each leg model of --legs (Subject.legs; default both: the
+default "classic" legs and the opt-in "person" legs) the default body
+(Subject(): 1.75 m, 110 steps/min, 0.70 m steps) and 20 walkers drawn by
+draw_walker (seed 0; 0.7–2.2 m/s; the same 20 for each model) on a
 straight line with their exact phase; the shared figure-8 capture and the
 shared straight walk (phase from their heel strikes, heading from the
 hips; ../shared/reference/mocap, test material only: nothing is fitted to
@@ -16,23 +18,26 @@ them); the normative curves as transcribed.  RMS differences in degrees
 over the 20 bins; the knee's swing peak (bins 0.5–1) and loading-response
 peak (bins 0–0.3) with their bin starts.  No bank, no rendering: seconds.
 
-Answer (run of 2026-12-24, the walker of issue 20 item 1: its own knee and
-thigh targets between the norm and the captures, heel rise from terminal
-stance, landing foot 0.44 of a step ahead of the pelvis): one swing knee
-peak, 63.8° in the φ 0.70–0.75 bin (was 60.7° at 0.75–0.80), a
-loading-response flexion of 21.8° at φ 0.15–0.20 (was 17.6°).  RMS knee
-difference per phase bin, default walker: 6.5° to the figure-8 capture
-(was 7.1°), 9.1° to the straight capture (was 12.4°), 10.3° to the
-normative curve (was 5.5°: the norm is less flexed in stance than both
-captures); the 20 drawn walkers 5.9–11.8° to the figure-8 capture (median
-8.7°).  The straight capture ("youthful" style) keeps its knee bent more
-through stance (≥ 13°, a 39° loading peak): 7.7° from the figure-8
-capture, 12.9° from the norm.
-Silhouettes (--silhouettes, h = 10 m, d = 30 m, 160×96): the capture's
-shoulder rows are 7–8 px narrower than our walker's on its path (33–34 vs
-41 px: its skeleton's arm joints are 0.10 m from the midline) and its legs
-show a gap on 29–34 % of the shin rows (our walker: 4–8 % on 2026-12-24, 6–7 %
-before).
+Answer (run of 2026-12-24): classic legs (the default, unchanged): one
+swing knee peak, 60.7° in the φ 0.75–0.80 bin, loading-response flexion
+17.6° at φ 0.15–0.20; knee RMS per phase bin 7.1° to the figure-8
+capture, 12.4° to the straight capture, 5.5° to the normative curve; the
+20 drawn walkers 6.2–12.4° to the figure-8 capture (median 9.1°).  Person
+legs (opt-in, issue 20 item 1: own knee and thigh targets between the norm
+and the captures, heel rise from terminal stance, landing foot 0.44 of a
+step ahead of the pelvis): swing peak 63.8° at φ 0.70–0.75, loading
+21.8° at 0.15–0.20; knee RMS 6.5° to the figure-8 capture, 9.1° to the
+straight capture, 10.3° to the norm (the norm is less flexed in stance
+than both captures); the drawn walkers 5.9–11.8° (median 8.7°).  The
+straight capture ("youthful" style) keeps its knee bent more through
+stance (≥ 13°, a 39° loading peak): 7.7° from the figure-8 capture,
+12.9° from the norm.
+Silhouettes (--silhouettes, the default walker, h = 10 m, d = 30 m,
+160×96): the capture's shoulder rows are 7–8 px narrower than our
+walker's on its path (33–34 vs 41 px: its skeleton's arm joints are
+0.10 m from the midline) and its legs show a gap on 29–34 % of the shin
+rows (our walker: 6–7 %; 4–8 % with the person legs, s6-knee run of
+2026-12-24).
 """
 from __future__ import annotations
 
@@ -65,19 +70,35 @@ def normative_curves(n_bins: int = N_BINS) -> dict:
             "thigh": normative_curve(c, NORMATIVE_THIGH_DEG)}
 
 
-def curves() -> dict:
-    """name → {"knee", "thigh"} (n_bins,) for the walkers, the captures and the norm."""
+#: leg models compared by default (Subject.legs): the default and the opt-in one
+LEGS = ("classic", "person")
+
+
+def _walker_name(legs: str) -> str:
+    return f"walker ({legs} legs{', default' if legs == 'classic' else ''})"
+
+
+def _drawn_name(legs: str) -> str:
+    return f"walkers drawn, {legs} legs (mean of {N_DRAWN})"
+
+
+def curves(legs=LEGS) -> dict:
+    """name → {"knee", "thigh"} (n_bins,) for the walkers (one default body and
+    N_DRAWN drawn walkers per leg model in ``legs``), the captures and the norm.
+    ``out["_drawn"][legs]``: the drawn walkers' own curves."""
+    from dataclasses import replace
     from hmmgait.synth.gait_angles import motion_curves, walker_curves
     from hmmgait.synth.motion import load_motion
     from hmmgait.synth.walker import Subject, draw_walker
     from hmmgait.util.reference import reference_dir
 
-    out = {"walker (default)": walker_curves(Subject(), N_BINS)}
-    rng = np.random.default_rng(0)
-    drawn = [walker_curves(draw_walker(rng), N_BINS) for _ in range(N_DRAWN)]
-    out[f"walkers drawn (mean of {N_DRAWN})"] = {k: np.mean([d[k] for d in drawn], 0)
-                                                 for k in ("knee", "thigh")}
-    out["_drawn"] = drawn
+    out = {"_drawn": {}}
+    for lm in legs:
+        out[_walker_name(lm)] = walker_curves(Subject(legs=lm), N_BINS)
+        rng = np.random.default_rng(0)             # the same walkers for every leg model
+        drawn = [walker_curves(replace(draw_walker(rng), legs=lm), N_BINS) for _ in range(N_DRAWN)]
+        out[_drawn_name(lm)] = {k: np.mean([d[k] for d in drawn], 0) for k in ("knee", "thigh")}
+        out["_drawn"][lm] = drawn
     ref = reference_dir()
     for name, fn in CAPTURES.items():
         path = None if ref is None else Path(ref) / "mocap" / fn
@@ -110,9 +131,9 @@ def summary_rows(cs: dict) -> list:
             "swing_peak_phase": float(starts[swing][int(np.nanargmax(knee[swing]))]),
             "loading_peak_deg": float(np.nanmax(knee[load])),
             "loading_peak_phase": float(starts[load][int(np.nanargmax(knee[load]))])})
-    if target is not None:
-        drawn = [rms_difference(d["knee"], target["knee"]) for d in cs["_drawn"]]
-        rows.append({"curve": f"walkers drawn, knee RMS vs capture: min / median / max",
+    for lm, ds in (cs["_drawn"].items() if target is not None else ()):
+        drawn = [rms_difference(d["knee"], target["knee"]) for d in ds]
+        rows.append({"curve": f"walkers drawn, {lm} legs, knee RMS vs capture: min / median / max",
                      "knee_rms_vs_capture": float(np.median(drawn)),
                      "thigh_rms_vs_capture": None, "knee_rms_vs_normative": None,
                      "knee_rms_vs_straight": None,
@@ -127,15 +148,17 @@ def figure(cs: dict):
     import matplotlib.pyplot as plt
     x = (np.arange(N_BINS) + 0.5) / N_BINS
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    styles = {"walker (default)": dict(color="C0", lw=2.2),
-              f"walkers drawn (mean of {N_DRAWN})": dict(color="C0", lw=1.2, ls="--"),
+    colour = {"classic": "C0", "person": "C2"}
+    styles = {**{_walker_name(lm): dict(color=colour.get(lm), lw=2.2) for lm in cs["_drawn"]},
+              **{_drawn_name(lm): dict(color=colour.get(lm), lw=1.2, ls="--") for lm in cs["_drawn"]},
               "figure-8 capture": dict(color="C3", lw=2.0),
               "straight capture": dict(color="C1", lw=1.5),
               "normative (Perry & Burnfield 2010)": dict(color="k", lw=1.2, ls=":")}
     for ax, key, label in zip(axes, ("knee", "thigh"),
                               ("knee flexion (°)", "thigh from vertical, forward + (°)")):
-        for d in cs["_drawn"]:
-            ax.plot(x, d[key], color="C0", alpha=0.12, lw=0.8)
+        for lm, ds in cs["_drawn"].items():
+            for d in ds:
+                ax.plot(x, d[key], color=colour.get(lm), alpha=0.08, lw=0.8)
         for name, c in cs.items():
             if not name.startswith("_"):
                 ax.plot(x, c[key], label=name, **styles.get(name, {}))
@@ -246,9 +269,17 @@ def main(argv=None):
     p.add_argument("--figure", default=str(FIGURE), help=f"joint-angle figure (default {FIGURE})")
     p.add_argument("--silhouettes", action="store_true", help="also render the shared straight "
                    f"walk and its control both ways: width profiles, leg gaps, {SILHOUETTES.name}")
+    p.add_argument("--legs", default=",".join(LEGS),
+                   help="comma-separated leg models (Subject.legs) to compare (default "
+                        f"{','.join(LEGS)}; the silhouettes use the default walker)")
     args = p.parse_args(argv)
+    from hmmgait.synth.walker import LEG_MODELS
+    legs = tuple(v.strip() for v in args.legs.split(",") if v.strip())
+    bad = [v for v in legs if v not in LEG_MODELS]
+    if bad or not legs:
+        p.error(f"--legs {args.legs!r}: unknown leg model(s) {bad}; choose from {sorted(LEG_MODELS)}")
     t0 = time.perf_counter()
-    cs = curves()
+    cs = curves(legs)
     rows = summary_rows(cs)
     fig = figure(cs)
     Path(args.figure).parent.mkdir(parents=True, exist_ok=True)
