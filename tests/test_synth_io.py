@@ -252,3 +252,23 @@ def test_training_features_from_cropped_masks_equal_full_frame_ones():
     assert full.missing[1] and not full.missing[2]
     np.testing.assert_array_equal(full.features, crop.features)
     assert full.bboxes == crop.bboxes
+
+
+def test_labelled_folders_refuse_one_without_states_and_kept_states_counts(monkeypatch):
+    from types import SimpleNamespace
+
+    import pytest
+
+    from hmmgait.errors import HmmgaitError
+    from hmmgait.synth import io
+
+    folders = {"a": SimpleNamespace(labels={"state": np.array([3, 4, 5, 6])}),
+               "b": SimpleNamespace(labels={"pose": np.array([1, 2])})}
+    monkeypatch.setattr(io, "read_synth", lambda d: folders[d])
+    it = io.labelled_synth_folders(["a", "b"])
+    d, data = next(it)
+    states, counts = io.kept_states(d, data, [True, False, True, True])
+    assert states.tolist() == [3, 5, 6] and states.dtype == np.int64
+    assert counts == {"folder": "a", "frames": 4, "used": 3, "missing": 1}
+    with pytest.raises(HmmgaitError, match="b: labels.csv has no 'state' column"):
+        next(it)

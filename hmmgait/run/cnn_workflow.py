@@ -134,24 +134,21 @@ def feature_info(extractor, params) -> dict:
 
 def synth_training_data(dirs, extractor, progress: bool = True, log=print):
     """(X, states, per-folder counts, params) from synth folders with RGB frames."""
-    from hmmgait.synth.io import read_synth
+    from hmmgait.synth.io import kept_states, labelled_synth_folders
     from hmmgait.vision.segment import SegmentParams
 
     params = SegmentParams()
     Xs, ys, per = [], [], []
-    for d in dirs:
-        data = read_synth(d)
-        if "state" not in data.labels:
-            raise HmmgaitError(f"{d}: labels.csv has no 'state' column")
+    for d, data in labelled_synth_folders(dirs):
         if data.frames is None:
             raise HmmgaitError(f"{d}: --features cnn needs the RGB frames (frames/), this "
                                f"folder has masks only; render it with RGB")
         log(f"[train] {d}: {len(data.masks)} frames → CNN ({extractor.arch}) features…")
         crops, keep = crops_from_synth(data, extractor.crop_rgb, params, progress)
         Xs.append(extractor(crops))
-        ys.append(np.asarray(data.labels["state"])[keep].astype(np.int64))
-        per.append({"folder": str(d), "frames": int(len(keep)), "used": int(keep.sum()),
-                    "missing": int((~keep).sum())})
+        states, counts = kept_states(d, data, keep)
+        ys.append(states)
+        per.append(counts)
     return np.concatenate(Xs), np.concatenate(ys), per, params
 
 

@@ -23,22 +23,19 @@ REPORT_NAME = "training_report.json"
 def load_training_data(dirs, features: str = "hog", progress: bool = True, log=print):
     """(X (n, D), states (n,), per-folder counts) from synth folders; missing frames dropped."""
     from hmmgait.run.pipeline import features_from_masks
-    from hmmgait.synth.io import read_synth
+    from hmmgait.synth.io import kept_states, labelled_synth_folders
     from hmmgait.vision.segment import SegmentParams
 
     params = SegmentParams()
     Xs, ys, per = [], [], []
-    for d in dirs:
-        data = read_synth(d)
-        if "state" not in data.labels:
-            raise HmmgaitError(f"{d}: labels.csv has no 'state' column")
+    for d, data in labelled_synth_folders(dirs):
         log(f"[train] {d}: {len(data.masks)} silhouettes → {features} features…")
         fs = features_from_masks(data.masks, params, features=features, progress=progress)
         keep = ~fs.missing
         Xs.append(fs.features[keep].astype(np.float32))
-        ys.append(np.asarray(data.labels["state"])[keep].astype(np.int64))
-        per.append({"folder": str(d), "frames": int(len(keep)), "used": int(keep.sum()),
-                    "missing": int((~keep).sum())})
+        states, counts = kept_states(d, data, keep)
+        ys.append(states)
+        per.append(counts)
     widths = {x.shape[1] for x in Xs if len(x)}
     if len(widths) > 1:
         raise HmmgaitError(f"the folders give features of different lengths: {sorted(widths)}")

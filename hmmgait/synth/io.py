@@ -410,3 +410,21 @@ def read_synth(directory) -> SynthResult:
         frames = FrameStack(paths, camera["image_size"])
     return SynthResult(masks=masks, frames=frames, labels=labels, camera=camera, fps=fps,
                        info=meta)
+
+
+def labelled_synth_folders(dirs):
+    """``(folder, SynthResult)`` for each synth folder in ``dirs``; a folder
+    whose labels.csv has no 'state' column is refused by name."""
+    for d in dirs:
+        data = read_synth(d)
+        if "state" not in data.labels:
+            raise HmmgaitError(f"{d}: labels.csv has no 'state' column")
+        yield d, data
+
+
+def kept_states(folder, data, keep):
+    """(states (n_kept,) int64, the folder's counts) of the frames ``keep`` (bool, (T,)) marks usable."""
+    keep = np.asarray(keep, bool)
+    states = np.asarray(data.labels["state"])[keep].astype(np.int64)
+    return states, {"folder": str(folder), "frames": int(len(keep)), "used": int(keep.sum()),
+                    "missing": int((~keep).sum())}
