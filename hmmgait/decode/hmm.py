@@ -232,9 +232,9 @@ class HMM(TransitionFields):
         meter = CostMeter(scores)
         succ, lt, emit, observed, log_init, info = hmm_inputs(
             meter, self.model(state_space=ss), init_state, self.em_iters, self.name)
-        lag = self.lag_frames() if self.mode == "lag" else None
+        lag = None
         if self.mode == "lag":
-            info["lag"] = lag
+            lag = info["lag"] = self.lag_frames()
         info["log_prob"] = ("log P(path, scores)" if self.mode == "viterbi" else
                             None if self.mode == "lag" else "log-likelihood of the scores")
         return kernel_decoding(self.name, self.mode, self.backend, meter, ss,

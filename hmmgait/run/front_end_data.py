@@ -204,6 +204,12 @@ def select_per_class(states: np.ndarray, groups: np.ndarray, per_class: int | No
     return np.sort(np.asarray(chosen, np.int64))
 
 
+def person_groups(scene: np.ndarray, person: np.ndarray) -> np.ndarray:
+    """(n,) one id per walker: a person is (scene, track id) — people of different
+    scenes are different walkers (track ids are < 1000 a scene)."""
+    return np.asarray(scene, np.int64) * 1000 + np.asarray(person, np.int64)
+
+
 def front_end_samples(seed: int = 0, params: FrontEndDataParams = FrontEndDataParams(),
                       people_params: PeopleParams = PeopleParams(),
                       segment_params: SegmentParams = SegmentParams(),
@@ -238,9 +244,7 @@ def front_end_samples(seed: int = 0, params: FrontEndDataParams = FrontEndDataPa
     person = np.concatenate([p[3] for p in parts])
     frame = np.concatenate([p[4] for p in parts])
     all_samples = FrontEndSamples(images, states, scene_ix, person, frame, dropped, scenes)
-    # a person is (scene, track id): people of different scenes are different walkers
-    groups = scene_ix * 1000 + person
-    keep = select_per_class(states, groups, params.per_class, seed)
+    keep = select_per_class(states, person_groups(scene_ix, person), params.per_class, seed)
     out = all_samples.take(keep)
     out.seconds = time.perf_counter() - t0
     n_cls = len(np.unique(out.states))
@@ -298,7 +302,7 @@ def load_samples(path, seed: int, params: FrontEndDataParams) -> FrontEndSamples
         s = FrontEndSamples(z["images"], z["states"], z["scene"], z["person"], z["frame"],
                             meta["dropped"], meta["scenes"], float(meta["seconds"]))
     if want_pc is not None and want_pc != have_pc:
-        s = s.take(select_per_class(s.states, s.scene * 1000 + s.person, want_pc, seed))
+        s = s.take(select_per_class(s.states, person_groups(s.scene, s.person), want_pc, seed))
     return s
 
 

@@ -53,7 +53,7 @@ FPS = 30.0
 TRAIN_SUBJECTS = 6
 TRAIN_VARIED = 60
 # the varied walkers' upper body and build from walker.draw_build (issue 20
-# item 0; /work/notes/s5/frontback).  Off: on the shared straight walk away
+# item 0; tests/test_front_back.py).  Off: on the shared straight walk away
 # it raises the C64's per-frame right view over train seeds 0/1/2 from
 # 37.3/27.0/40.6 % to 47.1/53.7/57.0 % (target 70 %) and takes the end-on
 # away seed 4 back for every soft decoder, but costs s2/s3 seed 0 up to

@@ -474,10 +474,9 @@ def detect(fg: np.ndarray, scale: float, min_height_px: float, predictions=(), h
                 return None if e is None else e * s
             # the tracks that own the blob are fitted first, each near its
             # prediction, so the people of a merged group keep their identities
-            seeds = [(tid, pb[1] + pb[3] - y, pb[0] + pb[2] / 2.0 - x)
-                     for tid, pb in _distinct(owners)]
-            parts, keys = fit_people(blob, eh, seeds=seeds if seeded_fit else None,
-                                     with_owners=True)
+            seeds = ([(tid, pb[1] + pb[3] - y, pb[0] + pb[2] / 2.0 - x)
+                      for tid, pb in _distinct(owners)] if seeded_fit else None)
+            parts, keys = fit_people(blob, eh, seeds=seeds, with_owners=True)
             for part, key in zip(parts, keys):
                 d = _detection(part, x, y, s, fg.shape, for_track=key)
                 if d is not None and key is None and seeded_fit and owners and max(

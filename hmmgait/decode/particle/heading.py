@@ -63,8 +63,8 @@ import numpy as np
 from hmmgait.decode.particle._common import (check_init_state, check_resampler,
                                              check_scores, effective_sample_size,
                                              log_normalise, resample_indices)
-from hmmgait.decode.base import (DecoderConfig, choice, evidence_needs, fraction, non_negative,
-                                 non_negative_int, positive_int)
+from hmmgait.decode.base import (DecoderConfig, choice, evidence_needs, fraction, lag_frames,
+                                 non_negative, non_negative_int, positive_int)
 from hmmgait.decode.result import Decoding
 from hmmgait.decode.scores import CostMeter
 from hmmgait.graph.heading import heading_bin, pose_bin
@@ -109,7 +109,6 @@ DEFAULT_LAG_S = 2.0 / 3.0
 def resolved_lag(lag, fps) -> int:
     """Frames of look-ahead: ``lag`` when given, else :data:`DEFAULT_LAG_S`
     seconds at ``fps`` frames per second (rounded, at least 1)."""
-    from hmmgait.decode.base import lag_frames
     return lag_frames(lag, fps, DEFAULT_LAG_S)
 
 def c4_vote_log_evidence(cond_log_probs, state_space: StateSpace) -> np.ndarray:
