@@ -67,13 +67,16 @@ def test_bank_reads_our_walker_on_the_real_path_front_and_back(straight, bank, d
     assert mirrored <= 0.15, f"our walker {direction}: C64 mirrored on {mirrored:.0%}"
 
 
+def _away_fails(reason):
+    """Both directions, walking away an expected (strict) failure for ``reason``."""
+    return pytest.mark.parametrize("direction", [
+        pytest.param("away", marks=pytest.mark.xfail(strict=True, reason=reason)), "towards"])
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("direction", [
-    pytest.param("away", marks=pytest.mark.xfail(
-        strict=True, reason="issue 20 item 0 still open: per frame, the default bank reads "
-        "the real walker walking away as walking towards (V3) on most frames (2026-12-18: "
-        "V7 on 22-35 %); the soft decoders get the view right over the sequence")),
-    "towards"])
+@_away_fails("issue 20 item 0 still open: per frame, the default bank reads the real walker "
+             "walking away as walking towards (V3) on most frames (2026-12-18: V7 on 22-35 %); "
+             "the soft decoders get the view right over the sequence")
 def test_bank_reads_the_real_walker_front_and_back(straight, bank, direction):
     """The shared capture itself, per frame: most frames right, few mirrored."""
     joints, fps = straight
@@ -93,12 +96,9 @@ def _agreement(bank, joints, fps, view):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("direction", [
-    pytest.param("away", marks=pytest.mark.xfail(
-        strict=True, reason="issue 20 item 0 still open: walking away, the default bank reads our "
-        "walker as V7 (93 %) but the real walker mostly as V3: per-frame agreement 0.23 on masks "
-        "(2026-12-24, s6-frontback; 0.37/0.47/0.49 with the build draw, train seeds 0/1/2)")),
-    "towards"])
+@_away_fails("issue 20 item 0 still open: walking away, the default bank reads our walker as V7 "
+             "(93 %) but the real walker mostly as V3: per-frame agreement 0.23 on masks "
+             "(2026-12-24; 0.37/0.47/0.49 with the build draw, train seeds 0/1/2)")
 def test_bank_reads_the_real_walker_as_our_walker_on_its_path(straight, bank, direction):
     """The shared straight walk and our walker on its path and timing, read frame by frame:
     the same view on most frames, and that view the true one (issue 20 item 0)."""
